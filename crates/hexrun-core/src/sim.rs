@@ -1,0 +1,988 @@
+//! The stepping engine: fixed-step RK4 with touchdown, lift-off, stick/slip and apex events
+//! located inside the step on the step's dense output, then on the RK4 map itself.
+
+use crate::model::{
+    derivative, hip, idx, leg_force, rest_config, rest_foot, Contact, Leg, LegForce, Mode, RestConfig, Rhs,
+    StateVec, NUM_LEGS,
+};
+use crate::params::{check, Feedforward, ModelParams, ParamError};
+use crate::terrain::Terrain;
+use nalgebra::Vector2;
+use std::f64::consts::TAU;
+
+/// The body's state: COM position, pitch and their rates (SPEC §1).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BodyState {
+    /// x (forward).
+    pub x: f64,
+    /// z (up).
+    pub z: f64,
+    /// θ_b, clockwise positive (nose down).
+    pub th: f64,
+    /// ẋ.
+    pub xd: f64,
+    /// ż.
+    pub zd: f64,
+    /// θ̇_b.
+    pub thd: f64,
+}
+
+impl BodyState {
+    /// Body mechanical energy E = ½ m (ẋ² + ż²) + ½ J θ̇_b² + m g z (m = g = 1; SPEC §7).
+    pub fn energy(&self, j: f64) -> f64 {
+        0.5 * (self.xd * self.xd + self.zd * self.zd) + 0.5 * j * self.thd * self.thd + self.z
+    }
+}
+
+/// A force impulse on the body's COM: `magnitude` along `direction` (rad, counter-clockwise
+/// from +x, so π/2 pushes up) during `[start, start + duration)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Impulse {
+    /// Force magnitude (÷ m g).
+    pub magnitude: f64,
+    /// Direction (rad, from +x towards +z).
+    pub direction: f64,
+    /// Start time.
+    pub start: f64,
+    /// Duration (> 0).
+    pub duration: f64,
+}
+
+impl Impulse {
+    fn force(&self) -> Vector2<f64> {
+        self.magnitude * Vector2::new(self.direction.cos(), self.direction.sin())
+    }
+}
+
+/// When the body counts as fallen.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FailureBounds {
+    /// Lowest COM height above the terrain under it. Default 0.2.
+    pub min_height: f64,
+    /// Highest COM height above the terrain under it. Default 10.
+    pub max_height: f64,
+    /// Largest |θ_b| (rad). Default 1.2 (about 69°).
+    pub max_pitch: f64,
+}
+
+impl Default for FailureBounds {
+    fn default() -> Self {
+        FailureBounds { min_height: 0.2, max_height: 10.0, max_pitch: 1.2 }
+    }
+}
+
+/// Integration settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimConfig {
+    /// h: the fixed RK4 step. Default 0.01: SPEC §9's fixed points to 1e-5 (see the
+    /// convergence test in `tests/`).
+    pub h: f64,
+    /// Fall detection.
+    pub bounds: FailureBounds,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        SimConfig { h: 0.01, bounds: FailureBounds::default() }
+    }
+}
+
+/// The kinds of events the engine locates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum EventKind {
+    /// A swing foot reached the terrain (from above).
+    Touchdown,
+    /// A stance leg's vertical force fell to zero (from above).
+    Liftoff,
+    /// A sticking foot's force left the friction cone: it starts to slide.
+    SlipStart,
+    /// A sliding foot came to rest inside the cone: it sticks again.
+    SlipStop,
+    /// A sliding foot came to rest with its force still outside the cone: it slides back.
+    SlipReverse,
+    /// ż crossed zero from above (the apex of a half stride); no mode change.
+    Apex,
+}
+
+/// One located event.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Event {
+    /// Time of the event.
+    pub t: f64,
+    /// What happened.
+    pub kind: EventKind,
+    /// The leg concerned (None for `Apex`).
+    pub leg: Option<Leg>,
+}
+
+/// Why a simulation stopped.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Failure {
+    /// A hip went below the terrain.
+    HipBelowGround(Leg),
+    /// The COM left `[min_height, max_height]` above the terrain.
+    HeightOutOfBounds,
+    /// |θ_b| exceeded `max_pitch`.
+    PitchOutOfBounds,
+    /// A state stopped being finite.
+    NonFinite,
+    /// More events in one step than the engine accepts (a chattering contact).
+    EventStorm,
+}
+
+impl Failure {
+    /// Short machine-readable reason.
+    pub fn reason(&self) -> &'static str {
+        match self {
+            Failure::HipBelowGround(_) => "hip_below_ground",
+            Failure::HeightOutOfBounds => "height_out_of_bounds",
+            Failure::PitchOutOfBounds => "pitch_out_of_bounds",
+            Failure::NonFinite => "non_finite",
+            Failure::EventStorm => "event_storm",
+        }
+    }
+}
+
+/// Everything that evolves: save it with [`Simulator::snapshot`], put it back with
+/// [`Simulator::restore`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimState {
+    /// Time.
+    pub t: f64,
+    /// The integrated state (see [`crate::model::idx`]).
+    pub y: StateVec,
+    /// Contact mode per leg.
+    pub contact: [Contact; NUM_LEGS],
+    /// Height of each stance foot (set at touchdown).
+    pub foot_z: [f64; NUM_LEGS],
+    /// The feedforward pattern in force.
+    pub feedforward: Feedforward,
+    /// Energy released by leg springs at lift-off (the massless leg snaps back to rest).
+    pub liftoff_loss: f64,
+    /// Kinetic energy of slipping foot masses lost at lift-off.
+    pub foot_ke_loss: f64,
+    /// Whether any foot has slipped since the last reset.
+    pub slipped: bool,
+    /// Set once the body has fallen or the state stopped being finite.
+    pub failure: Option<Failure>,
+}
+
+/// Upper bound on events in one call of [`Simulator::step`] before it reports `EventStorm`.
+const MAX_EVENTS_PER_STEP: usize = 256;
+/// Event times are located to this tolerance (time units).
+pub const EVENT_TOL: f64 = 1e-10;
+
+/// Guards: one touchdown-or-lift-off guard per leg, one slip guard per leg, the apex guard.
+const NG: usize = 2 * NUM_LEGS + 1;
+const APEX: usize = 2 * NUM_LEGS;
+type Guards = [f64; NG];
+
+/// The hexapod simulator.
+#[derive(Clone, Debug)]
+pub struct Simulator {
+    params: ModelParams,
+    terrain: Terrain,
+    config: SimConfig,
+    impulses: Vec<Impulse>,
+    rhs: Rhs,
+    state: SimState,
+    events: Vec<Event>,
+    /// f(y) at the current state in the current mode (first stage of the next step).
+    k1: Option<StateVec>,
+    /// Guards at the current state.
+    g0: Option<Guards>,
+}
+
+impl Simulator {
+    /// A simulator on flat ground with the default step.
+    pub fn new(params: ModelParams) -> Result<Self, ParamError> {
+        Self::with_config(params, Terrain::Flat, SimConfig::default())
+    }
+
+    /// A simulator with terrain and integration settings. The body starts at rest at the
+    /// nominal height; call [`Simulator::reset`] to set a state.
+    pub fn with_config(params: ModelParams, terrain: Terrain, config: SimConfig) -> Result<Self, ParamError> {
+        params.validate()?;
+        terrain.validate()?;
+        check(|| "h".into(), config.h, config.h > 0.0 && config.h <= 0.1, "(0, 0.1]")?;
+        let b = config.bounds;
+        check(|| "bounds.min_height".into(), b.min_height, b.min_height >= 0.0, "[0, max_height)")?;
+        check(|| "bounds.max_height".into(), b.max_height, b.max_height > b.min_height, "(min_height, inf)")?;
+        check(|| "bounds.max_pitch".into(), b.max_pitch, b.max_pitch > 0.0, "(0, inf)")?;
+        let state = SimState {
+            t: 0.0,
+            y: StateVec::zeros(),
+            contact: [Contact::Swing; NUM_LEGS],
+            foot_z: [0.0; NUM_LEGS],
+            feedforward: params.feedforward(),
+            liftoff_loss: 0.0,
+            foot_ke_loss: 0.0,
+            slipped: false,
+            failure: None,
+        };
+        let mut sim = Simulator {
+            rhs: Rhs::new(&params),
+            params,
+            terrain,
+            config,
+            impulses: Vec::new(),
+            state,
+            events: Vec::with_capacity(MAX_EVENTS_PER_STEP + 1),
+            k1: None,
+            g0: None,
+        };
+        sim.reset(BodyState { z: 1.0, ..Default::default() }, 0.0);
+        Ok(sim)
+    }
+
+    /// The parameters, with the feedforward pattern currently in force.
+    pub fn params(&self) -> &ModelParams {
+        &self.params
+    }
+    /// The terrain.
+    pub fn terrain(&self) -> &Terrain {
+        &self.terrain
+    }
+    /// The integration settings.
+    pub fn config(&self) -> &SimConfig {
+        &self.config
+    }
+    /// The whole evolving state.
+    pub fn state(&self) -> &SimState {
+        &self.state
+    }
+    /// Time.
+    pub fn time(&self) -> f64 {
+        self.state.t
+    }
+    /// The actuation phase φ, wrapped into [0, 2π).
+    pub fn phase(&self) -> f64 {
+        self.state.y[idx::PHI]
+    }
+    /// Contact mode of each leg.
+    pub fn contacts(&self) -> [Contact; NUM_LEGS] {
+        self.state.contact
+    }
+    /// Failure, if the body has fallen.
+    pub fn failure(&self) -> Option<Failure> {
+        self.state.failure
+    }
+    /// Events of the last [`Simulator::step`] call, in time order.
+    pub fn events(&self) -> &[Event] {
+        &self.events
+    }
+
+    /// The body state.
+    pub fn body(&self) -> BodyState {
+        let y = &self.state.y;
+        BodyState {
+            x: y[idx::X],
+            z: y[idx::Z],
+            th: y[idx::TH],
+            xd: y[idx::XD],
+            zd: y[idx::ZD],
+            thd: y[idx::THD],
+        }
+    }
+
+    /// Sets the body state and phase at t = 0 and clears the work integrals. Legs whose rest foot
+    /// is at or below the terrain start in stance where the rest leg meets the terrain (SPEC §5).
+    pub fn reset(&mut self, body: BodyState, phase: f64) {
+        let s = &mut self.state;
+        s.t = 0.0;
+        s.y = StateVec::zeros();
+        s.y[idx::X] = body.x;
+        s.y[idx::Z] = body.z;
+        s.y[idx::TH] = body.th;
+        s.y[idx::XD] = body.xd;
+        s.y[idx::ZD] = body.zd;
+        s.y[idx::THD] = body.thd;
+        s.y[idx::PHI] = phase.rem_euclid(TAU);
+        s.liftoff_loss = 0.0;
+        s.foot_ke_loss = 0.0;
+        s.slipped = false;
+        s.failure = None;
+        let (sp, cp) = s.y[idx::PHI].sin_cos();
+        for i in 0..NUM_LEGS {
+            let c = &self.rhs.legs[i];
+            let rest = rest_config(c, self.rhs.omega, sp, cp);
+            let foot = rest_foot(&s.y, c, &rest);
+            let zg = self.terrain.height(foot.x);
+            if foot.y <= zg {
+                let (st, ct) = s.y[idx::TH].sin_cos();
+                let (hp, _) = hip(&s.y, c.r_h, st, ct);
+                let a = rest.th0 + s.y[idx::TH];
+                let down = a.sin();
+                // Along the rest leg from the hip to the terrain; on uneven ground, a few fixed-point
+                // passes for the height under the moving foot.
+                let mut p = foot;
+                for _ in 0..8 {
+                    let zg = self.terrain.height(p.x);
+                    let l = if down > 1e-9 { ((hp.y - zg) / down).clamp(0.0, rest.l0) } else { rest.l0 };
+                    p = hp + l * Vector2::new(a.cos(), -a.sin());
+                }
+                s.contact[i] = Contact::Stick;
+                s.y[idx::FOOT_X + i] = p.x;
+                s.foot_z[i] = p.y;
+            } else {
+                s.contact[i] = Contact::Swing;
+                s.y[idx::FOOT_X + i] = foot.x;
+                s.foot_z[i] = foot.y;
+            }
+        }
+        self.events.clear();
+        self.invalidate();
+        self.check_failure();
+    }
+
+    /// Saves the evolving state.
+    pub fn snapshot(&self) -> SimState {
+        self.state.clone()
+    }
+
+    /// Restores a saved state (including its feedforward pattern).
+    pub fn restore(&mut self, state: &SimState) {
+        self.params.set_feedforward(&state.feedforward);
+        self.rhs = Rhs::new(&self.params);
+        self.state.clone_from(state);
+        self.events.clear();
+        self.invalidate();
+    }
+
+    /// Changes the feedforward pattern between steps. The phase is a state, so it stays
+    /// continuous; the rest configurations follow the new pattern at once.
+    pub fn set_feedforward(&mut self, ff: Feedforward) -> Result<(), ParamError> {
+        ff.validate()?;
+        self.params.set_feedforward(&ff);
+        self.state.feedforward = ff;
+        self.rhs = Rhs::new(&self.params);
+        self.invalidate();
+        Ok(())
+    }
+
+    /// Replaces the terrain.
+    pub fn set_terrain(&mut self, terrain: Terrain) -> Result<(), ParamError> {
+        terrain.validate()?;
+        self.terrain = terrain;
+        self.invalidate();
+        Ok(())
+    }
+
+    /// Schedules a force impulse (times are absolute simulation times).
+    pub fn add_impulse(&mut self, impulse: Impulse) -> Result<(), ParamError> {
+        let i = impulse;
+        check(|| "impulse.magnitude".into(), i.magnitude, i.magnitude.abs() <= 100.0, "[-100, 100]")?;
+        check(|| "impulse.direction".into(), i.direction, true, "finite")?;
+        check(|| "impulse.start".into(), i.start, true, "finite")?;
+        check(|| "impulse.duration".into(), i.duration, i.duration > 0.0, "(0, inf)")?;
+        self.impulses.push(impulse);
+        self.invalidate();
+        Ok(())
+    }
+
+    /// Removes all scheduled impulses.
+    pub fn clear_impulses(&mut self) {
+        self.impulses.clear();
+        self.invalidate();
+    }
+
+    fn invalidate(&mut self) {
+        self.k1 = None;
+        self.g0 = None;
+    }
+
+    /// Advances by `dt` (a control interval) in fixed RK4 steps of at most `h`, locating events
+    /// inside each step. Returns the failure if the body fell; the events are in
+    /// [`Simulator::events`].
+    pub fn step(&mut self, dt: f64) -> Option<Failure> {
+        self.events.clear();
+        if dt > 0.0 {
+            self.advance(self.state.t + dt, false);
+        }
+        self.state.failure
+    }
+
+    /// Runs until the next apex (ż crossing zero from above) or `t_max`; returns whether an apex
+    /// was reached. The state is then exactly at the apex.
+    pub fn run_to_apex(&mut self, t_max: f64) -> bool {
+        self.events.clear();
+        self.advance(t_max, true)
+    }
+
+    fn ext_force(&self, t: f64) -> Vector2<f64> {
+        let mut f = Vector2::zeros();
+        for imp in &self.impulses {
+            if t >= imp.start && t < imp.start + imp.duration {
+                f += imp.force();
+            }
+        }
+        f
+    }
+
+    /// The next impulse boundary after t (the vector field is discontinuous in time there).
+    fn next_time_boundary(&self, t: f64) -> f64 {
+        let mut b = f64::INFINITY;
+        for imp in &self.impulses {
+            for e in [imp.start, imp.start + imp.duration] {
+                if e > t && e < b {
+                    b = e;
+                }
+            }
+        }
+        b
+    }
+
+    #[inline]
+    fn f(&self, y: &StateVec, ext: Vector2<f64>) -> StateVec {
+        let mode = Mode { contact: &self.state.contact, foot_z: &self.state.foot_z, ext_force: ext };
+        derivative(&self.rhs, &mode, y)
+    }
+
+    #[inline]
+    fn rk4(&self, y: &StateVec, k1: &StateVec, s: f64, ext: Vector2<f64>) -> StateVec {
+        let k2 = self.f(&(y + k1 * (0.5 * s)), ext);
+        let k3 = self.f(&(y + k2 * (0.5 * s)), ext);
+        let k4 = self.f(&(y + k3 * s), ext);
+        y + (k1 + (k2 + k3) * 2.0 + k4) * (s / 6.0)
+    }
+
+    /// The stance force of leg i at y.
+    #[inline]
+    fn stance_force(&self, y: &StateVec, i: usize, st: f64, ct: f64, sp: f64, cp: f64) -> LegForce {
+        let c = &self.rhs.legs[i];
+        let rest = rest_config(c, self.rhs.omega, sp, cp);
+        let foot = Vector2::new(y[idx::FOOT_X + i], self.state.foot_z[i]);
+        leg_force(y, i, c, &rest, foot, st, ct)
+    }
+
+    fn rest_of(&self, i: usize, sp: f64, cp: f64) -> RestConfig {
+        rest_config(&self.rhs.legs[i], self.rhs.omega, sp, cp)
+    }
+
+    /// Guard j at y. Each crosses zero from above at its event; `INFINITY` means "not armed".
+    fn guard(&self, y: &StateVec, j: usize) -> f64 {
+        let (st, ct) = y[idx::TH].sin_cos();
+        let (sp, cp) = y[idx::PHI].sin_cos();
+        if j == APEX {
+            return y[idx::ZD];
+        }
+        let i = j % NUM_LEGS;
+        let contact = self.state.contact[i];
+        if j < NUM_LEGS {
+            match contact {
+                Contact::Swing => {
+                    let foot = rest_foot(y, &self.rhs.legs[i], &self.rest_of(i, sp, cp));
+                    foot.y - self.terrain.height(foot.x)
+                }
+                _ => self.stance_force(y, i, st, ct, sp, cp).f.y,
+            }
+        } else {
+            match contact {
+                Contact::Swing => f64::INFINITY,
+                Contact::Stick if !self.params.slip.enabled => f64::INFINITY,
+                Contact::Stick => {
+                    let f = self.stance_force(y, i, st, ct, sp, cp).f;
+                    self.params.slip.mu_static * f.y - f.x.abs()
+                }
+                Contact::Slip { dir } => f64::from(dir) * y[idx::FOOT_VX + i],
+            }
+        }
+    }
+
+    /// All guards at y, sharing the trigonometry and each stance leg's force.
+    fn guards(&self, y: &StateVec) -> Guards {
+        let mut g = [f64::INFINITY; NG];
+        let (st, ct) = y[idx::TH].sin_cos();
+        let (sp, cp) = y[idx::PHI].sin_cos();
+        let slip = &self.params.slip;
+        for i in 0..NUM_LEGS {
+            match self.state.contact[i] {
+                Contact::Swing => {
+                    let foot = rest_foot(y, &self.rhs.legs[i], &self.rest_of(i, sp, cp));
+                    g[i] = foot.y - self.terrain.height(foot.x);
+                }
+                contact => {
+                    let f = self.stance_force(y, i, st, ct, sp, cp).f;
+                    g[i] = f.y;
+                    g[NUM_LEGS + i] = match contact {
+                        Contact::Slip { dir } => f64::from(dir) * y[idx::FOOT_VX + i],
+                        _ if slip.enabled => slip.mu_static * f.y - f.x.abs(),
+                        _ => f64::INFINITY,
+                    };
+                }
+            }
+        }
+        g[APEX] = y[idx::ZD];
+        g
+    }
+
+    /// Integrates to `t_end`. With `stop_at_apex`, stops at the first apex and returns true.
+    fn advance(&mut self, t_end: f64, stop_at_apex: bool) -> bool {
+        let h = self.config.h;
+        // Step boundaries stay on the grid t0 + k h of this call, also after events.
+        let mut grid_next = (self.state.t + h).min(t_end);
+        while self.state.t < t_end && self.state.failure.is_none() {
+            let t = self.state.t;
+            let tb = self.next_time_boundary(t);
+            let t_next = grid_next.min(tb).min(t_end);
+            let s = t_next - t;
+            if s <= 0.0 {
+                grid_next = (grid_next + h).min(t_end);
+                continue;
+            }
+            let ext = self.ext_force(t);
+            let y0 = self.state.y;
+            let k1 = match self.k1 {
+                Some(k) => k,
+                None => self.f(&y0, ext),
+            };
+            let g0 = match self.g0 {
+                Some(g) => g,
+                None => self.guards(&y0),
+            };
+            let y1 = self.rk4(&y0, &k1, s, ext);
+            let g1 = self.guards(&y1);
+            let crossed = |j: usize| g0[j] > 0.0 && g1[j] <= 0.0;
+            if !(0..NG).any(crossed) {
+                self.accept(y1, t_next, g1, ext, tb);
+                if t_next >= grid_next {
+                    grid_next = (grid_next + h).min(t_end);
+                }
+                if !self.finite_and_healthy() {
+                    break;
+                }
+                continue;
+            }
+            // Dense output: cubic Hermite through (y0, k1) and (y1, f1).
+            let f1 = self.f(&y1, ext);
+            let herm = |tau: f64| -> StateVec {
+                let th = tau / s;
+                let th2 = th * th;
+                let th3 = th2 * th;
+                y0 * (2.0 * th3 - 3.0 * th2 + 1.0)
+                    + k1 * (s * (th3 - 2.0 * th2 + th))
+                    + y1 * (3.0 * th2 - 2.0 * th3)
+                    + f1 * (s * (th3 - th2))
+            };
+            let mut first: Option<(usize, f64)> = None;
+            for j in (0..NG).filter(|&j| crossed(j)) {
+                let tau =
+                    illinois(|tau| self.guard(&herm(tau), j), 0.0, s, g0[j], g1[j], 1e-13 * s.max(1e-300));
+                if first.is_none_or(|(_, t0)| tau < t0) {
+                    first = Some((j, tau));
+                }
+            }
+            let (j, tau_h) = first.expect("a crossing guard has a root");
+            // Refine on the RK4 map itself, so the event state is the integrator's own.
+            let slope = {
+                let e = 1e-6 * s;
+                let a = (tau_h - e).max(0.0);
+                let b = (tau_h + e).min(s);
+                (self.guard(&herm(b), j) - self.guard(&herm(a), j)) / (b - a)
+            };
+            let (tau, ye) = self.refine(&y0, &k1, s, ext, j, tau_h, slope, &y1);
+            self.state.y = ye;
+            self.state.t = t + tau;
+            self.invalidate();
+            let leg = if j == APEX { None } else { Some(Leg::from_index(j % NUM_LEGS)) };
+            let kind = self.apply_event(j);
+            self.events.push(Event { t: self.state.t, kind, leg });
+            if !self.finite_and_healthy() {
+                break;
+            }
+            if self.events.len() > MAX_EVENTS_PER_STEP {
+                self.state.failure = Some(Failure::EventStorm);
+                break;
+            }
+            if stop_at_apex && kind == EventKind::Apex {
+                self.wrap_phase();
+                return true;
+            }
+        }
+        self.wrap_phase();
+        false
+    }
+
+    fn accept(&mut self, y1: StateVec, t_next: f64, g1: Guards, ext: Vector2<f64>, tb: f64) {
+        self.state.y = y1;
+        self.state.t = t_next;
+        if t_next >= tb {
+            // The external force changes here: the cached stage is stale.
+            self.invalidate();
+        } else {
+            self.k1 = Some(self.f(&y1, ext));
+            self.g0 = Some(g1);
+        }
+    }
+
+    /// Locates the root of guard j on the RK4 map τ ↦ RK4(y0, τ): starts at the dense-output root,
+    /// takes Newton steps with the dense-output slope (biased a hair past the root so that the
+    /// event state lies on the crossed side), and falls back to bisection on the bracket.
+    #[allow(clippy::too_many_arguments)]
+    fn refine(
+        &self,
+        y0: &StateVec,
+        k1: &StateVec,
+        s: f64,
+        ext: Vector2<f64>,
+        j: usize,
+        tau_h: f64,
+        slope: f64,
+        y1: &StateVec,
+    ) -> (f64, StateVec) {
+        let (mut lo, mut hi) = (0.0, s);
+        let (mut best_tau, mut best_y) = (s, *y1);
+        let mut tau = tau_h;
+        for iter in 0..60 {
+            let y = self.rk4(y0, k1, tau, ext);
+            let g = self.guard(&y, j);
+            if g <= 0.0 {
+                hi = tau;
+                best_tau = tau;
+                best_y = y;
+            } else {
+                lo = tau;
+            }
+            let newton_ok = slope.is_finite() && slope < 0.0 && iter < 6;
+            let step = if newton_ok { -g / slope } else { f64::NAN };
+            if g <= 0.0 && (hi - lo <= EVENT_TOL || (newton_ok && step.abs() <= EVENT_TOL)) {
+                break;
+            }
+            let next = if newton_ok { tau + step + 0.1 * EVENT_TOL } else { f64::NAN };
+            tau = if next > lo && next < hi { next } else { 0.5 * (lo + hi) };
+            if hi - lo <= EVENT_TOL {
+                break;
+            }
+        }
+        (best_tau, best_y)
+    }
+
+    /// The reset map of event j at the current state.
+    fn apply_event(&mut self, j: usize) -> EventKind {
+        if j == APEX {
+            return EventKind::Apex;
+        }
+        let i = j % NUM_LEGS;
+        let y = self.state.y;
+        let (st, ct) = y[idx::TH].sin_cos();
+        let (sp, cp) = y[idx::PHI].sin_cos();
+        let contact = self.state.contact[i];
+        let kind = match (j < NUM_LEGS, contact) {
+            (true, Contact::Swing) => {
+                // Touchdown: the foot is fixed where the rest leg puts it (Δl = Δθ = 0).
+                let foot = rest_foot(&y, &self.rhs.legs[i], &self.rest_of(i, sp, cp));
+                self.state.y[idx::FOOT_X + i] = foot.x;
+                self.state.y[idx::FOOT_VX + i] = 0.0;
+                self.state.foot_z[i] = foot.y;
+                self.state.contact[i] = Contact::Stick;
+                EventKind::Touchdown
+            }
+            (true, _) => {
+                // Lift-off: the massless leg snaps back to rest; its spring energy is released.
+                let lf = self.stance_force(&y, i, st, ct, sp, cp);
+                let c = &self.rhs.legs[i];
+                self.state.liftoff_loss += 0.5 * c.k_l * lf.dl * lf.dl + 0.5 * c.k_h * lf.dth * lf.dth;
+                let v = y[idx::FOOT_VX + i];
+                self.state.foot_ke_loss += 0.5 * self.rhs.foot_mass * v * v;
+                self.state.y[idx::FOOT_VX + i] = 0.0;
+                self.state.contact[i] = Contact::Swing;
+                EventKind::Liftoff
+            }
+            (false, Contact::Stick) => {
+                let f = self.stance_force(&y, i, st, ct, sp, cp).f;
+                self.state.contact[i] = Contact::Slip { dir: if f.x > 0.0 { -1 } else { 1 } };
+                self.state.slipped = true;
+                EventKind::SlipStart
+            }
+            (false, Contact::Slip { .. }) => {
+                let f = self.stance_force(&y, i, st, ct, sp, cp).f;
+                self.state.y[idx::FOOT_VX + i] = 0.0;
+                if f.x.abs() <= self.params.slip.mu_static * f.y {
+                    self.state.contact[i] = Contact::Stick;
+                    EventKind::SlipStop
+                } else {
+                    self.state.contact[i] = Contact::Slip { dir: if f.x > 0.0 { -1 } else { 1 } };
+                    EventKind::SlipReverse
+                }
+            }
+            (false, Contact::Swing) => unreachable!("slip guards of swing legs are never armed"),
+        };
+        kind
+    }
+
+    fn wrap_phase(&mut self) {
+        let phi = &mut self.state.y[idx::PHI];
+        if *phi >= TAU || *phi < 0.0 {
+            *phi = phi.rem_euclid(TAU);
+            self.invalidate();
+        }
+    }
+
+    fn finite_and_healthy(&mut self) -> bool {
+        self.check_failure();
+        self.state.failure.is_none()
+    }
+
+    fn check_failure(&mut self) {
+        let y = &self.state.y;
+        if !y.iter().all(|v| v.is_finite()) {
+            self.state.failure = Some(Failure::NonFinite);
+            return;
+        }
+        let b = self.config.bounds;
+        let above = y[idx::Z] - self.terrain.height(y[idx::X]);
+        if above < b.min_height || above > b.max_height {
+            self.state.failure = Some(Failure::HeightOutOfBounds);
+            return;
+        }
+        if y[idx::TH].abs() > b.max_pitch {
+            self.state.failure = Some(Failure::PitchOutOfBounds);
+            return;
+        }
+        let (st, ct) = y[idx::TH].sin_cos();
+        for leg in Leg::ALL {
+            let (hp, _) = hip(y, self.rhs.legs[leg.index()].r_h, st, ct);
+            if hp.y < self.terrain.height(hp.x) {
+                self.state.failure = Some(Failure::HipBelowGround(leg));
+                return;
+            }
+        }
+    }
+
+    // ---- Read-outs -------------------------------------------------------------------------
+
+    /// The force of every leg on the body (zero in swing), with its spring and power terms.
+    pub fn leg_forces(&self) -> [LegForce; NUM_LEGS] {
+        let y = &self.state.y;
+        let (st, ct) = y[idx::TH].sin_cos();
+        let (sp, cp) = y[idx::PHI].sin_cos();
+        let mut out = [LegForce::default(); NUM_LEGS];
+        for (i, o) in out.iter_mut().enumerate() {
+            if self.state.contact[i].in_stance() {
+                *o = self.stance_force(y, i, st, ct, sp, cp);
+            }
+        }
+        out
+    }
+
+    /// Foot positions (stance: the contact point; swing: the rest-configuration foot).
+    pub fn foot_positions(&self) -> [Vector2<f64>; NUM_LEGS] {
+        let y = &self.state.y;
+        let (sp, cp) = y[idx::PHI].sin_cos();
+        let mut out = [Vector2::zeros(); NUM_LEGS];
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = if self.state.contact[i].in_stance() {
+                Vector2::new(y[idx::FOOT_X + i], self.state.foot_z[i])
+            } else {
+                rest_foot(y, &self.rhs.legs[i], &self.rest_of(i, sp, cp))
+            };
+        }
+        out
+    }
+
+    /// Hip positions.
+    pub fn hip_positions(&self) -> [Vector2<f64>; NUM_LEGS] {
+        let y = &self.state.y;
+        let (st, ct) = y[idx::TH].sin_cos();
+        let mut out = [Vector2::zeros(); NUM_LEGS];
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = hip(y, self.rhs.legs[i].r_h, st, ct).0;
+        }
+        out
+    }
+
+    /// The current energy account (SPEC §7).
+    pub fn energy(&self) -> EnergyAccount {
+        let y = &self.state.y;
+        let mut spring = 0.0;
+        let mut foot_ke = 0.0;
+        for (i, lf) in self.leg_forces().iter().enumerate() {
+            if self.state.contact[i].in_stance() {
+                let c = &self.rhs.legs[i];
+                spring += 0.5 * c.k_l * lf.dl * lf.dl + 0.5 * c.k_h * lf.dth * lf.dth;
+                let v = y[idx::FOOT_VX + i];
+                foot_ke += 0.5 * self.rhs.foot_mass * v * v;
+            }
+        }
+        let sum = |k: usize| (0..NUM_LEGS).map(|i| y[k + i]).sum::<f64>();
+        EnergyAccount {
+            body: self.body().energy(self.rhs.j),
+            spring,
+            foot_kinetic: foot_ke,
+            leg_work: sum(idx::W_LEG),
+            hip_work: sum(idx::W_HIP),
+            positive_work: sum(idx::W_LEG_POS) + sum(idx::W_HIP_POS),
+            damper_loss: y[idx::DAMP],
+            friction_loss: y[idx::FRICTION],
+            liftoff_loss: self.state.liftoff_loss + self.state.foot_ke_loss,
+            external_work: y[idx::EXT_WORK],
+        }
+    }
+
+    /// Per-leg actuator work since reset: (leg, hip, positive leg, positive hip).
+    pub fn leg_work(&self) -> [[f64; 4]; NUM_LEGS] {
+        let y = &self.state.y;
+        let mut out = [[0.0; 4]; NUM_LEGS];
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = [y[idx::W_LEG + i], y[idx::W_HIP + i], y[idx::W_LEG_POS + i], y[idx::W_HIP_POS + i]];
+        }
+        out
+    }
+}
+
+/// The energy account of SPEC §7: `body + spring + foot_kinetic − leg_work − hip_work
+/// + damper_loss + friction_loss + liftoff_loss − external_work` is constant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EnergyAccount {
+    /// Body mechanical energy E.
+    pub body: f64,
+    /// Energy in the stance legs' and hips' springs.
+    pub spring: f64,
+    /// Kinetic energy of slipping foot masses.
+    pub foot_kinetic: f64,
+    /// Leg actuator work since reset.
+    pub leg_work: f64,
+    /// Hip actuator work since reset.
+    pub hip_work: f64,
+    /// Positive actuator work (the COT numerator, eq. 9).
+    pub positive_work: f64,
+    /// Damper dissipation.
+    pub damper_loss: f64,
+    /// Friction dissipation of slipping feet.
+    pub friction_loss: f64,
+    /// Spring energy (and slipping-foot kinetic energy) released at lift-offs.
+    pub liftoff_loss: f64,
+    /// Work of external impulses.
+    pub external_work: f64,
+}
+
+impl EnergyAccount {
+    /// The conserved total: constant to integrator accuracy.
+    pub fn total(&self) -> f64 {
+        self.body + self.spring + self.foot_kinetic - self.leg_work - self.hip_work
+            + self.damper_loss
+            + self.friction_loss
+            + self.liftoff_loss
+            - self.external_work
+    }
+}
+
+/// Regula falsi with the Illinois modification on a bracket with f(a) > 0 ≥ f(b); returns a point
+/// on the f ≤ 0 side within `tol` of the root.
+fn illinois(
+    mut f: impl FnMut(f64) -> f64,
+    mut a: f64,
+    mut b: f64,
+    mut fa: f64,
+    mut fb: f64,
+    tol: f64,
+) -> f64 {
+    let mut side = 0;
+    for _ in 0..100 {
+        if b - a <= tol {
+            break;
+        }
+        let mut c = if fa.is_finite() && fb.is_finite() && fa != fb {
+            (a * fb - b * fa) / (fb - fa)
+        } else {
+            f64::NAN
+        };
+        if !(c > a && c < b) {
+            c = 0.5 * (a + b);
+        }
+        let fc = f(c);
+        if fc <= 0.0 {
+            b = c;
+            fb = fc;
+            if side == -1 {
+                fa *= 0.5;
+            }
+            side = -1;
+        } else {
+            a = c;
+            fa = fc;
+            if side == 1 {
+                fb *= 0.5;
+            }
+            side = 1;
+        }
+        if fc == 0.0 {
+            break;
+        }
+    }
+    b
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn illinois_finds_root_on_crossed_side() {
+        let r = illinois(|t| 0.3 - t, 0.0, 1.0, 0.3, -0.7, 1e-14);
+        assert!((r - 0.3).abs() < 1e-13 && 0.3 - r <= 0.0);
+        // A discontinuous guard: converges to the jump.
+        let r = illinois(|t| if t < 0.42 { 1.0 } else { -1.0 }, 0.0, 1.0, 1.0, -1.0, 1e-12);
+        assert!((r - 0.42).abs() < 1e-11);
+    }
+
+    #[test]
+    fn starts_with_feet_below_ground_in_stance() {
+        let mut sim = Simulator::new(ModelParams::default()).unwrap();
+        // At φ = 0 the left tripod's rest feet touch the ground at z = 1 (SPEC §3).
+        sim.reset(BodyState { z: 0.9, ..Default::default() }, 0.0);
+        assert!(sim.contacts()[..3].iter().all(|c| c.in_stance()));
+        for leg in [Leg::LF, Leg::RM, Leg::LH] {
+            let i = leg.index();
+            assert!(sim.state().foot_z[i].abs() < 1e-12);
+            assert!(sim.leg_forces()[i].dl < 0.0, "compressed at the start");
+        }
+        sim.reset(BodyState { z: 1.5, ..Default::default() }, 0.0);
+        assert!(sim.contacts().iter().all(|c| !c.in_stance()));
+    }
+
+    #[test]
+    fn free_fall_is_exact_and_touchdown_is_located() {
+        let mut sim = Simulator::new(ModelParams::default()).unwrap();
+        sim.reset(BodyState { z: 1.5, ..Default::default() }, 0.0);
+        sim.step(0.05);
+        // Parabola: RK4 is exact for it.
+        assert!((sim.body().z - (1.5 - 0.5 * 0.05 * 0.05)).abs() < 1e-14);
+        let mut td = None;
+        for _ in 0..20000 {
+            sim.step(1e-4);
+            if let Some(e) = sim.events().iter().find(|e| e.kind == EventKind::Touchdown) {
+                td = Some(*e);
+                break;
+            }
+        }
+        let td = td.expect("a touchdown");
+        // At touchdown the foot is on the ground and the leg at rest: within 1e-4 of it, the
+        // springs are barely deflected.
+        let leg = td.leg.unwrap().index();
+        let lf = sim.leg_forces()[leg];
+        assert!(sim.state().foot_z[leg].abs() < 1e-9, "foot z {}", sim.state().foot_z[leg]);
+        assert!(lf.dl.abs() < 1e-3 && lf.dth.abs() < 1e-3, "{lf:?}");
+        assert!(td.t > sim.time() - 1e-4 - 1e-12 && td.t <= sim.time());
+    }
+
+    #[test]
+    fn snapshot_restore_is_exact() {
+        let mut sim = Simulator::new(ModelParams::with(0.5, 0.175 * std::f64::consts::PI, 0.0)).unwrap();
+        sim.reset(BodyState { z: 1.05, xd: 0.9, ..Default::default() }, 2.5);
+        sim.step(1.3);
+        let snap = sim.snapshot();
+        sim.step(2.0);
+        let a = sim.snapshot();
+        sim.restore(&snap);
+        sim.step(2.0);
+        assert_eq!(sim.snapshot(), a);
+    }
+
+    #[test]
+    fn rejects_bad_config() {
+        let cfg = SimConfig { h: -1.0, ..Default::default() };
+        let e = Simulator::with_config(ModelParams::default(), Terrain::Flat, cfg).unwrap_err();
+        assert_eq!(e.field, "h");
+    }
+}
