@@ -119,9 +119,10 @@ pub fn canonical(state: &SimState) -> SimState {
     }
 }
 
-/// Time limit for one half stride when searching for the next apex: two half-stride periods.
+/// Time limit when searching for the next apex: five half-stride periods (a transient can skip
+/// an apex: ż may dip towards zero without crossing it).
 fn half_stride_limit(params: &ModelParams) -> f64 {
-    1.0 / params.frequency
+    2.5 / params.frequency
 }
 
 /// Runs `sim` to its next apex; fails if the body falls or no apex comes.

@@ -74,8 +74,8 @@ impl Default for FailureBounds {
 /// Integration settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SimConfig {
-    /// h: the fixed RK4 step. Default 0.01: SPEC §9's fixed points to 1e-5 (see the
-    /// convergence test in `tests/`).
+    /// h: the fixed RK4 step (time units). Default 0.025, 40 steps per half stride of the paper
+    /// gait: SPEC §9's fixed points within 1e-6 of their h → 0 limit (`tests/convergence.rs`).
     pub h: f64,
     /// Fall detection.
     pub bounds: FailureBounds,
@@ -83,7 +83,7 @@ pub struct SimConfig {
 
 impl Default for SimConfig {
     fn default() -> Self {
-        SimConfig { h: 0.01, bounds: FailureBounds::default() }
+        SimConfig { h: 0.025, bounds: FailureBounds::default() }
     }
 }
 

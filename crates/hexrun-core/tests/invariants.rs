@@ -1,0 +1,286 @@
+//! Invariants: the integrator's order, event location, the energy balance, no chatter,
+//! and recovery from steps and impulses.
+
+use hexrun_core::analysis::{find_fixed_point, settle, Apex, FixedPointOptions, PeriodicOrbit};
+use hexrun_core::{BodyState, EventKind, Impulse, ModelParams, SimConfig, SimState, Simulator, Terrain};
+use std::f64::consts::PI;
+
+const PHI0_SLIP: f64 = 0.175 * PI;
+
+fn paper_orbit(d_l: f64) -> (ModelParams, PeriodicOrbit) {
+    let p = ModelParams::with(0.5, PHI0_SLIP, d_l);
+    let o = find_fixed_point(&p, &FixedPointOptions::default()).unwrap();
+    (p, o)
+}
+
+fn sim_with_h(p: ModelParams, h: f64) -> Simulator {
+    Simulator::with_config(p, Terrain::Flat, SimConfig { h, ..Default::default() }).unwrap()
+}
+
+/// The state after `t` from `start` with step h, as (x, z, θ, ẋ, ż, θ̇).
+fn flow(p: ModelParams, start: &SimState, h: f64, t: f64) -> [f64; 6] {
+    let mut sim = sim_with_h(p, h);
+    sim.restore(start);
+    sim.step(t);
+    let b = sim.body();
+    [b.x, b.z, b.th, b.xd, b.zd, b.thd]
+}
+
+fn err(a: &[f64; 6], b: &[f64; 6]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+}
+
+#[test]
+fn rk4_converges_with_order_four_through_events() {
+    // Two strides of the paper gait, with 14 touchdowns and lift-offs located inside steps.
+    let (p, o) = paper_orbit(0.0);
+    let t = 4.0;
+    let reference = flow(p, &o.state, 0.025 / 64.0, t);
+    let hs = [0.05, 0.025, 0.0125];
+    let errors: Vec<f64> = hs.iter().map(|&h| err(&flow(p, &o.state, h, t), &reference)).collect();
+    for w in errors.windows(2) {
+        let order = (w[0] / w[1]).log2();
+        assert!((3.5..4.8).contains(&order), "observed order {order:.2}; errors {errors:?}");
+    }
+    // The default step's accuracy over two strides.
+    assert!(errors[1] < 1e-6, "{errors:?}");
+}
+
+#[test]
+fn default_step_fixed_points_are_converged() {
+    // At the default step the apex fixed point is within 1e-6 of the h → 0 limit.
+    for d_l in [0.0, 0.1] {
+        let p = ModelParams::with(0.5, PHI0_SLIP, d_l);
+        let at = |h: f64| {
+            let opts =
+                FixedPointOptions { config: SimConfig { h, ..Default::default() }, ..Default::default() };
+            find_fixed_point(&p, &opts).unwrap().apex
+        };
+        let d = at(SimConfig::default().h).distance(&at(0.025 / 16.0));
+        assert!(d < 1e-6, "d_l = {d_l}: {d:.2e}");
+    }
+}
+
+#[test]
+fn apex_events_are_located_to_1e9() {
+    let (p, o) = paper_orbit(0.0);
+    let mut sim = Simulator::new(p).unwrap();
+    sim.restore(&o.state);
+    for _ in 0..10 {
+        assert!(sim.run_to_apex(sim.time() + 5.0));
+        // ż at the located apex, over ż's rate (≈ −g in flight): the time error.
+        let dt_err = sim.body().zd.abs();
+        assert!(dt_err < 1e-9, "apex located to {dt_err:.1e}");
+        assert!(sim.body().zd <= 0.0, "on the crossed side");
+    }
+}
+
+#[test]
+fn events_come_in_time_order_and_never_chatter() {
+    // A large step puts several events in one step.
+    let p = ModelParams::with(0.5, PHI0_SLIP, 0.0);
+    let mut sim = sim_with_h(p, 0.1);
+    let o = find_fixed_point(&p, &FixedPointOptions::default()).unwrap();
+    sim.restore(&o.state);
+    let mut multi = 0;
+    let mut last_lo = [f64::NEG_INFINITY; 6];
+    for _ in 0..100 {
+        sim.step(0.1);
+        let ev = sim.events();
+        assert!(ev.windows(2).all(|w| w[0].t <= w[1].t), "{ev:?}");
+        multi += usize::from(ev.iter().filter(|e| e.kind != EventKind::Apex).count() > 1);
+        for e in ev {
+            let i = e.leg.map(|l| l.index());
+            match e.kind {
+                EventKind::Liftoff => last_lo[i.unwrap()] = e.t,
+                EventKind::Touchdown => {
+                    let gap = e.t - last_lo[i.unwrap()];
+                    assert!(gap > 0.1, "touchdown {gap:.2e} after lift-off: chatter");
+                }
+                _ => {}
+            }
+        }
+    }
+    assert!(multi > 0, "some steps held several events");
+    // On the orbit, exactly 3 touchdowns, 3 lift-offs and one apex per half stride.
+    let mut sim = Simulator::new(p).unwrap();
+    sim.restore(&o.state);
+    sim.step(10.0);
+    let count = |k| sim.events().iter().filter(|e| e.kind == k).count();
+    assert_eq!(
+        (count(EventKind::Touchdown), count(EventKind::Liftoff), count(EventKind::Apex)),
+        (30, 30, 10)
+    );
+}
+
+fn energy_drift(p: ModelParams, start: BodyState, phase: f64, h: f64, t: f64) -> (f64, f64) {
+    let mut sim = sim_with_h(p, h);
+    sim.reset(start, phase);
+    let e0 = sim.energy().total();
+    let mut worst: f64 = 0.0;
+    let mut scale: f64 = 0.0;
+    while sim.time() < t {
+        sim.step(0.5);
+        assert!(sim.failure().is_none(), "{:?}", sim.failure());
+        let acc = sim.energy();
+        worst = worst.max((acc.total() - e0).abs());
+        scale = scale.max(acc.positive_work);
+    }
+    (worst, scale)
+}
+
+#[test]
+fn energy_balance_holds_over_50_strides() {
+    // E + spring − actuator work + damper loss + lift-off loss is constant, undamped and damped.
+    let start = BodyState { z: 1.05, xd: 0.9, th: -0.12, ..Default::default() };
+    for d_l in [0.0, 0.1] {
+        let p = ModelParams::with(0.5, PHI0_SLIP, d_l);
+        let (drift, work) = energy_drift(p, start, 2.5, SimConfig::default().h, 100.0);
+        assert!(drift < 1e-5, "d_l = {d_l}: drift {drift:.2e} against {work:.1} of positive work");
+        // It is integration error: halving the step shrinks it about 16-fold (order 4).
+        let (fine, _) = energy_drift(p, start, 2.5, SimConfig::default().h / 2.0, 100.0);
+        assert!(fine < drift / 8.0, "drift {drift:.2e} -> {fine:.2e}");
+    }
+}
+
+#[test]
+fn energy_balance_holds_with_slip_damping_and_impulses() {
+    // Fig. 7's start: apex states with zero velocities, d_l = 0.1, slip on.
+    let mut p = ModelParams::with(0.5, PHI0_SLIP, 0.1);
+    p.slip.enabled = true;
+    p.legs.iter_mut().for_each(|l| l.d_h = 0.05);
+    let mut sim = Simulator::new(p).unwrap();
+    sim.add_impulse(Impulse { magnitude: 0.5, direction: 0.3, start: 7.3, duration: 0.2 }).unwrap();
+    sim.reset(BodyState { z: 1.0511, th: -0.1211, ..Default::default() }, 2.5);
+    let e0 = sim.energy().total();
+    let mut slips = 0;
+    for _ in 0..200 {
+        sim.step(0.1);
+        assert!(sim.failure().is_none(), "{:?}", sim.failure());
+        slips += sim.events().iter().filter(|e| e.kind == EventKind::SlipStart).count();
+    }
+    let acc = sim.energy();
+    assert!(slips > 0 && sim.state().slipped, "the feet slip in the transient");
+    assert!(acc.friction_loss > 0.0 && acc.external_work != 0.0);
+    let drift = (acc.total() - e0).abs();
+    assert!(drift < 1e-5, "drift {drift:.2e}");
+}
+
+/// Apex coordinates relative to the terrain under the body.
+fn apex_rel(sim: &Simulator) -> Apex {
+    let mut a = Apex::of(&hexrun_core::analysis::canonical(sim.state()));
+    a.z -= sim.terrain().height(sim.body().x);
+    a
+}
+
+#[test]
+fn recovers_from_25_percent_step_up_and_down() {
+    let (p, o) = paper_orbit(0.1);
+    for dh in [0.25, -0.25] {
+        let terrain = Terrain::step(2.0, dh);
+        let mut sim = Simulator::with_config(p, terrain, SimConfig::default()).unwrap();
+        sim.restore(&o.state);
+        let mut d = f64::INFINITY;
+        for _ in 0..60 {
+            assert!(sim.run_to_apex(sim.time() + 5.0), "apex");
+            assert!(sim.failure().is_none(), "dh = {dh}: {:?}", sim.failure());
+            d = apex_rel(&sim).distance(&o.apex);
+        }
+        assert!(sim.body().x > 20.0);
+        assert!(d < 1e-4, "dh = {dh}: back to the orbit within {d:.1e}");
+    }
+}
+
+#[test]
+fn recovers_from_a_force_impulse() {
+    let (p, o) = paper_orbit(0.1);
+    let mut sim = Simulator::new(p).unwrap();
+    sim.add_impulse(Impulse { magnitude: 1.0, direction: PI, start: 3.2, duration: 0.1 }).unwrap();
+    sim.restore(&o.state);
+    sim.step(3.0);
+    let before = sim.body().xd;
+    sim.step(0.5);
+    assert!(sim.body().xd < before - 0.05, "the push slowed the body");
+    let now = sim.snapshot();
+    let settled = settle(&mut sim, &now, 1e-6, 3, 200).unwrap();
+    assert!(Apex::of(&settled.state).distance(&o.apex) < 1e-5);
+}
+
+#[test]
+fn touchdown_uses_the_terrain_under_the_foot() {
+    let (p, o) = paper_orbit(0.1);
+    let xs: Vec<f64> = (0..200).map(|k| k as f64 * 0.25).collect();
+    let zs: Vec<f64> = xs.iter().map(|x| 0.03 * (1.7 * x).sin()).collect();
+    let terrain = Terrain::Profile { xs, zs };
+    let mut sim = Simulator::with_config(p, terrain.clone(), SimConfig::default()).unwrap();
+    sim.restore(&o.state);
+    let mut n = 0;
+    for _ in 0..200 {
+        let before = sim.contacts();
+        sim.step(0.05);
+        assert!(sim.failure().is_none());
+        for e in sim.events().iter().filter(|e| e.kind == EventKind::Touchdown) {
+            let i = e.leg.unwrap().index();
+            if !before[i].in_stance() && sim.contacts()[i].in_stance() {
+                let s = sim.state();
+                let x = s.y[hexrun_core::model::idx::FOOT_X + i];
+                assert!((s.foot_z[i] - terrain.height(x)).abs() < 1e-8, "foot on the terrain");
+                n += 1;
+            }
+        }
+    }
+    assert!(n > 10);
+}
+
+#[test]
+fn falls_are_values_not_panics() {
+    let p = ModelParams::with(0.5, 0.0, 0.0);
+    let mut sim = Simulator::new(p).unwrap();
+    // No forward speed, nose far down: it falls.
+    sim.reset(BodyState { z: 0.6, th: 0.9, ..Default::default() }, 0.0);
+    let mut failure = None;
+    for _ in 0..400 {
+        if let Some(f) = sim.step(0.05) {
+            failure = Some(f);
+            break;
+        }
+    }
+    assert!(failure.is_some(), "a failure is reported");
+    // Non-finite input state.
+    sim.reset(BodyState { z: f64::NAN, ..Default::default() }, 0.0);
+    assert_eq!(sim.failure(), Some(hexrun_core::Failure::NonFinite));
+    assert_eq!(sim.step(0.1), Some(hexrun_core::Failure::NonFinite));
+}
+
+#[test]
+fn invalid_parameters_are_rejected_with_their_name() {
+    let mut p = ModelParams::default();
+    p.legs[0].d_l = -0.1;
+    let e = Simulator::new(p).unwrap_err();
+    assert_eq!(e.field, "legs.front.d_l");
+    assert!(e.to_string().contains("[0, 1000]"));
+    let mut sim = Simulator::new(ModelParams::default()).unwrap();
+    let mut ff = sim.params().feedforward();
+    ff.frequency = f64::INFINITY;
+    assert_eq!(sim.set_feedforward(ff).unwrap_err().field, "frequency");
+    let bad = Terrain::Steps { edges: vec![1.0], heights: vec![] };
+    assert!(sim.set_terrain(bad).is_err());
+    let imp = Impulse { magnitude: 1.0, direction: 0.0, start: 0.0, duration: 0.0 };
+    assert_eq!(sim.add_impulse(imp).unwrap_err().field, "impulse.duration");
+}
+
+#[test]
+fn feedforward_changes_keep_the_phase_continuous() {
+    let (p, o) = paper_orbit(0.0);
+    let mut sim = Simulator::new(p).unwrap();
+    sim.restore(&o.state);
+    sim.step(0.3);
+    let phi = sim.phase();
+    let mut ff = sim.params().feedforward();
+    ff.frequency = 0.8;
+    sim.set_feedforward(ff).unwrap();
+    assert_eq!(sim.phase(), phi);
+    sim.step(0.1);
+    let expected = (phi + 2.0 * PI * 0.8 * 0.1).rem_euclid(2.0 * PI);
+    assert!((sim.phase() - expected).abs() < 1e-12);
+}
