@@ -16,7 +16,7 @@ fn main() {
         "paper gait: f = 0.5, phi0 = 0.175 pi, d_l = 0; half stride = {:.4} time units",
         orbit.half_period
     );
-    for (label, h) in [("default step h = 0.01", 0.01), ("1e-8 step    h = 0.0025", 0.0025)] {
+    for (label, h) in [("default step h = 0.025 ", 0.025), ("1e-8 step    h = 0.003125", 0.003125)] {
         let cfg = SimConfig { h, ..Default::default() };
         let mut sim = Simulator::with_config(params, Terrain::Flat, cfg).unwrap();
         sim.restore(&orbit.state);

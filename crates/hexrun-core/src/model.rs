@@ -312,8 +312,31 @@ pub(crate) struct Mode<'a> {
 /// ẏ = f(y) in the current mode.
 #[inline]
 pub(crate) fn derivative(rhs: &Rhs, mode: &Mode, y: &StateVec) -> StateVec {
+    derivative_and_forces(rhs, mode, y, None, y[idx::PHI].sin_cos()).0
+}
+
+/// sin and cos of θ_b and of φ at one state.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Trig {
+    pub st: f64,
+    pub ct: f64,
+    pub sp: f64,
+    pub cp: f64,
+}
+
+/// ẏ = f(y), also writing each stance leg's ground reaction force into `grf` (for the guards,
+/// so that the last stage of a step and its guards share one evaluation). `phase_trig` is
+/// sin φ, cos φ at y (the caller may have it: RK4's two midpoint stages share φ).
+#[inline]
+pub(crate) fn derivative_and_forces(
+    rhs: &Rhs,
+    mode: &Mode,
+    y: &StateVec,
+    mut grf: Option<&mut [Vector2<f64>; NUM_LEGS]>,
+    phase_trig: (f64, f64),
+) -> (StateVec, Trig) {
     let mut dy = StateVec::zeros();
-    let (sp, cp) = y[idx::PHI].sin_cos();
+    let (sp, cp) = phase_trig;
     let (st, ct) = y[idx::TH].sin_cos();
     let mut fx = mode.ext_force.x;
     let mut fz = mode.ext_force.y - 1.0;
@@ -329,6 +352,9 @@ pub(crate) fn derivative(rhs: &Rhs, mode: &Mode, y: &StateVec) -> StateVec {
         let rest = rest_config(c, rhs.omega, sp, cp);
         let foot = Vector2::new(y[idx::FOOT_X + i], mode.foot_z[i]);
         let lf = leg_force(y, i, c, &rest, foot, st, ct);
+        if let Some(g) = grf.as_deref_mut() {
+            g[i] = lf.f;
+        }
         fx += lf.f.x;
         fz += lf.f.y;
         moment += -lf.tau - c.r_h * st * lf.f.x - c.r_h * ct * lf.f.y;
@@ -355,7 +381,7 @@ pub(crate) fn derivative(rhs: &Rhs, mode: &Mode, y: &StateVec) -> StateVec {
     dy[idx::DAMP] = damp;
     dy[idx::FRICTION] = fric;
     dy[idx::EXT_WORK] = mode.ext_force.x * y[idx::XD] + mode.ext_force.y * y[idx::ZD];
-    dy
+    (dy, Trig { st, ct, sp, cp })
 }
 
 #[cfg(test)]

@@ -2,8 +2,8 @@
 //! located inside the step on the step's dense output, then on the RK4 map itself.
 
 use crate::model::{
-    derivative, hip, idx, leg_force, rest_config, rest_foot, Contact, Leg, LegForce, Mode, RestConfig, Rhs,
-    StateVec, NUM_LEGS,
+    derivative, derivative_and_forces, hip, idx, leg_force, rest_config, rest_foot, Contact, Leg, LegForce,
+    Mode, RestConfig, Rhs, StateVec, NUM_LEGS,
 };
 use crate::params::{check, Feedforward, ModelParams, ParamError};
 use crate::terrain::Terrain;
@@ -169,8 +169,8 @@ pub struct SimState {
 
 /// Upper bound on events in one call of [`Simulator::step`] before it reports `EventStorm`.
 const MAX_EVENTS_PER_STEP: usize = 256;
-/// Event times are located to this tolerance (time units).
-pub const EVENT_TOL: f64 = 1e-10;
+/// Event times are located to this tolerance (time units), on the integrator's own solution.
+pub const EVENT_TOL: f64 = 1e-9;
 
 /// Guards: one touchdown-or-lift-off guard per leg, one slip guard per leg, the apex guard.
 const NG: usize = 2 * NUM_LEGS + 1;
@@ -440,9 +440,13 @@ impl Simulator {
 
     #[inline]
     fn rk4(&self, y: &StateVec, k1: &StateVec, s: f64, ext: Vector2<f64>) -> StateVec {
-        let k2 = self.f(&(y + k1 * (0.5 * s)), ext);
-        let k3 = self.f(&(y + k2 * (0.5 * s)), ext);
-        let k4 = self.f(&(y + k3 * s), ext);
+        let mode = Mode { contact: &self.state.contact, foot_z: &self.state.foot_z, ext_force: ext };
+        // φ̇ = ω is constant, so the two midpoint stages have the same φ, bit for bit.
+        let y2 = y + k1 * (0.5 * s);
+        let mid = y2[idx::PHI].sin_cos();
+        let (k2, _) = derivative_and_forces(&self.rhs, &mode, &y2, None, mid);
+        let (k3, _) = derivative_and_forces(&self.rhs, &mode, &(y + k2 * (0.5 * s)), None, mid);
+        let k4 = derivative(&self.rhs, &mode, &(y + k3 * s));
         y + (k1 + (k2 + k3) * 2.0 + k4) * (s / 6.0)
     }
 
@@ -489,20 +493,26 @@ impl Simulator {
         }
     }
 
-    /// All guards at y, sharing the trigonometry and each stance leg's force.
-    fn guards(&self, y: &StateVec) -> Guards {
+    /// f(y) and all guards at y in one pass: the stance legs' forces are computed once.
+    fn eval_with_guards(&self, y: &StateVec, ext: Vector2<f64>) -> (StateVec, Guards) {
+        let mode = Mode { contact: &self.state.contact, foot_z: &self.state.foot_z, ext_force: ext };
+        let mut grf = [Vector2::zeros(); NUM_LEGS];
+        let (dy, trig) = derivative_and_forces(&self.rhs, &mode, y, Some(&mut grf), y[idx::PHI].sin_cos());
         let mut g = [f64::INFINITY; NG];
-        let (st, ct) = y[idx::TH].sin_cos();
-        let (sp, cp) = y[idx::PHI].sin_cos();
+        let crate::model::Trig { st, ct, sp, cp } = trig;
         let slip = &self.params.slip;
         for i in 0..NUM_LEGS {
             match self.state.contact[i] {
                 Contact::Swing => {
-                    let foot = rest_foot(y, &self.rhs.legs[i], &self.rest_of(i, sp, cp));
+                    let c = &self.rhs.legs[i];
+                    let rest = self.rest_of(i, sp, cp);
+                    let (hp, _) = hip(y, c.r_h, st, ct);
+                    let (sa, ca) = (rest.th0 + y[idx::TH]).sin_cos();
+                    let foot = hp + rest.l0 * Vector2::new(ca, -sa);
                     g[i] = foot.y - self.terrain.height(foot.x);
                 }
                 contact => {
-                    let f = self.stance_force(y, i, st, ct, sp, cp).f;
+                    let f = grf[i];
                     g[i] = f.y;
                     g[NUM_LEGS + i] = match contact {
                         Contact::Slip { dir } => f64::from(dir) * y[idx::FOOT_VX + i],
@@ -513,7 +523,7 @@ impl Simulator {
             }
         }
         g[APEX] = y[idx::ZD];
-        g
+        (dy, g)
     }
 
     /// Integrates to `t_end`. With `stop_at_apex`, stops at the first apex and returns true.
@@ -538,13 +548,13 @@ impl Simulator {
             };
             let g0 = match self.g0 {
                 Some(g) => g,
-                None => self.guards(&y0),
+                None => self.eval_with_guards(&y0, ext).1,
             };
             let y1 = self.rk4(&y0, &k1, s, ext);
-            let g1 = self.guards(&y1);
+            let (f1, g1) = self.eval_with_guards(&y1, ext);
             let crossed = |j: usize| g0[j] > 0.0 && g1[j] <= 0.0;
             if !(0..NG).any(crossed) {
-                self.accept(y1, t_next, g1, ext, tb);
+                self.accept(y1, f1, t_next, g1, tb);
                 if t_next >= grid_next {
                     grid_next = (grid_next + h).min(t_end);
                 }
@@ -554,7 +564,6 @@ impl Simulator {
                 continue;
             }
             // Dense output: cubic Hermite through (y0, k1) and (y1, f1).
-            let f1 = self.f(&y1, ext);
             let herm = |tau: f64| -> StateVec {
                 let th = tau / s;
                 let th2 = th * th;
@@ -564,28 +573,37 @@ impl Simulator {
                     + y1 * (3.0 * th2 - 2.0 * th3)
                     + f1 * (s * (th3 - th2))
             };
+            // The earliest root among the crossing guards, on the dense output (it is accurate to
+            // O(h^4) ~ 1e-8 in time, so a tighter root there buys nothing).
             let mut first: Option<(usize, f64)> = None;
             for j in (0..NG).filter(|&j| crossed(j)) {
-                let tau =
-                    illinois(|tau| self.guard(&herm(tau), j), 0.0, s, g0[j], g1[j], 1e-13 * s.max(1e-300));
+                let tau = illinois(|tau| self.guard(&herm(tau), j), 0.0, s, g0[j], g1[j], 0.1 * EVENT_TOL);
                 if first.is_none_or(|(_, t0)| tau < t0) {
                     first = Some((j, tau));
                 }
             }
             let (j, tau_h) = first.expect("a crossing guard has a root");
-            // Refine on the RK4 map itself, so the event state is the integrator's own.
+            // The guard's local slope on the dense output.
             let slope = {
-                let e = 1e-6 * s;
-                let a = (tau_h - e).max(0.0);
-                let b = (tau_h + e).min(s);
+                let e = 1e-7 * s;
+                let (a, b) = ((tau_h - e).max(0.0), (tau_h + e).min(s));
                 (self.guard(&herm(b), j) - self.guard(&herm(a), j)) / (b - a)
             };
+            // Refine on the RK4 map itself, so the event state is the integrator's own.
             let (tau, ye) = self.refine(&y0, &k1, s, ext, j, tau_h, slope, &y1);
             self.state.y = ye;
             self.state.t = t + tau;
             self.invalidate();
             let leg = if j == APEX { None } else { Some(Leg::from_index(j % NUM_LEGS)) };
             let kind = self.apply_event(j);
+            if kind == EventKind::Apex {
+                // ż sits at the root, a rounding error from either side: it may not fire again
+                // before it has been positive.
+                let (f, mut g) = self.eval_with_guards(&self.state.y, self.ext_force(self.state.t));
+                g[APEX] = g[APEX].min(0.0);
+                self.k1 = Some(f);
+                self.g0 = Some(g);
+            }
             self.events.push(Event { t: self.state.t, kind, leg });
             if !self.finite_and_healthy() {
                 break;
@@ -603,21 +621,23 @@ impl Simulator {
         false
     }
 
-    fn accept(&mut self, y1: StateVec, t_next: f64, g1: Guards, ext: Vector2<f64>, tb: f64) {
+    fn accept(&mut self, y1: StateVec, f1: StateVec, t_next: f64, g1: Guards, tb: f64) {
         self.state.y = y1;
         self.state.t = t_next;
         if t_next >= tb {
             // The external force changes here: the cached stage is stale.
             self.invalidate();
         } else {
-            self.k1 = Some(self.f(&y1, ext));
+            self.k1 = Some(f1);
             self.g0 = Some(g1);
         }
     }
 
-    /// Locates the root of guard j on the RK4 map τ ↦ RK4(y0, τ): starts at the dense-output root,
-    /// takes Newton steps with the dense-output slope (biased a hair past the root so that the
-    /// event state lies on the crossed side), and falls back to bisection on the bracket.
+    /// Locates the root of guard j on the RK4 map τ ↦ RK4(y0, τ). It starts at the dense-output
+    /// root; once a Newton correction δ (with the dense-output slope) is below `EVENT_TOL`, the
+    /// event state is the RK4 state at τ moved by δ along ẏ, first order in δ ~ 1e-9, so the map
+    /// from state to event stays smooth to ~1e-15 (the analysis differentiates it). Guards that
+    /// jump (a foot meeting a riser) fall back to bisection of the bracket.
     #[allow(clippy::too_many_arguments)]
     fn refine(
         &self,
@@ -632,10 +652,21 @@ impl Simulator {
     ) -> (f64, StateVec) {
         let (mut lo, mut hi) = (0.0, s);
         let (mut best_tau, mut best_y) = (s, *y1);
+        let newton_ok = slope.is_finite() && slope < 0.0;
+        let mut slope = slope;
+        let mut prev: Option<(f64, f64)> = None;
         let mut tau = tau_h;
-        for iter in 0..60 {
+        for iter in 0..64 {
             let y = self.rk4(y0, k1, tau, ext);
             let g = self.guard(&y, j);
+            if let Some((tp, gp)) = prev {
+                // Secant on the integrator's own guard values, once there are two.
+                let sec = (g - gp) / (tau - tp);
+                if sec.is_finite() && sec < 0.0 {
+                    slope = sec;
+                }
+            }
+            prev = Some((tau, g));
             if g <= 0.0 {
                 hi = tau;
                 best_tau = tau;
@@ -643,15 +674,20 @@ impl Simulator {
             } else {
                 lo = tau;
             }
-            let newton_ok = slope.is_finite() && slope < 0.0 && iter < 6;
-            let step = if newton_ok { -g / slope } else { f64::NAN };
-            if g <= 0.0 && (hi - lo <= EVENT_TOL || (newton_ok && step.abs() <= EVENT_TOL)) {
-                break;
-            }
-            let next = if newton_ok { tau + step + 0.1 * EVENT_TOL } else { f64::NAN };
-            tau = if next > lo && next < hi { next } else { 0.5 * (lo + hi) };
-            if hi - lo <= EVENT_TOL {
-                break;
+            if newton_ok && iter < 6 {
+                // A hair past the root, so that the apex (no mode change) lands on the crossed side.
+                let delta = -g / slope + 1e-3 * EVENT_TOL;
+                let next = tau + delta;
+                if delta.abs() <= EVENT_TOL && next >= 0.0 && next <= s + EVENT_TOL {
+                    let dy = self.f(&y, ext);
+                    return (next, y + dy * delta);
+                }
+                tau = if next > lo && next < hi { next } else { 0.5 * (lo + hi) };
+            } else {
+                if hi - lo <= EVENT_TOL {
+                    break;
+                }
+                tau = 0.5 * (lo + hi);
             }
         }
         (best_tau, best_y)

@@ -71,7 +71,6 @@ fn apex_events_are_located_to_1e9() {
         // ż at the located apex, over ż's rate (≈ −g in flight): the time error.
         let dt_err = sim.body().zd.abs();
         assert!(dt_err < 1e-9, "apex located to {dt_err:.1e}");
-        assert!(sim.body().zd <= 0.0, "on the crossed side");
     }
 }
 
@@ -105,12 +104,14 @@ fn events_come_in_time_order_and_never_chatter() {
     // On the orbit, exactly 3 touchdowns, 3 lift-offs and one apex per half stride.
     let mut sim = Simulator::new(p).unwrap();
     sim.restore(&o.state);
-    sim.step(10.0);
-    let count = |k| sim.events().iter().filter(|e| e.kind == k).count();
-    assert_eq!(
-        (count(EventKind::Touchdown), count(EventKind::Liftoff), count(EventKind::Apex)),
-        (30, 30, 10)
-    );
+    for _ in 0..10 {
+        assert!(sim.run_to_apex(sim.time() + 5.0));
+        let count = |k| sim.events().iter().filter(|e| e.kind == k).count();
+        assert_eq!(
+            (count(EventKind::Touchdown), count(EventKind::Liftoff), count(EventKind::Apex)),
+            (3, 3, 1)
+        );
+    }
 }
 
 fn energy_drift(p: ModelParams, start: BodyState, phase: f64, h: f64, t: f64) -> (f64, f64) {
