@@ -17,6 +17,7 @@ pub mod analysis;
 pub mod model;
 pub mod params;
 pub mod sim;
+pub mod sweep;
 pub mod terrain;
 
 pub use analysis::{find_fixed_point, Apex, FixedPointOptions, PeriodicOrbit};

@@ -1,0 +1,174 @@
+//! Parameter sweeps of the paper's section III, parallel over cores: periodic orbits over a grid
+//! of parameters (Figs. 3, 4, 11, and the Floquet maps) and regions of attraction (Fig. 8).
+
+use crate::analysis::{
+    canonical, find_fixed_point, half_stride_energetics, Apex, FixedPointOptions, HalfStrideEnergetics,
+    PeriodicOrbit,
+};
+use crate::params::ModelParams;
+use crate::sim::{BodyState, SimConfig, Simulator};
+use crate::terrain::Terrain;
+use rayon::prelude::*;
+
+/// One point of an orbit sweep.
+#[derive(Clone, Debug)]
+pub struct OrbitPoint {
+    /// The parameters of this point.
+    pub params: ModelParams,
+    /// The orbit, or why there is none (as text).
+    pub orbit: Result<PeriodicOrbit, String>,
+    /// Its half-stride energetics (COT, energy fluctuation), when the orbit exists.
+    pub energetics: Option<HalfStrideEnergetics>,
+}
+
+/// Finds the periodic orbit (and its energetics) for each parameter set, in parallel.
+/// Results are in input order and independent of the number of threads.
+pub fn orbits(params: &[ModelParams], opts: &FixedPointOptions) -> Vec<OrbitPoint> {
+    params
+        .par_iter()
+        .map(|p| {
+            let orbit = find_fixed_point(p, opts).map_err(|e| e.to_string());
+            let energetics =
+                orbit.as_ref().ok().and_then(|o| half_stride_energetics(p, o, opts.config, 1e-3).ok());
+            OrbitPoint { params: *p, orbit, energetics }
+        })
+        .collect()
+}
+
+/// How a transient from an initial state ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Transient {
+    /// Settled on the orbit after this many full strides.
+    Settled(usize),
+    /// The body fell.
+    Fell,
+    /// Still moving off the orbit after the allowed strides.
+    NotSettled,
+}
+
+impl Transient {
+    /// Full strides to settle, or -1 (fell) or -2 (not settled): a number for a plot or a CSV.
+    pub fn code(&self) -> i64 {
+        match self {
+            Transient::Settled(n) => *n as i64,
+            Transient::Fell => -1,
+            Transient::NotSettled => -2,
+        }
+    }
+}
+
+/// Settling criterion for transients: the apex state stays within `tol` of the orbit's apex
+/// (largest coordinate difference, [`Apex::distance`]) until `max_strides` full strides.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SettleCriterion {
+    /// Distance to the orbit's apex that counts as on the orbit. Default 1e-3.
+    pub tol: f64,
+    /// Full strides simulated. Default 60.
+    pub max_strides: usize,
+}
+
+impl Default for SettleCriterion {
+    fn default() -> Self {
+        SettleCriterion { tol: 1e-3, max_strides: 60 }
+    }
+}
+
+/// Full strides until the gait from `start` (body state and phase at t = 0) settles on `orbit`:
+/// the number of strides after which every later apex lies within `crit.tol` of the orbit's.
+pub fn strides_to_settle(
+    params: &ModelParams,
+    config: SimConfig,
+    orbit: &PeriodicOrbit,
+    start: BodyState,
+    phase: f64,
+    crit: SettleCriterion,
+) -> Transient {
+    let Ok(mut sim) = Simulator::with_config(*params, Terrain::Flat, config) else {
+        return Transient::Fell;
+    };
+    sim.reset(start, phase);
+    let limit = 2.5 / params.frequency;
+    // Index of the last half stride whose apex was off the orbit.
+    let mut last_off: Option<usize> = None;
+    for k in 0..2 * crit.max_strides {
+        let reached = sim.run_to_apex(sim.time() + limit);
+        if sim.failure().is_some() {
+            return Transient::Fell;
+        }
+        if !reached {
+            last_off = Some(k);
+            continue;
+        }
+        if Apex::of(&canonical(sim.state())).distance(&orbit.apex) > crit.tol {
+            last_off = Some(k);
+        }
+    }
+    match last_off {
+        None => Transient::Settled(0),
+        // The last few strides must be on the orbit for it to count as settled.
+        Some(k) if k + 10 >= 2 * crit.max_strides => Transient::NotSettled,
+        Some(k) => Transient::Settled((k + 2).div_ceil(2)),
+    }
+}
+
+/// A region-of-attraction map (Fig. 8): strides to settle from the orbit's apex with the initial
+/// horizontal and vertical velocities replaced by each pair of `xd` × `zd`, after `modify`
+/// changes the other initial states. Row-major in `zd` (outer) and `xd` (inner), in parallel.
+pub fn region_of_attraction(
+    params: &ModelParams,
+    config: SimConfig,
+    orbit: &PeriodicOrbit,
+    xd: &[f64],
+    zd: &[f64],
+    modify: impl Fn(&mut BodyState) + Sync,
+    crit: SettleCriterion,
+) -> Vec<Transient> {
+    let cells: Vec<(f64, f64)> = zd.iter().flat_map(|&v| xd.iter().map(move |&u| (u, v))).collect();
+    cells
+        .par_iter()
+        .map(|&(u, v)| {
+            let mut b = orbit.apex.body();
+            modify(&mut b);
+            b.xd = u;
+            b.zd = v;
+            strides_to_settle(params, config, orbit, b, orbit.apex.phase, crit)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn orbits_are_in_input_order_and_deterministic() {
+        let ps: Vec<ModelParams> =
+            [0.5, 0.7].iter().map(|&f| ModelParams::with(f, 0.175 * PI, 0.0)).collect();
+        let a = orbits(&ps, &FixedPointOptions::default());
+        let b = orbits(&ps, &FixedPointOptions::default());
+        let speed = |r: &[OrbitPoint]| -> Vec<f64> {
+            r.iter().map(|p| p.orbit.as_ref().unwrap().mean_speed).collect()
+        };
+        assert_eq!(speed(&a), speed(&b));
+        assert!(speed(&a)[1] > speed(&a)[0]);
+        assert!(a[0].energetics.unwrap().cost_of_transport > 0.0);
+    }
+
+    #[test]
+    fn on_the_orbit_is_settled_at_once_and_far_off_it_falls() {
+        let p = ModelParams::with(0.5, 0.175 * PI, 0.1);
+        let o = find_fixed_point(&p, &FixedPointOptions::default()).unwrap();
+        let crit = SettleCriterion { tol: 1e-3, max_strides: 30 };
+        let cfg = SimConfig::default();
+        assert_eq!(strides_to_settle(&p, cfg, &o, o.apex.body(), o.apex.phase, crit), Transient::Settled(0));
+        let mut b = o.apex.body();
+        b.xd = 0.5;
+        match strides_to_settle(&p, cfg, &o, b, o.apex.phase, crit) {
+            Transient::Settled(n) => assert!(n > 0 && n < 30),
+            other => panic!("{other:?}"),
+        }
+        b.zd = -3.0;
+        assert_eq!(strides_to_settle(&p, cfg, &o, b, o.apex.phase, crit), Transient::Fell);
+    }
+}
