@@ -91,24 +91,31 @@ fn touchdowns(frequency: f64, phi0: f64) -> (Vec<(f64, Leg)>, bool) {
     (td, flight)
 }
 
-#[test]
-fn footfall_hind_middle_front_without_flight_at_phi0_zero() {
-    let (td, flight) = touchdowns(0.5, 0.0);
+/// Asserts that within each tripod the touchdowns cycle through `order`.
+fn assert_footfall_order(td: &[(f64, Leg)], order: [LegPosition; 3]) {
     for tripod in 0..2 {
         let seq: Vec<LegPosition> =
             td.iter().filter(|(_, l)| l.tripod() == tripod).map(|(_, l)| l.position()).collect();
         assert!(seq.len() >= 6, "{seq:?}");
-        // Each hind touchdown is followed by the middle, each middle by the front.
         for w in seq.windows(2) {
-            let next = match w[0] {
-                LegPosition::Hind => LegPosition::Middle,
-                LegPosition::Middle => LegPosition::Front,
-                LegPosition::Front => LegPosition::Hind,
-            };
-            assert_eq!(w[1], next, "tripod {tripod}: {seq:?}");
+            let k = order.iter().position(|&p| p == w[0]).unwrap();
+            assert_eq!(w[1], order[(k + 1) % 3], "tripod {tripod}: {seq:?}");
         }
     }
+}
+
+#[test]
+fn footfall_hind_middle_front_without_flight_at_phi0_zero() {
+    let (td, flight) = touchdowns(0.5, 0.0);
+    assert_footfall_order(&td, [LegPosition::Hind, LegPosition::Middle, LegPosition::Front]);
     assert!(!flight, "no flight phase at phi0 = 0");
+}
+
+#[test]
+fn front_leg_leads_without_flight_at_larger_phi0() {
+    let (td, flight) = touchdowns(0.5, 0.35 * PI);
+    assert_footfall_order(&td, [LegPosition::Front, LegPosition::Middle, LegPosition::Hind]);
+    assert!(!flight, "no flight phase at phi0 = 0.35 pi");
 }
 
 #[test]
