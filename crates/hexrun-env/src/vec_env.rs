@@ -1,0 +1,334 @@
+//! A batch of environments stepped in parallel (rayon) into caller-provided buffers, with
+//! automatic resets inside the batch. Each member is a [`HexEnv`]: a batch member seeded with s
+//! gives exactly the rollout of a single env seeded with s.
+
+use crate::env::{EnvConfig, EnvError, HexEnv, INFO_FIELDS};
+use rayon::prelude::*;
+use std::sync::Arc;
+
+/// How the batch resets a finished member (Gymnasium's `AutoresetMode`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Autoreset {
+    /// The step that ends an episode returns its last observation; the next step resets that
+    /// member (ignoring its action) and returns the first observation, reward 0, not done.
+    NextStep,
+    /// The step that ends an episode resets at once and returns the new episode's first
+    /// observation; the last one goes to `final_obs`.
+    SameStep,
+    /// No automatic reset: the caller resets finished members with [`VecEnv::reset`].
+    Disabled,
+}
+
+/// Scalars per member and step, in the row of the `scalars` buffer: reward, terminated,
+/// truncated, then [`INFO_FIELDS`], then the episode's step count and whether this row is the
+/// first of an episode (a reset happened in this step).
+pub const SCALAR_FIELDS: usize = 3 + INFO_FIELDS.len() + 2;
+
+/// The batch.
+#[derive(Debug)]
+pub struct VecEnv {
+    envs: Vec<Member>,
+    cfg: Arc<EnvConfig>,
+    autoreset: Autoreset,
+    max_episode_steps: Option<u64>,
+}
+
+#[derive(Clone, Debug)]
+struct Member {
+    env: HexEnv,
+    steps: u64,
+    /// NextStep mode: the episode ended at the last step.
+    done: bool,
+}
+
+// Below this many members per task rayon's scheduling costs more than it saves.
+const MIN_PER_TASK: usize = 32;
+
+impl VecEnv {
+    /// `n` members sharing `cfg`; each is seeded with 0 until [`VecEnv::reset`].
+    /// `max_episode_steps` truncates episodes (as Gymnasium's `TimeLimit`: truncated is set when
+    /// the count is reached, whether or not the step also terminated).
+    pub fn new(
+        cfg: EnvConfig,
+        n: usize,
+        autoreset: Autoreset,
+        max_episode_steps: Option<u64>,
+    ) -> Result<Self, EnvError> {
+        if n == 0 {
+            return Err(EnvError::Config("num_envs must be >= 1".into()));
+        }
+        if max_episode_steps == Some(0) {
+            return Err(EnvError::Config("max_episode_steps must be >= 1".into()));
+        }
+        let cfg = Arc::new(cfg);
+        let env = HexEnv::shared(Arc::clone(&cfg))?;
+        let envs = vec![Member { env, steps: 0, done: false }; n];
+        Ok(VecEnv { envs, cfg, autoreset, max_episode_steps })
+    }
+
+    /// Number of members.
+    pub fn len(&self) -> usize {
+        self.envs.len()
+    }
+    /// Always false (a batch has at least one member).
+    pub fn is_empty(&self) -> bool {
+        self.envs.is_empty()
+    }
+    /// The shared configuration.
+    pub fn config(&self) -> &EnvConfig {
+        &self.cfg
+    }
+    /// Observation length.
+    pub fn obs_dim(&self) -> usize {
+        self.envs[0].env.obs_dim()
+    }
+    /// Action length.
+    pub fn act_dim(&self) -> usize {
+        self.envs[0].env.act_dim()
+    }
+    /// The autoreset mode.
+    pub fn autoreset(&self) -> Autoreset {
+        self.autoreset
+    }
+    /// A member.
+    pub fn env(&self, i: usize) -> Option<&HexEnv> {
+        self.envs.get(i).map(|m| &m.env)
+    }
+    /// A member, mutable (resets and state changes; the batch's step counters stay).
+    pub fn env_mut(&mut self, i: usize) -> Option<&mut HexEnv> {
+        self.envs.get_mut(i).map(|m| &mut m.env)
+    }
+
+    /// Resets the members where `mask` is true (all if `mask` is `None`), member i with
+    /// `seeds[i]` if given, and writes their observations and scalar rows (reward 0).
+    pub fn reset(
+        &mut self,
+        seeds: Option<&[Option<u64>]>,
+        mask: Option<&[bool]>,
+        obs: &mut [f64],
+        scalars: &mut [f64],
+    ) -> Result<(), EnvError> {
+        let n = self.envs.len();
+        let (od, ad) = (self.obs_dim(), self.act_dim());
+        let _ = ad;
+        check_len("obs", obs.len(), n * od)?;
+        check_len("scalars", scalars.len(), n * SCALAR_FIELDS)?;
+        if let Some(s) = seeds {
+            check_len("seeds", s.len(), n)?;
+        }
+        if let Some(m) = mask {
+            check_len("reset mask", m.len(), n)?;
+        }
+        let results: Vec<Result<(), EnvError>> = self
+            .envs
+            .par_iter_mut()
+            .with_min_len(MIN_PER_TASK)
+            .zip(obs.par_chunks_mut(od))
+            .zip(scalars.par_chunks_mut(SCALAR_FIELDS))
+            .enumerate()
+            .map(|(i, ((m, o), s))| {
+                if mask.is_some_and(|m| !m[i]) {
+                    return Ok(());
+                }
+                m.env.reset(seeds.and_then(|s| s[i]), None)?;
+                m.steps = 0;
+                m.done = false;
+                m.env.write_obs(o);
+                write_scalars(m, s, false, false, true);
+                Ok(())
+            })
+            .collect();
+        results.into_iter().collect()
+    }
+
+    /// Steps every member with its row of `actions` (length n × act_dim) and writes the
+    /// observations (n × obs_dim), the scalar rows (n × [`SCALAR_FIELDS`]) and, in
+    /// [`Autoreset::SameStep`] mode, the last observation of each finished episode into
+    /// `final_obs` (n × obs_dim; rows of members that did not finish are left as they are).
+    pub fn step<A: Copy + Into<f64> + Send + Sync>(
+        &mut self,
+        actions: &[A],
+        obs: &mut [f64],
+        scalars: &mut [f64],
+        final_obs: Option<&mut [f64]>,
+    ) -> Result<(), EnvError> {
+        let n = self.envs.len();
+        let (od, ad) = (self.obs_dim(), self.act_dim());
+        check_len("actions", actions.len(), n * ad)?;
+        check_len("obs", obs.len(), n * od)?;
+        check_len("scalars", scalars.len(), n * SCALAR_FIELDS)?;
+        // Validate every action first so that an error leaves the batch untouched.
+        for (i, a) in actions.chunks(ad.max(1)).enumerate().take(n) {
+            if let Some(k) = a.iter().position(|v| !(*v).into().is_finite()) {
+                return Err(EnvError::Action(crate::action::ActionError(format!(
+                    "action of env {i}, component {k} is not finite"
+                ))));
+            }
+        }
+        let mode = self.autoreset;
+        let max_steps = self.max_episode_steps;
+        let mut final_dummy: Vec<f64> = Vec::new();
+        let (final_obs, has_final) = match final_obs {
+            Some(f) => {
+                check_len("final_obs", f.len(), n * od)?;
+                (f, true)
+            }
+            None => {
+                final_dummy.resize(n * od, 0.0);
+                (&mut final_dummy[..], false)
+            }
+        };
+        if mode == Autoreset::SameStep && !has_final {
+            return Err(EnvError::Config("same-step autoreset needs a final_obs buffer".into()));
+        }
+        let act_rows: Vec<&[A]> = if ad == 0 { vec![&[]; n] } else { actions.chunks(ad).collect() };
+        let results: Vec<Result<(), EnvError>> = self
+            .envs
+            .par_iter_mut()
+            .with_min_len(MIN_PER_TASK)
+            .zip(act_rows.into_par_iter())
+            .zip(obs.par_chunks_mut(od))
+            .zip(scalars.par_chunks_mut(SCALAR_FIELDS))
+            .zip(final_obs.par_chunks_mut(od))
+            .map(|((((m, a), o), s), f)| step_member(m, a, o, s, f, mode, max_steps))
+            .collect();
+        results.into_iter().collect()
+    }
+}
+
+fn check_len(what: &str, got: usize, want: usize) -> Result<(), EnvError> {
+    if got == want {
+        Ok(())
+    } else {
+        Err(EnvError::Config(format!("{what} has {got} elements, expected {want}")))
+    }
+}
+
+fn step_member<A: Copy + Into<f64>>(
+    m: &mut Member,
+    action: &[A],
+    obs: &mut [f64],
+    scalars: &mut [f64],
+    final_obs: &mut [f64],
+    mode: Autoreset,
+    max_steps: Option<u64>,
+) -> Result<(), EnvError> {
+    if m.done {
+        // NextStep: this step is the reset.
+        m.env.reset(None, None)?;
+        m.steps = 0;
+        m.done = false;
+        m.env.write_obs(obs);
+        write_scalars(m, scalars, false, false, true);
+        return Ok(());
+    }
+    if mode == Autoreset::Disabled && (m.env.terminated() || max_steps.is_some_and(|k| m.steps >= k)) {
+        return Err(EnvError::State("step() on a finished member with autoreset disabled; reset it".into()));
+    }
+    let info = *m.env.step(action)?;
+    m.steps += 1;
+    let terminated = info.terminated;
+    let truncated = max_steps.is_some_and(|k| m.steps >= k);
+    m.env.write_obs(obs);
+    write_scalars(m, scalars, terminated, truncated, false);
+    if terminated || truncated {
+        match mode {
+            Autoreset::NextStep => m.done = true,
+            Autoreset::SameStep => {
+                final_obs.copy_from_slice(obs);
+                m.env.reset(None, None)?;
+                m.steps = 0;
+                m.env.write_obs(obs);
+            }
+            Autoreset::Disabled => {}
+        }
+    }
+    Ok(())
+}
+
+fn write_scalars(m: &Member, s: &mut [f64], terminated: bool, truncated: bool, first: bool) {
+    let info = m.env.last_info();
+    s[0] = if first { 0.0 } else { info.reward };
+    s[1] = f64::from(u8::from(terminated));
+    s[2] = f64::from(u8::from(truncated));
+    info.write_row(&mut s[3..3 + INFO_FIELDS.len()]);
+    s[3 + INFO_FIELDS.len()] = m.steps as f64;
+    s[4 + INFO_FIELDS.len()] = f64::from(u8::from(first));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::env::{SpeedTask, Task, TerrainTask};
+    use crate::orbit::paper_params;
+    use crate::rng::SplitMix64;
+
+    #[test]
+    fn batch_equals_single_envs() {
+        for task in [Task::Flat, Task::Terrain(TerrainTask::default()), Task::Speed(SpeedTask::default())] {
+            let cfg = EnvConfig::new(paper_params(), task);
+            let n = 5;
+            let max = 40;
+            let mut v = VecEnv::new(cfg.clone(), n, Autoreset::NextStep, Some(max)).unwrap();
+            let (od, ad) = (v.obs_dim(), v.act_dim());
+            let mut obs = vec![0.0; n * od];
+            let mut sc = vec![0.0; n * SCALAR_FIELDS];
+            let seeds: Vec<Option<u64>> = (0..n as u64).map(|i| Some(100 + i)).collect();
+            v.reset(Some(&seeds), None, &mut obs, &mut sc).unwrap();
+            let mut singles: Vec<HexEnv> = (0..n)
+                .map(|i| {
+                    let mut e = HexEnv::new(cfg.clone()).unwrap();
+                    e.reset(Some(100 + i as u64), None).unwrap();
+                    e
+                })
+                .collect();
+            let mut done = vec![false; n];
+            let mut steps = vec![0u64; n];
+            let mut rng = SplitMix64::new(5);
+            let mut o1 = vec![0.0; od];
+            for _ in 0..100 {
+                let acts: Vec<f32> = (0..n * ad).map(|_| rng.range(-1.5, 1.5) as f32).collect();
+                v.step(&acts, &mut obs, &mut sc, None).unwrap();
+                for i in 0..n {
+                    let e = &mut singles[i];
+                    let row = &sc[i * SCALAR_FIELDS..(i + 1) * SCALAR_FIELDS];
+                    if done[i] {
+                        e.reset(None, None).unwrap();
+                        done[i] = false;
+                        steps[i] = 0;
+                        assert_eq!(row[0], 0.0);
+                    } else {
+                        let info = *e.step(&acts[i * ad..(i + 1) * ad]).unwrap();
+                        steps[i] += 1;
+                        assert_eq!(row[0], info.reward);
+                        assert_eq!(row[1] != 0.0, info.terminated);
+                        done[i] = info.terminated || steps[i] >= max;
+                        assert_eq!(row[2] != 0.0, steps[i] >= max);
+                    }
+                    e.write_obs(&mut o1);
+                    assert_eq!(&obs[i * od..(i + 1) * od], &o1[..]);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn same_step_autoreset_writes_final_obs() {
+        let cfg = EnvConfig::new(paper_params(), Task::Flat);
+        let mut v = VecEnv::new(cfg, 3, Autoreset::SameStep, Some(5)).unwrap();
+        let od = v.obs_dim();
+        let mut obs = vec![0.0; 3 * od];
+        let mut fin = vec![f64::NAN; 3 * od];
+        let mut sc = vec![0.0; 3 * SCALAR_FIELDS];
+        v.reset(None, None, &mut obs, &mut sc).unwrap();
+        let first = obs.clone();
+        for k in 1..=5 {
+            v.step(&vec![0.0f64; 3 * 8], &mut obs, &mut sc, Some(&mut fin)).unwrap();
+            assert_eq!(sc[2] != 0.0, k == 5);
+        }
+        assert!(fin.iter().all(|x| x.is_finite()));
+        // Seed 0 everywhere and the stream continues: the new episode starts elsewhere.
+        assert_ne!(obs, first);
+        assert!(v.step(&[0.0f64; 3], &mut obs, &mut sc, Some(&mut fin)).is_err());
+    }
+}

@@ -1,0 +1,209 @@
+//! The paper's section III sweeps for `hexrun paper`: thin shims over `hexrun_core::sweep`
+//! (periodic orbits over parameter grids, region-of-attraction maps). The sweeps run in parallel
+//! in Rust with the GIL released; Python calls them in chunks so that a progress bar advances.
+//! No physics here: every function converts its arguments, calls the core once, and converts
+//! the result into numpy arrays.
+
+use hexrun_core::analysis::{find_fixed_point, FixedPointOptions, PeriodicOrbit};
+use hexrun_core::sweep::{self, SettleCriterion};
+use hexrun_core::{Apex, ModelParams, SimConfig};
+use numpy::{PyArray1, PyArrayMethods};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+/// Table II with the swept parameters of section III (frequency, φ0, leg damping of all legs).
+fn sweep_params(frequency: f64, phi0: f64, d_l: f64, slip: bool) -> PyResult<ModelParams> {
+    let mut p = ModelParams::with(frequency, phi0, d_l);
+    p.slip.enabled = slip;
+    p.validate().map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok(p)
+}
+
+fn options(h: f64, guess: Option<(f64, f64, f64, f64, f64)>) -> PyResult<FixedPointOptions> {
+    if !(h > 0.0 && h <= 0.1) {
+        return Err(PyValueError::new_err(format!("h = {h}: allowed (0, 0.1]")));
+    }
+    Ok(FixedPointOptions {
+        config: SimConfig { h, ..SimConfig::default() },
+        guess: guess.map(|(xd, thd, z, th, phase)| Apex { xd, thd, z, th, phase }),
+        ..FixedPointOptions::default()
+    })
+}
+
+/// Periodic orbits for the points (frequency[k], phi0[k], d_l[k]), in parallel over cores
+/// (`hexrun_core::sweep::orbits`). Returns a dict of numpy arrays, one entry per point: `ok`,
+/// `apex` (n, 6) as SPEC §9's (xd, zd, thd, z, th, phase), `mean_speed`, `half_period`,
+/// `half_stride_length`, `spectral_radius`, `cost_of_transport`, `body_energy_fluctuation`,
+/// `positive_work_ratio` (NaN where there is no orbit), `floquet` (a list of lists of (re, im)) and
+/// `error` (a list of str or None).
+#[pyfunction]
+#[pyo3(signature = (frequency, phi0, d_l, *, slip=false, h=0.025, guess=None))]
+fn orbit_sweep<'py>(
+    py: Python<'py>,
+    frequency: Vec<f64>,
+    phi0: Vec<f64>,
+    d_l: Vec<f64>,
+    slip: bool,
+    h: f64,
+    guess: Option<(f64, f64, f64, f64, f64)>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let n = frequency.len();
+    if phi0.len() != n || d_l.len() != n {
+        return Err(PyValueError::new_err("frequency, phi0 and d_l must have the same length"));
+    }
+    let params = (0..n).map(|k| sweep_params(frequency[k], phi0[k], d_l[k], slip)).collect::<PyResult<Vec<_>>>()?;
+    let opts = options(h, guess)?;
+    let points = py.detach(|| sweep::orbits(&params, &opts));
+
+    let nan = f64::NAN;
+    let mut ok = Vec::with_capacity(n);
+    let mut apex = Vec::with_capacity(6 * n);
+    let (mut speed, mut period, mut length, mut radius) = (vec![], vec![], vec![], vec![]);
+    let (mut cot, mut fluct, mut work) = (vec![], vec![], vec![]);
+    let floquet = PyList::empty(py);
+    let errors = PyList::empty(py);
+    for p in &points {
+        match &p.orbit {
+            Ok(o) => {
+                ok.push(true);
+                apex.extend(o.apex.as_spec_tuple());
+                speed.push(o.mean_speed);
+                period.push(o.half_period);
+                length.push(o.half_stride_length);
+                radius.push(if o.floquet.is_empty() { nan } else { o.spectral_radius() });
+                floquet.append(PyList::new(py, o.floquet.iter().copied())?)?;
+                errors.append(py.None())?;
+            }
+            Err(e) => {
+                ok.push(false);
+                apex.extend([nan; 6]);
+                for v in [&mut speed, &mut period, &mut length, &mut radius] {
+                    v.push(nan);
+                }
+                floquet.append(PyList::empty(py))?;
+                errors.append(e)?;
+            }
+        }
+        let en = p.energetics;
+        cot.push(en.map_or(nan, |e| e.cost_of_transport));
+        fluct.push(en.map_or(nan, |e| e.body_energy_fluctuation));
+        work.push(en.map_or(nan, |e| e.positive_work_ratio));
+    }
+    let d = PyDict::new(py);
+    d.set_item("ok", PyArray1::from_vec(py, ok))?;
+    d.set_item("apex", PyArray1::from_vec(py, apex).reshape([n, 6])?)?;
+    for (k, v) in [
+        ("mean_speed", speed),
+        ("half_period", period),
+        ("half_stride_length", length),
+        ("spectral_radius", radius),
+        ("cost_of_transport", cot),
+        ("body_energy_fluctuation", fluct),
+        ("positive_work_ratio", work),
+    ] {
+        d.set_item(k, PyArray1::from_vec(py, v))?;
+    }
+    d.set_item("floquet", floquet)?;
+    d.set_item("error", errors)?;
+    Ok(d)
+}
+
+/// A periodic orbit of the section III gait family, kept on the Rust side so that the
+/// region-of-attraction maps (Fig. 8) can be computed in chunks against it.
+#[pyclass(module = "hexrun_gym._hexrun", name = "PaperOrbit", frozen)]
+pub struct PyPaperOrbit {
+    params: ModelParams,
+    config: SimConfig,
+    orbit: PeriodicOrbit,
+}
+
+#[pymethods]
+impl PyPaperOrbit {
+    /// Finds the orbit of Table II with this frequency, φ0 and leg damping (ValueError if none).
+    #[new]
+    #[pyo3(signature = (frequency=0.5, phi0=0.175 * std::f64::consts::PI, d_l=0.0, *, slip=false, h=0.025, guess=None))]
+    fn new(
+        py: Python<'_>,
+        frequency: f64,
+        phi0: f64,
+        d_l: f64,
+        slip: bool,
+        h: f64,
+        guess: Option<(f64, f64, f64, f64, f64)>,
+    ) -> PyResult<Self> {
+        let params = sweep_params(frequency, phi0, d_l, slip)?;
+        let opts = options(h, guess)?;
+        let orbit = py
+            .detach(|| find_fixed_point(&params, &opts))
+            .map_err(|e| PyValueError::new_err(format!("no periodic orbit: {e}")))?;
+        Ok(PyPaperOrbit { params, config: opts.config, orbit })
+    }
+
+    /// The apex fixed point as SPEC §9 lists it: (xd, zd, thd, z, th, phase).
+    #[getter]
+    fn apex(&self) -> (f64, f64, f64, f64, f64, f64) {
+        let a = self.orbit.apex.as_spec_tuple();
+        (a[0], a[1], a[2], a[3], a[4], a[5])
+    }
+    /// Mean forward speed on the orbit.
+    #[getter]
+    fn mean_speed(&self) -> f64 {
+        self.orbit.mean_speed
+    }
+    /// Largest Floquet multiplier modulus of the half-stride map.
+    #[getter]
+    fn spectral_radius(&self) -> f64 {
+        self.orbit.spectral_radius()
+    }
+
+    /// Strides to settle (Fig. 8) from the apex with (xd, zd) replaced by each pair of the grid
+    /// `xd` × `zd`, after the other initial states are changed: z by `z_offset`, θ_b set to `th`
+    /// and θ̇_b to `thd` when given. Returns an int64 array (len(zd), len(xd)): full strides
+    /// until every later apex lies within `tol` of the orbit's (largest coordinate difference),
+    /// -1 if the body fell, -2 if not settled within `max_strides` strides.
+    #[pyo3(signature = (xd, zd, *, z_offset=0.0, th=None, thd=None, tol=1e-3, max_strides=60))]
+    #[allow(clippy::too_many_arguments)]
+    fn region_of_attraction<'py>(
+        &self,
+        py: Python<'py>,
+        xd: Vec<f64>,
+        zd: Vec<f64>,
+        z_offset: f64,
+        th: Option<f64>,
+        thd: Option<f64>,
+        tol: f64,
+        max_strides: usize,
+    ) -> PyResult<Bound<'py, numpy::PyArray2<i64>>> {
+        if !xd.iter().chain(&zd).chain([&z_offset]).all(|v| v.is_finite()) {
+            return Err(PyValueError::new_err("initial velocities and z_offset must be finite"));
+        }
+        if !(tol > 0.0) || max_strides == 0 {
+            return Err(PyValueError::new_err("tol must be > 0 and max_strides >= 1"));
+        }
+        let crit = SettleCriterion { tol, max_strides };
+        let modify = move |b: &mut hexrun_core::BodyState| {
+            b.z += z_offset;
+            if let Some(v) = th {
+                b.th = v;
+            }
+            if let Some(v) = thd {
+                b.thd = v;
+            }
+        };
+        let codes: Vec<i64> = py.detach(|| {
+            sweep::region_of_attraction(&self.params, self.config, &self.orbit, &xd, &zd, modify, crit)
+                .iter()
+                .map(|t| t.code())
+                .collect()
+        });
+        Ok(PyArray1::from_vec(py, codes).reshape([zd.len(), xd.len()])?)
+    }
+}
+
+/// Adds the paper sweeps to the compiled module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(orbit_sweep, m)?)?;
+    m.add_class::<PyPaperOrbit>()?;
+    Ok(())
+}

@@ -1,0 +1,228 @@
+"""Native Gymnasium vector environments: N hexapods stepped in Rust, in parallel over the cores,
+in one call per batch, into preallocated arrays.
+
+``gymnasium.make_vec("HexRun-v0", num_envs=N)`` builds one. Member i of a batch reset with
+``seed=s`` runs exactly (bit for bit) the episodes of a single env reset with ``seed=s + i`` and
+then reset without a seed after each episode, i.e. what ``SyncVectorEnv`` over N single envs
+gives. The autoreset mode is ``NEXT_STEP`` (Gymnasium's default): the step after an episode ends
+resets that member, ignores its action and returns reward 0, not terminated, not truncated.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+from numpy.typing import NDArray
+
+from hexrun_gym import _hexrun
+from hexrun_gym.envs import HexRunEnv, HexRunSpeedEnv, HexRunTerrainEnv
+from hexrun_gym.envs.base import HexRunBaseEnv
+
+#: Columns of the scalar rows the Rust batch writes (see hexrun-env's SCALAR_FIELDS).
+_INFO = {name: 3 + k for k, name in enumerate(_hexrun.INFO_FIELDS)}
+_COL_STEPS = 3 + len(_hexrun.INFO_FIELDS)
+_FAILURES = {
+    1: "height_out_of_bounds",
+    2: "pitch_out_of_bounds",
+    3: "non_finite",
+    4: "event_storm",
+    **{10 + i: "hip_below_ground" for i in range(6)},
+}
+_CONTACTS = slice(7, 13)
+
+
+class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArray[np.float64]]):
+    """A batch of :class:`hexrun_gym.envs.HexRunEnv` stepped natively; takes the single env's
+    keyword arguments, plus ``num_envs``, ``max_episode_steps`` and ``copy`` (return copies of the
+    observation buffer; with False the returned array is overwritten by the next step).
+
+    ``info`` holds arrays of shape (num_envs,) with Gymnasium's ``_key`` masks: reward_forward,
+    reward_ctrl, reward_healthy (and reward_tracking, target_speed for the speed task),
+    x_position, x_velocity, actuator_power, cost_of_transport, time, slip, num_events,
+    episode_step, contacts (num_envs, 6), and termination_reason (str, masked by terminated).
+    Per-member engine events are available from :meth:`events`.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {
+        "render_modes": ["rgb_array"],
+        "render_fps": 20,
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+    }
+    env_class: ClassVar[type[HexRunBaseEnv]] = HexRunEnv
+    _rust_autoreset: ClassVar[str] = "next_step"
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        *,
+        max_episode_steps: int | None = None,
+        copy: bool = True,
+        **kwargs: Any,
+    ) -> None:
+        config, render = self.env_class.split_kwargs(**kwargs)
+        self._kwargs = dict(kwargs)
+        self.num_envs = int(num_envs)
+        self.copy = copy
+        self._max_episode_steps = max_episode_steps
+        self._core = _hexrun.VecEnv(config, self.num_envs, self._rust_autoreset, max_episode_steps)
+        template = _hexrun.Env(config)
+        self.single_action_space = spaces.Box(-1.0, 1.0, (template.act_dim,), np.float32)
+        self.single_observation_space = spaces.Box(template.obs_low, template.obs_high, dtype=np.float64)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.metadata = {**type(self).metadata, "render_fps": max(1, int(round(1.0 / template.dt)))}
+        self.render_mode = render.get("render_mode")
+        if self.render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode {self.render_mode!r}: the vector env renders 'rgb_array' only")
+        self._size = (int(render.get("width", 480)), int(render.get("height", 480)))
+        self._renderers: list[Any] = []
+        self._obs = np.zeros((self.num_envs, template.obs_dim), np.float64)
+        self._scalars = np.zeros((self.num_envs, _hexrun.SCALAR_FIELDS), np.float64)
+        self._all = np.ones(self.num_envs, dtype=bool)
+        self._speed = config["task"] == "speed"
+        self._seeded = False
+
+    # ---- Gymnasium VectorEnv API ------------------------------------------------------------------
+
+    def reset(
+        self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float64], dict[str, Any]]:
+        """Resets all members (or those of ``options["reset_mask"]``). An int seed s seeds member
+        i with s + i; a list gives one seed (or None) per member."""
+        seeds: list[int | None] | None
+        if isinstance(seed, (int, np.integer)):
+            self._np_random, self._np_random_seed = _seeding(int(seed))
+            seeds = [int(seed) + i for i in range(self.num_envs)]
+        elif seed is None:
+            if not self._seeded:
+                seeds = [int(s) for s in self.np_random.integers(2**63, size=self.num_envs)]
+            else:
+                seeds = None
+        else:
+            seeds = [None if s is None else int(s) for s in seed]
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"seed list has {len(seeds)} entries, expected {self.num_envs}")
+        self._seeded = True
+        mask = None
+        if options and options.get("reset_mask") is not None:
+            m = np.asarray(options["reset_mask"], dtype=bool)
+            if m.shape != (self.num_envs,):
+                raise ValueError(f"reset_mask must have shape ({self.num_envs},)")
+            mask = m.tolist()
+        self._core.reset(self._obs, self._scalars, seeds, mask)
+        obs = self._obs.copy() if self.copy else self._obs
+        return obs, self._info(obs, self._scalars)
+
+    def step(
+        self, actions: NDArray[np.float32]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
+        """Steps every member (one call into Rust, the GIL released)."""
+        a = np.asarray(actions)
+        if a.dtype != np.float32 and a.dtype != np.float64:
+            a = a.astype(np.float32)
+        if not a.flags.c_contiguous:
+            a = np.ascontiguousarray(a)
+        s = self._scalars
+        self._core.step(a, self._obs, s)
+        obs = self._obs.copy() if self.copy else self._obs
+        return obs, s[:, 0].copy(), s[:, 1] != 0.0, s[:, 2] != 0.0, self._info(obs, s)
+
+    def _info(self, obs: NDArray[np.float64], s: NDArray[np.float64]) -> dict[str, Any]:
+        cols = s.T.copy()
+        m = self._all
+        info: dict[str, Any] = {
+            "reward_forward": cols[_INFO["reward_forward"]],
+            "_reward_forward": m,
+            "reward_ctrl": cols[_INFO["reward_ctrl"]],
+            "_reward_ctrl": m,
+            "reward_healthy": cols[_INFO["reward_healthy"]],
+            "_reward_healthy": m,
+            "x_position": cols[_INFO["x_position"]],
+            "_x_position": m,
+            "x_velocity": cols[_INFO["x_velocity"]],
+            "_x_velocity": m,
+            "actuator_power": cols[_INFO["actuator_power"]],
+            "_actuator_power": m,
+            "cost_of_transport": cols[_INFO["cost_of_transport"]],
+            "_cost_of_transport": m,
+            "time": cols[_INFO["time"]],
+            "_time": m,
+            "slip": cols[_INFO["slip"]] != 0.0,
+            "_slip": m,
+            "num_events": cols[_INFO["num_events"]].astype(np.int64),
+            "_num_events": m,
+            "episode_step": cols[_COL_STEPS].astype(np.int64),
+            "_episode_step": m,
+            "contacts": obs[:, _CONTACTS] > 0.5,
+            "_contacts": m,
+        }
+        if self._speed:
+            info["reward_tracking"] = cols[_INFO["reward_tracking"]]
+            info["_reward_tracking"] = m
+            info["target_speed"] = cols[_INFO["target_speed"]]
+            info["_target_speed"] = m
+        codes = cols[_INFO["failure_code"]]
+        failed = codes != 0.0
+        if failed.any():
+            reasons = np.full(self.num_envs, None, dtype=object)
+            for i in np.flatnonzero(failed):
+                reasons[i] = _FAILURES.get(int(codes[i]), "unknown")
+            info["termination_reason"] = reasons
+            info["_termination_reason"] = failed
+        return info
+
+    def render(self) -> tuple[NDArray[np.uint8], ...] | None:
+        """One rgb_array frame per member (render_mode="rgb_array")."""
+        if self.render_mode is None:
+            return None
+        from hexrun_gym.rendering import Renderer
+
+        while len(self._renderers) < self.num_envs:
+            self._renderers.append(Renderer(*self._size))
+        return tuple(
+            self._renderers[i].draw(
+                lambda lo, hi, n=200, i=i: self._core.render_data(i, lo, hi, n), fps=self.metadata["render_fps"]
+            )
+            for i in range(self.num_envs)
+        )
+
+    def close_extras(self, **kwargs: Any) -> None:
+        for r in self._renderers:
+            r.close()
+        self._renderers = []
+
+    # ---- Extras ------------------------------------------------------------------------------------
+
+    def events(self, i: int) -> tuple[tuple[float, str, str | None], ...]:
+        """The engine events of member i's last step: (t, kind, leg)."""
+        return self._core.events(i)
+
+    def get_state(self, i: int) -> bytes:
+        """Member i's state (as :meth:`hexrun_gym.envs.HexRunEnv.get_state`)."""
+        return bytes(self._core.get_state(i))
+
+    def set_state(self, i: int, state: bytes) -> None:
+        """Restores member i from a single env's or a member's :meth:`get_state`."""
+        self._core.set_state(i, state)
+
+
+def _seeding(seed: int) -> tuple[np.random.Generator, int]:
+    from gymnasium.utils import seeding
+
+    return seeding.np_random(seed)
+
+
+class HexRunTerrainVectorEnv(HexRunVectorEnv):
+    """A native batch of :class:`hexrun_gym.envs.HexRunTerrainEnv`."""
+
+    env_class = HexRunTerrainEnv
+
+
+class HexRunSpeedVectorEnv(HexRunVectorEnv):
+    """A native batch of :class:`hexrun_gym.envs.HexRunSpeedEnv`."""
+
+    env_class = HexRunSpeedEnv
