@@ -6,6 +6,8 @@
 //! every batched call.
 #![warn(missing_docs)]
 
+mod paper;
+
 use hexrun_core::analysis::FixedPointOptions;
 use hexrun_core::analysis::{find_fixed_point as core_find_fixed_point, half_stride_energetics, Apex};
 use hexrun_core::model::idx;
@@ -183,19 +185,68 @@ impl PyModelParams {
         self.inner.slip.enabled
     }
 
-    fn __getattr__(&self, name: &str) -> PyResult<(f64, f64, f64)> {
-        if LEG_FIELDS.contains(&name) {
-            let mut q = self.inner;
-            let v: Vec<f64> = (0..3).map(|i| *leg_field(&mut q, name, i)).collect();
-            return Ok((v[0], v[1], v[2]));
-        }
-        let s = &self.inner.slip;
-        match name {
-            "foot_mass" => Ok((s.foot_mass, s.foot_mass, s.foot_mass)),
-            _ => Err(pyo3::exceptions::PyAttributeError::new_err(format!(
-                "ModelParams has no attribute {name:?}"
-            ))),
-        }
+    /// Per position (front, middle, hind).
+    #[getter]
+    fn r_h(&self) -> (f64, f64, f64) {
+        let l = self.inner.legs.map(|l| l.r_h);
+        (l[0], l[1], l[2])
+    }
+    /// Per position (front, middle, hind).
+    #[getter]
+    fn theta0(&self) -> (f64, f64, f64) {
+        let l = self.inner.legs.map(|l| l.theta0);
+        (l[0], l[1], l[2])
+    }
+    /// Per position (front, middle, hind).
+    #[getter]
+    fn delta_l0(&self) -> (f64, f64, f64) {
+        let l = self.inner.legs.map(|l| l.delta_l0);
+        (l[0], l[1], l[2])
+    }
+    /// Per position (front, middle, hind).
+    #[getter]
+    fn delta_theta0(&self) -> (f64, f64, f64) {
+        let l = self.inner.legs.map(|l| l.delta_theta0);
+        (l[0], l[1], l[2])
+    }
+    /// Per position (front, middle, hind).
+    #[getter]
+    fn k_l(&self) -> (f64, f64, f64) {
+        let l = self.inner.legs.map(|l| l.k_l);
+        (l[0], l[1], l[2])
+    }
+    /// Per position (front, middle, hind).
+    #[getter]
+    fn d_l(&self) -> (f64, f64, f64) {
+        let l = self.inner.legs.map(|l| l.d_l);
+        (l[0], l[1], l[2])
+    }
+    /// Per position (front, middle, hind).
+    #[getter]
+    fn k_h(&self) -> (f64, f64, f64) {
+        let l = self.inner.legs.map(|l| l.k_h);
+        (l[0], l[1], l[2])
+    }
+    /// Per position (front, middle, hind).
+    #[getter]
+    fn d_h(&self) -> (f64, f64, f64) {
+        let l = self.inner.legs.map(|l| l.d_h);
+        (l[0], l[1], l[2])
+    }
+    /// Slip model parameter.
+    #[getter]
+    fn foot_mass(&self) -> f64 {
+        self.inner.slip.foot_mass
+    }
+    /// Slip model parameter.
+    #[getter]
+    fn mu_static(&self) -> f64 {
+        self.inner.slip.mu_static
+    }
+    /// Slip model parameter.
+    #[getter]
+    fn mu_kinetic(&self) -> f64 {
+        self.inner.slip.mu_kinetic
     }
 
     fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
@@ -1213,6 +1264,7 @@ fn _hexrun(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyVecEnv>()?;
     m.add_function(wrap_pyfunction!(find_fixed_point, m)?)?;
     m.add_function(wrap_pyfunction!(_model_params_from_dict, m)?)?;
+    paper::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("FEEDFORWARD_NAMES", action::FEEDFORWARD_NAMES.to_vec())?;
     m.add("DEFAULT_HALF_RANGES", action::DEFAULT_HALF_RANGES.to_vec())?;

@@ -21,7 +21,7 @@ fn sweep_params(frequency: f64, phi0: f64, d_l: f64, slip: bool) -> PyResult<Mod
 }
 
 fn options(h: f64, guess: Option<(f64, f64, f64, f64, f64)>) -> PyResult<FixedPointOptions> {
-    if !(h > 0.0 && h <= 0.1) {
+    if h.is_nan() || h <= 0.0 || h > 0.1 {
         return Err(PyValueError::new_err(format!("h = {h}: allowed (0, 0.1]")));
     }
     Ok(FixedPointOptions {
@@ -52,7 +52,8 @@ fn orbit_sweep<'py>(
     if phi0.len() != n || d_l.len() != n {
         return Err(PyValueError::new_err("frequency, phi0 and d_l must have the same length"));
     }
-    let params = (0..n).map(|k| sweep_params(frequency[k], phi0[k], d_l[k], slip)).collect::<PyResult<Vec<_>>>()?;
+    let params =
+        (0..n).map(|k| sweep_params(frequency[k], phi0[k], d_l[k], slip)).collect::<PyResult<Vec<_>>>()?;
     let opts = options(h, guess)?;
     let points = py.detach(|| sweep::orbits(&params, &opts));
 
@@ -178,7 +179,7 @@ impl PyPaperOrbit {
         if !xd.iter().chain(&zd).chain([&z_offset]).all(|v| v.is_finite()) {
             return Err(PyValueError::new_err("initial velocities and z_offset must be finite"));
         }
-        if !(tol > 0.0) || max_strides == 0 {
+        if tol.is_nan() || tol <= 0.0 || max_strides == 0 {
             return Err(PyValueError::new_err("tol must be > 0 and max_strides >= 1"));
         }
         let crit = SettleCriterion { tol, max_strides };
@@ -197,7 +198,7 @@ impl PyPaperOrbit {
                 .map(|t| t.code())
                 .collect()
         });
-        Ok(PyArray1::from_vec(py, codes).reshape([zd.len(), xd.len()])?)
+        PyArray1::from_vec(py, codes).reshape([zd.len(), xd.len()])
     }
 }
 
