@@ -31,14 +31,27 @@ fn options(h: f64, guess: Option<(f64, f64, f64, f64, f64)>) -> PyResult<FixedPo
     })
 }
 
+/// `f` of every item on scoped threads (one per core), results in input order.
+fn each_in_parallel<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(items.len().max(1));
+    let size = items.len().div_ceil(threads).max(1);
+    std::thread::scope(|s| {
+        let handles: Vec<_> =
+            items.chunks(size).map(|c| s.spawn(|| c.iter().map(&f).collect::<Vec<R>>())).collect();
+        handles.into_iter().flat_map(|h| h.join().expect("orbit sweep thread panicked")).collect()
+    })
+}
+
 /// Periodic orbits for the points (frequency[k], phi0[k], d_l[k]), in parallel over cores
 /// (`hexrun_core::sweep::orbits`). Returns a dict of numpy arrays, one entry per point: `ok`,
 /// `apex` (n, 6) as SPEC §9's (xd, zd, thd, z, th, phase), `mean_speed`, `half_period`,
 /// `half_stride_length`, `spectral_radius`, `cost_of_transport`, `body_energy_fluctuation`,
 /// `positive_work_ratio` (NaN where there is no orbit), `floquet` (a list of lists of (re, im)) and
-/// `error` (a list of str or None).
+/// `error` (a list of str or None). `guess` is the start apex (ẋ, θ̇_b, z, θ_b, φ) of every
+/// point; `guesses` gives one per point instead (None: the core's default), for continuation.
 #[pyfunction]
-#[pyo3(signature = (frequency, phi0, d_l, *, slip=false, h=0.025, guess=None))]
+#[pyo3(signature = (frequency, phi0, d_l, *, slip=false, h=0.025, guess=None, guesses=None))]
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
 fn orbit_sweep<'py>(
     py: Python<'py>,
     frequency: Vec<f64>,
@@ -47,15 +60,26 @@ fn orbit_sweep<'py>(
     slip: bool,
     h: f64,
     guess: Option<(f64, f64, f64, f64, f64)>,
+    guesses: Option<Vec<Option<(f64, f64, f64, f64, f64)>>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let n = frequency.len();
-    if phi0.len() != n || d_l.len() != n {
-        return Err(PyValueError::new_err("frequency, phi0 and d_l must have the same length"));
+    if phi0.len() != n || d_l.len() != n || guesses.as_ref().is_some_and(|g| g.len() != n) {
+        return Err(PyValueError::new_err("frequency, phi0, d_l (and guesses) must have the same length"));
     }
     let params =
         (0..n).map(|k| sweep_params(frequency[k], phi0[k], d_l[k], slip)).collect::<PyResult<Vec<_>>>()?;
     let opts = options(h, guess)?;
-    let points = py.detach(|| sweep::orbits(&params, &opts));
+    let points = match guesses {
+        None => py.detach(|| sweep::orbits(&params, &opts)),
+        Some(g) => {
+            // One start per point: each point is a sweep of one, the points spread over threads.
+            let per_point = g.iter().map(|&gk| options(h, gk.or(guess))).collect::<PyResult<Vec<_>>>()?;
+            let jobs: Vec<(ModelParams, FixedPointOptions)> = params.into_iter().zip(per_point).collect();
+            py.detach(|| {
+                each_in_parallel(&jobs, |(p, o)| sweep::orbits(std::slice::from_ref(p), o).remove(0))
+            })
+        }
+    };
 
     let nan = f64::NAN;
     let mut ok = Vec::with_capacity(n);

@@ -1,0 +1,93 @@
+"""``hexrun paper``: every result of the paper's section III regenerated as PNG + CSV.
+
+>>> from hexrun_gym.paper import run                      # doctest: +SKIP
+>>> summary = run("paper-out", only=["fig4"])             # doctest: +SKIP
+
+Figures: fig2, fig3, fig4, fig5_6, fig7, fig8, fig9, fig10, fig11 and floquet (beyond the paper).
+Each writes ``<name>.png`` and the CSVs behind it; :func:`run` also writes ``summary.json`` with
+the numbers that ``docs/paper.md`` compares with the paper. The data come from
+:mod:`hexrun_gym.paper.data`, the plots from :mod:`hexrun_gym.paper.figures`.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from hexrun_gym.paper.data import FIGURES, Grid
+
+__all__ = ["FIGURES", "Grid", "run"]
+
+
+def run(
+    out: str | Path,
+    only: Sequence[str] | None = None,
+    grid: Grid | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Makes the figures ``only`` (default: all) into ``out`` with the sweep resolutions of
+    ``grid`` (default: :meth:`Grid.paper`), with a progress bar; returns and writes the summary
+    (``summary.json``, merged with an existing one so that ``--only`` updates in place)."""
+    import json
+
+    from tqdm import tqdm
+
+    from hexrun_gym.paper.figures import make, to_json
+
+    grid = grid or Grid.paper()
+    names = list(only) if only else list(FIGURES)
+    unknown = [n for n in names if n not in FIGURES]
+    if unknown:
+        raise ValueError(f"unknown figure(s) {unknown}; known: {', '.join(FIGURES)}")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "summary.json"
+    summary: dict[str, Any] = json.loads(path.read_text()) if path.exists() else {}
+    total = sum(FIGURES[n][1](grid) for n in names)
+    t_all = time.perf_counter()
+    with tqdm(total=total, desc="hexrun paper", unit="sim", disable=not progress) as bar:
+        for name in names:
+            bar.set_postfix_str(name)
+            t0 = time.perf_counter()
+            s = make(name, out, grid, bar.update)
+            s["seconds"] = round(time.perf_counter() - t0, 3)
+            summary[name] = s
+    summary["_run"] = {"figures": names, "seconds": round(time.perf_counter() - t_all, 3)}
+    path.write_text(to_json(summary) + "\n")
+    return summary
+
+
+def _register() -> None:
+    import argparse
+
+    from hexrun_gym.cli import command
+
+    @command("paper", help="regenerate the paper's section III results as PNG + CSV")
+    def _paper(p: argparse.ArgumentParser) -> Any:
+        p.add_argument("--out", default="paper-figures", help="output directory (default: paper-figures)")
+        p.add_argument(
+            "--only",
+            action="append",
+            default=None,
+            metavar="FIG",
+            help=f"only this figure (repeatable, or comma-separated): {', '.join(FIGURES)}",
+        )
+        p.add_argument("--quick", action="store_true", help="the reduced grid of the tests (seconds)")
+        p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+        def run(args: argparse.Namespace) -> int:
+            only = [n.strip() for o in args.only for n in o.split(",") if n.strip()] if args.only else None
+            t0 = time.perf_counter()
+            s = run_figures(args.out, only, Grid.quick() if args.quick else None, progress=not args.no_progress)
+            for name in s["_run"]["figures"]:
+                print(f"{name}: {', '.join(s[name]['files'])} ({s[name]['seconds']:.1f} s)")
+            print(f"wrote {args.out}/ in {time.perf_counter() - t0:.1f} s")
+            return 0
+
+        return run
+
+
+run_figures = run
+_register()
