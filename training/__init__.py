@@ -1,0 +1,1 @@
+"""Training and evaluation of hexrun policies against the open-loop gait (stable-baselines3)."""

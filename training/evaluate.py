@@ -1,0 +1,149 @@
+"""Scores a trained policy against the zero-action baseline (the paper's open-loop gait) on the
+same held-out seeds, with the evaluator of ``hexrun baseline`` (``hexrun_gym.baseline``).
+
+    python -m training.evaluate runs/terrain-20250101-120000              # 100 held-out seeds
+    python -m training.evaluate runs/terrain-... --episodes 100 --gif docs/terrain.gif
+
+Prints a markdown table (mean and 95 % confidence interval of return, speed, cost of transport,
+survival and episode length) and writes ``comparison.json`` and ``comparison.md`` into the run
+directory (or ``--out``). ``--gif``/``--mp4`` renders one episode of the trained policy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from training.train import TEST_SEED_BASE, load_run, policy_fn, summarize
+
+#: Metrics of the comparison table (``hexrun_gym.baseline.METRICS``), in order, with their labels.
+METRICS = {
+    "return": "return",
+    "mean_speed": "mean speed (÷√(g h0))",
+    "cost_of_transport": "COT",
+    "survival": "survival",
+    "length": "episode length (steps)",
+}
+
+
+def score(env_id: str, policy: Callable[[np.ndarray], np.ndarray] | None, episodes: int, seed: int,
+          env_kwargs: Mapping[str, Any] | None = None, name: str | None = None) -> dict[str, Any]:
+    """The shared evaluator (``hexrun_gym.baseline.evaluate``, the code of ``hexrun baseline``) on
+    episodes seeded ``seed + i``; ``policy`` None is the zero action."""
+    from hexrun_gym.baseline import evaluate
+
+    return evaluate(policy, env_id, episodes, seed, dict(env_kwargs or {}), name=name)
+
+
+def fmt(metric: str, s: Mapping[str, float]) -> str:
+    digits = {"return": 1, "length": 0, "survival": 2}.get(metric, 3)
+    m, lo, hi = s["mean"], s["low"], s["high"]
+    if not np.isfinite(m):
+        return "—"
+    return f"{m:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+
+
+def markdown_table(results: Mapping[str, Mapping[str, Mapping[str, float]]]) -> str:
+    """A markdown table: one row per metric, one column per policy (mean [95 % CI])."""
+    names = list(results)
+    lines = ["| metric | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+    for key, label in METRICS.items():
+        if all(key in results[n] for n in names):
+            lines.append(f"| {label} | " + " | ".join(fmt(key, results[n][key]) for n in names) + " |")
+    return "\n".join(lines)
+
+
+def compare(run_dir: str | os.PathLike[str], episodes: int = 100, which: str = "model",
+            out: str | os.PathLike[str] | None = None, seed_base: int = TEST_SEED_BASE) -> dict[str, Any]:
+    """Scores ``<run_dir>/<which>.zip`` and the zero action on the same held-out seeds; saves
+    ``comparison.json`` and ``comparison.md`` in ``out`` (default: the run directory)."""
+    model, vecnorm, meta = load_run(run_dir, which)
+    cfg = meta["config"]
+    trained = f"trained {cfg['algo'].upper()}"
+    raw = {
+        "open-loop gait (zero action)": score(cfg["env_id"], None, episodes, seed_base, cfg["env_kwargs"],
+                                              "open-loop gait"),
+        trained: score(cfg["env_id"], policy_fn(model, vecnorm), episodes, seed_base, cfg["env_kwargs"], trained),
+    }
+    results = {k: summarize(v) for k, v in raw.items()}
+    table = markdown_table(results)
+    report = {
+        "env_id": cfg["env_id"],
+        "env_kwargs": cfg["env_kwargs"],
+        "model": str(Path(run_dir) / f"{which}.zip"),
+        "seeds": f"{seed_base} + k, k < {episodes}",
+        "timesteps": meta.get("timesteps"),
+        "wall_time_s": meta.get("wall_time_s"),
+        "results": results,
+        "table": table,
+        "evaluations": raw,
+    }
+    out_dir = Path(out) if out else Path(run_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with open(out_dir / "comparison.json", "w") as f:
+        json.dump(report, f, indent=2, default=float)
+    with open(out_dir / "comparison.md", "w") as f:
+        f.write(f"{cfg['env_id']}, {episodes} held-out seeds ({report['seeds']}), mean [95 % CI]\n\n{table}\n")
+    return report
+
+
+def render_episode(run_dir: str | os.PathLike[str], path: str | os.PathLike[str], which: str = "model",
+                   seed: int = TEST_SEED_BASE, max_steps: int = 600, every: int = 2, zero: bool = False) -> Path:
+    """Renders one episode of the policy (or of the zero action with ``zero``) to a GIF or an MP4
+    (by the file's suffix; MP4 needs imageio's ffmpeg plugin)."""
+    import gymnasium as gym
+    import imageio.v2 as imageio
+
+    import hexrun_gym  # noqa: F401  (registers the ids)
+
+    model, vecnorm, meta = load_run(run_dir, which)
+    cfg = meta["config"]
+    act = policy_fn(model, vecnorm)
+    env = gym.make(cfg["env_id"], render_mode="rgb_array", **cfg["env_kwargs"])
+    obs, _ = env.reset(seed=seed)
+    frames = [env.render()]
+    for k in range(max_steps):
+        a = np.zeros(env.action_space.shape, np.float32) if zero else act(obs[None])[0]
+        obs, _, term, trunc, _ = env.step(a)
+        if k % every == 0:
+            frames.append(env.render())
+        if term or trunc:
+            break
+    env.close()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fps = max(1, int(round(env.metadata.get("render_fps", 20) / every)))
+    if path.suffix.lower() == ".gif":
+        imageio.mimsave(path, frames, duration=1.0 / fps, loop=0)
+    else:
+        imageio.mimsave(path, frames, fps=fps)
+    return path
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    p = argparse.ArgumentParser(prog="python -m training.evaluate", description=__doc__.split("\n\n")[0])
+    p.add_argument("run_dir", help="a run directory of training.train")
+    p.add_argument("--episodes", type=int, default=100, help="held-out seeds (default 100)")
+    p.add_argument("--seed-base", type=int, default=TEST_SEED_BASE)
+    p.add_argument("--which", default="model", help="model (final) or best_model")
+    p.add_argument("--out", help="where to write comparison.json/.md (default: the run directory)")
+    p.add_argument("--gif", help="render one episode of the trained policy to this GIF")
+    p.add_argument("--mp4", help="render one episode of the trained policy to this MP4")
+    p.add_argument("--render-zero", action="store_true", help="render the zero action instead")
+    args = p.parse_args(argv)
+    report = compare(args.run_dir, args.episodes, args.which, args.out, args.seed_base)
+    print(f"{report['env_id']}, {args.episodes} held-out seeds ({report['seeds']}), mean [95 % CI]\n")
+    print(report["table"])
+    for path in (args.gif, args.mp4):
+        if path:
+            print("rendered", render_episode(args.run_dir, path, args.which, args.seed_base, zero=args.render_zero))
+
+
+if __name__ == "__main__":
+    main()
