@@ -2,7 +2,9 @@
 //! parallel batch's env steps per second at several batch sizes. Prints figures; asserts nothing.
 //!
 //! Run: `cargo bench -p hexrun-env --bench batch`
-use hexrun_env::{orbit::paper_params, Autoreset, EnvConfig, HexEnv, SplitMix64, Task, VecEnv, SCALAR_FIELDS};
+use hexrun_env::{
+    orbit::paper_params, Autoreset, EnvConfig, HexEnv, SplitMix64, Task, VecEnv, SCALAR_FIELDS,
+};
 use std::time::Instant;
 
 fn main() {
@@ -58,6 +60,10 @@ fn main() {
             v.step(&a, &mut obs, &mut sc, None).unwrap();
         }
         let s = t0.elapsed().as_secs_f64();
-        println!("batch of {n}: {:.0} env steps/s on {} threads", (n * k) as f64 / s, rayon::current_num_threads());
+        println!(
+            "batch of {n}: {:.0} env steps/s on {} threads",
+            (n * k) as f64 / s,
+            rayon::current_num_threads()
+        );
     }
 }

@@ -212,7 +212,7 @@ impl EnvConfig {
                 if !(lo >= 0.1 && hi >= lo && hi <= 1e6) {
                     return bad("impulse_interval low", lo, "0.1 <= low <= high");
                 }
-                if t.scan.len() > 64 || t.scan.iter().any(|d| !(d.abs() <= 20.0)) {
+                if t.scan.len() > 64 || t.scan.iter().any(|d| d.is_nan() || d.abs() > 20.0) {
                     return Err(EnvError::Config("terrain_scan: at most 64 offsets in [-20, 20]".into()));
                 }
             }

@@ -323,7 +323,7 @@ mod tests {
         v.reset(None, None, &mut obs, &mut sc).unwrap();
         let first = obs.clone();
         for k in 1..=5 {
-            v.step(&vec![0.0f64; 3 * 8], &mut obs, &mut sc, Some(&mut fin)).unwrap();
+            v.step(&[0.0f64; 3 * 8], &mut obs, &mut sc, Some(&mut fin)).unwrap();
             assert_eq!(sc[2] != 0.0, k == 5);
         }
         assert!(fin.iter().all(|x| x.is_finite()));

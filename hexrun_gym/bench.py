@@ -1,0 +1,111 @@
+"""Throughput figures printed by ``hexrun bench`` (measured, not asserted).
+
+Every env is built with ``gymnasium.make`` (so the wrappers it adds — PassiveEnvChecker,
+OrderEnforcing, TimeLimit — are included) and stepped with random actions drawn beforehand, with
+resets counted in. The native vector env is built with ``gymnasium.make_vec``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+import warnings
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+
+def _single(env_id: str, steps: int, zero: bool = False, **kwargs: Any) -> float:
+    env = gym.make(env_id, **kwargs)
+    env.reset(seed=0)
+    shape = env.action_space.shape
+    assert shape is not None
+    rng = np.random.default_rng(0)
+    n_act = min(steps, 100_000)
+    acts = np.zeros((n_act, *shape), np.float32)
+    if not zero:
+        acts[:] = rng.uniform(-1.0, 1.0, acts.shape)
+    step, reset = env.step, env.reset
+    for k in range(200):  # warm-up (and the passive checker's first-step checks)
+        _, _, te, tr, _ = step(acts[k % n_act])
+        if te or tr:
+            reset()
+    t0 = time.perf_counter()
+    for k in range(steps):
+        _, _, te, tr, _ = step(acts[k % n_act])
+        if te or tr:
+            reset()
+    dt = time.perf_counter() - t0
+    env.close()
+    return steps / dt
+
+
+def _vector(env_id: str, num_envs: int, env_steps: int) -> float:
+    venv = gym.make_vec(env_id, num_envs=num_envs)
+    venv.reset(seed=0)
+    rng = np.random.default_rng(0)
+    acts = [rng.uniform(-1.0, 1.0, (num_envs, 8)).astype(np.float32) for _ in range(8)]
+    for k in range(5):
+        venv.step(acts[k % 8])
+    k_steps = max(10, env_steps // num_envs)
+    t0 = time.perf_counter()
+    for k in range(k_steps):
+        venv.step(acts[k % 8])
+    dt = time.perf_counter() - t0
+    venv.close()
+    return num_envs * k_steps / dt
+
+
+def run_bench(
+    steps: int = 200_000,
+    batches: Sequence[int] = (256, 1024, 4096),
+    vec_steps: int = 2_000_000,
+    *,
+    mujoco: bool = True,
+    as_json: bool = False,
+) -> dict[str, Any]:
+    """Measures and prints; returns the figures."""
+    import hexrun_gym  # noqa: F401  (registers the ids)
+
+    res: dict[str, Any] = {
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
+        "single_env_steps": steps,
+    }
+    cheetah = None
+    if mujoco:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                cheetah = _single("HalfCheetah-v5", max(10_000, steps // 10))
+        except Exception as e:  # mujoco missing or broken: report, don't fail
+            res["halfcheetah_error"] = f"{type(e).__name__}: {e}"
+    res["halfcheetah_v5_steps_per_s"] = cheetah
+    res["hexrun_v0_steps_per_s"] = _single("HexRun-v0", steps)
+    res["hexrun_v0_zero_action_steps_per_s"] = _single("HexRun-v0", steps, zero=True)
+    res["hexrun_terrain_v0_steps_per_s"] = _single("HexRunTerrain-v0", steps)
+    res["hexrun_speed_v0_steps_per_s"] = _single("HexRunSpeed-v0", steps)
+    res["vector_env_steps_per_s"] = {str(n): _vector("HexRun-v0", n, vec_steps) for n in batches}
+    if as_json:
+        print(json.dumps(res, indent=2))
+        return res
+    print(f"hexrun bench ({res['machine']}); random actions, resets included, via gymnasium.make/make_vec")
+    ratio = (lambda v: f"  ({v / cheetah:.1f}x HalfCheetah-v5)") if cheetah else (lambda v: "")
+    if cheetah:
+        print(f"  HalfCheetah-v5 (MuJoCo), single env   : {cheetah:>12,.0f} steps/s")
+    else:
+        print(f"  HalfCheetah-v5: not measured ({res.get('halfcheetah_error', 'skipped')})")
+    for key, label in [
+        ("hexrun_v0_steps_per_s", "HexRun-v0, single env              "),
+        ("hexrun_v0_zero_action_steps_per_s", "HexRun-v0, single env, zero action "),
+        ("hexrun_terrain_v0_steps_per_s", "HexRunTerrain-v0, single env       "),
+        ("hexrun_speed_v0_steps_per_s", "HexRunSpeed-v0, single env         "),
+    ]:
+        v = res[key]
+        print(f"  {label}: {v:>12,.0f} steps/s{ratio(v)}")
+    for n, v in res["vector_env_steps_per_s"].items():
+        print(f"  HexRun-v0, native vector env, N={n:<5}: {v:>12,.0f} env steps/s{ratio(v)}")
+    return res

@@ -1,0 +1,139 @@
+"""A stable-baselines3 ``VecEnv`` over the native Rust batch (SB3 does not take Gymnasium vector
+envs). Episodes reset in the same step they end (SB3's convention): the returned observation of a
+finished member is the new episode's first, the last one is in
+``infos[i]["terminal_observation"]`` and ``infos[i]["TimeLimit.truncated"]`` marks time-outs.
+
+>>> from stable_baselines3 import PPO
+>>> from stable_baselines3.common.vec_env import VecMonitor
+>>> venv = VecMonitor(HexRunSB3VecEnv("HexRun-v0", num_envs=8, seed=0))
+>>> model = PPO("MlpPolicy", venv, device="cpu")  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import NDArray
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
+
+from hexrun_gym import _hexrun
+from hexrun_gym.envs.base import HexRunBaseEnv
+
+
+def _env_class(env_id: str) -> type[HexRunBaseEnv]:
+    import hexrun_gym  # noqa: F401  (registers the ids)
+
+    spec = gym.spec(env_id)
+    entry = spec.entry_point
+    if not isinstance(entry, str):
+        raise ValueError(f"{env_id} is not a hexrun env")
+    module, _, name = entry.partition(":")
+    import importlib
+
+    cls = getattr(importlib.import_module(module), name)
+    if not (isinstance(cls, type) and issubclass(cls, HexRunBaseEnv)):
+        raise ValueError(f"{env_id} is not a hexrun env")
+    return cls
+
+
+class HexRunSB3VecEnv(VecEnv):
+    """``num_envs`` members of ``env_id`` (a registered hexrun id) stepped in Rust in one call.
+    ``max_episode_steps`` defaults to the registration's; ``seed`` seeds member i with seed + i at
+    the first reset. Other keyword arguments go to the env (as for ``gymnasium.make``)."""
+
+    def __init__(
+        self,
+        env_id: str = "HexRun-v0",
+        num_envs: int = 8,
+        *,
+        seed: int | None = None,
+        max_episode_steps: int | None = None,
+        **kwargs: Any,
+    ) -> None:
+        cls = _env_class(env_id)
+        if max_episode_steps is None:
+            max_episode_steps = gym.spec(env_id).max_episode_steps
+        config, render = cls.split_kwargs(**kwargs)
+        self.env_id = env_id
+        self.render_mode: str | None = render.get("render_mode")
+        self._size = (int(render.get("width", 480)), int(render.get("height", 480)))
+        self._template = cls(**kwargs)
+        self._core = _hexrun.VecEnv(config, int(num_envs), "same_step", max_episode_steps)
+        od = self._template.observation_space.shape[0]  # type: ignore[index]
+        self._obs = np.zeros((num_envs, od), np.float64)
+        self._final = np.zeros((num_envs, od), np.float64)
+        self._scalars = np.zeros((num_envs, _hexrun.SCALAR_FIELDS), np.float64)
+        self._actions: NDArray[np.float32] | None = None
+        self._renderers: list[Any] = []
+        super().__init__(int(num_envs), self._template.observation_space, self._template.action_space)
+        self.metadata = self._template.metadata
+        if seed is not None:
+            self.seed(seed)
+
+    def reset(self) -> NDArray[np.float64]:
+        seeds = [None if s is None else int(s) for s in self._seeds]
+        if all(s is None for s in seeds) and not getattr(self, "_seeded", False):
+            seeds = [int(s) for s in np.random.SeedSequence().generate_state(self.num_envs, np.uint64) >> 1]
+        self._seeded = True
+        self._core.reset(self._obs, self._scalars, seeds, None)
+        self._reset_seeds()
+        self._reset_options()
+        self.reset_infos = [{} for _ in range(self.num_envs)]
+        return self._obs.copy()
+
+    def step_async(self, actions: NDArray[Any]) -> None:
+        a = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
+        self._actions = np.ascontiguousarray(a)
+
+    def step_wait(self) -> VecEnvStepReturn:
+        assert self._actions is not None, "step_async() first"
+        s = self._scalars
+        self._core.step(self._actions, self._obs, s, self._final)
+        terminated = s[:, 1] != 0.0
+        truncated = s[:, 2] != 0.0
+        dones = terminated | truncated
+        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        for i in np.flatnonzero(dones):
+            infos[i]["terminal_observation"] = self._final[i].copy()
+            infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+        return self._obs.copy(), s[:, 0].astype(np.float32), dones, infos
+
+    def close(self) -> None:
+        for r in self._renderers:
+            r.close()
+        self._renderers = []
+
+    def get_images(self) -> Sequence[NDArray[np.uint8] | None]:
+        from hexrun_gym.rendering import Renderer
+
+        while len(self._renderers) < self.num_envs:
+            self._renderers.append(Renderer(*self._size))
+        return [
+            r.draw(lambda lo, hi, n=200, i=i: self._core.render_data(i, lo, hi, n))
+            for i, r in enumerate(self._renderers)
+        ]
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        """Attributes of the members (they share one configuration: read from a template env)."""
+        if attr_name == "render_mode":
+            return [self.render_mode for _ in self._get_indices(indices)]
+        value = getattr(self._template, attr_name)
+        return [value for _ in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        raise AttributeError("the members are Rust envs sharing one configuration; their attributes are fixed")
+
+    def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **kw: Any) -> list[Any]:
+        """``get_state`` and ``set_state`` act on each member; other methods run on the template."""
+        idx: Iterable[int] = self._get_indices(indices)
+        if method_name == "get_state":
+            return [bytes(self._core.get_state(i)) for i in idx]
+        if method_name == "set_state":
+            return [self._core.set_state(i, *method_args) for i in idx]
+        return [getattr(self._template, method_name)(*method_args, **kw) for _ in idx]
+
+    def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]

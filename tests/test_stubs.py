@@ -1,0 +1,18 @@
+"""The hand-written stubs of the compiled module match it (mypy.stubtest)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+
+def test_stubtest() -> None:
+    root = Path(__file__).resolve().parents[1]
+    r = subprocess.run(
+        [sys.executable, "-m", "mypy.stubtest", "hexrun_gym._hexrun"],
+        capture_output=True,
+        text=True,
+        cwd=root,
+    )
+    assert r.returncode == 0, r.stdout + r.stderr
