@@ -144,6 +144,44 @@ def _bench(p: argparse.ArgumentParser) -> Runner:
     return run
 
 
+@command("render", help="render an env's side view: a PNG strip of frames, or a GIF")
+def _render(p: argparse.ArgumentParser) -> Runner:
+    p.add_argument("--env", default="HexRun-v0", help="env id (default HexRun-v0)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--steps", type=int, default=40, help="env steps to run (zero action; default 40 = one stride)")
+    p.add_argument("--every", type=int, default=10, help="keep every k-th frame (default 10)")
+    p.add_argument("--width", type=int, default=320)
+    p.add_argument("--height", type=int, default=240)
+    p.add_argument("--out", required=True, help="output .png (frames side by side) or .gif")
+
+    def run(args: argparse.Namespace) -> int:
+        import gymnasium as gym
+        import imageio.v3 as iio
+        import numpy as np
+
+        import hexrun_gym  # noqa: F401
+
+        env = gym.make(args.env, render_mode="rgb_array", width=args.width, height=args.height, reset_noise_scale=0.0)
+        env.reset(seed=args.seed)
+        zero = np.zeros(env.action_space.shape, np.float32)
+        frames = [env.render()]
+        for k in range(1, args.steps + 1):
+            _, _, te, tr, _ = env.step(zero)
+            if k % args.every == 0:
+                frames.append(env.render())
+            if te or tr:
+                break
+        env.close()
+        if str(args.out).endswith(".gif"):
+            iio.imwrite(args.out, np.stack(frames), duration=1000 * args.every * env.unwrapped.dt, loop=0)
+        else:
+            iio.imwrite(args.out, np.concatenate(frames, axis=1))
+        print(f"wrote {len(frames)} frames to {args.out}")
+        return 0
+
+    return run
+
+
 def _load_plugins() -> None:
     for name in PLUGIN_MODULES:
         try:

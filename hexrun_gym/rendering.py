@@ -122,10 +122,10 @@ class Renderer:
         ax.text(
             0.02,
             0.97,
-            f"t = {d['time']:.2f}   ẋ = {body[3]:.3f}   z = {body[1]:.3f}",
+            f"t={d['time']:.2f} ẋ={body[3]:.3f}",
             transform=ax.transAxes,
             va="top",
-            fontsize=9,
+            fontsize=max(6, min(10, self.width // 40)),
             family="monospace",
         )
         self.fig.canvas.draw()
