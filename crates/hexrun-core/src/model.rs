@@ -271,13 +271,14 @@ pub(crate) fn leg_force(
     let (hp, hv) = hip(y, c.r_h, sin_th, cos_th);
     let d = hp - foot;
     let l = d.norm();
-    let er = d / l;
+    let inv_l = 1.0 / l;
+    let er = d * inv_l;
     let et = Vector2::new(er.y, -er.x);
     let vrel = hv - Vector2::new(y[idx::FOOT_VX + i], 0.0);
     let l_dot = er.dot(&vrel);
     // hip → foot = l (cos α, −sin α) with α = θ + θ_b, so α = atan2(d_z, −d_x).
     let alpha = d.y.atan2(-d.x);
-    let alpha_dot = et.dot(&vrel) / l;
+    let alpha_dot = et.dot(&vrel) * inv_l;
     let theta = alpha - y[idx::TH];
     let theta_dot = alpha_dot - y[idx::THD];
     let dl = l - rest.l0;
@@ -287,7 +288,7 @@ pub(crate) fn leg_force(
     let f_r = -(c.k_l * dl + c.d_l * dl_dot);
     let tau = -(c.k_h * dth + c.d_h * dth_dot);
     LegForce {
-        f: f_r * er + (tau / l) * et,
+        f: f_r * er + (tau * inv_l) * et,
         f_r,
         tau,
         l,
