@@ -94,7 +94,9 @@ def wilson_ci(successes: int, n: int) -> dict[str, Any]:
     d = 1 + z * z / n
     c = (p + z * z / (2 * n)) / d
     h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
-    return {"mean": p, "ci95": [max(0.0, c - h), min(1.0, c + h)], "n": n}
+    lo = 0.0 if successes == 0 else max(0.0, c - h)
+    hi = 1.0 if successes == n else min(1.0, c + h)
+    return {"mean": p, "ci95": [lo, hi], "n": n}
 
 
 def zero_policy(action_space: Any) -> Policy:
@@ -225,7 +227,8 @@ def plot(results: Sequence[Mapping[str, Any]], path: str | Path) -> None:
     fig, axes = plt.subplots(1, len(METRICS), figsize=(2.4 * len(METRICS), 3.0), constrained_layout=True)
     labels = {"return": "return", "mean_speed": "mean speed", "cost_of_transport": "COT", "survival": "survival rate", "length": "episode length"}
     for ax, key in zip(axes, METRICS):
-        means, err = [], [[], []]
+        means: list[float] = []
+        err: list[list[float]] = [[], []]
         for r in results:
             m = r["metrics"][key]
             mu = m["mean"] if m["mean"] is not None else float("nan")

@@ -163,7 +163,7 @@ def strides_to_settle(dist: NDArray[np.float64], tol: float) -> int | None:
 def footfall(rec: Record, legs: Sequence[str] = LEFT_TRIPOD) -> tuple[list[str], float]:
     """The touchdown order of a tripod and its spread in time: the tightest run of consecutive
     touchdowns that contains each leg once."""
-    tds = sorted((t, leg) for t, kind, leg in rec.events if kind == "touchdown" and leg in legs)
+    tds = sorted((t, str(leg)) for t, kind, leg in rec.events if kind == "touchdown" and leg in legs)
     best: tuple[float, list[str]] | None = None
     n = len(legs)
     for i in range(len(tds) - n + 1):
@@ -174,7 +174,7 @@ def footfall(rec: Record, legs: Sequence[str] = LEFT_TRIPOD) -> tuple[list[str],
                 best = (spread, [leg for _, leg in run])
     if best is None:
         return [], float("nan")
-    return best[1], best[0]
+    return [str(leg) for leg in best[1]], best[0]
 
 
 def order_name(order: Sequence[str]) -> str:
@@ -235,18 +235,21 @@ def sweep(
         for _ in range(4):
             ok = np.nonzero(out["ok"])[0]
             jobs = []
-            for k in np.nonzero(~out["ok"])[0]:
+            for k in map(int, np.nonzero(~out["ok"])[0]):
                 if len(ok) == 0:
                     break
                 dist = np.linalg.norm(coords[ok] - coords[k], axis=1)
-                for j in ok[np.argsort(dist)][:1]:
-                    if (int(k), int(j)) not in tried:
-                        tried.add((int(k), int(j)))
-                        jobs.append((int(k), int(j)))
+                j = int(ok[np.argsort(dist)][0])
+                if (k, j) not in tried:
+                    tried.add((k, j))
+                    jobs.append((k, j))
             if not jobs:
                 break
-            ks = [k for k, _ in jobs]
-            guesses = [tuple(float(out["apex"][j][i]) for i in (0, 2, 3, 4, 5)) for _, j in jobs]
+            ks = [int(k) for k, _ in jobs]
+            guesses: list[tuple[float, float, float, float, float] | None] = []
+            for _, j in jobs:
+                xd, _, thd, z, th, phase = (float(v) for v in out["apex"][j])
+                guesses.append((xd, thd, z, th, phase))
             r = _hexrun.orbit_sweep(list(f[ks]), list(p[ks]), list(d[ks]), guesses=guesses)
             for m, (k, j) in enumerate(jobs):
                 if r["ok"][m]:
@@ -318,7 +321,7 @@ def fig2(grid: Grid, progress: Progress = _noop) -> FigureData:
     sim = Simulator(p)
     # A plain start: level body at the nominal height, forward speed 0.9, phase 0.
     sim.reset(z=1.0, theta=0.0, xd=0.9, zd=0.0, thd=0.0, phase=0.0)
-    tr = sim.run(half_strides=40, dt=0.01)
+    tr = sim.run(half_strides=80, dt=0.01)
     dist = apex_distances(tr, fp)
     steady = run_orbit(fp, p, 4, 0.005)
     order, spread = footfall(steady)
@@ -380,9 +383,13 @@ def fig4(grid: Grid, progress: Progress = _noop) -> FigureData:
     fs, ds, ps = [], [], []
     for d in grid.fig4_damping:
         for f in grid.fig4_frequency:
-            fs.append(f), ds.append(d), ps.append(0.0)
+            fs.append(f)
+            ds.append(d)
+            ps.append(0.0)
     for f in grid.fig4_frequency:
-        fs.append(f), ds.append(0.0), ps.append(PHI0_SLIP)
+        fs.append(f)
+        ds.append(0.0)
+        ps.append(PHI0_SLIP)
     r = sweep(fs, ps, ds, grid.chunk, progress)
     t = sweep_table(r)
     summary: dict[str, Any] = {"curves": {}}
@@ -513,8 +520,10 @@ def fig8(grid: Grid, progress: Progress = _noop) -> FigureData:
             m = np.array(rows)
             for i, v in enumerate(zd):
                 for j, u in enumerate(xd):
-                    cols["panel"].append(panel), cols["d_l"].append(d), cols["variant"].append(variant)
-                    cols["xd0"].append(float(u)), cols["zd0"].append(float(v)), cols["strides"].append(int(m[i, j]))
+                    for key, val in (("panel", panel), ("d_l", d), ("variant", variant)):
+                        cols[key].append(val)
+                    for key, val in (("xd0", float(u)), ("zd0", float(v)), ("strides", int(m[i, j]))):
+                        cols[key].append(val)
             s = m[m >= 0]
             summary["panels"][panel] = {
                 "d_l": d,
@@ -597,7 +606,8 @@ def fig11(grid: Grid, progress: Progress = _noop) -> FigureData:
     fs, ds = [], []
     for f in grid.fig11_frequency:
         for d in grid.fig11_damping:
-            fs.append(f), ds.append(d)
+            fs.append(f)
+            ds.append(d)
     r = sweep(fs, [PHI0_SLIP] * len(fs), ds, grid.chunk, progress)
     t = sweep_table(r)
     curves = {}
@@ -622,7 +632,8 @@ def floquet(grid: Grid, progress: Progress = _noop) -> FigureData:
     fs, ps = [], []
     for phi0 in grid.floquet_phi0:
         for f in grid.floquet_frequency:
-            fs.append(f), ps.append(phi0)
+            fs.append(f)
+            ps.append(phi0)
     r = sweep(fs, ps, [0.0] * len(fs), grid.chunk, progress)
     t = sweep_table(r)
     ok = t["ok"] == 1
