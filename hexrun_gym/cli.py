@@ -163,17 +163,17 @@ def _render(p: argparse.ArgumentParser) -> Runner:
 
         env = gym.make(args.env, render_mode="rgb_array", width=args.width, height=args.height, reset_noise_scale=0.0)
         env.reset(seed=args.seed)
-        zero = np.zeros(env.action_space.shape, np.float32)
-        frames = [env.render()]
+        zero = np.zeros(env.action_space.shape or (), np.float32)
+        frames = [np.asarray(env.render())]
         for k in range(1, args.steps + 1):
             _, _, te, tr, _ = env.step(zero)
             if k % args.every == 0:
-                frames.append(env.render())
+                frames.append(np.asarray(env.render()))
             if te or tr:
                 break
         env.close()
         if str(args.out).endswith(".gif"):
-            iio.imwrite(args.out, np.stack(frames), duration=1000 * args.every * env.unwrapped.dt, loop=0)
+            iio.imwrite(args.out, np.stack(frames), duration=1000 * args.every * float(getattr(env.unwrapped, "dt")), loop=0)
         else:
             iio.imwrite(args.out, np.concatenate(frames, axis=1))
         print(f"wrote {len(frames)} frames to {args.out}")

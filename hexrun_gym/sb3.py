@@ -132,7 +132,9 @@ class HexRunSB3VecEnv(VecEnv):
         if method_name == "get_state":
             return [bytes(self._core.get_state(i)) for i in idx]
         if method_name == "set_state":
-            return [self._core.set_state(i, *method_args) for i in idx]
+            for i in idx:
+                self._core.set_state(i, *method_args)
+            return [None for _ in self._get_indices(indices)]
         return [getattr(self._template, method_name)(*method_args, **kw) for _ in idx]
 
     def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None) -> list[bool]:

@@ -16,3 +16,15 @@ def test_stubtest() -> None:
         cwd=root,
     )
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_mypy_env_package() -> None:
+    root = Path(__file__).resolve().parents[1]
+    files = ["envs", "vector.py", "sb3.py", "simulator.py", "cli.py", "bench.py", "rendering.py", "__init__.py"]
+    r = subprocess.run(
+        [sys.executable, "-m", "mypy", *[f"hexrun_gym/{f}" for f in files]],
+        capture_output=True,
+        text=True,
+        cwd=root,
+    )
+    assert r.returncode == 0, r.stdout + r.stderr

@@ -56,7 +56,7 @@ def initial_state_tuple(state: Any) -> tuple[float, float, float, float, float, 
 class HexRunBaseEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
     """Base class; see :class:`hexrun_gym.envs.HexRunEnv` for the documentation."""
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 20}
+    metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "render_fps": 20}  # noqa: RUF012
     #: The Rust task: "flat", "terrain" or "speed".
     task: ClassVar[str] = "flat"
 
