@@ -171,6 +171,9 @@ pub struct SimState {
 const MAX_EVENTS_PER_STEP: usize = 256;
 /// Event times are located to this tolerance (time units), on the integrator's own solution.
 pub const EVENT_TOL: f64 = 1e-9;
+/// Largest Newton correction δ applied to an RK4 probe as a first-order move y + δ ẏ: its error,
+/// O(δ²) in the state and (slope error) · δ ≲ 1e-10 in time, stays below `EVENT_TOL`.
+const CORRECTION_MAX: f64 = 1e-6;
 
 /// Guards: one touchdown-or-lift-off guard per leg, one slip guard per leg, the apex guard.
 const NG: usize = 2 * NUM_LEGS + 1;
@@ -191,6 +194,9 @@ pub struct Simulator {
     k1: Option<StateVec>,
     /// Guards at the current state.
     g0: Option<Guards>,
+    /// Events recorded between steps (touchdowns caused by a feedforward change) that the next
+    /// step reports instead of clearing.
+    keep_events: bool,
 }
 
 impl Simulator {
@@ -230,6 +236,7 @@ impl Simulator {
             events: Vec::with_capacity(MAX_EVENTS_PER_STEP + 1),
             k1: None,
             g0: None,
+            keep_events: false,
         };
         sim.reset(BodyState { z: 1.0, ..Default::default() }, 0.0);
         Ok(sim)
@@ -302,37 +309,61 @@ impl Simulator {
         s.foot_ke_loss = 0.0;
         s.slipped = false;
         s.failure = None;
-        let (sp, cp) = s.y[idx::PHI].sin_cos();
         for i in 0..NUM_LEGS {
-            let c = &self.rhs.legs[i];
-            let rest = rest_config(c, self.rhs.omega, sp, cp);
-            let foot = rest_foot(&s.y, c, &rest);
-            let zg = self.terrain.height(foot.x);
-            if foot.y <= zg {
-                let (st, ct) = s.y[idx::TH].sin_cos();
-                let (hp, _) = hip(&s.y, c.r_h, st, ct);
-                let a = rest.th0 + s.y[idx::TH];
-                let down = a.sin();
-                // Along the rest leg from the hip to the terrain; on uneven ground, a few fixed-point
-                // passes for the height under the moving foot.
-                let mut p = foot;
-                for _ in 0..8 {
-                    let zg = self.terrain.height(p.x);
-                    let l = if down > 1e-9 { ((hp.y - zg) / down).clamp(0.0, rest.l0) } else { rest.l0 };
-                    p = hp + l * Vector2::new(a.cos(), -a.sin());
-                }
-                s.contact[i] = Contact::Stick;
-                s.y[idx::FOOT_X + i] = p.x;
-                s.foot_z[i] = p.y;
-            } else {
+            if !self.plant_if_below_ground(i) {
+                let s = &mut self.state;
+                let (sp, cp) = s.y[idx::PHI].sin_cos();
+                let foot = rest_foot(
+                    &s.y,
+                    &self.rhs.legs[i],
+                    &rest_config(&self.rhs.legs[i], self.rhs.omega, sp, cp),
+                );
                 s.contact[i] = Contact::Swing;
                 s.y[idx::FOOT_X + i] = foot.x;
                 s.foot_z[i] = foot.y;
             }
         }
         self.events.clear();
+        self.keep_events = false;
         self.invalidate();
         self.check_failure();
+    }
+
+    /// Height of leg i's rest foot above the terrain under it.
+    fn rest_foot_clearance(&self, i: usize) -> f64 {
+        let y = &self.state.y;
+        let (sp, cp) = y[idx::PHI].sin_cos();
+        let foot = rest_foot(y, &self.rhs.legs[i], &self.rest_of(i, sp, cp));
+        foot.y - self.terrain.height(foot.x)
+    }
+
+    /// If leg i's rest foot is at or below the terrain, puts the leg in stance with its foot where
+    /// the rest leg meets the terrain (SPEC §5's start rule) and returns true.
+    fn plant_if_below_ground(&mut self, i: usize) -> bool {
+        if self.rest_foot_clearance(i) > 0.0 {
+            return false;
+        }
+        let s = &mut self.state;
+        let c = &self.rhs.legs[i];
+        let (sp, cp) = s.y[idx::PHI].sin_cos();
+        let rest = rest_config(c, self.rhs.omega, sp, cp);
+        let (st, ct) = s.y[idx::TH].sin_cos();
+        let (hp, _) = hip(&s.y, c.r_h, st, ct);
+        let a = rest.th0 + s.y[idx::TH];
+        let (down, along) = (a.sin(), a.cos());
+        // Along the rest leg from the hip to the terrain; on uneven ground, a few fixed-point
+        // passes for the height under the moving foot.
+        let mut p = hp + rest.l0 * Vector2::new(along, -down);
+        for _ in 0..8 {
+            let zg = self.terrain.height(p.x);
+            let l = if down > 1e-9 { ((hp.y - zg) / down).clamp(0.0, rest.l0) } else { rest.l0 };
+            p = hp + l * Vector2::new(along, -down);
+        }
+        s.contact[i] = Contact::Stick;
+        s.y[idx::FOOT_X + i] = p.x;
+        s.y[idx::FOOT_VX + i] = 0.0;
+        s.foot_z[i] = p.y;
+        true
     }
 
     /// Saves the evolving state.
@@ -340,23 +371,52 @@ impl Simulator {
         self.state.clone()
     }
 
-    /// Restores a saved state (including its feedforward pattern).
+    /// Restores a saved state (including its feedforward pattern). A state that is out of the
+    /// failure bounds is reported as failed at once.
     pub fn restore(&mut self, state: &SimState) {
         self.params.set_feedforward(&state.feedforward);
         self.rhs = Rhs::new(&self.params);
         self.state.clone_from(state);
         self.events.clear();
+        self.keep_events = false;
         self.invalidate();
+        if self.state.failure.is_none() {
+            self.check_failure();
+        }
     }
 
     /// Changes the feedforward pattern between steps. The phase is a state, so it stays
-    /// continuous; the rest configurations follow the new pattern at once.
+    /// continuous; the rest configurations follow the new pattern at once. A swing foot that the
+    /// change carries from above the terrain to or below it has crossed the ground from above:
+    /// it touches down now, where its new rest leg meets the terrain (as at the start), and the
+    /// touchdown is reported among the next step's events. A swing foot that was already below
+    /// the ground (after a lift-off) stays in swing, as in SPEC §5.
     pub fn set_feedforward(&mut self, ff: Feedforward) -> Result<(), ParamError> {
         ff.validate()?;
+        if ff == self.state.feedforward {
+            return Ok(());
+        }
+        let mut above = [false; NUM_LEGS];
+        for (i, a) in above.iter_mut().enumerate() {
+            *a = !self.state.contact[i].in_stance() && self.rest_foot_clearance(i) > 0.0;
+        }
         self.params.set_feedforward(&ff);
         self.state.feedforward = ff;
         self.rhs = Rhs::new(&self.params);
         self.invalidate();
+        if !self.keep_events {
+            self.events.clear();
+            self.keep_events = true;
+        }
+        for (i, &was_above) in above.iter().enumerate() {
+            if was_above && self.plant_if_below_ground(i) {
+                self.events.push(Event {
+                    t: self.state.t,
+                    kind: EventKind::Touchdown,
+                    leg: Some(Leg::from_index(i)),
+                });
+            }
+        }
         Ok(())
     }
 
@@ -395,7 +455,9 @@ impl Simulator {
     /// inside each step. Returns the failure if the body fell; the events are in
     /// [`Simulator::events`].
     pub fn step(&mut self, dt: f64) -> Option<Failure> {
-        self.events.clear();
+        if !std::mem::take(&mut self.keep_events) {
+            self.events.clear();
+        }
         if dt > 0.0 {
             self.advance(self.state.t + dt, false);
         }
@@ -405,7 +467,9 @@ impl Simulator {
     /// Runs until the next apex (ż crossing zero from above) or `t_max`; returns whether an apex
     /// was reached. The state is then exactly at the apex.
     pub fn run_to_apex(&mut self, t_max: f64) -> bool {
-        self.events.clear();
+        if !std::mem::take(&mut self.keep_events) {
+            self.events.clear();
+        }
         self.advance(t_max, true)
     }
 
@@ -573,11 +637,11 @@ impl Simulator {
                     + y1 * (3.0 * th2 - 2.0 * th3)
                     + f1 * (s * (th3 - th2))
             };
-            // The earliest root among the crossing guards, on the dense output (it is accurate to
-            // O(h^4) ~ 1e-8 in time, so a tighter root there buys nothing).
+            // The earliest root among the crossing guards, on the dense output (itself accurate to
+            // O(h^4) ~ 1e-8 in time: the refinement below does the rest).
             let mut first: Option<(usize, f64)> = None;
             for j in (0..NG).filter(|&j| crossed(j)) {
-                let tau = illinois(|tau| self.guard(&herm(tau), j), 0.0, s, g0[j], g1[j], 0.1 * EVENT_TOL);
+                let tau = illinois(|tau| self.guard(&herm(tau), j), 0.0, s, g0[j], g1[j], EVENT_TOL);
                 if first.is_none_or(|(_, t0)| tau < t0) {
                     first = Some((j, tau));
                 }
@@ -634,10 +698,10 @@ impl Simulator {
     }
 
     /// Locates the root of guard j on the RK4 map τ ↦ RK4(y0, τ). It starts at the dense-output
-    /// root; once a Newton correction δ (with the dense-output slope) is below `EVENT_TOL`, the
-    /// event state is the RK4 state at τ moved by δ along ẏ, first order in δ ~ 1e-9, so the map
-    /// from state to event stays smooth to ~1e-15 (the analysis differentiates it). Guards that
-    /// jump (a foot meeting a riser) fall back to bisection of the bracket.
+    /// root; once a Newton correction δ (with the dense-output slope, then secants of the probes)
+    /// is below `CORRECTION_MAX`, the event state is the RK4 state at τ moved by δ along ẏ. Usually
+    /// one probe does it. The map from state to event stays smooth (the analysis differentiates
+    /// it). Guards that jump (a foot meeting a riser) fall back to bisection of the bracket.
     #[allow(clippy::too_many_arguments)]
     fn refine(
         &self,
@@ -678,7 +742,7 @@ impl Simulator {
                 // A hair past the root, so that the apex (no mode change) lands on the crossed side.
                 let delta = -g / slope + 1e-3 * EVENT_TOL;
                 let next = tau + delta;
-                if delta.abs() <= EVENT_TOL && next >= 0.0 && next <= s + EVENT_TOL {
+                if delta.abs() <= CORRECTION_MAX && next >= 0.0 && next <= s + EVENT_TOL {
                     let dy = self.f(&y, ext);
                     return (next, y + dy * delta);
                 }
@@ -853,6 +917,12 @@ impl Simulator {
             liftoff_loss: self.state.liftoff_loss + self.state.foot_ke_loss,
             external_work: y[idx::EXT_WORK],
         }
+    }
+
+    /// Positive actuator work of all legs and hips since reset (the numerator of eq. 9).
+    pub fn positive_work(&self) -> f64 {
+        let y = &self.state.y;
+        (0..NUM_LEGS).map(|i| y[idx::W_LEG_POS + i] + y[idx::W_HIP_POS + i]).sum()
     }
 
     /// Per-leg actuator work since reset: (leg, hip, positive leg, positive hip).

@@ -285,3 +285,42 @@ fn feedforward_changes_keep_the_phase_continuous() {
     let expected = (phi + 2.0 * PI * 0.8 * 0.1).rem_euclid(2.0 * PI);
     assert!((sim.phase() - expected).abs() < 1e-12);
 }
+
+#[test]
+fn a_feedforward_jump_that_puts_a_swing_foot_into_the_ground_touches_it_down() {
+    let (p, o) = paper_orbit(0.0);
+    let mut sim = Simulator::new(p).unwrap();
+    // Just before the right tripod lands its feet are a few hundredths above the ground.
+    sim.restore(&o.state);
+    sim.step(0.1);
+    assert!(sim.contacts().iter().all(|c| !c.in_stance()));
+    let unchanged = sim.params().feedforward();
+    sim.set_feedforward(unchanged).unwrap();
+    assert!(sim.events().is_empty(), "no change, no event");
+    // Δl0 → 0 or 0.5: one of them lengthens the right tripod's rest legs into the ground.
+    let mut planted = Vec::new();
+    for dl0 in [0.0, 0.5] {
+        sim.restore(&o.state);
+        sim.step(0.1);
+        let mut ff = unchanged;
+        ff.delta_l0 = [dl0; 3];
+        sim.set_feedforward(ff).unwrap();
+        for e in sim.events().iter().filter(|e| e.kind == EventKind::Touchdown) {
+            let i = e.leg.unwrap().index();
+            assert!(sim.contacts()[i].in_stance());
+            assert!(sim.state().foot_z[i].abs() < 1e-12, "on the ground");
+            assert!(sim.leg_forces()[i].dl < 0.0, "compressed");
+            planted.push(e.leg.unwrap());
+        }
+        if !sim.events().is_empty() {
+            // The touchdowns are reported by the next step, with what that step adds.
+            let n = sim.events().len();
+            sim.step(0.01);
+            assert!(sim.events().len() >= n);
+            sim.step(0.01);
+            assert!(sim.events().iter().all(|e| e.t > sim.time() - 0.01 - 1e-12));
+        }
+    }
+    assert!(!planted.is_empty(), "a foot was planted");
+    assert!(planted.iter().all(|l| l.tripod() == 1), "{planted:?}");
+}
