@@ -60,15 +60,18 @@ def markdown_table(results: Mapping[str, Mapping[str, Mapping[str, float]]]) -> 
 
 
 def compare(run_dir: str | os.PathLike[str], episodes: int = 100, which: str = "model",
-            out: str | os.PathLike[str] | None = None, seed_base: int = TEST_SEED_BASE) -> dict[str, Any]:
+            out: str | os.PathLike[str] | None = None, seed_base: int = TEST_SEED_BASE,
+            baseline: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Scores ``<run_dir>/<which>.zip`` and the zero action on the same held-out seeds; saves
-    ``comparison.json`` and ``comparison.md`` in ``out`` (default: the run directory)."""
+    ``comparison.json`` and ``comparison.md`` in ``out`` (default: the run directory).
+    ``baseline``: the zero action's evaluation on these seeds, if already computed."""
     model, vecnorm, meta = load_run(run_dir, which)
     cfg = meta["config"]
     trained = f"trained {cfg['algo'].upper()}"
+    if baseline is None:
+        baseline = score(cfg["env_id"], None, episodes, seed_base, cfg["env_kwargs"], "open-loop gait")
     raw = {
-        "open-loop gait (zero action)": score(cfg["env_id"], None, episodes, seed_base, cfg["env_kwargs"],
-                                              "open-loop gait"),
+        "open-loop gait (zero action)": dict(baseline),
         trained: score(cfg["env_id"], policy_fn(model, vecnorm), episodes, seed_base, cfg["env_kwargs"], trained),
     }
     results = {k: summarize(v) for k, v in raw.items()}
@@ -126,8 +129,8 @@ def render_episode(run_dir: str | os.PathLike[str], path: str | os.PathLike[str]
     return path
 
 
-def main(argv: Sequence[str] | None = None) -> None:
-    p = argparse.ArgumentParser(prog="python -m training.evaluate", description=__doc__.split("\n\n")[0])
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The command-line flags of the evaluation (also used by ``hexrun evaluate``)."""
     p.add_argument("run_dir", help="a run directory of training.train")
     p.add_argument("--episodes", type=int, default=100, help="held-out seeds (default 100)")
     p.add_argument("--seed-base", type=int, default=TEST_SEED_BASE)
@@ -136,13 +139,21 @@ def main(argv: Sequence[str] | None = None) -> None:
     p.add_argument("--gif", help="render one episode of the trained policy to this GIF")
     p.add_argument("--mp4", help="render one episode of the trained policy to this MP4")
     p.add_argument("--render-zero", action="store_true", help="render the zero action instead")
-    args = p.parse_args(argv)
+
+
+def run(args: argparse.Namespace) -> None:
     report = compare(args.run_dir, args.episodes, args.which, args.out, args.seed_base)
     print(f"{report['env_id']}, {args.episodes} held-out seeds ({report['seeds']}), mean [95 % CI]\n")
     print(report["table"])
     for path in (args.gif, args.mp4):
         if path:
             print("rendered", render_episode(args.run_dir, path, args.which, args.seed_base, zero=args.render_zero))
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    p = argparse.ArgumentParser(prog="python -m training.evaluate", description=__doc__.split("\n\n")[0])
+    add_arguments(p)
+    run(p.parse_args(argv))
 
 
 if __name__ == "__main__":

@@ -12,8 +12,8 @@ import argparse
 import time
 from collections.abc import Sequence
 
-from training.evaluate import compare
-from training.train import load_config, train
+from training.evaluate import METRICS, compare, fmt, score
+from training.train import TEST_SEED_BASE, load_config, summarize, train
 
 #: The embedded default: the rough-terrain task, shortened.
 DEFAULT_TASK = "terrain"
@@ -37,8 +37,14 @@ def main(argv: Sequence[str] | None = None) -> None:
     cfg["checkpoint_freq"] = 0
     cfg["progress_bar"] = not args.no_progress_bar
     t0 = time.time()
+    print(f"1/3 the open-loop gait (zero action) on {cfg['env_id']}, {args.episodes} held-out seeds", flush=True)
+    base = score(cfg["env_id"], None, args.episodes, TEST_SEED_BASE, cfg["env_kwargs"], "open-loop gait")
+    for key, s in summarize(base).items():
+        print(f"    {METRICS[key]}: {fmt(key, s)}")
+    print(f"2/3 training PPO for {args.timesteps:,} steps", flush=True)
     run_dir = train(cfg, args.out)
-    report = compare(run_dir, episodes=args.episodes)
+    print("3/3 the trained policy on the same seeds", flush=True)
+    report = compare(run_dir, episodes=args.episodes, baseline=base)
     print(f"\n{report['env_id']}: trained {args.timesteps:,} steps; {args.episodes} held-out seeds "
           f"({report['seeds']}); mean [95 % CI]\n")
     print(report["table"])

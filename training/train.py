@@ -130,6 +130,12 @@ def load_config(task: str | None = None, path: str | os.PathLike[str] | None = N
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m training.train", description=__doc__.split("\n\n")[0])
+    add_arguments(p)
+    return p
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The command-line flags of training (also used by ``hexrun train``)."""
     p.add_argument("--task", choices=sorted(TASKS), help="use configs/<task>.yaml")
     p.add_argument("--config", help="a YAML configuration (overrides --task's file)")
     p.add_argument("--algo", choices=["ppo", "sac"])
@@ -147,7 +153,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="exact run directory (default <runs-dir>/<task>-<timestamp>)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override any config entry, e.g. ppo.n_epochs=10 or env_kwargs.ctrl_cost_weight=1")
-    return p
 
 
 def config_from_args(args: argparse.Namespace) -> dict[str, Any]:
@@ -217,7 +222,18 @@ def versions() -> dict[str, str]:
 
     import hexrun_gym
 
+    try:
+        import subprocess
+
+        root = Path(__file__).resolve().parent.parent
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True,
+                                text=True, timeout=5).stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        commit = "unknown"
+    ext = Path(hexrun_gym._hexrun.__file__)
     return {
+        "git_commit": commit,
+        "extension_built": _dt.datetime.fromtimestamp(ext.stat().st_mtime).isoformat(timespec="seconds"),
         "python": platform.python_version(),
         "hexrun_gym": hexrun_gym.__version__,
         "stable_baselines3": stable_baselines3.__version__,

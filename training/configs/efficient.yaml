@@ -13,14 +13,19 @@ env_kwargs:
   tracking_sigma: 0.12
   ctrl_cost_weight: 3.0
 algo: ppo
-total_timesteps: 2000000
+total_timesteps: 3000000
 num_envs: 32
 seed: 1
 normalize: true
 policy_kwargs:
   net_arch: [128, 128]
-  log_std_init: -1.0
+  log_std_init: -2.0
+# Exploration: i.i.d. action noise makes the gait fall (a jump of phi0 or delta_l0 between two
+# decisions can skip a touchdown): with std 0.08 on every component only ~5 % of the episodes
+# survive 1000 steps. gSDE (state-dependent noise, resampled once per rollout) varies smoothly.
 ppo:
+  use_sde: true
+  sde_sample_freq: -1
   n_steps: 256
   batch_size: 2048
   n_epochs: 5
@@ -31,6 +36,6 @@ ppo:
   ent_coef: 0.0
   max_grad_norm: 0.5
 eval:
-  freq: 100000
+  freq: 250000
   episodes: 20
-checkpoint_freq: 500000
+checkpoint_freq: 1000000
