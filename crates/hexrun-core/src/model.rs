@@ -199,7 +199,7 @@ pub struct RestConfig {
     pub th0_dot: f64,
 }
 
-#[inline]
+#[inline(always)]
 pub(crate) fn rest_config(c: &LegConst, omega: f64, sin_phi: f64, cos_phi: f64) -> RestConfig {
     // a = φ + Δφ_i
     let sa = sin_phi * c.cos_dphi + cos_phi * c.sin_dphi;
@@ -213,7 +213,7 @@ pub(crate) fn rest_config(c: &LegConst, omega: f64, sin_phi: f64, cos_phi: f64) 
 }
 
 /// Position and velocity of a hip; `s, c` are sin θ_b and cos θ_b.
-#[inline]
+#[inline(always)]
 pub(crate) fn hip(y: &StateVec, r_h: f64, s: f64, c: f64) -> (Vector2<f64>, Vector2<f64>) {
     let thd = y[idx::THD];
     (
@@ -258,7 +258,7 @@ pub struct LegForce {
     pub p_hip: f64,
 }
 
-#[inline]
+#[inline(always)]
 pub(crate) fn leg_force(
     y: &StateVec,
     i: usize,
@@ -328,7 +328,7 @@ pub(crate) struct Trig {
 /// ẏ = f(y), also writing each stance leg's ground reaction force into `grf` (for the guards,
 /// so that the last stage of a step and its guards share one evaluation). `phase_trig` is
 /// sin φ, cos φ at y (the caller may have it: RK4's two midpoint stages share φ).
-#[inline]
+#[inline(always)]
 pub(crate) fn derivative_and_forces(
     rhs: &Rhs,
     mode: &Mode,

@@ -197,6 +197,8 @@ pub struct Simulator {
     /// Events recorded between steps (touchdowns caused by a feedforward change) that the next
     /// step reports instead of clearing.
     keep_events: bool,
+    /// max |r_h| over the legs (for the quick hip-below-ground check).
+    max_hip_offset: f64,
 }
 
 impl Simulator {
@@ -237,6 +239,7 @@ impl Simulator {
             k1: None,
             g0: None,
             keep_events: false,
+            max_hip_offset: params.legs.iter().map(|l| l.r_h.abs()).fold(0.0, f64::max),
         };
         sim.reset(BodyState { z: 1.0, ..Default::default() }, 0.0);
         Ok(sim)
@@ -504,14 +507,31 @@ impl Simulator {
 
     #[inline]
     fn rk4(&self, y: &StateVec, k1: &StateVec, s: f64, ext: Vector2<f64>) -> StateVec {
+        self.rk4_with_phase(y, k1, s, ext).0
+    }
+
+    /// One RK4 step; also returns sin φ, cos φ at its end (shared with the last stage).
+    #[inline]
+    fn rk4_with_phase(
+        &self,
+        y: &StateVec,
+        k1: &StateVec,
+        s: f64,
+        ext: Vector2<f64>,
+    ) -> (StateVec, (f64, f64)) {
         let mode = Mode { contact: &self.state.contact, foot_z: &self.state.foot_z, ext_force: ext };
-        // φ̇ = ω is constant, so the two midpoint stages have the same φ, bit for bit.
+        // φ̇ = ω is constant, so the two midpoint stages have the same φ, bit for bit, and so do
+        // the last stage and the step's end, where φ is set to its exact value φ + ω s.
         let y2 = y + k1 * (0.5 * s);
         let mid = y2[idx::PHI].sin_cos();
         let (k2, _) = derivative_and_forces(&self.rhs, &mode, &y2, None, mid);
         let (k3, _) = derivative_and_forces(&self.rhs, &mode, &(y + k2 * (0.5 * s)), None, mid);
-        let k4 = derivative(&self.rhs, &mode, &(y + k3 * s));
-        y + (k1 + (k2 + k3) * 2.0 + k4) * (s / 6.0)
+        let y4 = y + k3 * s;
+        let end = y4[idx::PHI].sin_cos();
+        let (k4, _) = derivative_and_forces(&self.rhs, &mode, &y4, None, end);
+        let mut y1 = y + (k1 + (k2 + k3) * 2.0 + k4) * (s / 6.0);
+        y1[idx::PHI] = y4[idx::PHI];
+        (y1, end)
     }
 
     /// The stance force of leg i at y.
@@ -559,9 +579,19 @@ impl Simulator {
 
     /// f(y) and all guards at y in one pass: the stance legs' forces are computed once.
     fn eval_with_guards(&self, y: &StateVec, ext: Vector2<f64>) -> (StateVec, Guards) {
+        self.eval_with_guards_phase(y, ext, y[idx::PHI].sin_cos())
+    }
+
+    /// [`Simulator::eval_with_guards`] with sin φ, cos φ at y given.
+    fn eval_with_guards_phase(
+        &self,
+        y: &StateVec,
+        ext: Vector2<f64>,
+        phase: (f64, f64),
+    ) -> (StateVec, Guards) {
         let mode = Mode { contact: &self.state.contact, foot_z: &self.state.foot_z, ext_force: ext };
         let mut grf = [Vector2::zeros(); NUM_LEGS];
-        let (dy, trig) = derivative_and_forces(&self.rhs, &mode, y, Some(&mut grf), y[idx::PHI].sin_cos());
+        let (dy, trig) = derivative_and_forces(&self.rhs, &mode, y, Some(&mut grf), phase);
         let mut g = [f64::INFINITY; NG];
         let crate::model::Trig { st, ct, sp, cp } = trig;
         let slip = &self.params.slip;
@@ -614,8 +644,8 @@ impl Simulator {
                 Some(g) => g,
                 None => self.eval_with_guards(&y0, ext).1,
             };
-            let y1 = self.rk4(&y0, &k1, s, ext);
-            let (f1, g1) = self.eval_with_guards(&y1, ext);
+            let (y1, end_phase) = self.rk4_with_phase(&y0, &k1, s, ext);
+            let (f1, g1) = self.eval_with_guards_phase(&y1, ext, end_phase);
             let crossed = |j: usize| g0[j] > 0.0 && g1[j] <= 0.0;
             if !(0..NG).any(crossed) {
                 self.accept(y1, f1, t_next, g1, tb);
@@ -641,7 +671,7 @@ impl Simulator {
             // O(h^4) ~ 1e-8 in time: the refinement below does the rest).
             let mut first: Option<(usize, f64)> = None;
             for j in (0..NG).filter(|&j| crossed(j)) {
-                let tau = illinois(|tau| self.guard(&herm(tau), j), 0.0, s, g0[j], g1[j], EVENT_TOL);
+                let tau = illinois(|tau| self.guard(&herm(tau), j), 0.0, s, g0[j], g1[j], 10.0 * EVENT_TOL);
                 if first.is_none_or(|(_, t0)| tau < t0) {
                     first = Some((j, tau));
                 }
@@ -825,7 +855,8 @@ impl Simulator {
 
     fn check_failure(&mut self) {
         let y = &self.state.y;
-        if !y.iter().all(|v| v.is_finite()) {
+        // The body, phase and feet: every other state is an integral of these.
+        if !y.fixed_rows::<{ idx::W_LEG }>(0).iter().all(|v| v.is_finite()) {
             self.state.failure = Some(Failure::NonFinite);
             return;
         }
@@ -837,6 +868,10 @@ impl Simulator {
         }
         if y[idx::TH].abs() > b.max_pitch {
             self.state.failure = Some(Failure::PitchOutOfBounds);
+            return;
+        }
+        // On flat ground, no hip is below it while z > max |r_h| |θ_b| ≥ max |r_h sin θ_b|.
+        if matches!(self.terrain, Terrain::Flat) && y[idx::Z] > self.max_hip_offset * y[idx::TH].abs() {
             return;
         }
         let (st, ct) = y[idx::TH].sin_cos();
