@@ -24,6 +24,7 @@ develop: venv
 test: develop
 	cargo fmt --all --check
 	cargo clippy --workspace --all-targets -- -D warnings
+	RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace --quiet
 	cargo test --workspace --release
 	$(VPY) -m pytest -q tests
 
