@@ -46,7 +46,8 @@ CONDITIONS: dict[str, tuple[str, dict[str, Any]]] = {
     "speed": ("HexRunSpeed-v0", {}),
 }
 
-#: Metric names of :func:`evaluate`, in table order.
+#: Metric names of :func:`evaluate`, in table order; the speed task adds ``speed_error``
+#: (|mean speed − target speed| of each episode).
 METRICS = ("return", "mean_speed", "cost_of_transport", "survival", "length")
 
 #: The JSON schema version of :func:`evaluate`'s result.
@@ -116,14 +117,19 @@ def run_episode(env: Any, policy: Policy, seed: int) -> dict[str, float]:
         steps += 1
     dx, dt = float(info["x_position"]) - x0, float(info["time"]) - t0
     cot = float(info["cost_of_transport"])
-    return {
+    speed = dx / dt if dt > 0 else 0.0
+    row = {
         "return": ret,
-        "mean_speed": dx / dt if dt > 0 else 0.0,
+        "mean_speed": speed,
         "cost_of_transport": cot if math.isfinite(cot) and dx > 0 else float("nan"),
         "survived": float(not terminated),
         "length": float(steps),
         "distance": dx,
     }
+    if "target_speed" in info:
+        # The speed task: how far the episode's mean speed is from its target.
+        row["speed_error"] = abs(speed - float(info["target_speed"]))
+    return row
 
 
 def evaluate(
@@ -172,6 +178,8 @@ def evaluate(
         "survival": wilson_ci(int(sum(col["survived"])), len(rows)),
         "length": mean_ci(col["length"]),
     }
+    if "speed_error" in col:
+        metrics["speed_error"] = mean_ci(col["speed_error"])
     return {
         "schema": SCHEMA,
         "name": name or env_id,
@@ -256,7 +264,7 @@ def select(env: str | None) -> dict[str, tuple[str, dict[str, Any]]]:
     return chosen or {env: (env, {})}
 
 
-@command("baseline", help="score the zero-action open-loop gait on the envs (mean and 95 % CI)")
+@command("baseline", help="score the zero-action open-loop gait on the envs (mean and 95 %% CI)")
 def _baseline(p: argparse.ArgumentParser) -> Callable[[argparse.Namespace], int]:
     p.add_argument("--env", default=None, help=f"an env id or a condition ({', '.join(CONDITIONS)}); default: all")
     p.add_argument("--episodes", type=int, default=100, help="episodes per condition (default 100)")

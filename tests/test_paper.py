@@ -170,3 +170,27 @@ def test_hexrun_baseline_cli_writes_json(tmp_path: pytest.TempPathFactory, capsy
     (r,) = doc["results"]
     assert r["name"] == "flat" and r["env_id"] == "HexRun-v0"
     assert "mean speed" in capsys.readouterr().out
+
+
+def test_speed_task_reports_the_tracking_error() -> None:
+    r = evaluate(None, "HexRunSpeed-v0", episodes=3, seed=0)
+    assert r["metrics"]["speed_error"]["n"] == 3
+    # The open-loop gait runs at 0.902 whatever the target, so its error is |0.902 − v*| for
+    # targets drawn per episode: positive, different per seed, and below the range's width.
+    errors = r["episodes_data"]["speed_error"]
+    speeds = r["episodes_data"]["mean_speed"]
+    assert all(s == pytest.approx(0.902, abs=0.005) for s in speeds)
+    assert all(0.0 < e < 1.0 for e in errors) and len(set(errors)) == 3
+    assert "speed_error" not in evaluate(None, "HexRun-v0", episodes=1, seed=0)["metrics"]
+
+
+def test_every_subcommand_help_renders(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as e:
+        main(["--help"])
+    assert e.value.code == 0
+    out = capsys.readouterr().out
+    for sub in ("fixed-point", "simulate", "bench", "paper", "baseline"):
+        assert sub in out
+        with pytest.raises(SystemExit) as e:
+            main([sub, "--help"])
+        assert e.value.code == 0
