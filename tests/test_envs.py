@@ -36,6 +36,15 @@ def test_gymnasium_check_env(env_id: str) -> None:
     env.close()
 
 
+def test_fixed_target_speed_is_a_valid_box() -> None:
+    # A constant target (low = high) is a task, not a degenerate observation bound.
+    env = gym.make("HexRunSpeed-v0", target_speed_range=(0.902, 0.902))
+    check_env(env.unwrapped)
+    assert env.observation_space.low[-1] < env.observation_space.high[-1]
+    with pytest.raises(ValueError, match="target_speed_range"):
+        gym.make("HexRunSpeed-v0", target_speed_range=(-1.0, 2.0))
+
+
 def test_sb3_check_env(env_id: str) -> None:
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 

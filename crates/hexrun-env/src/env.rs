@@ -185,8 +185,8 @@ impl EnvConfig {
             Task::Flat => {}
             Task::Speed(s) => {
                 let (lo, hi) = s.target_range;
-                if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
-                    return bad("target_speed_range low", lo, "finite, low <= high");
+                if !(lo.is_finite() && hi.is_finite() && 0.0 <= lo && lo <= hi && hi <= V_MAX) {
+                    return bad("target_speed_range low", lo, "0 <= low <= high <= 50");
                 }
             }
             Task::Terrain(t) => {
@@ -257,9 +257,11 @@ impl EnvConfig {
         hi.extend([1.0; NUM_FEEDFORWARD]);
         match &self.task {
             Task::Flat => {}
-            Task::Speed(s) => {
-                lo.push(s.target_range.0);
-                hi.push(s.target_range.1);
+            // The target's bounds are those of any speed, not of this config's draw: a fixed target
+            // (low = high) is a valid task, but not a valid Box.
+            Task::Speed(_) => {
+                lo.push(0.0);
+                hi.push(V_MAX);
             }
             Task::Terrain(t) => {
                 let m = 2.0 * t.max_level;
