@@ -1,32 +1,41 @@
 //! Throughput of the engine on the paper gait (ω/2π = 0.5, φ0 = 0.175π, d_l = 0), one core:
-//! half strides per second and RK4 steps per second, at the default step and at the step that
-//! reaches 1e-8 accuracy of the apex fixed point. Prints figures; asserts nothing.
+//! half strides per second and RK4 steps per second, at the default step and at the largest
+//! step (halving from the default) whose apex fixed point is within 1e-8 of the h → 0 limit.
+//! Prints figures; asserts nothing.
 //!
 //! Run: `cargo bench -p hexrun-core --bench throughput`
-use hexrun_core::analysis::{find_fixed_point, FixedPointOptions};
+use hexrun_core::analysis::{find_fixed_point, FixedPointOptions, PeriodicOrbit};
 use hexrun_core::{ModelParams, SimConfig, Simulator, Terrain};
 use std::f64::consts::PI;
 use std::hint::black_box;
 use std::time::Instant;
 
+fn orbit(params: &ModelParams, h: f64) -> PeriodicOrbit {
+    let opts = FixedPointOptions { config: SimConfig { h, ..Default::default() }, ..Default::default() };
+    find_fixed_point(params, &opts).expect("the paper's orbit")
+}
+
 fn main() {
     let params = ModelParams::with(0.5, 0.175 * PI, 0.0);
-    let orbit = find_fixed_point(&params, &FixedPointOptions::default()).expect("the paper's orbit");
-    println!(
-        "paper gait: f = 0.5, phi0 = 0.175 pi, d_l = 0; half stride = {:.4} time units",
-        orbit.half_period
-    );
-    for (label, h) in [("default step h = 0.025 ", 0.025), ("1e-8 step    h = 0.003125", 0.003125)] {
+    let h0 = SimConfig::default().h;
+    let limit = orbit(&params, h0 / 64.0).apex;
+    let mut h_fine = h0;
+    while orbit(&params, h_fine).apex.distance(&limit) >= 1e-8 {
+        h_fine /= 2.0;
+    }
+    let o = orbit(&params, h0);
+    println!("paper gait: f = 0.5, phi0 = 0.175 pi, d_l = 0; half stride = {:.4} time units", o.half_period);
+    for h in [h0, h_fine] {
+        let err = orbit(&params, h).apex.distance(&limit);
         let cfg = SimConfig { h, ..Default::default() };
         let mut sim = Simulator::with_config(params, Terrain::Flat, cfg).unwrap();
-        sim.restore(&orbit.state);
         let half_strides = 2000.0;
-        let t_end = half_strides * orbit.half_period;
-        // Warm up, then time several repeats and keep the best.
+        let t_end = half_strides * o.half_period;
+        // Several repeats; the best is the figure (the others are the machine's noise).
         let mut best = f64::INFINITY;
         let mut events = 0;
         for _ in 0..5 {
-            sim.restore(&orbit.state);
+            sim.restore(&o.state);
             let t0 = Instant::now();
             let mut n_events = 0;
             for _ in 0..(t_end / 0.1).round() as usize {
@@ -40,7 +49,8 @@ fn main() {
         }
         let steps = t_end / h;
         println!(
-            "{label}: {:>9.0} half strides/s, {:>10.0} RK4 steps/s, {:.0} ns/step, {:.1} events/half stride",
+            "h = {h:<9} (fixed point within {err:.0e} of h -> 0): {:>7.0} half strides/s, {:>9.0} RK4 steps/s, \
+             {:.0} ns/step, {:.1} events/half stride",
             half_strides / best,
             steps / best,
             best / steps * 1e9,
