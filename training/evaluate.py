@@ -29,6 +29,7 @@ METRICS = {
     "cost_of_transport": "COT",
     "survival": "survival",
     "length": "episode length (steps)",
+    "speed_error": "speed error |v̄ − v*|",
 }
 
 
@@ -53,8 +54,10 @@ def markdown_table(results: Mapping[str, Mapping[str, Mapping[str, float]]]) -> 
     """A markdown table: one row per metric, one column per policy (mean [95 % CI])."""
     names = list(results)
     lines = ["| metric | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
-    for key, label in METRICS.items():
+    keys = list(METRICS) + [k for k in results[names[0]] if k not in METRICS]
+    for key in keys:
         if all(key in results[n] for n in names):
+            label = METRICS.get(key, key.replace("_", " "))
             lines.append(f"| {label} | " + " | ".join(fmt(key, results[n][key]) for n in names) + " |")
     return "\n".join(lines)
 

@@ -40,7 +40,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     print(f"1/3 the open-loop gait (zero action) on {cfg['env_id']}, {args.episodes} held-out seeds", flush=True)
     base = score(cfg["env_id"], None, args.episodes, TEST_SEED_BASE, cfg["env_kwargs"], "open-loop gait")
     for key, s in summarize(base).items():
-        print(f"    {METRICS[key]}: {fmt(key, s)}")
+        print(f"    {METRICS.get(key, key)}: {fmt(key, s)}")
     print(f"2/3 training PPO for {args.timesteps:,} steps", flush=True)
     run_dir = train(cfg, args.out)
     print("3/3 the trained policy on the same seeds", flush=True)

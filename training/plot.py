@@ -1,6 +1,7 @@
 """The training curve of a run as a small PNG: the mean return and episode length of the training
-episodes (``progress.csv``), the periodic evaluations (``evaluations.csv``) when there are any,
-and the zero-action baseline of ``comparison.json`` as a dashed line.
+episodes (``progress.csv``), the periodic evaluations (``evaluations.csv``: return, length,
+survival, speed) when there are any, and the zero-action baseline of ``comparison.json`` as
+dashed lines.
 
     python -m training.plot runs/terrain-... docs/training/terrain.png
 """
@@ -24,7 +25,17 @@ def _read(path: Path) -> list[dict[str, float]]:
         return rows
 
 
-def plot_run(run_dir: str | Path, out: str | Path, title: str | None = None) -> Path:
+#: Labels and colours of the evaluation metrics the third panel can show.
+EVAL_KEYS = {
+    "survival": ("survival", "tab:green"),
+    "mean_speed": ("mean speed", "tab:red"),
+    "cost_of_transport": ("COT", "tab:purple"),
+    "speed_error": ("speed error", "tab:brown"),
+}
+
+
+def plot_run(run_dir: str | Path, out: str | Path, title: str | None = None,
+             eval_keys: Sequence[str] = ("survival", "mean_speed")) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -37,7 +48,7 @@ def plot_run(run_dir: str | Path, out: str | Path, title: str | None = None) -> 
     if (run_dir / "comparison.json").exists():
         rep = json.loads((run_dir / "comparison.json").read_text())
         base = next(iter(rep["results"].values()))
-    fig, axes = plt.subplots(1, 2, figsize=(7.5, 2.8), constrained_layout=True)
+    fig, axes = plt.subplots(1, 3, figsize=(10.5, 2.8), constrained_layout=True)
     for ax, key, ekey, bkey, label in [
         (axes[0], "rollout/ep_rew_mean", "return", "return", "episode return"),
         (axes[1], "rollout/ep_len_mean", "length", "length", "episode length (steps)"),
@@ -52,6 +63,20 @@ def plot_run(run_dir: str | Path, out: str | Path, title: str | None = None) -> 
         ax.set_xlabel("env steps (millions)")
         ax.set_title(label, fontsize=9)
         ax.tick_params(labelsize=8)
+    ax = axes[2]
+    if evals:
+        steps = [r["timesteps"] / 1e6 for r in evals]
+        for key in eval_keys:
+            label, c = EVAL_KEYS[key]
+            if key not in evals[0]:
+                continue
+            ax.plot(steps, [r[key] for r in evals], "o-", ms=3, lw=1, c=c, label=f"{label} (evaluation)")
+            if base is not None:
+                ax.axhline(base[key]["mean"], ls="--", c=c, lw=1, label=f"{label}, open-loop gait")
+        ax.legend(fontsize=6, loc="best")
+    ax.set_xlabel("env steps (millions)")
+    ax.set_title(", ".join(EVAL_KEYS[k][0] for k in eval_keys) + " (evaluation)", fontsize=9)
+    ax.tick_params(labelsize=8)
     axes[0].legend(fontsize=7, loc="lower right")
     if title:
         fig.suptitle(title, fontsize=9)
@@ -67,8 +92,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     p.add_argument("run_dir")
     p.add_argument("out", help="the PNG to write")
     p.add_argument("--title")
+    p.add_argument("--eval-keys", default="survival,mean_speed",
+                   help=f"metrics of the third panel, comma-separated ({', '.join(EVAL_KEYS)})")
     args = p.parse_args(argv)
-    print("wrote", plot_run(args.run_dir, args.out, args.title))
+    print("wrote", plot_run(args.run_dir, args.out, args.title, args.eval_keys.split(",")))
 
 
 if __name__ == "__main__":

@@ -1,3 +1,6 @@
+# The first setting tried: decisions every control_dt = 0.05 (the registered default), gSDE
+# exploration. Kept for comparison (README, Training); the task's default is ../efficient.yaml.
+#   python -m training.train --config training/configs/control_dt/efficient.yaml
 # Efficient running on flat ground: the paper gait's speed (0.902) at a lower cost of transport.
 # HexRun-v0's reward (forward·v − ctrl_cost·P⁺ + healthy) is linear in v and P⁺ and the low-power
 # frontier has an almost constant COT, so its optimum is bang-bang in speed (v ≈ 1.77 for

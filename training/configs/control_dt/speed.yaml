@@ -1,3 +1,6 @@
+# The first setting tried: decisions every control_dt = 0.05 (the registered default), gSDE
+# exploration. Kept for comparison (README, Training); the task's default is ../speed.yaml.
+#   python -m training.train --config training/configs/control_dt/speed.yaml
 # Speed tracking: a target speed v* in (0.6, 1.2) per episode, in the observation; the reward
 # adds exp(-((v - v*)/0.25)^2). Goal: run at v* (the open-loop gait runs at ~0.9 whatever v* is).
 task: speed

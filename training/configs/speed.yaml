@@ -1,0 +1,23 @@
+# Speed tracking: a target speed v* in (0.6, 1.2) per episode, in the observation; reward
+# exp(-((v - v*)/0.25)^2) + healthy - 0.5 P+. No forward term: with it (weight 1) the optimum sits
+# above v*. The open-loop gait runs at ~0.9 whatever v* is.
+# Decisions once per half stride (decision: half_stride): each step runs to the next apex, so an
+# episode of 50 steps lasts about as long as the registered 1000 steps of 0.05 (25 strides). The
+# feedforward pattern then changes once per half stride instead of 20 times: i.i.d. action noise of
+# std 0.1 costs 4 % of the flat episodes instead of 37 %, and the credit for a fall is 10 decisions
+# away instead of 200.
+task: speed
+env_id: HexRunSpeed-v0
+env_kwargs: {forward_reward_weight: 0.0, decision: half_stride, max_episode_steps: 50}
+algo: ppo
+total_timesteps: 1500000
+num_envs: 32
+seed: 1
+normalize: true
+policy_kwargs:
+  net_arch: [128, 128]
+  log_std_init: -1.6
+ppo: {n_steps: 128, batch_size: 1024, n_epochs: 10, learning_rate: 0.0003, gamma: 0.98,
+  gae_lambda: 0.95, clip_range: 0.2, ent_coef: 0.0, max_grad_norm: 0.5}
+eval: {freq: 100000, episodes: 20}
+checkpoint_freq: 500000
