@@ -1,6 +1,6 @@
 //! The continuous dynamics (SPEC §1–4, §6): leg forces and the right-hand side of the ODE.
 
-use crate::params::{LegPosition, ModelParams};
+use crate::params::{Feedforward, LegPosition, ModelParams};
 use nalgebra::{SVector, Vector2};
 use std::f64::consts::PI;
 
@@ -161,7 +161,7 @@ impl Rhs {
         let mut legs = [LegConst::default(); NUM_LEGS];
         for leg in Leg::ALL {
             let lp = &p.legs[leg.position() as usize];
-            let dphi = leg.phase_offset(p.phi0);
+            let (sin_dphi, cos_dphi) = leg.phase_offset(p.phi0).sin_cos();
             legs[leg.index()] = LegConst {
                 r_h: lp.r_h,
                 l0: lp.l0(),
@@ -172,8 +172,8 @@ impl Rhs {
                 d_l: lp.d_l,
                 k_h: lp.k_h,
                 d_h: lp.d_h,
-                sin_dphi: dphi.sin(),
-                cos_dphi: dphi.cos(),
+                sin_dphi,
+                cos_dphi,
             };
         }
         Rhs {
@@ -182,6 +182,24 @@ impl Rhs {
             j: p.j,
             foot_mass: p.slip.foot_mass,
             mu_kinetic: p.slip.mu_kinetic,
+        }
+    }
+
+    /// Follows a new feedforward pattern: bit for bit `Rhs::new` of the parameters with `ff`
+    /// written in (a restored state must continue exactly), without recomputing what `ff` leaves
+    /// alone (a controller changes it every step).
+    pub fn set_feedforward(&mut self, ff: &Feedforward, old_phi0: f64) {
+        self.omega = 2.0 * PI * ff.frequency;
+        for leg in Leg::ALL {
+            let c = &mut self.legs[leg.index()];
+            let k = leg.position() as usize;
+            c.dl0 = ff.delta_l0[k];
+            c.dth0 = ff.delta_theta0[k];
+            if ff.phi0 != old_phi0 {
+                let (s, co) = leg.phase_offset(ff.phi0).sin_cos();
+                c.sin_dphi = s;
+                c.cos_dphi = co;
+            }
         }
     }
 }
@@ -226,9 +244,21 @@ pub(crate) fn hip(y: &StateVec, r_h: f64, s: f64, c: f64) -> (Vector2<f64>, Vect
 #[inline]
 pub(crate) fn rest_foot(y: &StateVec, c: &LegConst, rest: &RestConfig) -> Vector2<f64> {
     let (s, co) = y[idx::TH].sin_cos();
-    let (hp, _) = hip(y, c.r_h, s, co);
-    let a = rest.th0 + y[idx::TH];
-    hp + rest.l0 * Vector2::new(a.cos(), -a.sin())
+    rest_foot_at(y, c, rest, s, co)
+}
+
+/// [`rest_foot`] with sin θ_b, cos θ_b given.
+#[inline]
+pub(crate) fn rest_foot_at(
+    y: &StateVec,
+    c: &LegConst,
+    rest: &RestConfig,
+    sin_th: f64,
+    cos_th: f64,
+) -> Vector2<f64> {
+    let (hp, _) = hip(y, c.r_h, sin_th, cos_th);
+    let (sa, ca) = (rest.th0 + y[idx::TH]).sin_cos();
+    hp + rest.l0 * Vector2::new(ca, -sa)
 }
 
 /// The forces of one stance leg (SPEC §4).
@@ -388,6 +418,23 @@ pub(crate) fn derivative_and_forces(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn feedforward_update_equals_a_fresh_rhs() {
+        let mut p = ModelParams::with(0.5, 0.3, 0.1);
+        let mut rhs = Rhs::new(&p);
+        let old = p.phi0;
+        let ff = Feedforward {
+            frequency: 0.61,
+            phi0: 0.47,
+            delta_l0: [0.2, 0.3, 0.1],
+            delta_theta0: [0.5, 0.6, 0.7],
+        };
+        rhs.set_feedforward(&ff, old);
+        p.set_feedforward(&ff);
+        let fresh = Rhs::new(&p);
+        assert_eq!(format!("{rhs:?}"), format!("{fresh:?}"));
+    }
 
     #[test]
     fn phase_offsets_follow_spec() {

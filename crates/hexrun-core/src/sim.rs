@@ -2,8 +2,8 @@
 //! located inside the step on the step's dense output, then on the RK4 map itself.
 
 use crate::model::{
-    derivative, derivative_and_forces, hip, idx, leg_force, rest_config, rest_foot, Contact, Leg, LegForce,
-    Mode, RestConfig, Rhs, StateVec, NUM_LEGS,
+    derivative, derivative_and_forces, hip, idx, leg_force, rest_config, rest_foot, rest_foot_at, Contact,
+    Leg, LegForce, Mode, RestConfig, Rhs, StateVec, NUM_LEGS,
 };
 use crate::params::{check, Feedforward, ModelParams, ParamError};
 use crate::terrain::Terrain;
@@ -332,6 +332,21 @@ impl Simulator {
         self.check_failure();
     }
 
+    /// Height of each swing leg's rest foot above the terrain under it (+∞ for stance legs).
+    fn swing_clearances(&self) -> [f64; NUM_LEGS] {
+        let y = &self.state.y;
+        let (st, ct) = y[idx::TH].sin_cos();
+        let (sp, cp) = y[idx::PHI].sin_cos();
+        let mut out = [f64::INFINITY; NUM_LEGS];
+        for (i, o) in out.iter_mut().enumerate() {
+            if !self.state.contact[i].in_stance() {
+                let foot = rest_foot_at(y, &self.rhs.legs[i], &self.rest_of(i, sp, cp), st, ct);
+                *o = foot.y - self.terrain.height(foot.x);
+            }
+        }
+        out
+    }
+
     /// Height of leg i's rest foot above the terrain under it.
     fn rest_foot_clearance(&self, i: usize) -> f64 {
         let y = &self.state.y;
@@ -399,20 +414,19 @@ impl Simulator {
         if ff == self.state.feedforward {
             return Ok(());
         }
-        let mut above = [false; NUM_LEGS];
-        for (i, a) in above.iter_mut().enumerate() {
-            *a = !self.state.contact[i].in_stance() && self.rest_foot_clearance(i) > 0.0;
-        }
+        let above = self.swing_clearances().map(|c| c > 0.0);
+        let old_phi0 = self.params.phi0;
         self.params.set_feedforward(&ff);
         self.state.feedforward = ff;
-        self.rhs = Rhs::new(&self.params);
+        self.rhs.set_feedforward(&ff, old_phi0);
         self.invalidate();
         if !self.keep_events {
             self.events.clear();
             self.keep_events = true;
         }
+        let now = self.swing_clearances();
         for (i, &was_above) in above.iter().enumerate() {
-            if was_above && self.plant_if_below_ground(i) {
+            if was_above && now[i] <= 0.0 && self.plant_if_below_ground(i) {
                 self.events.push(Event {
                     t: self.state.t,
                     kind: EventKind::Touchdown,
@@ -598,11 +612,7 @@ impl Simulator {
         for i in 0..NUM_LEGS {
             match self.state.contact[i] {
                 Contact::Swing => {
-                    let c = &self.rhs.legs[i];
-                    let rest = self.rest_of(i, sp, cp);
-                    let (hp, _) = hip(y, c.r_h, st, ct);
-                    let (sa, ca) = (rest.th0 + y[idx::TH]).sin_cos();
-                    let foot = hp + rest.l0 * Vector2::new(ca, -sa);
+                    let foot = rest_foot_at(y, &self.rhs.legs[i], &self.rest_of(i, sp, cp), st, ct);
                     g[i] = foot.y - self.terrain.height(foot.x);
                 }
                 contact => {

@@ -32,8 +32,14 @@ fn stepping_does_not_allocate() {
     sim.add_impulse(Impulse { magnitude: 0.5, direction: 1.0, start: 2.0, duration: 0.3 }).unwrap();
     sim.restore(&o.state);
     let mut events = 0;
+    let ff = sim.params().feedforward();
     let before = ALLOCS.load(Ordering::SeqCst);
-    for _ in 0..400 {
+    for k in 0..400 {
+        // A controller changing the pattern every step.
+        let mut f = ff;
+        f.frequency += 0.01 * (k % 3) as f64;
+        f.phi0 += 0.02 * (k % 2) as f64;
+        sim.set_feedforward(f).unwrap();
         sim.step(0.05);
         events += sim.events().len();
         let snap = sim.snapshot();
