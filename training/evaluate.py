@@ -29,7 +29,7 @@ METRICS = {
     "cost_of_transport": "COT",
     "survival": "survival",
     "length": "episode length (steps)",
-    "speed_error": "speed error |v̄ − v*|",
+    "speed_error": "speed error, abs(v̄ − v*)",
 }
 
 

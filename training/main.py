@@ -1,5 +1,5 @@
 """The main job of ``make run``: on an embedded default (rough terrain), evaluate the open-loop
-baseline, train a short PPO run (a minute or two on two CPU cores), and compare the two on
+baseline, train a short PPO run (1.2 M steps, about 2.5 minutes on two CPU cores), and compare the two on
 held-out seeds with the evaluator of ``hexrun baseline``. Nothing else needs to be started.
 
     python -m training.main                      # the embedded default
@@ -17,7 +17,7 @@ from training.train import TEST_SEED_BASE, load_config, summarize, train
 
 #: The embedded default: the rough-terrain task, shortened.
 DEFAULT_TASK = "terrain"
-DEFAULT_TIMESTEPS = 600_000
+DEFAULT_TIMESTEPS = 1_200_000
 DEFAULT_EPISODES = 100
 
 
