@@ -100,9 +100,11 @@ def compare(run_dir: str | os.PathLike[str], episodes: int = 100, which: str = "
 
 
 def render_episode(run_dir: str | os.PathLike[str], path: str | os.PathLike[str], which: str = "model",
-                   seed: int = TEST_SEED_BASE, max_steps: int = 600, every: int = 2, zero: bool = False) -> Path:
+                   seed: int = TEST_SEED_BASE, max_steps: int = 600, every: int | None = None,
+                   zero: bool = False) -> Path:
     """Renders one episode of the policy (or of the zero action with ``zero``) to a GIF or an MP4
-    (by the file's suffix; MP4 needs imageio's ffmpeg plugin)."""
+    (by the file's suffix; MP4 needs imageio's ffmpeg plugin). ``every``: keep every k-th step's
+    frame (default 2 for 0.05 steps, 1 for half-stride decisions)."""
     import gymnasium as gym
     import imageio.v2 as imageio
 
@@ -112,10 +114,13 @@ def render_episode(run_dir: str | os.PathLike[str], path: str | os.PathLike[str]
     cfg = meta["config"]
     act = policy_fn(model, vecnorm)
     env = gym.make(cfg["env_id"], render_mode="rgb_array", **cfg["env_kwargs"])
+    if every is None:
+        every = 1 if float(env.unwrapped.dt) >= 0.25 else 2  # type: ignore[attr-defined]
     obs, _ = env.reset(seed=seed)
-    frames = [env.render()]
+    frames: list[Any] = [env.render()]
+    zero_action = np.zeros(env.action_space.shape or (), np.float32)
     for k in range(max_steps):
-        a = np.zeros(env.action_space.shape, np.float32) if zero else act(obs[None])[0]
+        a = zero_action if zero else act(obs[None])[0]
         obs, _, term, trunc, _ = env.step(a)
         if k % every == 0:
             frames.append(env.render())
@@ -128,7 +133,11 @@ def render_episode(run_dir: str | os.PathLike[str], path: str | os.PathLike[str]
     if path.suffix.lower() == ".gif":
         imageio.mimsave(path, frames, duration=1.0 / fps, loop=0)
     else:
-        imageio.mimsave(path, frames, fps=fps)
+        try:
+            imageio.mimsave(path, frames, fps=fps)
+        except ValueError as e:
+            raise SystemExit(f"{path}: {e}\n(MP4 needs imageio's ffmpeg plugin: pip install imageio[ffmpeg]; "
+                             "or render a .gif)") from None
     return path
 
 

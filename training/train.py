@@ -349,8 +349,9 @@ def train(cfg: dict[str, Any], out: str | os.PathLike[str] | None = None) -> Pat
         vecnorm = venv = VecNormalize(venv, norm_obs=True, norm_reward=algo == "ppo", gamma=gamma)
 
     policy_kwargs = dict(cfg.get("policy_kwargs") or {})
-    common = dict(policy="MlpPolicy", env=venv, seed=seed, device=device, verbose=0,
-                  policy_kwargs=policy_kwargs)
+    common: dict[str, Any] = dict(policy="MlpPolicy", env=venv, seed=seed, device=device, verbose=0,
+                                  policy_kwargs=policy_kwargs)
+    model: PPO | SAC
     if algo == "ppo":
         model = PPO(**common, **cfg["ppo"])
     else:
@@ -358,7 +359,7 @@ def train(cfg: dict[str, Any], out: str | os.PathLike[str] | None = None) -> Pat
     # progress.csv and the TensorBoard event files both go to the run directory.
     model.set_logger(configure(str(run_dir), ["csv", "tensorboard"]))
 
-    callbacks = []
+    callbacks: list[Any] = []
     n = int(cfg["num_envs"])
     if int(cfg["checkpoint_freq"]) > 0:
         callbacks.append(CheckpointCallback(
@@ -367,7 +368,7 @@ def train(cfg: dict[str, Any], out: str | os.PathLike[str] | None = None) -> Pat
     if int(cfg["eval"]["freq"]) > 0:
         callbacks.append(_periodic_eval_callback(cfg, run_dir, lambda: vecnorm))
 
-    meta = {
+    meta: dict[str, Any] = {
         "config": cfg,
         "seeds": {
             "train": seed,
