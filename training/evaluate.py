@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
 from training.train import TEST_SEED_BASE, load_run, policy_fn, summarize
 
@@ -64,12 +65,15 @@ def markdown_table(results: Mapping[str, Mapping[str, Mapping[str, float]]]) -> 
 
 def compare(run_dir: str | os.PathLike[str], episodes: int = 100, which: str = "model",
             out: str | os.PathLike[str] | None = None, seed_base: int = TEST_SEED_BASE,
-            baseline: Mapping[str, Any] | None = None) -> dict[str, Any]:
+            baseline: Mapping[str, Any] | None = None,
+            env_overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Scores ``<run_dir>/<which>.zip`` and the zero action on the same held-out seeds; saves
     ``comparison.json`` and ``comparison.md`` in ``out`` (default: the run directory).
-    ``baseline``: the zero action's evaluation on these seeds, if already computed."""
+    ``baseline``: the zero action's evaluation on these seeds, if already computed;
+    ``env_overrides``: env settings changed from the training ones (e.g. pushes off), for both."""
     model, vecnorm, meta = load_run(run_dir, which)
     cfg = meta["config"]
+    cfg["env_kwargs"] = {**cfg["env_kwargs"], **dict(env_overrides or {})}
     trained = f"trained {cfg['algo'].upper()}"
     if baseline is None:
         baseline = score(cfg["env_id"], None, episodes, seed_base, cfg["env_kwargs"], "open-loop gait")
@@ -151,10 +155,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--gif", help="render one episode of the trained policy to this GIF")
     p.add_argument("--mp4", help="render one episode of the trained policy to this MP4")
     p.add_argument("--render-zero", action="store_true", help="render the zero action instead")
+    p.add_argument("--env-set", action="append", default=[], metavar="KEY=VALUE",
+                   help="change an env setting for both policies, e.g. impulse_force=0 (use with --out)")
 
 
 def run(args: argparse.Namespace) -> None:
-    report = compare(args.run_dir, args.episodes, args.which, args.out, args.seed_base)
+    overrides: dict[str, Any] = {}
+    for item in args.env_set:
+        key, _, raw = item.partition("=")
+        overrides[key.strip()] = yaml.safe_load(raw)
+    report = compare(args.run_dir, args.episodes, args.which, args.out, args.seed_base, env_overrides=overrides)
     print(f"{report['env_id']}, {args.episodes} held-out seeds ({report['seeds']}), mean [95 % CI]\n")
     print(report["table"])
     for path in (args.gif, args.mp4):
