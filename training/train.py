@@ -408,9 +408,14 @@ def _write_yaml(path: Path, data: Any) -> None:
 
 
 def load_run(run_dir: str | os.PathLike[str], which: str = "model") -> tuple[Any, Any, dict[str, Any]]:
-    """Loads ``<which>.zip`` of a run with its VecNormalize statistics (or None) and its config."""
+    """Loads ``<which>.zip`` of a run with its VecNormalize statistics (or None) and its config.
+
+    The statistics are unpickled without attaching an env: scoring needs only ``normalize_obs``,
+    and SB3's ``VecNormalize.load`` would reject a run whose env's observation bounds have changed
+    since (the bounds clip, they do not enter the normalisation)."""
+    import pickle
+
     from stable_baselines3 import PPO, SAC
-    from stable_baselines3.common.vec_env import VecNormalize
 
     run_dir = Path(run_dir)
     with open(run_dir / "config.yaml") as f:
@@ -421,8 +426,8 @@ def load_run(run_dir: str | os.PathLike[str], which: str = "model") -> tuple[Any
     vn_path = run_dir / ("vecnormalize.pkl" if which == "model" else f"{which.replace('_model', '')}_vecnormalize.pkl")
     vecnorm = None
     if vn_path.exists():
-        venv = make_vec_env(cfg["env_id"], 1, 0, cfg["env_kwargs"])
-        vecnorm = VecNormalize.load(str(vn_path), venv)
+        with open(vn_path, "rb") as f:
+            vecnorm = pickle.load(f)  # written by VecNormalize.save (the env is not pickled)
         vecnorm.training = False
         vecnorm.norm_reward = False
     return model, vecnorm, meta
