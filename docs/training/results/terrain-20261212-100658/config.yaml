@@ -1,0 +1,66 @@
+config:
+  task: terrain
+  env_id: HexRunTerrain-v0
+  env_kwargs:
+    healthy_reward: 3.0
+    decision: half_stride
+    max_episode_steps: 50
+  algo: ppo
+  total_timesteps: 3000000
+  num_envs: 32
+  seed: 2
+  device: auto
+  threads: 1
+  normalize: true
+  policy_kwargs:
+    net_arch:
+    - 128
+    - 128
+    log_std_init: -1.6
+  ppo:
+    n_steps: 128
+    batch_size: 1024
+    n_epochs: 10
+    learning_rate: 0.0003
+    gamma: 0.98
+    gae_lambda: 0.95
+    clip_range: 0.2
+    ent_coef: 0.0
+    max_grad_norm: 0.5
+  sac:
+    learning_rate: 0.0003
+    buffer_size: 1000000
+    learning_starts: 10000
+    batch_size: 256
+    tau: 0.005
+    gamma: 0.99
+    train_freq: 1
+    gradient_steps: 4
+  eval:
+    freq: 100000
+    episodes: 20
+    max_episode_steps: null
+  checkpoint_freq: 500000
+  runs_dir: runs
+  progress_bar: false
+seeds:
+  train: 2
+  train_members: 20000 + i, i < 32
+  eval: 500000 + k, k < 20
+  test_base: 1000000
+device: cpu
+versions:
+  git_commit: 4a50f63
+  extension_built: '2026-12-12T10:05:57'
+  python: 3.11.7
+  hexrun_gym: 0.1.0
+  stable_baselines3: 2.9.2
+  torch: 2.15.0+cu132
+  gymnasium: 1.4.0
+  numpy: 2.4.6
+command: python -m training.train --task terrain --seed 2 --total-timesteps 3000000
+  --no-progress-bar
+started: 20261212-100658
+wall_time_s: 500.0
+timesteps: 3002368
+steps_per_s: 6004.8
