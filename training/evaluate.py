@@ -145,6 +145,47 @@ def render_episode(run_dir: str | os.PathLike[str], path: str | os.PathLike[str]
     return path
 
 
+def _episode_frames(cfg: Mapping[str, Any], act: Callable[[np.ndarray], np.ndarray] | None, seed: int,
+                    times: Sequence[float], size: tuple[int, int]) -> list[Any]:
+    """Frames of one episode at the simulated times ``times`` (the last frame if it ends sooner)."""
+    import gymnasium as gym
+
+    import hexrun_gym  # noqa: F401  (registers the ids)
+
+    env = gym.make(cfg["env_id"], render_mode="rgb_array", width=size[0], height=size[1], **cfg["env_kwargs"])
+    obs, info = env.reset(seed=seed)
+    zero_action = np.zeros(env.action_space.shape or (), np.float32)
+    frames: list[Any] = []
+    pending = list(times)
+    t, done = float(info["time"]), False
+    while pending:
+        if t >= pending[0] or done:
+            frames.append(env.render())
+            pending.pop(0)
+            continue
+        obs, _, term, trunc, info = env.step(zero_action if act is None else act(obs[None])[0])
+        t, done = float(info["time"]), bool(term or trunc)
+    env.close()
+    return frames
+
+
+def render_strip(run_dir: str | os.PathLike[str], path: str | os.PathLike[str], seed: int, which: str = "model",
+                 frames: int = 6, t_end: float = 60.0, size: tuple[int, int] = (200, 170)) -> Path:
+    """A PNG of one seeded episode: the open-loop gait (top row) and the trained policy (bottom
+    row) at ``frames`` equally spaced times up to ``t_end`` (a fallen body stays in its last pose)."""
+    import imageio.v2 as imageio
+
+    model, vecnorm, meta = load_run(run_dir, which)
+    cfg = meta["config"]
+    times = [t_end * (k + 1) / frames for k in range(frames)]
+    rows = [np.concatenate(_episode_frames(cfg, a, seed, times, size), axis=1)
+            for a in (None, policy_fn(model, vecnorm))]
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    imageio.imwrite(path, np.concatenate(rows, axis=0))
+    return path
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The command-line flags of the evaluation (also used by ``hexrun evaluate``)."""
     p.add_argument("run_dir", help="a run directory of training.train")
@@ -155,6 +196,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--gif", help="render one episode of the trained policy to this GIF")
     p.add_argument("--mp4", help="render one episode of the trained policy to this MP4")
     p.add_argument("--render-zero", action="store_true", help="render the zero action instead")
+    p.add_argument("--png", help="a PNG strip of one episode (seed --seed-base): gait above, policy below")
     p.add_argument("--env-set", action="append", default=[], metavar="KEY=VALUE",
                    help="change an env setting for both policies, e.g. impulse_force=0 (use with --out)")
 
@@ -167,6 +209,8 @@ def run(args: argparse.Namespace) -> None:
     report = compare(args.run_dir, args.episodes, args.which, args.out, args.seed_base, env_overrides=overrides)
     print(f"{report['env_id']}, {args.episodes} held-out seeds ({report['seeds']}), mean [95 % CI]\n")
     print(report["table"])
+    if args.png:
+        print("rendered", render_strip(args.run_dir, args.png, args.seed_base, args.which))
     for path in (args.gif, args.mp4):
         if path:
             print("rendered", render_episode(args.run_dir, path, args.which, args.seed_base, zero=args.render_zero))
