@@ -54,6 +54,8 @@ def test_train_save_load_evaluate(tmp_path):
 
     gif = ev.render_episode(run, tmp_path / "ep.gif", max_steps=6)
     assert gif.stat().st_size > 0
+    png = ev.render_strip(run, tmp_path / "ep.png", seed=1, frames=2, t_end=2.0, size=(64, 48))
+    assert png.stat().st_size > 0
 
 
 def test_sac_and_cli_flags(tmp_path):
