@@ -332,21 +332,6 @@ impl Simulator {
         self.check_failure();
     }
 
-    /// Height of each swing leg's rest foot above the terrain under it (+∞ for stance legs).
-    fn swing_clearances(&self) -> [f64; NUM_LEGS] {
-        let y = &self.state.y;
-        let (st, ct) = y[idx::TH].sin_cos();
-        let (sp, cp) = y[idx::PHI].sin_cos();
-        let mut out = [f64::INFINITY; NUM_LEGS];
-        for (i, o) in out.iter_mut().enumerate() {
-            if !self.state.contact[i].in_stance() {
-                let foot = rest_foot_at(y, &self.rhs.legs[i], &self.rest_of(i, sp, cp), st, ct);
-                *o = foot.y - self.terrain.height(foot.x);
-            }
-        }
-        out
-    }
-
     /// Height of leg i's rest foot above the terrain under it.
     fn rest_foot_clearance(&self, i: usize) -> f64 {
         let y = &self.state.y;
@@ -414,19 +399,29 @@ impl Simulator {
         if ff == self.state.feedforward {
             return Ok(());
         }
-        let above = self.swing_clearances().map(|c| c > 0.0);
+        // The touchdown guards of swing legs are their rest feet's clearances: before the change
+        // (cached from the last step, as a rule) and after it (cached for the next step).
+        let y = self.state.y;
+        let ext = self.ext_force(self.state.t);
+        let before = match self.g0 {
+            Some(g) => g,
+            None => self.eval_with_guards(&y, ext).1,
+        };
         let old_phi0 = self.params.phi0;
         self.params.set_feedforward(&ff);
         self.state.feedforward = ff;
         self.rhs.set_feedforward(&ff, old_phi0);
-        self.invalidate();
+        let (k1, now) = self.eval_with_guards(&y, ext);
+        self.k1 = Some(k1);
+        self.g0 = Some(now);
         if !self.keep_events {
             self.events.clear();
             self.keep_events = true;
         }
-        let now = self.swing_clearances();
-        for (i, &was_above) in above.iter().enumerate() {
-            if was_above && now[i] <= 0.0 && self.plant_if_below_ground(i) {
+        for i in 0..NUM_LEGS {
+            let swing = !self.state.contact[i].in_stance();
+            if swing && before[i] > 0.0 && now[i] <= 0.0 && self.plant_if_below_ground(i) {
+                self.invalidate();
                 self.events.push(Event {
                     t: self.state.t,
                     kind: EventKind::Touchdown,
@@ -646,13 +641,9 @@ impl Simulator {
             }
             let ext = self.ext_force(t);
             let y0 = self.state.y;
-            let k1 = match self.k1 {
-                Some(k) => k,
-                None => self.f(&y0, ext),
-            };
-            let g0 = match self.g0 {
-                Some(g) => g,
-                None => self.eval_with_guards(&y0, ext).1,
+            let (k1, g0) = match (self.k1, self.g0) {
+                (Some(k), Some(g)) => (k, g),
+                _ => self.eval_with_guards(&y0, ext),
             };
             let (y1, end_phase) = self.rk4_with_phase(&y0, &k1, s, ext);
             let (f1, g1) = self.eval_with_guards_phase(&y1, ext, end_phase);
