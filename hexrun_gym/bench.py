@@ -44,11 +44,11 @@ def _single(env_id: str, steps: int, zero: bool = False, **kwargs: Any) -> float
     return steps / dt
 
 
-def _vector(env_id: str, num_envs: int, env_steps: int) -> float:
+def _vector(env_id: str, num_envs: int, env_steps: int, zero: bool = False) -> float:
     venv = gym.make_vec(env_id, num_envs=num_envs)
     venv.reset(seed=0)
     rng = np.random.default_rng(0)
-    acts = [rng.uniform(-1.0, 1.0, (num_envs, 8)).astype(np.float32) for _ in range(8)]
+    acts = [rng.uniform(-1.0, 1.0, (num_envs, 8)).astype(np.float32) * (not zero) for _ in range(8)]
     for k in range(5):
         venv.step(acts[k % 8])
     k_steps = max(10, env_steps // num_envs)
@@ -89,6 +89,9 @@ def run_bench(
     res["hexrun_terrain_v0_steps_per_s"] = _single("HexRunTerrain-v0", steps)
     res["hexrun_speed_v0_steps_per_s"] = _single("HexRunSpeed-v0", steps)
     res["vector_env_steps_per_s"] = {str(n): _vector("HexRun-v0", n, vec_steps) for n in batches}
+    # The open-loop gait: the feedforward pattern never changes, so no step re-evaluates it.
+    n_max = str(max(batches))
+    res["vector_env_zero_action_steps_per_s"] = {n_max: _vector("HexRun-v0", int(n_max), vec_steps, zero=True)}
     if as_json:
         print(json.dumps(res, indent=2))
         return res
@@ -108,4 +111,6 @@ def run_bench(
         print(f"  {label}: {v:>12,.0f} steps/s{ratio(v)}")
     for n, v in res["vector_env_steps_per_s"].items():
         print(f"  HexRun-v0, native vector env, N={n:<5}: {v:>12,.0f} env steps/s{ratio(v)}")
+    for n, v in res["vector_env_zero_action_steps_per_s"].items():
+        print(f"  HexRun-v0, vector env, zero action, N={n:<5}: {v:>12,.0f} env steps/s{ratio(v)}")
     return res
