@@ -515,6 +515,11 @@ impl HexEnv {
     pub fn config(&self) -> &EnvConfig {
         &self.cfg
     }
+    /// A copy with its own configuration allocation. Members of a batch step on different cores;
+    /// sharing one `Arc` would make every step bounce its reference count between the cores.
+    pub(crate) fn with_own_config(&self) -> Self {
+        HexEnv { cfg: Arc::new((*self.cfg).clone()), ..self.clone() }
+    }
     /// The shared configuration.
     pub fn config_arc(&self) -> &Arc<EnvConfig> {
         &self.cfg

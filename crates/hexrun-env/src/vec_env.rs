@@ -31,6 +31,9 @@ pub struct VecEnv {
     cfg: Arc<EnvConfig>,
     autoreset: Autoreset,
     max_episode_steps: Option<u64>,
+    /// Where final observations go when the caller does not want them (kept: a fresh buffer of
+    /// this size per step is an mmap and a page-zeroing per step).
+    final_scratch: Vec<f64>,
 }
 
 #[derive(Clone, Debug)]
@@ -62,8 +65,8 @@ impl VecEnv {
         }
         let cfg = Arc::new(cfg);
         let env = HexEnv::shared(Arc::clone(&cfg))?;
-        let envs = vec![Member { env, steps: 0, done: false }; n];
-        Ok(VecEnv { envs, cfg, autoreset, max_episode_steps })
+        let envs = (0..n).map(|_| Member { env: env.with_own_config(), steps: 0, done: false }).collect();
+        Ok(VecEnv { envs, cfg, autoreset, max_episode_steps, final_scratch: Vec::new() })
     }
 
     /// Number of members.
@@ -167,7 +170,7 @@ impl VecEnv {
         }
         let mode = self.autoreset;
         let max_steps = self.max_episode_steps;
-        let mut final_dummy: Vec<f64> = Vec::new();
+        let final_dummy = &mut self.final_scratch;
         let (final_obs, has_final) = match final_obs {
             Some(f) => {
                 check_len("final_obs", f.len(), n * od)?;
