@@ -5,7 +5,7 @@ use crate::model::{
     derivative, derivative_and_forces, hip, idx, leg_force, rest_config, rest_foot, rest_foot_at, Contact,
     Leg, LegForce, Mode, RestConfig, Rhs, StateVec, NUM_LEGS,
 };
-use crate::params::{check, Feedforward, ModelParams, ParamError};
+use crate::params::{check, Feedforward, ModelParams, ParamError, SlipParams};
 use crate::terrain::Terrain;
 use nalgebra::Vector2;
 use std::f64::consts::TAU;
@@ -336,8 +336,7 @@ impl Simulator {
     fn rest_foot_clearance(&self, i: usize) -> f64 {
         let y = &self.state.y;
         let (sp, cp) = y[idx::PHI].sin_cos();
-        let foot = rest_foot(y, &self.rhs.legs[i], &self.rest_of(i, sp, cp));
-        foot.y - self.terrain.height(foot.x)
+        clearance(&self.terrain, rest_foot(y, &self.rhs.legs[i], &self.rest_of(i, sp, cp)))
     }
 
     /// If leg i's rest foot is at or below the terrain, puts the leg in stance with its foot where
@@ -557,31 +556,28 @@ impl Simulator {
     }
 
     /// Guard j at y. Each crosses zero from above at its event; `INFINITY` means "not armed".
+    /// The same values as [`Simulator::eval_with_guards`], for one guard (root finding).
     fn guard(&self, y: &StateVec, j: usize) -> f64 {
-        let (st, ct) = y[idx::TH].sin_cos();
-        let (sp, cp) = y[idx::PHI].sin_cos();
         if j == APEX {
             return y[idx::ZD];
         }
+        let (st, ct) = y[idx::TH].sin_cos();
+        let (sp, cp) = y[idx::PHI].sin_cos();
         let i = j % NUM_LEGS;
         let contact = self.state.contact[i];
-        if j < NUM_LEGS {
-            match contact {
-                Contact::Swing => {
-                    let foot = rest_foot(y, &self.rhs.legs[i], &self.rest_of(i, sp, cp));
-                    foot.y - self.terrain.height(foot.x)
-                }
-                _ => self.stance_force(y, i, st, ct, sp, cp).f.y,
+        match (j < NUM_LEGS, contact) {
+            (true, Contact::Swing) => {
+                clearance(&self.terrain, rest_foot_at(y, &self.rhs.legs[i], &self.rest_of(i, sp, cp), st, ct))
             }
-        } else {
-            match contact {
-                Contact::Swing => f64::INFINITY,
-                Contact::Stick if !self.params.slip.enabled => f64::INFINITY,
-                Contact::Stick => {
-                    let f = self.stance_force(y, i, st, ct, sp, cp).f;
-                    self.params.slip.mu_static * f.y - f.x.abs()
-                }
-                Contact::Slip { dir } => f64::from(dir) * y[idx::FOOT_VX + i],
+            (false, Contact::Swing) => f64::INFINITY,
+            (true, _) => self.stance_force(y, i, st, ct, sp, cp).f.y,
+            (false, Contact::Slip { .. }) => {
+                slip_guard(contact, &self.params.slip, Vector2::zeros(), y[idx::FOOT_VX + i])
+            }
+            (false, Contact::Stick) if !self.params.slip.enabled => f64::INFINITY,
+            (false, Contact::Stick) => {
+                let f = self.stance_force(y, i, st, ct, sp, cp).f;
+                slip_guard(contact, &self.params.slip, f, 0.0)
             }
         }
     }
@@ -608,16 +604,11 @@ impl Simulator {
             match self.state.contact[i] {
                 Contact::Swing => {
                     let foot = rest_foot_at(y, &self.rhs.legs[i], &self.rest_of(i, sp, cp), st, ct);
-                    g[i] = foot.y - self.terrain.height(foot.x);
+                    g[i] = clearance(&self.terrain, foot);
                 }
                 contact => {
-                    let f = grf[i];
-                    g[i] = f.y;
-                    g[NUM_LEGS + i] = match contact {
-                        Contact::Slip { dir } => f64::from(dir) * y[idx::FOOT_VX + i],
-                        _ if slip.enabled => slip.mu_static * f.y - f.x.abs(),
-                        _ => f64::INFINITY,
-                    };
+                    g[i] = grf[i].y;
+                    g[NUM_LEGS + i] = slip_guard(contact, slip, grf[i], y[idx::FOOT_VX + i]);
                 }
             }
         }
@@ -1006,6 +997,24 @@ impl EnergyAccount {
             + self.friction_loss
             + self.liftoff_loss
             - self.external_work
+    }
+}
+
+/// The touchdown guard: a swing foot's height above the terrain under it.
+#[inline]
+fn clearance(terrain: &Terrain, foot: Vector2<f64>) -> f64 {
+    foot.y - terrain.height(foot.x)
+}
+
+/// The slip guard of a stance leg with ground reaction `f` and foot velocity `v`: a sticking foot
+/// leaves the friction cone (μ_s f_z − |f_x| falls through zero), a sliding foot stops (dir · v
+/// falls through zero); not armed with the slip model off.
+#[inline]
+fn slip_guard(contact: Contact, slip: &SlipParams, f: Vector2<f64>, v: f64) -> f64 {
+    match contact {
+        Contact::Slip { dir } => f64::from(dir) * v,
+        Contact::Stick if slip.enabled => slip.mu_static * f.y - f.x.abs(),
+        _ => f64::INFINITY,
     }
 }
 
