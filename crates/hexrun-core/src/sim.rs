@@ -167,6 +167,25 @@ pub struct SimState {
     pub failure: Option<Failure>,
 }
 
+/// A state recorded at a frame time (see [`Simulator::record_frames`]), with the external force
+/// acting then (for drawing pushes).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Frame {
+    /// The state at the frame time, in the contact mode in force then.
+    pub state: SimState,
+    /// The external force on the COM (÷ m g) at that time.
+    pub ext_force: Vector2<f64>,
+}
+
+/// Frame recording: the grid `start + k every` and the frames taken since the last take.
+#[derive(Clone, Debug)]
+struct FrameGrid {
+    every: f64,
+    start: f64,
+    next: u64,
+    frames: Vec<Frame>,
+}
+
 /// Upper bound on events in one call of [`Simulator::step`] before it reports `EventStorm`.
 const MAX_EVENTS_PER_STEP: usize = 256;
 /// Event times are located to this tolerance (time units), on the integrator's own solution.
@@ -199,6 +218,8 @@ pub struct Simulator {
     keep_events: bool,
     /// max |r_h| over the legs (for the quick hip-below-ground check).
     max_hip_offset: f64,
+    /// Frame recording, when on.
+    frames: Option<Box<FrameGrid>>,
 }
 
 impl Simulator {
@@ -240,6 +261,7 @@ impl Simulator {
             g0: None,
             keep_events: false,
             max_hip_offset: params.legs.iter().map(|l| l.r_h.abs()).fold(0.0, f64::max),
+            frames: None,
         };
         sim.reset(BodyState { z: 1.0, ..Default::default() }, 0.0);
         Ok(sim)
@@ -330,6 +352,7 @@ impl Simulator {
         self.keep_events = false;
         self.invalidate();
         self.check_failure();
+        self.restart_frames();
     }
 
     /// Height of leg i's rest foot above the terrain under it.
@@ -385,6 +408,7 @@ impl Simulator {
         if self.state.failure.is_none() {
             self.check_failure();
         }
+        self.restart_frames();
     }
 
     /// Changes the feedforward pattern between steps. The phase is a state, so it stays
@@ -455,6 +479,68 @@ impl Simulator {
     pub fn clear_impulses(&mut self) {
         self.impulses.clear();
         self.invalidate();
+    }
+
+    /// Records the state every `every` time units from now on (`None` stops): the current state
+    /// is the first frame, then one at each `t + k every` the integration passes, taken from the
+    /// dense output of the steps the engine takes anyway (never by splitting a step), so a
+    /// rollout is bit for bit the same with recording on. [`Simulator::reset`] and
+    /// [`Simulator::restore`] drop the frames not taken yet and restart the grid there.
+    pub fn record_frames(&mut self, every: Option<f64>) -> Result<(), ParamError> {
+        self.frames = match every {
+            None => None,
+            Some(e) => {
+                check(|| "frame interval".into(), e, e > 0.0 && e.is_finite(), "(0, inf)")?;
+                Some(Box::new(FrameGrid { every: e, start: 0.0, next: 0, frames: Vec::new() }))
+            }
+        };
+        self.restart_frames();
+        Ok(())
+    }
+
+    /// The frames recorded since the last call, in time order.
+    pub fn take_frames(&mut self) -> Vec<Frame> {
+        self.frames.as_deref_mut().map(|g| std::mem::take(&mut g.frames)).unwrap_or_default()
+    }
+
+    /// The current state as a frame.
+    pub fn frame(&self) -> Frame {
+        Frame { state: self.state.clone(), ext_force: self.ext_force(self.state.t) }
+    }
+
+    fn restart_frames(&mut self) {
+        let frame = self.frames.is_some().then(|| self.frame());
+        if let (Some(g), Some(f)) = (self.frames.as_deref_mut(), frame) {
+            g.frames.clear();
+            g.start = f.state.t;
+            g.next = 1;
+            g.frames.push(f);
+        }
+    }
+
+    /// Records the frames due in (t0, upto] of a step of length s from (y0, k1) to (y1, f1), on
+    /// its dense output, in the contact mode in force.
+    #[allow(clippy::too_many_arguments)]
+    fn sample_frames(
+        &mut self,
+        t0: f64,
+        s: f64,
+        [y0, k1, y1, f1]: [&StateVec; 4],
+        upto: f64,
+        ext: Vector2<f64>,
+    ) {
+        let Some(g) = self.frames.as_deref_mut() else { return };
+        loop {
+            let tk = g.start + g.next as f64 * g.every;
+            if tk > upto {
+                break;
+            }
+            let mut state = self.state.clone();
+            state.t = tk;
+            state.y = hermite(y0, k1, y1, f1, s, tk - t0);
+            g.frames.push(Frame { state, ext_force: ext });
+            g.next += 1;
+        }
     }
 
     fn invalidate(&mut self) {
@@ -640,6 +726,7 @@ impl Simulator {
             let (f1, g1) = self.eval_with_guards_phase(&y1, ext, end_phase);
             let crossed = |j: usize| g0[j] > 0.0 && g1[j] <= 0.0;
             if !(0..NG).any(crossed) {
+                self.sample_frames(t, s, [&y0, &k1, &y1, &f1], t_next, ext);
                 self.accept(y1, f1, t_next, g1, tb);
                 if t_next >= grid_next {
                     grid_next = (grid_next + h).min(t_end);
@@ -650,15 +737,7 @@ impl Simulator {
                 continue;
             }
             // Dense output: cubic Hermite through (y0, k1) and (y1, f1).
-            let herm = |tau: f64| -> StateVec {
-                let th = tau / s;
-                let th2 = th * th;
-                let th3 = th2 * th;
-                y0 * (2.0 * th3 - 3.0 * th2 + 1.0)
-                    + k1 * (s * (th3 - 2.0 * th2 + th))
-                    + y1 * (3.0 * th2 - 2.0 * th3)
-                    + f1 * (s * (th3 - th2))
-            };
+            let herm = |tau: f64| hermite(&y0, &k1, &y1, &f1, s, tau);
             // The earliest root among the crossing guards, on the dense output (itself accurate to
             // O(h^4) ~ 1e-8 in time: the refinement below does the rest).
             let mut first: Option<(usize, f64)> = None;
@@ -677,6 +756,7 @@ impl Simulator {
             };
             // Refine on the RK4 map itself, so the event state is the integrator's own.
             let (tau, ye) = self.refine(&y0, &k1, s, ext, j, tau_h, slope, &y1);
+            self.sample_frames(t, s, [&y0, &k1, &y1, &f1], t + tau, ext);
             self.state.y = ye;
             self.state.t = t + tau;
             self.invalidate();
@@ -1020,6 +1100,19 @@ fn slip_guard(contact: Contact, slip: &SlipParams, f: Vector2<f64>, v: f64) -> f
 
 /// Regula falsi with the Illinois modification on a bracket with f(a) > 0 ≥ f(b); returns a point
 /// on the f ≤ 0 side within `tol` of the root.
+/// The dense output of a step of length s: the cubic Hermite through (y0, k1) and (y1, f1), at τ
+/// into the step.
+#[inline]
+fn hermite(y0: &StateVec, k1: &StateVec, y1: &StateVec, f1: &StateVec, s: f64, tau: f64) -> StateVec {
+    let th = tau / s;
+    let th2 = th * th;
+    let th3 = th2 * th;
+    y0 * (2.0 * th3 - 3.0 * th2 + 1.0)
+        + k1 * (s * (th3 - 2.0 * th2 + th))
+        + y1 * (3.0 * th2 - 2.0 * th3)
+        + f1 * (s * (th3 - th2))
+}
+
 fn illinois(
     mut f: impl FnMut(f64) -> f64,
     mut a: f64,

@@ -788,6 +788,16 @@ impl HexEnv {
         }
     }
 
+    /// Records the engine's state every `every` time units (`None` stops), restarting at each
+    /// reset; the rollout is the same with it on ([`Simulator::record_frames`]).
+    pub fn record_frames(&mut self, every: Option<f64>) -> Result<(), EnvError> {
+        Ok(self.sim.record_frames(every)?)
+    }
+    /// The frames recorded since the last call ([`Simulator::take_frames`]).
+    pub fn take_frames(&mut self) -> Vec<hexrun_core::Frame> {
+        self.sim.take_frames()
+    }
+
     /// The target speed of the episode (speed task; else 0).
     pub fn target_speed(&self) -> f64 {
         self.target_speed
