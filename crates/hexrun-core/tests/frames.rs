@@ -86,7 +86,7 @@ fn frames_lie_on_the_grid_and_follow_the_trajectory() {
         }
     }
     assert_eq!(pushed, 3, "the 0.1-long push spans three frames at 30 per time unit");
-    assert!(frames.iter().any(|f| f.state.contact.iter().any(|&c| c == Contact::Stick)));
+    assert!(frames.iter().any(|f| f.state.contact.contains(&Contact::Stick)));
 }
 
 #[test]
