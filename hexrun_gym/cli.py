@@ -144,42 +144,13 @@ def _bench(p: argparse.ArgumentParser) -> Runner:
     return run
 
 
-@command("render", help="render an env's side view: a PNG strip of frames, or a GIF")
+@command("render", help="render episodes to a GIF or MP4: one env, or the paper gait, the best open-loop gait "
+         "and a trained policy side by side (--compare TASK); --bench: frames/s")
 def _render(p: argparse.ArgumentParser) -> Runner:
-    p.add_argument("--env", default="HexRun-v0", help="env id (default HexRun-v0)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--steps", type=int, default=40, help="env steps to run (zero action; default 40 = one stride)")
-    p.add_argument("--every", type=int, default=10, help="keep every k-th frame (default 10)")
-    p.add_argument("--width", type=int, default=320)
-    p.add_argument("--height", type=int, default=240)
-    p.add_argument("--out", required=True, help="output .png (frames side by side) or .gif")
+    from hexrun_gym.rendering import add_render_arguments, render_command
 
-    def run(args: argparse.Namespace) -> int:
-        import gymnasium as gym
-        import imageio.v3 as iio
-        import numpy as np
-
-        import hexrun_gym  # noqa: F401
-
-        env = gym.make(args.env, render_mode="rgb_array", width=args.width, height=args.height, reset_noise_scale=0.0)
-        env.reset(seed=args.seed)
-        zero = np.zeros(env.action_space.shape or (), np.float32)
-        frames = [np.asarray(env.render())]
-        for k in range(1, args.steps + 1):
-            _, _, te, tr, _ = env.step(zero)
-            if k % args.every == 0:
-                frames.append(np.asarray(env.render()))
-            if te or tr:
-                break
-        env.close()
-        if str(args.out).endswith(".gif"):
-            iio.imwrite(args.out, np.stack(frames), duration=1000 * args.every * float(getattr(env.unwrapped, "dt")), loop=0)
-        else:
-            iio.imwrite(args.out, np.concatenate(frames, axis=1))
-        print(f"wrote {len(frames)} frames to {args.out}")
-        return 0
-
-    return run
+    add_render_arguments(p)
+    return render_command
 
 
 def _load_plugins() -> None:

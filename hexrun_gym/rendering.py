@@ -1,33 +1,385 @@
-"""Side-view drawing of the hexapod with matplotlib: body, six legs coloured by tripod (springs
-drawn as zigzags, stance legs solid, swing legs dashed), ground and terrain, with the camera
-following the body. Headless by default (Agg canvas → uint8 H×W×3); ``human=True`` shows a window
-when a display exists and draws off-screen otherwise.
+"""Watching the runner: the envs' render modes, videos with the right frame durations, and the
+paper gait, the best open-loop gait and a trained policy side by side.
 
-Imported only when an env renders, so the envs work without matplotlib.
+Frames are drawn in Rust (``hexrun_gym._hexrun.Renderer``, the ``hexrun-render`` crate): body,
+springs (stance solid, swing dashed, slipping feet ringed), ground with steps and distance marks,
+terrain scan points, pushes as arrows, and an overlay (t, ẋ, the feedforward pattern in force). The
+camera follows the body. Between decisions, the env records the engine's states at
+``render_fps`` frames per simulated time unit from its own integration steps (never by splitting
+one), so a rendered episode is bit for bit an unrendered one, and a half-stride episode plays
+smoothly: one simulated time unit is one second of video.
+
+Render modes (``render_mode=``):
+
+- ``"rgb_array"``: ``render()`` returns the current state as an (H, W, 3) uint8 array; the
+  metadata's ``render_fps`` is one frame per decision (1/dt), for per-step recorders.
+- ``"rgb_array_list"``: ``render()`` returns the frames since the last call (or reset), at
+  ``render_fps`` of simulated time whatever the decision interval.
+- ``"human"``: plays the frames in a matplotlib window at ``render_fps`` (needs a display).
+
+Gymnasium 1.4's ``RecordVideo`` keeps one frame per step (the last of a list);
+:class:`RecordVideo` here keeps all of them, so a half-stride episode plays at real speed.
+
+``MatplotlibRenderer`` is the earlier matplotlib drawing, kept as the benchmark's reference
+(``hexrun render --bench``). Imported only when an env renders, so the envs work without it.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import sys
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
+from gymnasium.wrappers import RecordVideo as _GymRecordVideo
 from numpy.typing import NDArray
 
-#: Colours of the left tripod (LF, RM, LH) and the right tripod (RF, LM, RH).
+from hexrun_gym import _hexrun
+
+#: The render modes of the hexrun envs.
+RENDER_MODES = ("human", "rgb_array", "rgb_array_list")
+#: Frames per simulated time unit in ``rgb_array_list`` and ``human`` modes (the default of the
+#: envs' ``render_fps``). 25 keeps GIF frame durations exact (GIF counts in 1/100 s).
+DEFAULT_RENDER_FPS = 25.0
+#: Colours of what the frames show, name → (r, g, b) (from the Rust renderer).
+COLOURS: Mapping[str, tuple[int, int, int]] = _hexrun.RENDER_COLOURS
+
+Frame = NDArray[np.uint8]
+
+
+def _display() -> str | None:
+    """Why no window can open here, or None if one can."""
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        return "no display: neither DISPLAY nor WAYLAND_DISPLAY is set (a headless machine or an ssh session without X forwarding)"
+    return None
+
+
+def _open_window(width: int, height: int) -> tuple[Any, Any, Any]:
+    """A matplotlib window for frames; RuntimeError saying why if none can open."""
+    why = _display()
+    if why is None:
+        try:
+            import matplotlib
+
+            import matplotlib.pyplot as plt
+        except ImportError as e:  # pragma: no cover - matplotlib is a pinned dependency
+            why = f"matplotlib is not importable ({e})"
+        else:
+            backend = matplotlib.get_backend().lower()
+            if backend in {"agg", "pdf", "ps", "svg", "cairo", "template", "pgf"}:
+                why = (f"matplotlib's backend is {backend!r}, which cannot open windows (set MPLBACKEND to an "
+                       "interactive one such as TkAgg or QtAgg, with its toolkit installed)")
+    if why is not None:
+        raise RuntimeError(f"render_mode='human' needs a window, but {why}. Use render_mode='rgb_array_list' "
+                           "and write a video instead (hexrun_gym.rendering.RecordVideo or write_video).")
+    dpi = 100
+    fig = plt.figure(figsize=(width / dpi, height / dpi), dpi=dpi)
+    ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))
+    ax.axis("off")
+    image = ax.imshow(np.zeros((height, width, 3), np.uint8))
+    plt.show(block=False)
+    return plt, fig, image
+
+
+class EnvRenderer:
+    """The drawing side of one env (made by the env when ``render_mode`` is set): ``render()``
+    returns what the mode asks for. ``core`` is the env's ``_hexrun.Env``."""
+
+    def __init__(self, core: Any, mode: str, width: int = 480, height: int = 480,
+                 fps: float = DEFAULT_RENDER_FPS, label: str = "") -> None:
+        if mode not in RENDER_MODES:
+            raise ValueError(f"render_mode {mode!r}: allowed {list(RENDER_MODES)}")
+        self.core = core
+        self.mode = mode
+        self.fps = float(fps)
+        self.label = label
+        self._window: tuple[Any, Any, Any] | None = None
+        self._renderer = _hexrun.Renderer(int(width), int(height))
+        if mode == "human":
+            self._window = _open_window(int(width), int(height))
+        if mode in ("rgb_array_list", "human"):
+            _hexrun.Renderer.record(core, self.fps)
+        self._shown_at = 0.0
+
+    def render(self) -> Frame | list[Frame] | None:
+        if self.mode == "rgb_array":
+            return self._renderer.draw(self.core, self.label)
+        frames = self._renderer.draw_recorded(self.core, self.label)
+        if self.mode == "rgb_array_list":
+            return list(frames)
+        assert self._window is not None
+        plt, fig, image = self._window
+        for f in frames:
+            image.set_data(f)
+            fig.canvas.draw_idle()
+            # Real time: each frame stays 1/fps of wall time after the one before.
+            wait = self._shown_at + 1.0 / self.fps - time.perf_counter()
+            plt.pause(max(1e-3, wait))
+            self._shown_at = time.perf_counter()
+        return None
+
+    def close(self) -> None:
+        if self._window is not None:
+            plt, fig, _ = self._window
+            plt.close(fig)
+            self._window = None
+
+
+class RecordVideo(_GymRecordVideo):
+    """Gymnasium's ``RecordVideo`` that keeps every frame of an ``rgb_array_list`` env (gymnasium
+    1.4 keeps only the last of each step's list), so a half-stride episode plays at real speed
+    (the env's ``render_fps``). Same arguments as ``gymnasium.wrappers.RecordVideo``."""
+
+    def _capture_frame(self) -> None:
+        assert self.recording, "Cannot capture a frame, recording wasn't started."
+        frames = self.env.render()
+        if isinstance(frames, list):
+            self.recorded_frames += frames
+        elif isinstance(frames, np.ndarray):
+            self.recorded_frames.append(frames)
+        else:
+            self.stop_recording()
+            gym.logger.warn(f"Recording stopped: render() returned {type(frames)}, not frames.")
+
+
+def write_video(frames: Sequence[Frame] | NDArray[np.uint8], path: str | os.PathLike[str], fps: float) -> Path:
+    """Writes frames as a GIF (frame durations 1000/fps ms, looping) or an MP4 (by the suffix).
+    MP4 needs imageio's ffmpeg plugin (``imageio-ffmpeg``, pinned in requirements.txt)."""
+    import imageio.v3 as iio
+
+    path = Path(path)
+    if len(frames) == 0:
+        raise ValueError(f"{path}: no frames to write")
+    suffix = path.suffix.lower()
+    if suffix not in (".gif", ".mp4"):
+        raise ValueError(f"{path}: the video format comes from the suffix: .gif or .mp4")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    stack = np.stack(list(frames)) if not isinstance(frames, np.ndarray) else frames
+    if suffix == ".gif":
+        # imageio's pillow plugin takes the duration in milliseconds.
+        iio.imwrite(path, stack, duration=1000.0 / fps, loop=0)
+        return path
+    try:
+        import imageio_ffmpeg  # noqa: F401
+    except ImportError as e:
+        raise RuntimeError(f"{path}: MP4 needs the imageio-ffmpeg package (pip install imageio-ffmpeg==0.8.1), "
+                           "or write a .gif") from e
+    # H.264 in yuv420p wants even sides: repeat the last row or column where one is odd.
+    pad = ((0, 0), (0, stack.shape[1] % 2), (0, stack.shape[2] % 2), (0, 0))
+    if any(p[1] for p in pad):
+        stack = np.pad(stack, pad, mode="edge")
+    iio.imwrite(path, stack, plugin="FFMPEG", fps=fps, codec="libx264", pixelformat="yuv420p", macro_block_size=2)
+    return path
+
+
+# ---- Side by side ----------------------------------------------------------------------------
+
+#: A policy for the comparison: (observation, info) → action; None is the zero action (the
+#: paper's open-loop gait).
+Act = Callable[[NDArray[np.float64], Mapping[str, Any]], NDArray[np.float32]]
+
+
+@dataclass
+class Runner:
+    """One row of a comparison: ``label`` drawn in the frame, the env, and the policy."""
+
+    label: str
+    env_id: str
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    act: Act | None = None
+
+
+def episode_frames(runner: Runner, seed: int, t_end: float, fps: float = DEFAULT_RENDER_FPS,
+                   width: int = 480, height: int = 240, max_steps: int = 10_000) -> list[Frame]:
+    """The frames of one seeded episode at ``fps`` per simulated time unit up to ``t_end`` (fewer if
+    it ends sooner)."""
+    import hexrun_gym  # noqa: F401  (registers the ids)
+
+    env = gym.make(runner.env_id, render_mode="rgb_array_list", width=width, height=height, render_fps=fps,
+                   **runner.env_kwargs)
+    try:
+        env.unwrapped._renderer.label = runner.label  # type: ignore[attr-defined]
+        obs, info = env.reset(seed=seed)
+        frames: list[Frame] = list(env.render())  # type: ignore[arg-type]
+        n_max = int(np.floor(t_end * fps + 1e-9)) + 1
+        zero = np.zeros(env.action_space.shape or (), np.float32)
+        for _ in range(max_steps):
+            if len(frames) >= n_max:
+                break
+            a = zero if runner.act is None else runner.act(obs, info)
+            obs, _, term, trunc, info = env.step(a)
+            frames += env.render()  # type: ignore[arg-type]
+            if term or trunc:
+                break
+    finally:
+        env.close()
+    return frames[:n_max]
+
+
+def side_by_side(runners: Sequence[Runner], seed: int, t_end: float, fps: float = DEFAULT_RENDER_FPS,
+                 width: int = 480, height: int = 240) -> list[Frame]:
+    """The runners' episodes on the same seed (the same terrain and pushes when their tasks agree),
+    stacked top to bottom frame by frame; an episode that ends sooner holds its last frame."""
+    if not runners:
+        raise ValueError("side_by_side needs at least one runner")
+    rows = [episode_frames(r, seed, t_end, fps, width, height) for r in runners]
+    n = max(len(r) for r in rows)
+    return [np.concatenate([r[min(k, len(r) - 1)] for r in rows], axis=0) for k in range(n)]
+
+
+def _data_file(*parts: str) -> Path | None:
+    from importlib import resources
+
+    p = Path(str(resources.files("hexrun_gym").joinpath("data", *parts)))
+    return p if p.exists() else None
+
+
+def task_env(task: str) -> tuple[str, dict[str, Any]]:
+    """The env id and settings of a training task (``hexrun_gym.tasks`` when present)."""
+    try:
+        from hexrun_gym.tasks import get  # type: ignore[import-not-found, unused-ignore]
+    except ImportError:
+        ids = {"terrain": "HexRunTerrain-v0", "speed": "HexRunSpeed-v0", "efficient": "HexRun-v0"}
+        if task not in ids:
+            raise ValueError(f"task {task!r}: allowed {', '.join(ids)}") from None
+        return ids[task], {"decision": "half_stride"}
+    t = get(task)
+    return t.env_id, dict(t.env_kwargs)
+
+
+def open_loop_runner(doc: Mapping[str, Any] | str | os.PathLike[str], label: str = "best open loop") -> Runner:
+    """A constant action from an open-loop result (a dict, or the path of its JSON file): ``action``
+    (floats in [-1, 1] for the action components named in ``actions``), or for the speed task a
+    ``schedule`` {target_speed: [...], action: [[...], ...]} interpolated at the episode's target."""
+    if not isinstance(doc, Mapping):
+        with open(doc) as f:
+            doc = json.load(f)
+    for key in ("env_id", "actions"):
+        if key not in doc:
+            raise ValueError(f"open-loop result: missing {key!r}")
+    kwargs = dict(doc.get("env_kwargs") or {})
+    kwargs["actions"] = list(doc["actions"])
+    if "schedule" in doc:
+        v = np.asarray(doc["schedule"]["target_speed"], float)
+        table = np.asarray(doc["schedule"]["action"], np.float32)
+
+        def act(obs: NDArray[np.float64], info: Mapping[str, Any]) -> NDArray[np.float32]:
+            target = float(info["target_speed"])
+            return np.array([np.interp(target, v, table[:, k]) for k in range(table.shape[1])], np.float32)
+    elif "action" in doc:
+        action = np.asarray(doc["action"], np.float32)
+
+        def act(obs: NDArray[np.float64], info: Mapping[str, Any]) -> NDArray[np.float32]:
+            return action
+    else:
+        raise ValueError("open-loop result: needs 'action' or 'schedule'")
+    return Runner(label, str(doc["env_id"]), kwargs, act)
+
+
+def policy_runner(policy: Any, label: str = "trained policy") -> Runner:
+    """A runner of an object with ``.env_id``, ``.env_kwargs`` and ``.act(obs)`` (as
+    ``hexrun_gym.pretrained.load`` returns)."""
+    return Runner(label, str(policy.env_id), dict(policy.env_kwargs),
+                  lambda obs, info: np.asarray(policy.act(obs), np.float32))
+
+
+def standard_runners(task: str, open_loop: str | os.PathLike[str] | None = None,
+                     policy: Any = None, notes: list[str] | None = None) -> list[Runner]:
+    """The paper gait, the best open-loop gait (``open_loop``, else the task's shipped result in
+    ``hexrun_gym/data/open_loop/<task>.json``) and a trained policy (``policy``, else
+    ``hexrun_gym.pretrained.load(task)``), those that exist. What is missing goes to ``notes``."""
+    notes = notes if notes is not None else []
+    rows: list[Runner] = []
+    if policy is None:
+        try:
+            from hexrun_gym import pretrained  # type: ignore[attr-defined, unused-ignore]
+
+            policy = pretrained.load(task)
+        except (ImportError, FileNotFoundError, KeyError, ValueError) as e:
+            notes.append(f"no trained policy for {task!r} ({type(e).__name__}: {e})")
+    path = open_loop if open_loop is not None else _data_file("open_loop", f"{task}.json")
+    loop = open_loop_runner(path) if path is not None else None
+    if loop is None:
+        notes.append(f"no open-loop result for {task!r} (hexrun_gym/data/open_loop/{task}.json)")
+    pol = policy_runner(policy) if policy is not None else None
+    env_id, kwargs = task_env(task)
+    # The paper gait runs in the env of the others (same terrain draws), with all actions.
+    for other in (pol, loop):
+        if other is not None:
+            env_id, kwargs = other.env_id, {k: v for k, v in other.env_kwargs.items() if k != "actions"}
+            break
+    rows.append(Runner("paper gait", env_id, kwargs, None))
+    rows += [r for r in (loop, pol) if r is not None]
+    return rows
+
+
+# ---- Benchmark -------------------------------------------------------------------------------
+
+
+def bench(frames: int = 300, width: int = 480, height: int = 480, repeats: int = 5,
+          matplotlib: bool = True) -> dict[str, float]:
+    """Frames per second (median of ``repeats``) at ``width``×``height`` of: the Rust rasterizer
+    drawing recorded frames (``rgb_array_list``), the same through ``env.render()`` one state at a
+    time (``rgb_array``), and the matplotlib reference. One thread each."""
+    import hexrun_gym  # noqa: F401
+
+    out: dict[str, float] = {}
+    env = gym.make("HexRunTerrain-v0", render_mode="rgb_array_list", width=width, height=height,
+                   render_fps=DEFAULT_RENDER_FPS, decision="half_stride")
+    env.reset(seed=0)
+    core = env.unwrapped._core  # type: ignore[attr-defined]
+    rates = []
+    for _ in range(repeats):
+        env.reset(seed=0)
+        env.render()
+        n = 0
+        t_draw = 0.0
+        while n < frames:
+            _, _, te, tr, _ = env.step(np.zeros(env.action_space.shape or (), np.float32))
+            t0 = time.perf_counter()
+            n += len(env.render())  # type: ignore[arg-type]
+            t_draw += time.perf_counter() - t0
+            if te or tr:
+                env.reset(seed=0)
+                env.render()
+        rates.append(n / t_draw)
+    out["rust_rgb_array_list"] = float(np.median(rates))
+    r = _hexrun.Renderer(width, height)
+    rates = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(frames):
+            r.draw(core)
+        rates.append(frames / (time.perf_counter() - t0))
+    out["rust_rgb_array"] = float(np.median(rates))
+    env.close()
+    if matplotlib:
+        m = MatplotlibRenderer(width, height)
+        k = max(10, frames // 10)
+        rates = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            for _ in range(k):
+                m.draw(core.render_data)
+            rates.append(k / (time.perf_counter() - t0))
+        out["matplotlib"] = float(np.median(rates))
+    return out
+
+
+# ---- The matplotlib reference ----------------------------------------------------------------
+
+#: Colours of the left tripod (LF, RM, LH) and the right tripod (RF, LM, RH) (matplotlib).
 TRIPOD_COLOURS = ("#1f77b4", "#ff7f0e")
-#: Half width of the view around the body (h0).
+#: Half width of the matplotlib view around the body (h0).
 VIEW_HALF_WIDTH = 1.7
 
 RenderData = Callable[..., dict[str, Any]]
-
-
-def _has_display() -> bool:
-    if sys.platform.startswith("linux"):
-        return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-    return True
 
 
 def _zigzag(p: NDArray[np.float64], q: NDArray[np.float64], teeth: int = 6, width: float = 0.04) -> NDArray[np.float64]:
@@ -44,34 +396,24 @@ def _zigzag(p: NDArray[np.float64], q: NDArray[np.float64], teeth: int = 6, widt
     return p + np.outer(s * length, u) + np.outer(off, n)
 
 
-class Renderer:
-    """Draws frames of one hexapod. ``draw(render_data)`` takes a function
-    ``(x_min, x_max, samples) -> dict`` (the compiled env's ``render_data``)."""
+class MatplotlibRenderer:
+    """The earlier matplotlib side view (Agg canvas → uint8 H×W×3), kept as the benchmark's
+    reference. ``draw(render_data)`` takes the compiled env's ``render_data``."""
 
-    def __init__(self, width: int = 480, height: int = 480, *, human: bool = False) -> None:
+    def __init__(self, width: int = 480, height: int = 480) -> None:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
         self.width = int(width)
         self.height = int(height)
-        self._window = human and _has_display()
         dpi = 100
-        if self._window:
-            import matplotlib.pyplot as plt
-
-            self._plt: Any = plt
-            self.fig = plt.figure(figsize=(self.width / dpi, self.height / dpi), dpi=dpi)
-            plt.ion()
-            plt.show(block=False)
-        else:
-            from matplotlib.backends.backend_agg import FigureCanvasAgg
-            from matplotlib.figure import Figure
-
-            self.fig = Figure(figsize=(self.width / dpi, self.height / dpi), dpi=dpi)
-            FigureCanvasAgg(self.fig)
+        self.fig = Figure(figsize=(self.width / dpi, self.height / dpi), dpi=dpi)
+        FigureCanvasAgg(self.fig)
         self.ax = self.fig.add_axes((0.0, 0.0, 1.0, 1.0))
 
-    def draw(self, render_data: RenderData, fps: float = 20.0) -> NDArray[np.uint8]:
+    def draw(self, render_data: RenderData) -> Frame:
         """Draws the current state and returns the frame (height, width, 3) uint8."""
         aspect = self.height / self.width
-        # The camera follows the body horizontally; the ground level under it sets the height.
         probe = render_data(-1.0, 1.0, 2)
         x_c = float(probe["body"][0])
         lo, hi = x_c - VIEW_HALF_WIDTH, x_c + VIEW_HALF_WIDTH
@@ -88,58 +430,72 @@ class Renderer:
         ax.set_ylim(z_lo, z_hi)
         ax.set_aspect("equal")
         ax.axis("off")
-        ax.set_facecolor("white")
-        ax.fill_between(tx, tz, z_lo - 1.0, step=None, color="#8c7b6b", zorder=1)
+        ax.fill_between(tx, tz, z_lo - 1.0, color="#8c7b6b", zorder=1)
         ax.plot(tx, tz, color="#4d4036", lw=1.5, zorder=2)
-        for x in np.arange(np.floor(lo), np.ceil(hi) + 1.0):
-            ax.plot([x, x], [z_lo, z_lo + 0.05], color="#999999", lw=0.8, zorder=2)
-        # Legs: right tripod first (behind), then the left.
         for i in (3, 4, 5, 0, 1, 2):
             colour = TRIPOD_COLOURS[i // 3]
             stance = contacts[i] != 0
             pts = _zigzag(hips[i], feet[i])
-            ax.plot(
-                pts[:, 0],
-                pts[:, 1],
-                color=colour,
-                lw=2.2 if stance else 1.4,
-                ls="-" if stance else "--",
-                alpha=1.0 if stance else 0.6,
-                zorder=4 if i < 3 else 3,
-            )
+            ax.plot(pts[:, 0], pts[:, 1], color=colour, lw=2.2 if stance else 1.4, ls="-" if stance else "--",
+                    alpha=1.0 if stance else 0.6, zorder=4 if i < 3 else 3)
             ax.plot(*feet[i], "o", color=colour, ms=5 if stance else 3, mfc=colour if stance else "white", zorder=5)
-        # Body: the segment between the outermost hips, drawn thick.
         front, hind = int(np.argmax(d["r_h"])), int(np.argmin(d["r_h"]))
-        ax.plot(
-            [hips[front, 0], hips[hind, 0]],
-            [hips[front, 1], hips[hind, 1]],
-            color="#333333",
-            lw=9,
-            solid_capstyle="round",
-            zorder=6,
-        )
+        ax.plot([hips[front, 0], hips[hind, 0]], [hips[front, 1], hips[hind, 1]], color="#333333", lw=9,
+                solid_capstyle="round", zorder=6)
         ax.plot(body[0], body[1], "o", color="white", ms=4, mec="#333333", zorder=7)
-        ax.text(
-            0.02,
-            0.97,
-            f"t={d['time']:.2f} ẋ={body[3]:.3f}",
-            transform=ax.transAxes,
-            va="top",
-            fontsize=max(6, min(10, self.width // 40)),
-            family="monospace",
-        )
+        ax.text(0.02, 0.97, f"t={d['time']:.2f} ẋ={body[3]:.3f}", transform=ax.transAxes, va="top",
+                fontsize=max(6, min(10, self.width // 40)), family="monospace")
         self.fig.canvas.draw()
-        if self._window:
-            self.fig.canvas.flush_events()
-            self._plt.pause(max(1e-3, 1.0 / fps))
         rgba = np.asarray(self.fig.canvas.buffer_rgba())  # type: ignore[attr-defined]
-        frame = np.ascontiguousarray(rgba[: self.height, : self.width, :3], dtype=np.uint8)
-        if frame.shape != (self.height, self.width, 3):
-            out = np.full((self.height, self.width, 3), 255, np.uint8)
-            out[: frame.shape[0], : frame.shape[1]] = frame
-            frame = out
-        return frame
+        return np.ascontiguousarray(rgba[: self.height, : self.width, :3], dtype=np.uint8)
 
-    def close(self) -> None:
-        if self._window:
-            self._plt.close(self.fig)
+
+def _parse_size(text: str) -> tuple[int, int]:
+    w, _, h = text.lower().partition("x")
+    return int(w), int(h)
+
+
+def render_command(args: Any) -> int:
+    """``hexrun render`` (see its ``--help``)."""
+    if args.bench:
+        w, h = _parse_size(args.size) if args.size else (480, 480)
+        res = bench(width=w, height=h, matplotlib=not args.no_matplotlib)
+        for k, v in res.items():
+            print(f"{k:>22}: {v:8.0f} frames/s at {w}x{h} (median of 5, one thread)")
+        return 0
+    if not args.out:
+        raise ValueError("--out is needed (a .gif or .mp4), or --bench")
+    w, h = _parse_size(args.size) if args.size else (480, 240 if args.compare else 480)
+    notes: list[str] = []
+    if args.compare:
+        runners = standard_runners(args.compare, args.open_loop, notes=notes)
+    else:
+        env_kwargs: dict[str, Any] = {"decision": args.decision} if args.decision else {}
+        runners = [open_loop_runner(args.open_loop) if args.open_loop else Runner("zero action", args.env, env_kwargs)]
+    frames = side_by_side(runners, args.seed, args.time, args.fps, w, h)
+    path = write_video(frames, args.out, args.fps)
+    for n in notes:
+        print("note:", n)
+    rows = ", ".join(r.label for r in runners)
+    print(f"wrote {len(frames)} frames ({rows}; {len(frames) / args.fps:.2f} s at {args.fps:g} frames/s) "
+          f"to {path} ({path.stat().st_size / 1e6:.2f} MB)")
+    return 0
+
+
+def add_render_arguments(p: Any) -> None:
+    """The flags of ``hexrun render``."""
+    p.add_argument("--out", help="output .gif or .mp4")
+    p.add_argument("--compare", metavar="TASK",
+                   help="the paper gait, the best open-loop gait and the trained policy of TASK (terrain, speed, "
+                        "efficient) on the same seed, stacked (those that exist)")
+    p.add_argument("--env", default="HexRunTerrain-v0", help="env id without --compare (default HexRunTerrain-v0)")
+    p.add_argument("--decision", default="half_stride", help="decision mode without --compare (default half_stride)")
+    p.add_argument("--open-loop", metavar="JSON", help="an open-loop result (a constant action) to run instead")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--time", type=float, default=12.0, help="simulated time to show (default 12)")
+    p.add_argument("--fps", type=float, default=DEFAULT_RENDER_FPS,
+                   help=f"frames per simulated time unit = video frames/s (default {DEFAULT_RENDER_FPS:g})")
+    p.add_argument("--size", help="WxH of each panel (default 480x480, 480x240 with --compare)")
+    p.add_argument("--bench", action="store_true", help="print frames/s of the Rust rasterizer and matplotlib")
+    p.add_argument("--no-matplotlib", action="store_true", help="--bench without the matplotlib reference")
+

@@ -19,10 +19,14 @@ from numpy.typing import NDArray
 from hexrun_gym import _hexrun
 
 if TYPE_CHECKING:
-    from hexrun_gym.rendering import Renderer
+    from hexrun_gym.rendering import EnvRenderer
 
-#: Keyword arguments that configure rendering rather than the simulation.
-_RENDER_KWARGS = ("render_mode", "width", "height")
+#: Keyword arguments that configure rendering rather than the simulation (``render_fps``: frames
+#: per simulated time unit in rgb_array_list and human modes; None is
+#: ``hexrun_gym.rendering.DEFAULT_RENDER_FPS``).
+_RENDER_KWARGS = ("render_mode", "width", "height", "render_fps")
+#: The render modes (``hexrun_gym.rendering``).
+RENDER_MODES = ["human", "rgb_array", "rgb_array_list"]
 
 #: Order of the exact initial state accepted by ``reset(options={"initial_state": ...})``.
 INITIAL_STATE_KEYS = ("x", "z", "theta", "xd", "zd", "thd", "phase")
@@ -56,7 +60,7 @@ def initial_state_tuple(state: Any) -> tuple[float, float, float, float, float, 
 class HexRunBaseEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
     """Base class; see :class:`hexrun_gym.envs.HexRunEnv` for the documentation."""
 
-    metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "render_fps": 20}  # noqa: RUF012
+    metadata: dict[str, Any] = {"render_modes": RENDER_MODES, "render_fps": 20}  # noqa: RUF012
     #: The Rust task: "flat", "terrain" or "speed".
     task: ClassVar[str] = "flat"
 
@@ -91,14 +95,23 @@ class HexRunBaseEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
         core = self._core
         self.action_space = spaces.Box(-1.0, 1.0, (core.act_dim,), np.float32)
         self.observation_space = spaces.Box(core.obs_low, core.obs_high, dtype=np.float64)
-        self.metadata = {**type(self).metadata, "render_fps": max(1, int(round(1.0 / core.dt)))}
         render_mode = render.get("render_mode")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode {render_mode!r}: allowed {self.metadata['render_modes']}")
+        if render_mode is not None and render_mode not in RENDER_MODES:
+            raise ValueError(f"render_mode {render_mode!r}: allowed {RENDER_MODES}")
         self.render_mode = render_mode
-        self._width = int(render.get("width", 480))
-        self._height = int(render.get("height", 480))
-        self._renderer: Renderer | None = None
+        self._renderer: EnvRenderer | None = None
+        # rgb_array gives one frame per decision; the other modes frames at render_fps.
+        fps = max(1, int(round(1.0 / core.dt)))
+        if render_mode is not None:
+            from hexrun_gym.rendering import DEFAULT_RENDER_FPS, EnvRenderer
+
+            fps_arg = render.get("render_fps")
+            render_fps = DEFAULT_RENDER_FPS if fps_arg is None else float(fps_arg)
+            self._renderer = EnvRenderer(core, render_mode, int(render.get("width", 480)),
+                                         int(render.get("height", 480)), render_fps)
+            if render_mode != "rgb_array":
+                fps = render_fps
+        self.metadata = {**type(self).metadata, "render_fps": fps}
         self._seeded = False
 
     # ---- Gymnasium API --------------------------------------------------------------------------
@@ -131,23 +144,18 @@ class HexRunBaseEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
             self.render()
         return result
 
-    def render(self) -> NDArray[np.uint8] | None:  # type: ignore[override]
-        """``rgb_array``: an H×W×3 uint8 side view; ``human``: draws into a window (when a display
-        exists) and returns None."""
-        if self.render_mode is None:
+    def render(self) -> NDArray[np.uint8] | list[NDArray[np.uint8]] | None:  # type: ignore[override]
+        """``rgb_array``: the state now as an H×W×3 uint8 side view; ``rgb_array_list``: the frames
+        since the last call or reset, at ``render_fps`` per simulated time unit; ``human``: plays
+        them in a window and returns None (see :mod:`hexrun_gym.rendering`)."""
+        if self._renderer is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'.")
             return None
-        if self._renderer is None:
-            from hexrun_gym.rendering import Renderer
-
-            self._renderer = Renderer(self._width, self._height, human=self.render_mode == "human")
-        frame = self._renderer.draw(self._core.render_data, fps=self.metadata["render_fps"])
-        return frame if self.render_mode == "rgb_array" else None
+        return self._renderer.render()
 
     def close(self) -> None:
         if self._renderer is not None:
             self._renderer.close()
-            self._renderer = None
 
     # ---- Extras --------------------------------------------------------------------------------
 

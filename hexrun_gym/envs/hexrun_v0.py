@@ -111,8 +111,9 @@ class HexRunEnv(HexRunBaseEnv):
     | `healthy_z_range`       | (float, float)         | (0.2, 10.0)  | allowed COM height above the ground                      |
     | `max_pitch`             | float                  | 1.2          | allowed |θ_b| (rad)                                      |
     | `h`                     | float                  | 0.025        | RK4 step of the engine                                   |
-    | `render_mode`           | str, None              | None         | "rgb_array" or "human"                                   |
+    | `render_mode`           | str, None              | None         | "rgb_array", "rgb_array_list" or "human"                 |
     | `width`, `height`       | int                    | 480, 480     | frame size                                               |
+    | `render_fps`            | float, None            | None (25)    | frames per simulated time unit (rgb_array_list, human)   |
 
     ## Version History
     * v0: Initial release (hexrun 0.1).
@@ -138,5 +139,6 @@ class HexRunEnv(HexRunBaseEnv):
         render_mode: str | None = None,
         width: int = 480,
         height: int = 480,
+        render_fps: float | None = None,
     ) -> None:
         self._setup({k: v for k, v in locals().items() if k not in ("self", "__class__")})

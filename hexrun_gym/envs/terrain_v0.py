@@ -94,5 +94,6 @@ class HexRunTerrainEnv(HexRunBaseEnv):
         render_mode: str | None = None,
         width: int = 480,
         height: int = 480,
+        render_fps: float | None = None,
     ) -> None:
         self._setup({k: v for k, v in locals().items() if k not in ("self", "__class__")})

@@ -7,6 +7,7 @@
 #![warn(missing_docs)]
 
 mod paper;
+mod render;
 
 use hexrun_core::analysis::FixedPointOptions;
 use hexrun_core::analysis::{find_fixed_point as core_find_fixed_point, half_stride_energetics, Apex};
@@ -1265,6 +1266,7 @@ fn _hexrun(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(find_fixed_point, m)?)?;
     m.add_function(wrap_pyfunction!(_model_params_from_dict, m)?)?;
     paper::register(m)?;
+    render::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("FEEDFORWARD_NAMES", action::FEEDFORWARD_NAMES.to_vec())?;
     m.add("DEFAULT_HALF_RANGES", action::DEFAULT_HALF_RANGES.to_vec())?;
