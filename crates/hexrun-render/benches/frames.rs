@@ -40,11 +40,19 @@ fn main() {
         rates.push(frames.len() as f64 / t0.elapsed().as_secs_f64());
     }
     rates.sort_by(f64::total_cmp);
+    // The RGBA → RGB conversion alone.
+    let t0 = Instant::now();
+    for _ in 0..frames.len() {
+        r.write_rgb(&mut rgb);
+        checksum = checksum.wrapping_add(u64::from(rgb[rgb.len() / 3]));
+    }
+    let convert = t0.elapsed().as_secs_f64() / frames.len() as f64;
     println!(
-        "hexrun-render {w}x{h}: {:.0} frames/s (median of 7 passes of {} frames; range {:.0}..{:.0}; one thread) [{checksum}]",
+        "hexrun-render {w}x{h}: {:.0} frames/s (median of 7 passes of {} frames; range {:.0}..{:.0}; one thread; of which RGBA → RGB {:.0} µs) [{checksum}]",
         rates[3],
         frames.len(),
         rates[0],
-        rates[6]
+        rates[6],
+        convert * 1e6
     );
 }

@@ -358,11 +358,14 @@ impl Renderer {
     }
     /// Writes the last frame as RGB (row by row) into `out` (length width × height × 3).
     pub fn write_rgb(&self, out: &mut [u8]) {
-        // Four pixels at a time: fixed-size blocks the compiler turns into shuffles.
+        // Four pixels (16 bytes, RGBA) to 12 bytes (RGB) at a time, as fixed-size arrays (no
+        // bounds checks; the compiler vectorises the shuffle).
         let src = self.pixmap.data();
         let mut o4 = out.chunks_exact_mut(12);
         let mut p4 = src.chunks_exact(16);
         for (o, p) in (&mut o4).zip(&mut p4) {
+            let p: &[u8; 16] = p.try_into().expect("16 bytes");
+            let o: &mut [u8; 12] = o.try_into().expect("12 bytes");
             for k in 0..4 {
                 o[3 * k] = p[4 * k];
                 o[3 * k + 1] = p[4 * k + 1];
