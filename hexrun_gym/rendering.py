@@ -257,9 +257,13 @@ def open_loop_runner(doc: Mapping[str, Any] | str | os.PathLike[str], label: str
     """A constant action from an open-loop result (a dict, or the path of its JSON file): ``action``
     (floats in [-1, 1] for the action components named in ``actions``), or for the speed task a
     ``schedule`` {target_speed: [...], action: [[...], ...]} interpolated at the episode's target."""
-    if not isinstance(doc, Mapping):
+    d: Mapping[str, Any]
+    if isinstance(doc, Mapping):
+        d = doc
+    else:
         with open(doc) as f:
-            doc = json.load(f)
+            d = json.load(f)
+    doc = d
     for key in ("env_id", "actions"):
         if key not in doc:
             raise ValueError(f"open-loop result: missing {key!r}")

@@ -102,19 +102,12 @@ class HexRunSB3VecEnv(VecEnv):
         return self._obs.copy(), s[:, 0].astype(np.float32), dones, infos
 
     def close(self) -> None:
-        for r in self._renderers:
-            r.close()
         self._renderers = []
 
     def get_images(self) -> Sequence[NDArray[np.uint8] | None]:
-        from hexrun_gym.rendering import Renderer
-
-        while len(self._renderers) < self.num_envs:
-            self._renderers.append(Renderer(*self._size))
-        return [
-            r.draw(lambda lo, hi, n=200, i=i: self._core.render_data(i, lo, hi, n))
-            for i, r in enumerate(self._renderers)
-        ]
+        if not self._renderers:
+            self._renderers.append(_hexrun.Renderer(*self._size))
+        return [self._renderers[0].draw_member(self._core, i) for i in range(self.num_envs)]
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
         """Attributes of the members (they share one configuration: read from a template env)."""

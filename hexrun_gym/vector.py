@@ -177,20 +177,11 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
         """One rgb_array frame per member (render_mode="rgb_array")."""
         if self.render_mode is None:
             return None
-        from hexrun_gym.rendering import Renderer
-
-        while len(self._renderers) < self.num_envs:
-            self._renderers.append(Renderer(*self._size))
-        return tuple(
-            self._renderers[i].draw(
-                lambda lo, hi, n=200, i=i: self._core.render_data(i, lo, hi, n), fps=self.metadata["render_fps"]
-            )
-            for i in range(self.num_envs)
-        )
+        if not self._renderers:
+            self._renderers.append(_hexrun.Renderer(*self._size))
+        return tuple(self._renderers[0].draw_member(self._core, i) for i in range(self.num_envs))
 
     def close_extras(self, **kwargs: Any) -> None:
-        for r in self._renderers:
-            r.close()
         self._renderers = []
 
     # ---- Extras ------------------------------------------------------------------------------------

@@ -6,7 +6,7 @@ import os
 
 import pytest
 
-# Never open windows in the tests (human render mode then draws off-screen).
+# Never open windows in the tests (human render mode then raises, saying why).
 os.environ.pop("DISPLAY", None)
 os.environ.pop("WAYLAND_DISPLAY", None)
 os.environ.setdefault("MPLBACKEND", "Agg")

@@ -32,14 +32,14 @@ def rollout(env: gym.Env, seed: int, steps: int, act_seed: int = 0) -> list[tupl
 
 def test_gymnasium_check_env(env_id: str) -> None:
     env = gym.make(env_id)
-    check_env(env.unwrapped)
+    check_env(env.unwrapped, skip_render_check=True)  # render modes: tests/test_render.py
     env.close()
 
 
 def test_fixed_target_speed_is_a_valid_box() -> None:
     # A constant target (low = high) is a task, not a degenerate observation bound.
     env = gym.make("HexRunSpeed-v0", target_speed_range=(0.902, 0.902))
-    check_env(env.unwrapped)
+    check_env(env.unwrapped, skip_render_check=True)  # render modes: tests/test_render.py
     assert env.observation_space.low[-1] < env.observation_space.high[-1]
     with pytest.raises(ValueError, match="target_speed_range"):
         gym.make("HexRunSpeed-v0", target_speed_range=(-1.0, 2.0))
@@ -296,8 +296,6 @@ def test_rendering_shape(env_id: str) -> None:
     assert frame.shape == (240, 320, 3) and frame.dtype == np.uint8
     assert frame.min() < 100 and frame.max() == 255
     env.close()
-    human = gym.make(env_id, render_mode="human")
-    human.reset(seed=0)
-    assert human.render() is None
-    human.close()
+    with pytest.raises(RuntimeError, match="DISPLAY"):  # no display in the tests (conftest)
+        gym.make(env_id, render_mode="human")
     assert gym.make(env_id).metadata["render_fps"] == 20

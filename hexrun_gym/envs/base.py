@@ -101,7 +101,7 @@ class HexRunBaseEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
         self.render_mode = render_mode
         self._renderer: EnvRenderer | None = None
         # rgb_array gives one frame per decision; the other modes frames at render_fps.
-        fps = max(1, int(round(1.0 / core.dt)))
+        fps: float = max(1, int(round(1.0 / core.dt)))
         if render_mode is not None:
             from hexrun_gym.rendering import DEFAULT_RENDER_FPS, EnvRenderer
 

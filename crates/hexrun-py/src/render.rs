@@ -1,7 +1,7 @@
 //! `Renderer`: frames of an `Env` drawn by hexrun-render (RGB uint8 arrays), and the switch for
 //! recording the engine's states at a frame rate between decisions.
 
-use crate::{guarded, value_error, PyEnv};
+use crate::{guarded, value_error, PyEnv, PyVecEnv};
 use hexrun_env::Task;
 use hexrun_render::{Overlay, Renderer, Rgb};
 use numpy::{PyArray1, PyArrayMethods};
@@ -14,8 +14,8 @@ pub struct PyRenderer {
     inner: Renderer,
 }
 
-fn scan(env: &PyEnv) -> &[f64] {
-    match &env.inner.config().task {
+fn scan(env: &hexrun_env::HexEnv) -> &[f64] {
+    match &env.config().task {
         Task::Terrain(t) => &t.scan,
         _ => &[],
     }
@@ -42,11 +42,36 @@ impl PyRenderer {
 
     /// The env's current state: an (height, width, 3) uint8 array.
     #[pyo3(signature = (env, label=""))]
-    fn draw<'py>(&mut self, py: Python<'py>, env: PyRef<'_, PyEnv>, label: &str) -> PyResult<Bound<'py, PyAny>> {
-        let overlay = Overlay { label, scan: scan(&env) };
+    fn draw<'py>(
+        &mut self,
+        py: Python<'py>,
+        env: PyRef<'_, PyEnv>,
+        label: &str,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let overlay = Overlay { label, scan: scan(&env.inner) };
         let mut rgb = vec![0u8; self.frame_len()];
         guarded(|| {
             self.inner.draw(env.inner.sim(), &overlay);
+            self.inner.write_rgb(&mut rgb);
+            Ok(())
+        })?;
+        self.shaped(py, rgb, None)
+    }
+
+    /// Member `i` of a `VecEnv` now: an (height, width, 3) uint8 array.
+    #[pyo3(signature = (vec_env, i, label=""))]
+    fn draw_member<'py>(
+        &mut self,
+        py: Python<'py>,
+        vec_env: PyRef<'_, PyVecEnv>,
+        i: usize,
+        label: &str,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let env = vec_env.member(i)?;
+        let overlay = Overlay { label, scan: scan(env) };
+        let mut rgb = vec![0u8; self.frame_len()];
+        guarded(|| {
+            self.inner.draw(env.sim(), &overlay);
             self.inner.write_rgb(&mut rgb);
             Ok(())
         })?;
@@ -64,7 +89,7 @@ impl PyRenderer {
     ) -> PyResult<Bound<'py, PyAny>> {
         let frames = env.inner.take_frames();
         let env = &*env;
-        let overlay = Overlay { label, scan: scan(env) };
+        let overlay = Overlay { label, scan: scan(&env.inner) };
         let n = self.frame_len();
         let mut rgb = vec![0u8; n * frames.len()];
         guarded(|| {
