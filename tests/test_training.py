@@ -54,6 +54,11 @@ def test_train_save_load_evaluate(tmp_path):
 
     gif = ev.render_episode(run, tmp_path / "ep.gif", max_steps=6)
     assert gif.stat().st_size > 0
+    from PIL import Image
+
+    with Image.open(ev.render_episode(run, tmp_path / "cmp.gif", max_steps=3, compare=True, t_end=1.0)) as im:
+        # The paper gait, the shipped open-loop gait of the task if any, the policy; 25 frames/s.
+        assert im.size in ((480, 480), (480, 720)) and im.n_frames == 26 and im.info["duration"] == 40
     png = ev.render_strip(run, tmp_path / "ep.png", seed=1, frames=2, t_end=2.0, size=(64, 48))
     assert png.stat().st_size > 0
 

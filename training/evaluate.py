@@ -104,45 +104,37 @@ def compare(run_dir: str | os.PathLike[str], episodes: int = 100, which: str = "
 
 
 def render_episode(run_dir: str | os.PathLike[str], path: str | os.PathLike[str], which: str = "model",
-                   seed: int = TEST_SEED_BASE, max_steps: int = 600, every: int | None = None,
-                   zero: bool = False) -> Path:
+                   seed: int = TEST_SEED_BASE, max_steps: int = 600, zero: bool = False,
+                   compare: bool = False, t_end: float = 30.0) -> Path:
     """Renders one episode of the policy (or of the zero action with ``zero``) to a GIF or an MP4
-    (by the file's suffix; MP4 needs imageio's ffmpeg plugin). ``every``: keep every k-th step's
-    frame (default 2 for 0.05 steps, 1 for half-stride decisions)."""
-    import gymnasium as gym
-    import imageio.v2 as imageio
-
-    import hexrun_gym  # noqa: F401  (registers the ids)
+    (by the file's suffix), at ``hexrun_gym.rendering.DEFAULT_RENDER_FPS`` frames per simulated
+    time unit whatever the decision interval, up to ``t_end`` or ``max_steps`` decisions. With
+    ``compare``, the paper gait and the best open-loop gait of the run's task (when shipped) run
+    above the policy on the same seed."""
+    from hexrun_gym import rendering
 
     model, vecnorm, meta = load_run(run_dir, which)
     cfg = meta["config"]
     act = policy_fn(model, vecnorm)
-    env = gym.make(cfg["env_id"], render_mode="rgb_array", **cfg["env_kwargs"])
-    if every is None:
-        every = 1 if float(env.unwrapped.dt) >= 0.25 else 2  # type: ignore[attr-defined]
-    obs, _ = env.reset(seed=seed)
-    frames: list[Any] = [env.render()]
-    zero_action = np.zeros(env.action_space.shape or (), np.float32)
-    for k in range(max_steps):
-        a = zero_action if zero else act(obs[None])[0]
-        obs, _, term, trunc, _ = env.step(a)
-        if k % every == 0:
-            frames.append(env.render())
-        if term or trunc:
-            break
-    env.close()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fps = max(1, int(round(env.metadata.get("render_fps", 20) / every)))
-    if path.suffix.lower() == ".gif":
-        imageio.mimsave(path, frames, duration=1.0 / fps, loop=0)
-    else:
-        try:
-            imageio.mimsave(path, frames, fps=fps)
-        except ValueError as e:
-            raise SystemExit(f"{path}: {e}\n(MP4 needs imageio's ffmpeg plugin: pip install imageio[ffmpeg]; "
-                             "or render a .gif)") from None
-    return path
+    policy = rendering.Runner("trained policy", cfg["env_id"], dict(cfg["env_kwargs"]),
+                              None if zero else (lambda obs, info: act(obs[None])[0]))
+    runners = [policy]
+    if compare:
+        task = cfg.get("task")
+        runners = [rendering.Runner("paper gait", cfg["env_id"], dict(cfg["env_kwargs"]))]
+        doc = rendering._data_file("open_loop", f"{task}.json") if task else None
+        if doc is not None:
+            runners.append(rendering.open_loop_runner(doc))
+        runners.append(policy)
+    fps = rendering.DEFAULT_RENDER_FPS
+    height = 240 if len(runners) > 1 else 480
+    rows = [rendering.episode_frames(r, seed, t_end, fps, 480, height, max_steps=max_steps) for r in runners]
+    n = max(len(r) for r in rows)
+    frames = [np.concatenate([r[min(k, len(r) - 1)] for r in rows], axis=0) for k in range(n)]
+    try:
+        return rendering.write_video(frames, path, fps)
+    except RuntimeError as e:
+        raise SystemExit(str(e)) from None
 
 
 def _episode_frames(cfg: Mapping[str, Any], act: Callable[[np.ndarray], np.ndarray] | None, seed: int,
@@ -196,6 +188,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--gif", help="render one episode of the trained policy to this GIF")
     p.add_argument("--mp4", help="render one episode of the trained policy to this MP4")
     p.add_argument("--render-zero", action="store_true", help="render the zero action instead")
+    p.add_argument("--compare", action="store_true",
+                   help="--gif/--mp4: the paper gait and the best open-loop gait above the policy, same seed")
     p.add_argument("--png", help="a PNG strip of one episode (seed --seed-base): gait above, policy below")
     p.add_argument("--env-set", action="append", default=[], metavar="KEY=VALUE",
                    help="change an env setting for both policies, e.g. impulse_force=0 (use with --out)")
@@ -213,7 +207,8 @@ def run(args: argparse.Namespace) -> None:
         print("rendered", render_strip(args.run_dir, args.png, args.seed_base, args.which))
     for path in (args.gif, args.mp4):
         if path:
-            print("rendered", render_episode(args.run_dir, path, args.which, args.seed_base, zero=args.render_zero))
+            print("rendered", render_episode(args.run_dir, path, args.which, args.seed_base, zero=args.render_zero,
+                                             compare=args.compare))
 
 
 def main(argv: Sequence[str] | None = None) -> None:
