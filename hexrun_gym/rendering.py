@@ -468,15 +468,25 @@ def render_command(args: Any) -> int:
             print(f"{k:>22}: {v:8.0f} frames/s at {w}x{h} (median of 5, one thread)")
         return 0
     if not args.out:
-        raise ValueError("--out is needed (a .gif or .mp4), or --bench")
+        raise ValueError("--out is needed (a .gif, .mp4 or .png), or --bench")
     w, h = _parse_size(args.size) if args.size else (480, 240 if args.compare else 480)
     notes: list[str] = []
     if args.compare:
         runners = standard_runners(args.compare, args.open_loop, notes=notes)
     else:
-        env_kwargs: dict[str, Any] = {"decision": args.decision} if args.decision else {}
-        runners = [open_loop_runner(args.open_loop) if args.open_loop else Runner("zero action", args.env, env_kwargs)]
+        # The paper gait from its exact periodic orbit (no reset noise).
+        env_kwargs: dict[str, Any] = {"decision": args.decision, "reset_noise_scale": 0.0}
+        runners = [open_loop_runner(args.open_loop) if args.open_loop else Runner("paper gait", args.env, env_kwargs)]
     frames = side_by_side(runners, args.seed, args.time, args.fps, w, h)
+    if str(args.out).lower().endswith(".png"):
+        import imageio.v3 as iio
+
+        picks = np.linspace(0, len(frames) - 1, max(1, args.frames)).round().astype(int)
+        path = Path(args.out)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        iio.imwrite(path, np.concatenate([frames[k] for k in picks], axis=1))
+        print(f"wrote {len(picks)} frames at t = {', '.join(f'{k / args.fps:g}' for k in picks)} side by side to {path}")
+        return 0
     path = write_video(frames, args.out, args.fps)
     for n in notes:
         print("note:", n)
@@ -488,7 +498,8 @@ def render_command(args: Any) -> int:
 
 def add_render_arguments(p: Any) -> None:
     """The flags of ``hexrun render``."""
-    p.add_argument("--out", help="output .gif or .mp4")
+    p.add_argument("--out", help="output .gif or .mp4 (or .png: --frames frames side by side)")
+    p.add_argument("--frames", type=int, default=5, help="with a .png: frames equally spaced in time (default 5)")
     p.add_argument("--compare", metavar="TASK",
                    help="the paper gait, the best open-loop gait and the trained policy of TASK (terrain, speed, "
                         "efficient) on the same seed, stacked (those that exist)")

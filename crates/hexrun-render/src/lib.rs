@@ -557,14 +557,21 @@ impl Renderer {
         for (k, line) in lines.iter().enumerate() {
             draw_text(pixmap, line, tx, ty + k as i64 * lh, scale_text, TEXT);
         }
-        if !overlay.label.is_empty() {
-            let lw = 8 * scale_text * overlay.label.chars().count() as i64;
-            draw_text(pixmap, overlay.label, i64::from(w) - lw - tx, ty, scale_text, TEXT);
-        }
-        if let Some(reason) = pose.failure {
-            let msg = format!("fell: {reason}");
+        // The label and a fall at the top right, or under the overlay where they would overlap it.
+        let widest = 8 * scale_text * lines.iter().map(|l| l.chars().count()).max().unwrap_or(0) as i64;
+        let mut row = 0;
+        let fell = pose.failure.map(|r| format!("fell: {r}"));
+        for (msg, colour) in [(Some(overlay.label), TEXT), (fell.as_deref(), SLIP)] {
+            let Some(msg) = msg.filter(|m| !m.is_empty()) else { continue };
             let lw = 8 * scale_text * msg.chars().count() as i64;
-            draw_text(pixmap, &msg, i64::from(w) - lw - tx, ty + lh, scale_text, SLIP);
+            let right = i64::from(w) - lw - tx;
+            let (x, y) = if right > tx + widest + 8 * scale_text {
+                (right, ty + row * lh)
+            } else {
+                (tx, ty + (lines.len() as i64 + row) * lh)
+            };
+            draw_text(pixmap, msg, x, y, scale_text, colour);
+            row += 1;
         }
     }
 }
