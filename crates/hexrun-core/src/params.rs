@@ -50,13 +50,18 @@ pub struct LegParams {
     pub k_h: f64,
     /// d_h: hip damping (÷ m sqrt(g h0³)). Table II: 0.
     pub d_h: f64,
+    /// A fixed rest length l0 in place of the derived h0 / sin θ0 (÷ h0). Default `None`: derived,
+    /// as SPEC §3 defines it. [`ModelParams::table_ii_rounded`] sets Table II's printed 4-digit
+    /// values here.
+    pub l0_override: Option<f64>,
 }
 
 impl LegParams {
-    /// The fixed rest length l0 = h0 / sin θ0 (SPEC §3): the foot touches the ground at COM height
-    /// h0 = 1, zero pitch and θ = θ0. Table II: 1.1547, 1.0154, 1.0154.
+    /// The fixed rest length: l0 = h0 / sin θ0 (SPEC §3), so that the foot touches the ground at
+    /// COM height h0 = 1, zero pitch and θ = θ0 (Table II prints 1.1547, 1.0154, 1.0154), unless
+    /// [`LegParams::l0_override`] fixes it.
     pub fn l0(&self) -> f64 {
-        1.0 / self.theta0.sin()
+        self.l0_override.unwrap_or_else(|| 1.0 / self.theta0.sin())
     }
 
     /// Table II's column for one leg position.
@@ -75,7 +80,20 @@ impl LegParams {
             d_l: 0.0,
             k_h: 0.6796,
             d_h: 0.0,
+            l0_override: None,
         }
+    }
+
+    /// Table II's column exactly as the paper prints it: the angles as its 4-digit radians
+    /// (θ0 = 1.0472, 1.3963, 1.7453; Δθ0 = 0.6109, 0.6109, 0.7854) and l0 = 1.1547, 1.0154,
+    /// 1.0154 fixed rather than derived. See [`ModelParams::table_ii_rounded`].
+    pub fn table_ii_rounded(position: LegPosition) -> Self {
+        let (theta0, delta_theta0, l0) = match position {
+            LegPosition::Front => (1.0472, 0.6109, 1.1547),
+            LegPosition::Middle => (1.3963, 0.6109, 1.0154),
+            LegPosition::Hind => (1.7453, 0.7854, 1.0154),
+        };
+        LegParams { theta0, delta_theta0, l0_override: Some(l0), ..Self::table_ii(position) }
     }
 }
 
@@ -205,11 +223,26 @@ impl ModelParams {
     /// Table II with a given frequency, interleg phase and leg damping (all legs): the cases of
     /// SPEC §9.
     pub fn with(frequency: f64, phi0: f64, d_l: f64) -> Self {
-        let mut p = ModelParams { frequency, phi0, ..ModelParams::default() };
-        for leg in &mut p.legs {
+        ModelParams::default().at(frequency, phi0, d_l)
+    }
+
+    /// Table II as the paper prints it, 4-digit radians and l0 included
+    /// ([`LegParams::table_ii_rounded`]), at ω/2π = 0.5, φ0 = 0. The default ([`ModelParams::default`])
+    /// follows SPEC §3 instead (angles from degrees, l0 = h0 / sin θ0), which is what SPEC §9's
+    /// 7-digit column was computed with. The rounded set reproduces the earlier 5-digit column of
+    /// SPEC §9: Table II's rounding alone moves the φ0 = 0.175π orbits' ẋ by about +2.8e-5.
+    pub fn table_ii_rounded() -> Self {
+        ModelParams { legs: LegPosition::ALL.map(LegParams::table_ii_rounded), ..ModelParams::default() }
+    }
+
+    /// These parameters with a given frequency, interleg phase and leg damping (all legs).
+    pub fn at(mut self, frequency: f64, phi0: f64, d_l: f64) -> Self {
+        self.frequency = frequency;
+        self.phi0 = phi0;
+        for leg in &mut self.legs {
             leg.d_l = d_l;
         }
-        p
+        self
     }
 
     /// The feedforward part of these parameters.
@@ -239,6 +272,9 @@ impl ModelParams {
             let name = |s: &str| format!("legs.{}.{}", pos.name(), s);
             check(|| name("r_h"), leg.r_h, leg.r_h.abs() <= 5.0, "[-5, 5]")?;
             check(|| name("theta0"), leg.theta0, leg.theta0 > 0.0 && leg.theta0 < PI, "(0, pi)")?;
+            if let Some(l0) = leg.l0_override {
+                check(|| name("l0_override"), l0, l0 > 0.0 && l0 <= 5.0, "(0, 5]")?;
+            }
             let g = ranges::MAX_GAIN;
             check(|| name("k_l"), leg.k_l, leg.k_l > 0.0 && leg.k_l <= g, "(0, 1000]")?;
             check(|| name("d_l"), leg.d_l, leg.d_l >= 0.0 && leg.d_l <= g, "[0, 1000]")?;
@@ -351,6 +387,25 @@ mod tests {
         let mut p = ModelParams::default();
         p.legs[2].theta0 = 4.0;
         assert_eq!(p.validate().unwrap_err().field, "legs.hind.theta0");
+        let mut p = ModelParams::table_ii_rounded();
+        p.legs[0].l0_override = Some(0.0);
+        assert_eq!(p.validate().unwrap_err().field, "legs.front.l0_override");
+    }
+
+    #[test]
+    fn table_ii_rounded_is_the_printed_table() {
+        let exact = ModelParams::default();
+        let printed = ModelParams::table_ii_rounded();
+        assert!(printed.validate().is_ok());
+        assert_eq!(printed.legs.map(|l| l.l0()), [1.1547, 1.0154, 1.0154]);
+        for (a, b) in exact.legs.iter().zip(&printed.legs) {
+            // Rounding only: every printed value is within half a unit of its 4th decimal.
+            assert!((a.l0() - b.l0()).abs() <= 5e-5 && (a.theta0 - b.theta0).abs() <= 5e-5);
+            assert!((a.delta_theta0 - b.delta_theta0).abs() <= 5e-5);
+            assert!(a.l0() != b.l0() && a.theta0 != b.theta0);
+            assert_eq!((a.r_h, a.k_l, a.k_h, a.delta_l0), (b.r_h, b.k_l, b.k_h, b.delta_l0));
+        }
+        assert_eq!(ModelParams::with(0.7, 0.3, 0.1), ModelParams::default().at(0.7, 0.3, 0.1));
     }
 
     #[test]

@@ -6,15 +6,30 @@ use std::f64::consts::PI;
 
 const PHI0_SLIP: f64 = 0.175 * PI;
 
-fn orbit(frequency: f64, phi0: f64, d_l: f64) -> PeriodicOrbit {
-    let p = ModelParams::with(frequency, phi0, d_l);
-    find_fixed_point(&p, &FixedPointOptions::default()).expect("a periodic orbit")
+fn orbit_at(p: ModelParams, h: f64) -> PeriodicOrbit {
+    let opts = FixedPointOptions { config: SimConfig { h, ..Default::default() }, ..Default::default() };
+    find_fixed_point(&p, &opts).expect("a periodic orbit")
 }
 
-/// SPEC §9's "this model" column, as (ẋ, ż, θ̇_b, z, θ_b, φ).
-const SPEC_D001: [f64; 6] = [0.92433, 0.0, 0.00244, 1.05139, -0.12114, 2.5138];
-const SPEC_D0: [f64; 6] = [0.93108, 0.0, 0.00223, 1.05108, -0.12112, 2.5237];
-const SPEC_D01: [f64; 6] = [0.86674, 0.0, 0.00486, 1.05500, -0.12058, 2.4297];
+fn orbit(frequency: f64, phi0: f64, d_l: f64) -> PeriodicOrbit {
+    orbit_at(ModelParams::with(frequency, phi0, d_l), SimConfig::default().h)
+}
+
+/// SPEC §9's "this model" column, as (ẋ, ż, θ̇_b, z, θ_b, φ): an independent adaptive integration
+/// with the parameters exactly as SPEC §3 defines them, printed to 7 decimals.
+const SPEC_D001: [f64; 6] = [0.9243050, 0.0, 0.0024345, 1.0514019, -0.1211371, 2.5137766];
+const SPEC_D0: [f64; 6] = [0.9310538, 0.0, 0.0022223, 1.0510922, -0.1211162, 2.5237045];
+const SPEC_D01: [f64; 6] = [0.8667198, 0.0, 0.0048550, 1.0550183, -0.1205686, 2.4297069];
+const SPEC_CASES: [(f64, [f64; 6]); 3] = [(0.01, SPEC_D001), (0.0, SPEC_D0), (0.1, SPEC_D01)];
+/// The earlier 5-digit column of SPEC §9, computed with Table II as printed (4-digit radians and
+/// l0): what [`ModelParams::table_ii_rounded`] reproduces.
+const OLD_SPEC_CASES: [(f64, [f64; 6]); 3] = [
+    (0.01, [0.92433, 0.0, 0.00244, 1.05139, -0.12114, 2.5138]),
+    (0.0, [0.93108, 0.0, 0.00223, 1.05108, -0.12112, 2.5237]),
+    (0.1, [0.86674, 0.0, 0.00486, 1.05500, -0.12058, 2.4297]),
+];
+/// Half a unit of the old column's last printed digit, per coordinate (φ has one digit fewer).
+const OLD_SPEC_HALF_UNIT: [f64; 6] = [5e-6, 0.0, 5e-6, 5e-6, 5e-6, 5e-5];
 /// The paper's own values (Fig. 8 caption, left column: d_l = 0.01).
 const PAPER_D001: [f64; 6] = [0.9309, 0.0, 0.0023, 1.0511, -0.1211, 2.5477];
 
@@ -22,24 +37,66 @@ fn max_diff(a: &[f64; 6], b: &[f64; 6]) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
 }
 
-/// The SPEC column is quoted to 5 digits from an independent implementation; this engine's
-/// orbits, converged in the step to 1e-7 (see `convergence.rs`), lie within 3e-5 of it (largest
-/// in ẋ). The tolerance is that gap, not a loosened 1e-5: a wrong sign or convention moves these
-/// numbers by 1e-3 or more.
-const SPEC_TOL: f64 = 3e-5;
+/// At the default step (40 per half stride) hexrun's orbits lie within 2e-7 of the SPEC column
+/// (measured: 1.3e-7, in ẋ at d_l = 0.01). A wrong sign or convention moves them by 1e-3 or more;
+/// Table II's rounding alone by 2.4e-5 to 2.8e-5 (see `table_ii_rounded_reproduces_the_old_column`).
+const SPEC_TOL_DEFAULT_STEP: f64 = 2e-7;
+/// The column is rounded to 7 decimals, so the exact orbit lies within 5e-8 of it; at h = 0.005
+/// hexrun is within 1e-9 of its h → 0 limit (`fixed_points_converge_in_the_step`), so within
+/// 5e-8 + 1e-9 of the column: it reproduces every printed digit.
+const SPEC_TOL_SMALL_STEP: f64 = 5e-8 + 1e-9;
 
 #[test]
 fn fixed_points_match_spec() {
-    for (d_l, spec) in [(0.01, SPEC_D001), (0.0, SPEC_D0), (0.1, SPEC_D01)] {
+    for (d_l, spec) in SPEC_CASES {
         let o = orbit(0.5, PHI0_SLIP, d_l);
         assert!(o.newton, "Newton converged");
         let got = o.apex.as_spec_tuple();
         let d = max_diff(&got, &spec);
-        assert!(d < SPEC_TOL, "d_l = {d_l}: {got:?} vs SPEC {spec:?} (max diff {d:.2e})");
+        assert!(d <= SPEC_TOL_DEFAULT_STEP, "d_l = {d_l}: {got:?} vs SPEC {spec:?} (max diff {d:.2e})");
         // A half stride lasts 1/(2 f) (period 1 at twice the actuation frequency).
         assert!((o.half_period - 1.0).abs() < 1e-9, "half period {}", o.half_period);
         // Stable: every Floquet multiplier inside the unit circle.
         assert!(o.spectral_radius() < 1.0, "{:?}", o.floquet);
+    }
+}
+
+#[test]
+fn fixed_points_match_spec_to_its_printed_digits_at_a_small_step() {
+    for (d_l, spec) in SPEC_CASES {
+        let got = orbit_at(ModelParams::with(0.5, PHI0_SLIP, d_l), 0.005).apex.as_spec_tuple();
+        let d = max_diff(&got, &spec);
+        assert!(d <= SPEC_TOL_SMALL_STEP, "d_l = {d_l}: {got:?} vs SPEC {spec:?} (max diff {d:.2e})");
+    }
+}
+
+#[test]
+fn fixed_points_converge_in_the_step() {
+    // h = 0.005 is within 1e-9 of the h → 0 limit: halving it again changes nothing at that level.
+    for d_l in [0.0, 0.1] {
+        let p = ModelParams::with(0.5, PHI0_SLIP, d_l);
+        let d = orbit_at(p, 0.005).apex.distance(&orbit_at(p, 0.0025).apex);
+        assert!(d < 1e-9, "d_l = {d_l}: {d:.2e}");
+    }
+}
+
+#[test]
+fn table_ii_rounded_reproduces_the_old_column() {
+    // Table II's 4-digit radians and l0 (the old column's parameters): every printed digit of the
+    // old column comes back, and ẋ moves by +2.4e-5 … +2.8e-5 from the exact parameters' orbit,
+    // the whole gap between the old column and an engine that follows SPEC §3.
+    for (d_l, old) in OLD_SPEC_CASES {
+        let rounded =
+            orbit_at(ModelParams::table_ii_rounded().at(0.5, PHI0_SLIP, d_l), SimConfig::default().h);
+        let got = rounded.apex.as_spec_tuple();
+        for k in 0..6 {
+            assert!((got[k] - old[k]).abs() <= OLD_SPEC_HALF_UNIT[k], "d_l = {d_l}, {k}: {got:?} vs {old:?}");
+        }
+        let exact = orbit(0.5, PHI0_SLIP, d_l).apex.as_spec_tuple();
+        let shift = got[0] - exact[0];
+        assert!((2.3e-5..2.9e-5).contains(&shift), "d_l = {d_l}: ẋ shift {shift:.2e}");
+        // And the exact parameters do not reproduce the old column's ẋ.
+        assert!((exact[0] - old[0]).abs() > 2.0 * OLD_SPEC_HALF_UNIT[0], "d_l = {d_l}: {exact:?}");
     }
 }
 
@@ -65,9 +122,9 @@ fn energetics_match_spec() {
     let p = ModelParams::with(0.5, PHI0_SLIP, 0.0);
     let o = find_fixed_point(&p, &FixedPointOptions::default()).unwrap();
     let e = half_stride_energetics(&p, &o, SimConfig::default(), 1e-3).unwrap();
-    // SPEC: 8.16 % and 15.92 %, quoted to 0.01 %.
-    assert!((e.body_energy_fluctuation - 0.0816).abs() < 1e-4, "{e:?}");
-    assert!((e.positive_work_ratio - 0.1592).abs() < 1e-4, "{e:?}");
+    // SPEC: 8.1646 % and 15.9256 %, to half a unit of the last printed digit (5e-5 %).
+    assert!((e.body_energy_fluctuation - 0.081646).abs() <= 5e-7, "{e:?}");
+    assert!((e.positive_work_ratio - 0.159256).abs() <= 5e-7, "{e:?}");
     // On the undamped orbit, the motors' net work over a half stride is what the lift-offs
     // release: small against the positive work.
     assert!(e.net_work.abs() < 0.01 * e.positive_work_ratio * e.max_body_energy);
