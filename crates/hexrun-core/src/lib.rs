@@ -24,4 +24,4 @@ pub use analysis::{find_fixed_point, Apex, FixedPointOptions, PeriodicOrbit};
 pub use model::{Contact, Leg, LegForce, NUM_LEGS};
 pub use params::{Feedforward, LegParams, LegPosition, ModelParams, ParamError, PhysicalScale, SlipParams};
 pub use sim::{BodyState, EnergyAccount, Event, EventKind, Failure, Impulse, SimConfig, SimState, Simulator};
-pub use terrain::Terrain;
+pub use terrain::{RiserContact, Terrain};

@@ -6,7 +6,7 @@ use crate::model::{
     Leg, LegForce, Mode, RestConfig, Rhs, StateVec, NUM_LEGS,
 };
 use crate::params::{check, Feedforward, ModelParams, ParamError, SlipParams};
-use crate::terrain::Terrain;
+use crate::terrain::{RiserContact, Terrain};
 use nalgebra::Vector2;
 use std::f64::consts::TAU;
 
@@ -79,11 +79,14 @@ pub struct SimConfig {
     pub h: f64,
     /// Fall detection.
     pub bounds: FailureBounds,
+    /// What a swing foot does at the vertical face of a step. Default [`RiserContact::Face`]:
+    /// it touches down on the face.
+    pub riser: RiserContact,
 }
 
 impl Default for SimConfig {
     fn default() -> Self {
-        SimConfig { h: 0.025, bounds: FailureBounds::default() }
+        SimConfig { h: 0.025, bounds: FailureBounds::default(), riser: RiserContact::Face }
     }
 }
 
@@ -680,6 +683,9 @@ impl Simulator {
             self.state.y = ye;
             self.state.t = t + tau;
             self.invalidate();
+            if self.passes_riser(j) {
+                continue;
+            }
             let leg = if j == APEX { None } else { Some(Leg::from_index(j % NUM_LEGS)) };
             let kind = self.apply_event(j);
             if kind == EventKind::Apex {
@@ -777,6 +783,31 @@ impl Simulator {
             }
         }
         (best_tau, best_y)
+    }
+
+    /// With [`RiserContact::PassThrough`], a swing foot whose touchdown guard j fell through zero
+    /// because it crossed onto the face of a step is no touchdown: the leg stays in swing, its
+    /// guard now negative (the foot inside the step) until the foot has come up above the tread.
+    /// As for the apex, the guard sits at a jump and may not fire again before it has been
+    /// positive. Returns whether that was the case (nothing else changes).
+    fn passes_riser(&mut self, j: usize) -> bool {
+        if self.config.riser != RiserContact::PassThrough
+            || j >= NUM_LEGS
+            || self.state.contact[j].in_stance()
+        {
+            return false;
+        }
+        let y = self.state.y;
+        let (sp, cp) = y[idx::PHI].sin_cos();
+        let foot = rest_foot(&y, &self.rhs.legs[j], &self.rest_of(j, sp, cp));
+        if !self.terrain.on_riser(foot.x, foot.y) {
+            return false;
+        }
+        let (f, mut g) = self.eval_with_guards(&y, self.ext_force(self.state.t));
+        g[j] = g[j].min(0.0);
+        self.k1 = Some(f);
+        self.g0 = Some(g);
+        true
     }
 
     /// The reset map of event j at the current state.

@@ -25,7 +25,49 @@ pub enum Terrain {
     },
 }
 
+/// What a swing foot does when its rest path meets the vertical face (riser) of a
+/// [`Terrain::Steps`] edge: a foot below the higher tread crosses the edge sideways, so its height
+/// above the terrain under it jumps from positive to negative without its ever coming down onto a
+/// surface. SPEC §5 is silent on it; both readings keep the foot's path continuous and the leg at
+/// rest at touchdown (Δl = Δθ = 0). Flat ground and height profiles have no risers: there the two
+/// are the same. Chosen in [`crate::SimConfig::riser`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum RiserContact {
+    /// The riser is solid: the foot touches down on the face, at the point where its rest path
+    /// meets it, and stays pinned there (a stick contact like any other; lift-off when f_z falls
+    /// through zero). The default: a massless foot moving along its rest-leg arc reaches the
+    /// riser before it could reach the tread, and a step does not let it through.
+    #[default]
+    Face,
+    /// The riser does not stop a swing foot: the foot passes through it and stays in swing until
+    /// it has come up above the tread and comes down onto it from above (SPEC §5 read
+    /// literally: touchdown only from above, as for a foot left below the ground at lift-off).
+    /// A model of a foot that clears the edge, which the rest-leg swing does not represent.
+    PassThrough,
+}
+
+/// Distance in x within which a located touchdown counts as being at an edge, and in height
+/// below the higher tread within which it counts as landing on the tread (the corner) rather than
+/// on the face. The event is located to ~1e-9 in time, so the foot is within ~1e-8 of the edge.
+const RISER_TOL: f64 = 1e-6;
+
 impl Terrain {
+    /// Whether a foot at (x, y) that has just reached the terrain is on the vertical face of a
+    /// step: an edge within [`RISER_TOL`] of x with y strictly between the heights on its two
+    /// sides (and more than `RISER_TOL` below the higher one). Only steps have faces.
+    pub fn on_riser(&self, x: f64, y: f64) -> bool {
+        let Terrain::Steps { edges, heights } = self else { return false };
+        let k = edges.partition_point(|&e| e < x - RISER_TOL);
+        match edges.get(k) {
+            Some(&e) if e <= x + RISER_TOL => {
+                let before = if k == 0 { 0.0 } else { heights[k - 1] };
+                let (lo, hi) = (before.min(heights[k]), before.max(heights[k]));
+                y > lo && y < hi - RISER_TOL
+            }
+            _ => false,
+        }
+    }
+
     /// One step of height `dh` (negative for a step down) at x = `at`.
     pub fn step(at: f64, dh: f64) -> Self {
         Terrain::Steps { edges: vec![at], heights: vec![dh] }
@@ -97,6 +139,19 @@ mod tests {
         assert_eq!(p.height(-1.0), 0.0);
         assert!((p.height(0.5) - 0.25).abs() < 1e-15);
         assert_eq!(p.height(3.0), 0.5);
+    }
+
+    #[test]
+    fn risers() {
+        let s = Terrain::Steps { edges: vec![1.0, 2.0], heights: vec![0.25, -0.1] };
+        // On the face of the step up at x = 1, from either side of the edge, not on the treads.
+        assert!(s.on_riser(1.0 + 1e-9, 0.1) && s.on_riser(1.0 - 1e-9, 0.1));
+        assert!(!s.on_riser(1.0, 0.0) && !s.on_riser(1.0, 0.25) && !s.on_riser(1.1, 0.1));
+        // The step down at x = 2 has its face between −0.1 and 0.25.
+        assert!(s.on_riser(2.0, 0.0) && !s.on_riser(2.0, -0.1));
+        assert!(!Terrain::Flat.on_riser(0.0, 0.0));
+        let p = Terrain::Profile { xs: vec![0.0, 1.0], zs: vec![0.0, 0.5] };
+        assert!(!p.on_riser(1.0, 0.25));
     }
 
     #[test]

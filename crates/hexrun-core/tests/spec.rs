@@ -1,7 +1,7 @@
 //! SPEC §9: the numbers and qualitative results this model must reproduce.
 
 use hexrun_core::analysis::{find_fixed_point, half_stride_energetics, FixedPointOptions, PeriodicOrbit};
-use hexrun_core::{EventKind, Leg, LegPosition, ModelParams, SimConfig, Simulator};
+use hexrun_core::{EventKind, Leg, LegPosition, ModelParams, RiserContact, SimConfig, Simulator, Terrain};
 use std::f64::consts::PI;
 
 const PHI0_SLIP: f64 = 0.175 * PI;
@@ -259,4 +259,64 @@ fn orbit_is_left_right_symmetric() {
             assert!((a[k] - b[k]).abs() < 1e-8, "{}: {a:?} vs {b:?}", leg.name());
         }
     }
+}
+
+/// From the d_l = 0.1 orbit's apex at x = 0 over a 25 % step up at `edge`, for up to 60 half
+/// strides, in control intervals of 0.01: (touchdowns on a riser, touchdowns on the tread, swing
+/// feet that crossed the edge into the step, last apex distance to the orbit, failure).
+fn step_up(edge: f64, riser: RiserContact) -> (usize, usize, usize, f64, Option<&'static str>) {
+    let p = ModelParams::with(0.5, PHI0_SLIP, 0.1);
+    let o = orbit(0.5, PHI0_SLIP, 0.1);
+    let terrain = Terrain::step(edge, 0.25);
+    let mut sim =
+        Simulator::with_config(p, terrain.clone(), SimConfig { riser, ..Default::default() }).unwrap();
+    sim.restore(&o.state);
+    let (mut face, mut tread, mut passed, mut apexes, mut d) = (0, 0, 0, 0, f64::INFINITY);
+    let mut before = sim.foot_positions();
+    while apexes < 60 && sim.failure().is_none() {
+        let apex = sim.run_to_apex(sim.time() + 0.01);
+        let feet = sim.foot_positions();
+        for e in sim.events().iter().filter(|e| e.kind == EventKind::Touchdown) {
+            let f = feet[e.leg.unwrap().index()];
+            if terrain.on_riser(f.x, f.y) {
+                face += 1;
+            } else if f.x >= edge {
+                assert!((f.y - 0.25).abs() < 1e-9, "a touchdown past the edge is on the tread: {f:?}");
+                tread += 1;
+            }
+        }
+        for ((c, a), b) in sim.contacts().iter().zip(before).zip(feet) {
+            passed += usize::from(!c.in_stance() && a.x < edge && b.x >= edge && b.y > 0.0 && b.y < 0.25);
+        }
+        before = feet;
+        if apex {
+            apexes += 1;
+            let mut a = hexrun_core::Apex::of(&hexrun_core::analysis::canonical(sim.state()));
+            a.z -= 0.25;
+            d = a.distance(&o.apex);
+        }
+    }
+    (face, tread, passed, d, sim.failure().map(|f| f.reason()))
+}
+
+#[test]
+fn a_swing_foot_that_meets_a_riser_touches_down_on_its_face_by_default() {
+    assert_eq!(SimConfig::default().riser, RiserContact::Face);
+    // Fig. 9's edge (x = 2): no foot meets the riser, so the conventions agree (and on flat
+    // ground there is no riser at all).
+    assert_eq!(step_up(2.0, RiserContact::Face), step_up(2.0, RiserContact::PassThrough));
+    // At x = 2.3 the front feet meet the riser. On its face they touch down and the gait recovers
+    // (back on the orbit, on the tread); passing through it they are left inside the step, the
+    // body pitches onto the step and a hip goes below the tread.
+    let (face, tread, passed, d, fell) = step_up(2.3, RiserContact::Face);
+    assert!(face >= 1 && passed == 0 && tread > 50 && fell.is_none(), "{face} {passed} {tread} {fell:?}");
+    assert!(d < 1e-4, "back on the orbit: {d:.1e}");
+    let (face, _, passed, _, fell) = step_up(2.3, RiserContact::PassThrough);
+    assert!(face == 0 && passed > 0, "{face} {passed}");
+    assert_eq!(fell, Some("hip_below_ground"));
+    // At x = 1.7 a foot passes through the riser, comes up out of the step and touches down on
+    // the tread from above; the gait recovers.
+    let (face, tread, passed, d, fell) = step_up(1.7, RiserContact::PassThrough);
+    assert!(face == 0 && passed > 0 && tread > 50 && fell.is_none(), "{face} {passed} {tread} {fell:?}");
+    assert!(d < 1e-4, "back on the orbit: {d:.1e}");
 }

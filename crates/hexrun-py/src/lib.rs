@@ -429,7 +429,11 @@ impl PySimulator {
         terrain_z: Option<Vec<f64>>,
     ) -> PyResult<Self> {
         let p = params_arg(params)?;
-        let cfg = SimConfig { h, bounds: FailureBounds { min_height, max_height, max_pitch } };
+        let cfg = SimConfig {
+            h,
+            bounds: FailureBounds { min_height, max_height, max_pitch },
+            ..Default::default()
+        };
         let t = terrain_arg(terrain, terrain_x, terrain_z)?;
         Ok(PySimulator { inner: Simulator::with_config(p, t, cfg).map_err(value_error)? })
     }
