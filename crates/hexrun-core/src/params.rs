@@ -87,6 +87,8 @@ impl LegParams {
     /// Table II's column exactly as the paper prints it: the angles as its 4-digit radians
     /// (θ0 = 1.0472, 1.3963, 1.7453; Δθ0 = 0.6109, 0.6109, 0.7854) and l0 = 1.1547, 1.0154,
     /// 1.0154 fixed rather than derived. See [`ModelParams::table_ii_rounded`].
+    // The rounded radians are the point: clippy's approx_constant would have them be π/3 and π/4.
+    #[allow(clippy::approx_constant)]
     pub fn table_ii_rounded(position: LegPosition) -> Self {
         let (theta0, delta_theta0, l0) = match position {
             LegPosition::Front => (1.0472, 0.6109, 1.1547),
