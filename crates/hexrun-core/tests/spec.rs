@@ -320,3 +320,39 @@ fn a_swing_foot_that_meets_a_riser_touches_down_on_its_face_by_default() {
     assert!(face == 0 && passed > 0 && tread > 50 && fell.is_none(), "{face} {passed} {tread} {fell:?}");
     assert!(d < 1e-4, "back on the orbit: {d:.1e}");
 }
+
+#[test]
+fn with_slip_on_every_stance_slips_just_before_lift_off() {
+    // At lift-off f_z falls through zero while f_x does not (there the whole leg force is
+    // horizontal), so |f_x| / f_z grows without bound and leaves any friction cone first: on the
+    // steady gait each stance ends with a short slide (SPEC §6 defaults μ_s = μ_k = 0.8).
+    for d_l in [0.01, 0.1] {
+        let mut p = ModelParams::with(0.5, PHI0_SLIP, d_l);
+        p.slip.enabled = true;
+        let o = find_fixed_point(&p, &FixedPointOptions::default()).unwrap();
+        let mut sim = Simulator::new(p).unwrap();
+        sim.restore(&o.state);
+        let mut slip_from: [Option<f64>; 6] = [None; 6];
+        let mut liftoffs = 0;
+        while sim.time() < 4.0 * o.half_period {
+            sim.step(0.01);
+            for e in sim.events() {
+                let i = e.leg.map(|l| l.index());
+                match (e.kind, i) {
+                    (EventKind::SlipStart, Some(i)) => slip_from[i] = Some(e.t),
+                    (EventKind::SlipStop, _) => panic!("d_l = {d_l}: a slip stopped before lift-off: {e:?}"),
+                    (EventKind::Liftoff, Some(i)) => {
+                        let s = slip_from[i]
+                            .take()
+                            .unwrap_or_else(|| panic!("d_l = {d_l}: no slip before {e:?}"));
+                        // Shortly before: a few hundredths of the half stride (1 time unit).
+                        assert!(e.t - s > 0.0 && e.t - s < 0.05, "d_l = {d_l}: slid for {}", e.t - s);
+                        liftoffs += 1;
+                    }
+                    _ => {}
+                }
+            }
+        }
+        assert!(liftoffs >= 12, "every leg twice in two strides: {liftoffs}");
+    }
+}
