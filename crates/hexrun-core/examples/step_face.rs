@@ -4,7 +4,7 @@
 //! how many edges a foot meets on its face, the lowest apex ẋ of the transients that do not fall, the most strides
 //! until every later apex is within 1e-2 and 1e-3 of the orbit, falls, and what the face contacts
 //! demand of the face (f_x > 0 needs the face to pull the foot; f_z / |f_x| is the friction
-//! coefficient that holds it up). The line "x = 2" is `hexrun paper`'s Fig. 9 edge.
+//! coefficient that holds it up, f_z < 0 friction that holds it down). The line "x = 2" is `hexrun paper`'s Fig. 9 edge.
 //!
 //! `cargo run --release -p hexrun-core --example step_face [-- --edges]` (`--edges`: one line per
 //! edge position as well).
@@ -31,8 +31,9 @@ struct Run {
     fell: Option<&'static str>,
     /// Swing feet that met a riser (touched down on it, or passed through it).
     risers: usize,
-    /// Largest f_x and f_z / |f_x| of feet in stance on a face.
+    /// Largest f_x, smallest f_z and largest f_z / |f_x| of feet in stance on a face.
     max_fx: f64,
+    min_fz: f64,
     max_ratio: f64,
 }
 
@@ -48,6 +49,7 @@ fn run(p: ModelParams, o: &PeriodicOrbit, edge: f64, dh: f64, riser: RiserContac
         fell: None,
         risers: 0,
         max_fx: f64::NEG_INFINITY,
+        min_fz: f64::INFINITY,
         max_ratio: 0.0,
     };
     let mut dist = Vec::new();
@@ -86,6 +88,7 @@ fn run(p: ModelParams, o: &PeriodicOrbit, edge: f64, dh: f64, riser: RiserContac
         for (i, f) in sim.leg_forces().iter().enumerate() {
             if on_face[i] && contacts[i].in_stance() {
                 r.max_fx = r.max_fx.max(f.f.x);
+                r.min_fz = r.min_fz.min(f.f.y);
                 r.max_ratio = r.max_ratio.max(f.f.y / f.f.x.abs());
             }
         }
@@ -111,7 +114,7 @@ fn show(s: Option<usize>) -> String {
 fn main() {
     let verbose = std::env::args().any(|a| a == "--edges");
     println!(
-        "{:<5} {:<6} {:<12} {:<9} {:>7} {:>9} {:>8} {:>8} {:>5} {:>8} {:>11}",
+        "{:<5} {:<6} {:<12} {:<9} {:>7} {:>9} {:>8} {:>8} {:>5} {:>8} {:>8} {:>11}",
         "d_l",
         "step",
         "riser",
@@ -122,6 +125,7 @@ fn main() {
         "to 1e-3",
         "fell",
         "max f_x",
+        "min f_z",
         "max fz/|fx|"
     );
     let edges: Vec<f64> = (0..=40).map(|k| 1.0 + 0.05 * k as f64).collect();
@@ -147,15 +151,17 @@ fn main() {
                     let with_riser = runs.iter().filter(|r| r.risers > 0).count();
                     let max_fx = runs.iter().map(|r| r.max_fx).fold(f64::NEG_INFINITY, f64::max);
                     let max_ratio = runs.iter().map(|r| r.max_ratio).fold(0.0, f64::max);
+                    let min_fz = runs.iter().map(|r| r.min_fz).fold(f64::INFINITY, f64::min);
                     let face = riser == RiserContact::Face && max_fx > f64::NEG_INFINITY;
                     println!(
-                        "{d_l:<5} {dh:<6} {:<12} {label:<9} {:>7} {min_xd:>9.4} {:>8} {:>8} {:>5} {:>8} {:>11}",
+                        "{d_l:<5} {dh:<6} {:<12} {label:<9} {:>7} {min_xd:>9.4} {:>8} {:>8} {:>5} {:>8} {:>8} {:>11}",
                         format!("{riser:?}"),
                         format!("{with_riser}/{}", runs.len()),
                         show(worst(|r| r.to_1e2)),
                         show(worst(|r| r.to_1e3)),
                         runs.iter().filter(|r| r.fell.is_some()).count(),
                         if face { format!("{max_fx:.3}") } else { "-".into() },
+                        if face { format!("{min_fz:.3}") } else { "-".into() },
                         if face { format!("{max_ratio:.0}") } else { "-".into() },
                     );
                     if verbose && xs.len() > 1 {
