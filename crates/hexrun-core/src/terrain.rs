@@ -36,7 +36,10 @@ pub enum RiserContact {
     /// The riser is solid: the foot touches down on the face, at the point where its rest path
     /// meets it, and stays pinned there (a stick contact like any other; lift-off when f_z falls
     /// through zero). The default: a massless foot moving along its rest-leg arc reaches the
-    /// riser before it could reach the tread, and a step does not let it through.
+    /// riser before it could reach the tread, and a step does not let it through. The pin is the
+    /// model's ground contact unchanged, which on a vertical face means friction along the face
+    /// carries the vertical load and the face may pull the foot; with the slip model on, the foot
+    /// slides horizontally, across the face. docs/paper.md (Fig. 9) measures what it demands.
     #[default]
     Face,
     /// The riser does not stop a swing foot: the foot passes through it and stays in swing until
@@ -53,8 +56,9 @@ const RISER_TOL: f64 = 1e-6;
 
 impl Terrain {
     /// Whether a foot at (x, y) that has just reached the terrain is on the vertical face of a
-    /// step: an edge within [`RISER_TOL`] of x with y strictly between the heights on its two
-    /// sides (and more than `RISER_TOL` below the higher one). Only steps have faces.
+    /// step: an edge within 1e-6 of x with y strictly between the heights on its two sides (and
+    /// more than 1e-6 below the higher one: a foot at the corner is on the tread). Only steps have
+    /// faces.
     pub fn on_riser(&self, x: f64, y: f64) -> bool {
         let Terrain::Steps { edges, heights } = self else { return false };
         let k = edges.partition_point(|&e| e < x - RISER_TOL);
