@@ -26,4 +26,4 @@ pub use params::{Feedforward, LegParams, LegPosition, ModelParams, ParamError, P
 pub use sim::{
     BodyState, EnergyAccount, Event, EventKind, Failure, Frame, Impulse, SimConfig, SimState, Simulator,
 };
-pub use terrain::Terrain;
+pub use terrain::{RiserContact, Terrain};
