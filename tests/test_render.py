@@ -236,8 +236,8 @@ def test_side_by_side_on_the_same_terrain(tmp_path: Path) -> None:
     frames = R.side_by_side(runners, seed=4, t_end=3.0, fps=10, width=160, height=100)
     assert len(frames) == 31 and frames[0].shape == (300, 160, 3)
     # At the start all three stand on the same seeded ground in the same state (the labels and
-    # the feedforward overlay aside): the pictures below the overlay agree.
-    top = [frames[0][k * 100 + 30:(k + 1) * 100] for k in range(3)]
+    # the overlay and the label under it aside): the pictures below them agree.
+    top = [frames[0][k * 100 + 60:(k + 1) * 100] for k in range(3)]
     assert np.array_equal(top[0], top[1]) and np.array_equal(top[0], top[2])
     # Later, the three policies run differently.
     last = [frames[-1][k * 100:(k + 1) * 100] for k in range(3)]
