@@ -6,6 +6,10 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import shutil
+import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -300,3 +304,24 @@ def test_sb3_adapter_images() -> None:
     images = venv.get_images()
     assert len(images) == 2 and images[0] is not None and images[0].shape[2] == 3
     venv.close()
+
+
+@pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="needs xvfb-run for a virtual display")
+def test_human_mode_opens_a_window_on_a_display() -> None:
+    pytest.importorskip("tkinter")
+    script = (
+        "import gymnasium as gym, numpy as np, matplotlib.pyplot as plt, hexrun_gym\n"
+        "env = gym.make('HexRun-v0', decision='half_stride', render_mode='human', render_fps=10, width=64, height=48)\n"
+        "env.reset(seed=0)\n"
+        "assert env.render() is None\n"
+        "env.step(np.zeros(8, np.float32))\n"
+        "print('windows', len(plt.get_fignums()))\n"
+        "env.close()\n"
+        "print('after close', len(plt.get_fignums()))\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    env["MPLBACKEND"] = "TkAgg"
+    r = subprocess.run(["xvfb-run", "-a", sys.executable, "-c", script], capture_output=True, text=True, env=env,
+                       timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "windows 1" in r.stdout and "after close 0" in r.stdout
