@@ -30,6 +30,7 @@ _FAILURES = {
     2: "pitch_out_of_bounds",
     3: "non_finite",
     4: "event_storm",
+    5: "time_out_of_range",
     **{10 + i: "hip_below_ground" for i in range(6)},
 }
 _CONTACTS = slice(7, 13)

@@ -14,6 +14,7 @@
 #![warn(missing_docs)]
 
 pub mod analysis;
+pub mod events;
 pub mod model;
 pub mod params;
 pub mod sim;
@@ -23,5 +24,8 @@ pub mod terrain;
 pub use analysis::{find_fixed_point, Apex, FixedPointOptions, PeriodicOrbit};
 pub use model::{Contact, Leg, LegForce, NUM_LEGS};
 pub use params::{Feedforward, LegParams, LegPosition, ModelParams, ParamError, PhysicalScale, SlipParams};
-pub use sim::{BodyState, EnergyAccount, Event, EventKind, Failure, Impulse, SimConfig, SimState, Simulator};
+pub use sim::{
+    BodyState, EnergyAccount, Event, EventKind, Failure, Impulse, SimConfig, SimState, Simulator,
+    WorkCounters,
+};
 pub use terrain::Terrain;

@@ -1,12 +1,14 @@
 //! The stepping engine: fixed-step RK4 with touchdown, lift-off, stick/slip and apex events
 //! located inside the step on the step's dense output, then on the RK4 map itself.
 
+pub use crate::events::{Event, EventKind, EVENT_TOL};
+use crate::events::{Guard, Guards};
 use crate::model::{
-    derivative, derivative_and_forces, hip, idx, leg_force, rest_config, rest_foot, rest_foot_at, Contact,
-    Leg, LegForce, Mode, RestConfig, Rhs, StateVec, NUM_LEGS,
+    derivative, derivative_and_forces, hip, idx, leg_force, rest_config, rest_foot, Contact, Leg, LegForce,
+    Mode, RestConfig, Rhs, StateVec, Trig, NUM_LEGS,
 };
-use crate::params::{check, Feedforward, ModelParams, ParamError, SlipParams};
-use crate::terrain::Terrain;
+use crate::params::{check, Feedforward, ModelParams, ParamError};
+use crate::terrain::{Terrain, TerrainHint};
 use nalgebra::Vector2;
 use std::f64::consts::TAU;
 
@@ -87,34 +89,6 @@ impl Default for SimConfig {
     }
 }
 
-/// The kinds of events the engine locates.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum EventKind {
-    /// A swing foot reached the terrain (from above).
-    Touchdown,
-    /// A stance leg's vertical force fell to zero (from above).
-    Liftoff,
-    /// A sticking foot's force left the friction cone: it starts to slide.
-    SlipStart,
-    /// A sliding foot came to rest inside the cone: it sticks again.
-    SlipStop,
-    /// A sliding foot came to rest with its force still outside the cone: it slides back.
-    SlipReverse,
-    /// ż crossed zero from above (the apex of a half stride); no mode change.
-    Apex,
-}
-
-/// One located event.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Event {
-    /// Time of the event.
-    pub t: f64,
-    /// What happened.
-    pub kind: EventKind,
-    /// The leg concerned (None for `Apex`).
-    pub leg: Option<Leg>,
-}
-
 /// Why a simulation stopped.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Failure {
@@ -126,8 +100,10 @@ pub enum Failure {
     PitchOutOfBounds,
     /// A state stopped being finite.
     NonFinite,
-    /// More events in one step than the engine accepts (a chattering contact).
+    /// More events in one RK4 step than the engine accepts (a chattering contact: Zeno).
     EventStorm,
+    /// The time is so large that a step of `h` no longer changes it (t + h == t).
+    TimeOutOfRange,
 }
 
 impl Failure {
@@ -139,6 +115,7 @@ impl Failure {
             Failure::PitchOutOfBounds => "pitch_out_of_bounds",
             Failure::NonFinite => "non_finite",
             Failure::EventStorm => "event_storm",
+            Failure::TimeOutOfRange => "time_out_of_range",
         }
     }
 }
@@ -167,28 +144,33 @@ pub struct SimState {
     pub failure: Option<Failure>,
 }
 
-/// Upper bound on events in one call of [`Simulator::step`] before it reports `EventStorm`.
-const MAX_EVENTS_PER_STEP: usize = 256;
-/// Event times are located to this tolerance (time units), on the integrator's own solution.
-pub const EVENT_TOL: f64 = 1e-9;
-/// Largest Newton correction δ applied to an RK4 probe as a first-order move y + δ ẏ: its error,
-/// O(δ²) in the state and (slope error) · δ ≲ 1e-10 in time, stays below `EVENT_TOL`.
-const CORRECTION_MAX: f64 = 1e-6;
+/// Most events located within one RK4 step of `h` before the engine reports `EventStorm`: 13
+/// guards, each of which fires about once in a healthy step; more is a contact chattering (Zeno).
+const MAX_EVENTS_PER_RK4_STEP: usize = 64;
 
-/// Guards: one touchdown-or-lift-off guard per leg, one slip guard per leg, the apex guard.
-const NG: usize = 2 * NUM_LEGS + 1;
-const APEX: usize = 2 * NUM_LEGS;
-type Guards = [f64; NG];
+/// Work counters of a simulator since it was built (for benchmarks and profiles; not part of
+/// the state: [`Simulator::restore`] leaves them alone).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct WorkCounters {
+    /// RK4 steps taken (full or cut short by an event).
+    pub rk4_steps: u64,
+    /// Extra RK4 evaluations made to locate events on the integrator's map.
+    pub event_probes: u64,
+    /// Events located (including apexes).
+    pub events: u64,
+}
 
 /// The hexapod simulator.
 #[derive(Clone, Debug)]
 pub struct Simulator {
-    params: ModelParams,
+    counters: WorkCounters,
+    terrain_hint: TerrainHint,
+    pub(crate) params: ModelParams,
     terrain: Terrain,
     config: SimConfig,
     impulses: Vec<Impulse>,
-    rhs: Rhs,
-    state: SimState,
+    pub(crate) rhs: Rhs,
+    pub(crate) state: SimState,
     events: Vec<Event>,
     /// f(y) at the current state in the current mode (first stage of the next step).
     k1: Option<StateVec>,
@@ -229,13 +211,15 @@ impl Simulator {
             failure: None,
         };
         let mut sim = Simulator {
+            counters: WorkCounters::default(),
+            terrain_hint: TerrainHint::default(),
             rhs: Rhs::new(&params),
             params,
             terrain,
             config,
             impulses: Vec::new(),
             state,
-            events: Vec::with_capacity(MAX_EVENTS_PER_STEP + 1),
+            events: Vec::with_capacity(4 * MAX_EVENTS_PER_RK4_STEP),
             k1: None,
             g0: None,
             keep_events: false,
@@ -276,6 +260,10 @@ impl Simulator {
     /// Failure, if the body has fallen.
     pub fn failure(&self) -> Option<Failure> {
         self.state.failure
+    }
+    /// Work done since the simulator was built.
+    pub fn counters(&self) -> WorkCounters {
+        self.counters
     }
     /// Events of the last [`Simulator::step`] call, in time order.
     pub fn events(&self) -> &[Event] {
@@ -336,7 +324,8 @@ impl Simulator {
     fn rest_foot_clearance(&self, i: usize) -> f64 {
         let y = &self.state.y;
         let (sp, cp) = y[idx::PHI].sin_cos();
-        clearance(&self.terrain, rest_foot(y, &self.rhs.legs[i], &self.rest_of(i, sp, cp)))
+        let foot = rest_foot(y, &self.rhs.legs[i], &self.rest_of(i, sp, cp));
+        foot.y - self.terrain_height(foot.x)
     }
 
     /// If leg i's rest foot is at or below the terrain, puts the leg in stance with its foot where
@@ -508,13 +497,13 @@ impl Simulator {
     }
 
     #[inline]
-    fn f(&self, y: &StateVec, ext: Vector2<f64>) -> StateVec {
+    pub(crate) fn f(&self, y: &StateVec, ext: Vector2<f64>) -> StateVec {
         let mode = Mode { contact: &self.state.contact, foot_z: &self.state.foot_z, ext_force: ext };
         derivative(&self.rhs, &mode, y)
     }
 
     #[inline]
-    fn rk4(&self, y: &StateVec, k1: &StateVec, s: f64, ext: Vector2<f64>) -> StateVec {
+    pub(crate) fn rk4(&self, y: &StateVec, k1: &StateVec, s: f64, ext: Vector2<f64>) -> StateVec {
         self.rk4_with_phase(y, k1, s, ext).0
     }
 
@@ -544,76 +533,21 @@ impl Simulator {
 
     /// The stance force of leg i at y.
     #[inline]
-    fn stance_force(&self, y: &StateVec, i: usize, st: f64, ct: f64, sp: f64, cp: f64) -> LegForce {
+    pub(crate) fn stance_force(&self, y: &StateVec, i: usize, trig: &Trig) -> LegForce {
         let c = &self.rhs.legs[i];
-        let rest = rest_config(c, self.rhs.omega, sp, cp);
+        let rest = rest_config(c, self.rhs.omega, trig.sp, trig.cp);
         let foot = Vector2::new(y[idx::FOOT_X + i], self.state.foot_z[i]);
-        leg_force(y, i, c, &rest, foot, st, ct)
+        leg_force(y, i, c, &rest, foot, trig.st, trig.ct)
     }
 
-    fn rest_of(&self, i: usize, sp: f64, cp: f64) -> RestConfig {
+    /// The ground height at x.
+    #[inline]
+    pub(crate) fn terrain_height(&self, x: f64) -> f64 {
+        self.terrain.height_near(x, &self.terrain_hint)
+    }
+
+    pub(crate) fn rest_of(&self, i: usize, sp: f64, cp: f64) -> RestConfig {
         rest_config(&self.rhs.legs[i], self.rhs.omega, sp, cp)
-    }
-
-    /// Guard j at y. Each crosses zero from above at its event; `INFINITY` means "not armed".
-    /// The same values as [`Simulator::eval_with_guards`], for one guard (root finding).
-    fn guard(&self, y: &StateVec, j: usize) -> f64 {
-        if j == APEX {
-            return y[idx::ZD];
-        }
-        let (st, ct) = y[idx::TH].sin_cos();
-        let (sp, cp) = y[idx::PHI].sin_cos();
-        let i = j % NUM_LEGS;
-        let contact = self.state.contact[i];
-        match (j < NUM_LEGS, contact) {
-            (true, Contact::Swing) => {
-                clearance(&self.terrain, rest_foot_at(y, &self.rhs.legs[i], &self.rest_of(i, sp, cp), st, ct))
-            }
-            (false, Contact::Swing) => f64::INFINITY,
-            (true, _) => self.stance_force(y, i, st, ct, sp, cp).f.y,
-            (false, Contact::Slip { .. }) => {
-                slip_guard(contact, &self.params.slip, Vector2::zeros(), y[idx::FOOT_VX + i])
-            }
-            (false, Contact::Stick) if !self.params.slip.enabled => f64::INFINITY,
-            (false, Contact::Stick) => {
-                let f = self.stance_force(y, i, st, ct, sp, cp).f;
-                slip_guard(contact, &self.params.slip, f, 0.0)
-            }
-        }
-    }
-
-    /// f(y) and all guards at y in one pass: the stance legs' forces are computed once.
-    fn eval_with_guards(&self, y: &StateVec, ext: Vector2<f64>) -> (StateVec, Guards) {
-        self.eval_with_guards_phase(y, ext, y[idx::PHI].sin_cos())
-    }
-
-    /// [`Simulator::eval_with_guards`] with sin φ, cos φ at y given.
-    fn eval_with_guards_phase(
-        &self,
-        y: &StateVec,
-        ext: Vector2<f64>,
-        phase: (f64, f64),
-    ) -> (StateVec, Guards) {
-        let mode = Mode { contact: &self.state.contact, foot_z: &self.state.foot_z, ext_force: ext };
-        let mut grf = [Vector2::zeros(); NUM_LEGS];
-        let (dy, trig) = derivative_and_forces(&self.rhs, &mode, y, Some(&mut grf), phase);
-        let mut g = [f64::INFINITY; NG];
-        let crate::model::Trig { st, ct, sp, cp } = trig;
-        let slip = &self.params.slip;
-        for i in 0..NUM_LEGS {
-            match self.state.contact[i] {
-                Contact::Swing => {
-                    let foot = rest_foot_at(y, &self.rhs.legs[i], &self.rest_of(i, sp, cp), st, ct);
-                    g[i] = clearance(&self.terrain, foot);
-                }
-                contact => {
-                    g[i] = grf[i].y;
-                    g[NUM_LEGS + i] = slip_guard(contact, slip, grf[i], y[idx::FOOT_VX + i]);
-                }
-            }
-        }
-        g[APEX] = y[idx::ZD];
-        (dy, g)
     }
 
     /// Integrates to `t_end`. With `stop_at_apex`, stops at the first apex and returns true.
@@ -621,13 +555,22 @@ impl Simulator {
         let h = self.config.h;
         // Step boundaries stay on the grid t0 + k h of this call, also after events.
         let mut grid_next = (self.state.t + h).min(t_end);
+        // Events located since the last grid point: Zeno behaviour is many events in one RK4
+        // step, not many in one (possibly long) call.
+        let mut events_in_step = 0;
         while self.state.t < t_end && self.state.failure.is_none() {
             let t = self.state.t;
+            if t + h == t {
+                // The step no longer advances the clock (|t| ≳ 1e14 h): stop instead of looping.
+                self.state.failure = Some(Failure::TimeOutOfRange);
+                break;
+            }
             let tb = self.next_time_boundary(t);
             let t_next = grid_next.min(tb).min(t_end);
             let s = t_next - t;
             if s <= 0.0 {
                 grid_next = (grid_next + h).min(t_end);
+                events_in_step = 0;
                 continue;
             }
             let ext = self.ext_force(t);
@@ -636,66 +579,45 @@ impl Simulator {
                 (Some(k), Some(g)) => (k, g),
                 _ => self.eval_with_guards(&y0, ext),
             };
-            let (y1, end_phase) = self.rk4_with_phase(&y0, &k1, s, ext);
-            let (f1, g1) = self.eval_with_guards_phase(&y1, ext, end_phase);
-            let crossed = |j: usize| g0[j] > 0.0 && g1[j] <= 0.0;
-            if !(0..NG).any(crossed) {
-                self.accept(y1, f1, t_next, g1, tb);
-                if t_next >= grid_next {
-                    grid_next = (grid_next + h).min(t_end);
-                }
-                if !self.finite_and_healthy() {
+            if let Some(leg) = self.stuck_outside_cone(&g0) {
+                // Not a crossing to locate: the foot is outside the cone now, so it slides now.
+                let kind = self.apply_event(Guard::Slip(leg));
+                self.invalidate();
+                if !self.record_event(kind, Some(leg), &mut events_in_step) {
                     break;
                 }
                 continue;
             }
-            // Dense output: cubic Hermite through (y0, k1) and (y1, f1).
-            let herm = |tau: f64| -> StateVec {
-                let th = tau / s;
-                let th2 = th * th;
-                let th3 = th2 * th;
-                y0 * (2.0 * th3 - 3.0 * th2 + 1.0)
-                    + k1 * (s * (th3 - 2.0 * th2 + th))
-                    + y1 * (3.0 * th2 - 2.0 * th3)
-                    + f1 * (s * (th3 - th2))
-            };
-            // The earliest root among the crossing guards, on the dense output (itself accurate to
-            // O(h^4) ~ 1e-8 in time: the refinement below does the rest).
-            let mut first: Option<(usize, f64)> = None;
-            for j in (0..NG).filter(|&j| crossed(j)) {
-                let tau = illinois(|tau| self.guard(&herm(tau), j), 0.0, s, g0[j], g1[j], 10.0 * EVENT_TOL);
-                if first.is_none_or(|(_, t0)| tau < t0) {
-                    first = Some((j, tau));
+            let (y1, end_phase) = self.rk4_with_phase(&y0, &k1, s, ext);
+            self.counters.rk4_steps += 1;
+            let (f1, g1, trig1) = self.eval_with_guards_phase(&y1, ext, end_phase);
+            if !Guard::ALL.iter().any(|&g| Self::crossed(&g0, &g1, g)) {
+                self.accept(y1, f1, t_next, g1, tb);
+                if t_next >= grid_next {
+                    grid_next = (grid_next + h).min(t_end);
+                    events_in_step = 0;
                 }
+                self.check_failure_with(Some((trig1.st, trig1.ct)));
+                if self.state.failure.is_some() {
+                    break;
+                }
+                continue;
             }
-            let (j, tau_h) = first.expect("a crossing guard has a root");
-            // The guard's local slope on the dense output.
-            let slope = {
-                let e = 1e-7 * s;
-                let (a, b) = ((tau_h - e).max(0.0), (tau_h + e).min(s));
-                (self.guard(&herm(b), j) - self.guard(&herm(a), j)) / (b - a)
-            };
-            // Refine on the RK4 map itself, so the event state is the integrator's own.
-            let (tau, ye) = self.refine(&y0, &k1, s, ext, j, tau_h, slope, &y1);
-            self.state.y = ye;
-            self.state.t = t + tau;
+            let ev = self.locate(&y0, &k1, &y1, &f1, s, ext, &g0, &g1);
+            self.counters.event_probes += ev.probes;
+            self.state.y = ev.y;
+            self.state.t = t + ev.tau;
             self.invalidate();
-            let leg = if j == APEX { None } else { Some(Leg::from_index(j % NUM_LEGS)) };
-            let kind = self.apply_event(j);
+            let kind = self.apply_event(ev.guard);
             if kind == EventKind::Apex {
                 // ż sits at the root, a rounding error from either side: it may not fire again
                 // before it has been positive.
                 let (f, mut g) = self.eval_with_guards(&self.state.y, self.ext_force(self.state.t));
-                g[APEX] = g[APEX].min(0.0);
+                g[Guard::Apex.index()] = g[Guard::Apex.index()].min(0.0);
                 self.k1 = Some(f);
                 self.g0 = Some(g);
             }
-            self.events.push(Event { t: self.state.t, kind, leg });
-            if !self.finite_and_healthy() {
-                break;
-            }
-            if self.events.len() > MAX_EVENTS_PER_STEP {
-                self.state.failure = Some(Failure::EventStorm);
+            if !self.record_event(kind, ev.guard.leg(), &mut events_in_step) {
                 break;
             }
             if stop_at_apex && kind == EventKind::Apex {
@@ -705,6 +627,22 @@ impl Simulator {
         }
         self.wrap_phase();
         false
+    }
+
+    /// Records an event at the current time and checks the state after it; false if the
+    /// simulation must stop (a fall, or too many events in one RK4 step).
+    fn record_event(&mut self, kind: EventKind, leg: Option<Leg>, events_in_step: &mut usize) -> bool {
+        self.counters.events += 1;
+        self.events.push(Event { t: self.state.t, kind, leg });
+        *events_in_step += 1;
+        if !self.finite_and_healthy() {
+            return false;
+        }
+        if *events_in_step > MAX_EVENTS_PER_RK4_STEP {
+            self.state.failure = Some(Failure::EventStorm);
+            return false;
+        }
+        true
     }
 
     fn accept(&mut self, y1: StateVec, f1: StateVec, t_next: f64, g1: Guards, tb: f64) {
@@ -717,119 +655,6 @@ impl Simulator {
             self.k1 = Some(f1);
             self.g0 = Some(g1);
         }
-    }
-
-    /// Locates the root of guard j on the RK4 map τ ↦ RK4(y0, τ). It starts at the dense-output
-    /// root; once a Newton correction δ (with the dense-output slope, then secants of the probes)
-    /// is below `CORRECTION_MAX`, the event state is the RK4 state at τ moved by δ along ẏ. Usually
-    /// one probe does it. The map from state to event stays smooth (the analysis differentiates
-    /// it). Guards that jump (a foot meeting a riser) fall back to bisection of the bracket.
-    #[allow(clippy::too_many_arguments)]
-    fn refine(
-        &self,
-        y0: &StateVec,
-        k1: &StateVec,
-        s: f64,
-        ext: Vector2<f64>,
-        j: usize,
-        tau_h: f64,
-        slope: f64,
-        y1: &StateVec,
-    ) -> (f64, StateVec) {
-        let (mut lo, mut hi) = (0.0, s);
-        let (mut best_tau, mut best_y) = (s, *y1);
-        let newton_ok = slope.is_finite() && slope < 0.0;
-        let mut slope = slope;
-        let mut prev: Option<(f64, f64)> = None;
-        let mut tau = tau_h;
-        for iter in 0..64 {
-            let y = self.rk4(y0, k1, tau, ext);
-            let g = self.guard(&y, j);
-            if let Some((tp, gp)) = prev {
-                // Secant on the integrator's own guard values, once there are two.
-                let sec = (g - gp) / (tau - tp);
-                if sec.is_finite() && sec < 0.0 {
-                    slope = sec;
-                }
-            }
-            prev = Some((tau, g));
-            if g <= 0.0 {
-                hi = tau;
-                best_tau = tau;
-                best_y = y;
-            } else {
-                lo = tau;
-            }
-            if newton_ok && iter < 6 {
-                // A hair past the root, so that the apex (no mode change) lands on the crossed side.
-                let delta = -g / slope + 1e-3 * EVENT_TOL;
-                let next = tau + delta;
-                if delta.abs() <= CORRECTION_MAX && next >= 0.0 && next <= s + EVENT_TOL {
-                    let dy = self.f(&y, ext);
-                    return (next, y + dy * delta);
-                }
-                tau = if next > lo && next < hi { next } else { 0.5 * (lo + hi) };
-            } else {
-                if hi - lo <= EVENT_TOL {
-                    break;
-                }
-                tau = 0.5 * (lo + hi);
-            }
-        }
-        (best_tau, best_y)
-    }
-
-    /// The reset map of event j at the current state.
-    fn apply_event(&mut self, j: usize) -> EventKind {
-        if j == APEX {
-            return EventKind::Apex;
-        }
-        let i = j % NUM_LEGS;
-        let y = self.state.y;
-        let (st, ct) = y[idx::TH].sin_cos();
-        let (sp, cp) = y[idx::PHI].sin_cos();
-        let contact = self.state.contact[i];
-        let kind = match (j < NUM_LEGS, contact) {
-            (true, Contact::Swing) => {
-                // Touchdown: the foot is fixed where the rest leg puts it (Δl = Δθ = 0).
-                let foot = rest_foot(&y, &self.rhs.legs[i], &self.rest_of(i, sp, cp));
-                self.state.y[idx::FOOT_X + i] = foot.x;
-                self.state.y[idx::FOOT_VX + i] = 0.0;
-                self.state.foot_z[i] = foot.y;
-                self.state.contact[i] = Contact::Stick;
-                EventKind::Touchdown
-            }
-            (true, _) => {
-                // Lift-off: the massless leg snaps back to rest; its spring energy is released.
-                let lf = self.stance_force(&y, i, st, ct, sp, cp);
-                let c = &self.rhs.legs[i];
-                self.state.liftoff_loss += 0.5 * c.k_l * lf.dl * lf.dl + 0.5 * c.k_h * lf.dth * lf.dth;
-                let v = y[idx::FOOT_VX + i];
-                self.state.foot_ke_loss += 0.5 * self.rhs.foot_mass * v * v;
-                self.state.y[idx::FOOT_VX + i] = 0.0;
-                self.state.contact[i] = Contact::Swing;
-                EventKind::Liftoff
-            }
-            (false, Contact::Stick) => {
-                let f = self.stance_force(&y, i, st, ct, sp, cp).f;
-                self.state.contact[i] = Contact::Slip { dir: if f.x > 0.0 { -1 } else { 1 } };
-                self.state.slipped = true;
-                EventKind::SlipStart
-            }
-            (false, Contact::Slip { .. }) => {
-                let f = self.stance_force(&y, i, st, ct, sp, cp).f;
-                self.state.y[idx::FOOT_VX + i] = 0.0;
-                if f.x.abs() <= self.params.slip.mu_static * f.y {
-                    self.state.contact[i] = Contact::Stick;
-                    EventKind::SlipStop
-                } else {
-                    self.state.contact[i] = Contact::Slip { dir: if f.x > 0.0 { -1 } else { 1 } };
-                    EventKind::SlipReverse
-                }
-            }
-            (false, Contact::Swing) => unreachable!("slip guards of swing legs are never armed"),
-        };
-        kind
     }
 
     fn wrap_phase(&mut self) {
@@ -846,6 +671,11 @@ impl Simulator {
     }
 
     fn check_failure(&mut self) {
+        self.check_failure_with(None);
+    }
+
+    /// [`Simulator::check_failure`], with sin θ_b and cos θ_b at the state if the caller has them.
+    fn check_failure_with(&mut self, pitch_trig: Option<(f64, f64)>) {
         let y = &self.state.y;
         // The body, phase and feet: every other state is an integral of these.
         if !y.fixed_rows::<{ idx::W_LEG }>(0).iter().all(|v| v.is_finite()) {
@@ -853,7 +683,7 @@ impl Simulator {
             return;
         }
         let b = self.config.bounds;
-        let above = y[idx::Z] - self.terrain.height(y[idx::X]);
+        let above = y[idx::Z] - self.terrain_height(y[idx::X]);
         if above < b.min_height || above > b.max_height {
             self.state.failure = Some(Failure::HeightOutOfBounds);
             return;
@@ -866,10 +696,10 @@ impl Simulator {
         if matches!(self.terrain, Terrain::Flat) && y[idx::Z] > self.max_hip_offset * y[idx::TH].abs() {
             return;
         }
-        let (st, ct) = y[idx::TH].sin_cos();
+        let (st, ct) = pitch_trig.unwrap_or_else(|| y[idx::TH].sin_cos());
         for leg in Leg::ALL {
             let (hp, _) = hip(y, self.rhs.legs[leg.index()].r_h, st, ct);
-            if hp.y < self.terrain.height(hp.x) {
+            if hp.y < self.terrain_height(hp.x) {
                 self.state.failure = Some(Failure::HipBelowGround(leg));
                 return;
             }
@@ -886,7 +716,7 @@ impl Simulator {
         let mut out = [LegForce::default(); NUM_LEGS];
         for (i, o) in out.iter_mut().enumerate() {
             if self.state.contact[i].in_stance() {
-                *o = self.stance_force(y, i, st, ct, sp, cp);
+                *o = self.stance_force(y, i, &Trig { st, ct, sp, cp });
             }
         }
         out
@@ -1000,82 +830,9 @@ impl EnergyAccount {
     }
 }
 
-/// The touchdown guard: a swing foot's height above the terrain under it.
-#[inline]
-fn clearance(terrain: &Terrain, foot: Vector2<f64>) -> f64 {
-    foot.y - terrain.height(foot.x)
-}
-
-/// The slip guard of a stance leg with ground reaction `f` and foot velocity `v`: a sticking foot
-/// leaves the friction cone (μ_s f_z − |f_x| falls through zero), a sliding foot stops (dir · v
-/// falls through zero); not armed with the slip model off.
-#[inline]
-fn slip_guard(contact: Contact, slip: &SlipParams, f: Vector2<f64>, v: f64) -> f64 {
-    match contact {
-        Contact::Slip { dir } => f64::from(dir) * v,
-        Contact::Stick if slip.enabled => slip.mu_static * f.y - f.x.abs(),
-        _ => f64::INFINITY,
-    }
-}
-
-/// Regula falsi with the Illinois modification on a bracket with f(a) > 0 ≥ f(b); returns a point
-/// on the f ≤ 0 side within `tol` of the root.
-fn illinois(
-    mut f: impl FnMut(f64) -> f64,
-    mut a: f64,
-    mut b: f64,
-    mut fa: f64,
-    mut fb: f64,
-    tol: f64,
-) -> f64 {
-    let mut side = 0;
-    for _ in 0..100 {
-        if b - a <= tol {
-            break;
-        }
-        let mut c = if fa.is_finite() && fb.is_finite() && fa != fb {
-            (a * fb - b * fa) / (fb - fa)
-        } else {
-            f64::NAN
-        };
-        if !(c > a && c < b) {
-            c = 0.5 * (a + b);
-        }
-        let fc = f(c);
-        if fc <= 0.0 {
-            b = c;
-            fb = fc;
-            if side == -1 {
-                fa *= 0.5;
-            }
-            side = -1;
-        } else {
-            a = c;
-            fa = fc;
-            if side == 1 {
-                fb *= 0.5;
-            }
-            side = 1;
-        }
-        if fc == 0.0 {
-            break;
-        }
-    }
-    b
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn illinois_finds_root_on_crossed_side() {
-        let r = illinois(|t| 0.3 - t, 0.0, 1.0, 0.3, -0.7, 1e-14);
-        assert!((r - 0.3).abs() < 1e-13 && 0.3 - r <= 0.0);
-        // A discontinuous guard: converges to the jump.
-        let r = illinois(|t| if t < 0.42 { 1.0 } else { -1.0 }, 0.0, 1.0, 1.0, -1.0, 1e-12);
-        assert!((r - 0.42).abs() < 1e-11);
-    }
 
     #[test]
     fn starts_with_feet_below_ground_in_stance() {

@@ -1,6 +1,42 @@
 //! Terrain under the feet: flat ground, piecewise steps, or a general height profile.
 
 use crate::params::{check, ParamError};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// Where the last terrain query landed (the index of its piece), so that the next query nearby
+/// starts there: the engine asks for heights under the feet, hips and body, all within a leg
+/// length of each other, many times per step. A hint changes the cost, never the value.
+#[derive(Debug, Default)]
+pub struct TerrainHint(AtomicUsize);
+
+impl Clone for TerrainHint {
+    fn clone(&self) -> Self {
+        TerrainHint(AtomicUsize::new(self.0.load(Ordering::Relaxed)))
+    }
+}
+
+/// Number of entries of the strictly increasing `xs` at or before x (`partition_point(e <= x)`),
+/// found by walking from the hint; a binary search when the hint is far off.
+#[inline]
+fn count_at_or_before(xs: &[f64], x: f64, hint: &TerrainHint) -> usize {
+    let n = xs.len();
+    let mut k = hint.0.load(Ordering::Relaxed).min(n);
+    if !x.is_nan() {
+        for _ in 0..4 {
+            if k < n && xs[k] <= x {
+                k += 1;
+            } else if k > 0 && xs[k - 1] > x {
+                k -= 1;
+            } else {
+                hint.0.store(k, Ordering::Relaxed);
+                return k;
+            }
+        }
+    }
+    let k = xs.partition_point(|&e| e <= x);
+    hint.0.store(k, Ordering::Relaxed);
+    k
+}
 
 /// The ground height z_g(x). Touchdown uses the terrain height under the foot.
 #[derive(Clone, Debug, PartialEq, Default)]
@@ -34,11 +70,18 @@ impl Terrain {
     /// Height of the ground at x.
     #[inline]
     pub fn height(&self, x: f64) -> f64 {
+        self.height_near(x, &TerrainHint::default())
+    }
+
+    /// Height of the ground at x, the search for x's piece starting where the last query with
+    /// this hint landed: O(1) for a query near the last one, the value of [`Terrain::height`].
+    #[inline]
+    pub fn height_near(&self, x: f64, hint: &TerrainHint) -> f64 {
         match self {
             Terrain::Flat => 0.0,
             Terrain::Steps { edges, heights } => {
                 // Number of edges at or behind x.
-                let k = edges.partition_point(|&e| e <= x);
+                let k = count_at_or_before(edges, x, hint);
                 if k == 0 {
                     0.0
                 } else {
@@ -46,7 +89,7 @@ impl Terrain {
                 }
             }
             Terrain::Profile { xs, zs } => {
-                let k = xs.partition_point(|&e| e <= x);
+                let k = count_at_or_before(xs, x, hint);
                 if k == 0 {
                     zs[0]
                 } else if k == xs.len() {
@@ -97,6 +140,38 @@ mod tests {
         assert_eq!(p.height(-1.0), 0.0);
         assert!((p.height(0.5) - 0.25).abs() < 1e-15);
         assert_eq!(p.height(3.0), 0.5);
+    }
+
+    #[test]
+    fn hinted_heights_equal_searched_ones() {
+        let edges: Vec<f64> = (0..200).map(|k| 0.7 * k as f64 + 0.01 * (k % 7) as f64).collect();
+        let heights: Vec<f64> = (0..200).map(|k| 0.1 * ((k * 37) % 11) as f64).collect();
+        let s = Terrain::Steps { edges: edges.clone(), heights };
+        let p = Terrain::Profile { xs: edges.clone(), zs: (0..200).map(|k| (k as f64).sin()).collect() };
+        let hint = TerrainHint::default();
+        let mut x = -3.0;
+        for k in 0..5000 {
+            // Small moves, a jump now and then, the edges themselves.
+            x += if k % 97 == 0 { 40.0 * ((k as f64).sin()) } else { 0.05 * ((k as f64) * 0.3).cos() };
+            for q in [x, edges[k % 200], f64::NAN, 1e9, -1e9] {
+                for t in [&s, &p] {
+                    let searched = match t {
+                        Terrain::Steps { edges, heights } => {
+                            let k = edges.partition_point(|&e| e <= q);
+                            if k == 0 {
+                                0.0
+                            } else {
+                                heights[k - 1]
+                            }
+                        }
+                        _ => t.height(q),
+                    };
+                    let hinted = t.height_near(q, &hint);
+                    assert!(hinted.to_bits() == searched.to_bits() || (hinted.is_nan() && searched.is_nan()));
+                    assert_eq!(hinted.to_bits(), t.height(q).to_bits());
+                }
+            }
+        }
     }
 
     #[test]

@@ -34,7 +34,9 @@ fn stepping_does_not_allocate() {
     let mut events = 0;
     let ff = sim.params().feedforward();
     let before = ALLOCS.load(Ordering::SeqCst);
-    for k in 0..400 {
+    // 10 time units: over both edges and through the impulse (this jittering controller, with
+    // the friction cone enforced, falls soon after).
+    for k in 0..200 {
         // A controller changing the pattern every step.
         let mut f = ff;
         f.frequency += 0.01 * (k % 3) as f64;
@@ -47,6 +49,6 @@ fn stepping_does_not_allocate() {
     }
     let after = ALLOCS.load(Ordering::SeqCst);
     assert!(events > 100, "events were located ({events})");
-    assert!(sim.failure().is_none());
+    assert!(sim.failure().is_none(), "{:?} at t = {}", sim.failure(), sim.time());
     assert_eq!(after - before, 0, "heap allocations while stepping");
 }

@@ -1,69 +1,236 @@
-//! Throughput of the task layer: single env steps per second (zero and random actions) and the
-//! parallel batch's env steps per second at several batch sizes. Prints figures; asserts nothing.
+//! Throughput of the task layer, in the settings the project trains in. Prints figures; asserts
+//! nothing.
 //!
-//! Run: `cargo bench -p hexrun-env --bench batch`
+//! - Decisions: half-stride decisions (each step runs to the next apex) with random actions drawn
+//!   beforehand, on the terrain task and beside HexRun-v0's zero action: µs per decision (wall and
+//!   process CPU), events, RK4 steps and event probes per decision, single env and native batch.
+//! - Fixed steps: control_dt 0.05 with a new random action every step (HexRun-v0), single env
+//!   and batch.
+//!
+//! Each figure is the median of `REPEATS` runs (the machine may be shared; CPU time per decision
+//! is less sensitive to that than wall time).
+//!
+//! Run: `cargo bench -p hexrun-env --bench batch` (`-- quick` for shorter runs).
 use hexrun_env::{
-    orbit::paper_params, Autoreset, EnvConfig, HexEnv, SplitMix64, Task, VecEnv, SCALAR_FIELDS,
+    orbit::paper_params, Autoreset, Decision, EnvConfig, HexEnv, SplitMix64, Task, TerrainTask, VecEnv,
+    SCALAR_FIELDS,
 };
 use std::time::Instant;
 
+const REPEATS: usize = 5;
+/// Episodes are truncated as the registered envs do.
+const MAX_EPISODE_STEPS: u64 = 1000;
+
+/// Process CPU time (user + system, all threads) in seconds, from /proc (Linux); None elsewhere.
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the command name (which is in parentheses and may hold spaces).
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let utime: f64 = f.get(11)?.parse().ok()?;
+    let stime: f64 = f.get(12)?.parse().ok()?;
+    // USER_HZ is 100 on every Linux configuration in use.
+    Some((utime + stime) / 100.0)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+#[derive(Clone, Copy)]
+struct Case {
+    label: &'static str,
+    terrain: bool,
+    half_stride: bool,
+    random: bool,
+}
+
+fn config(case: Case) -> EnvConfig {
+    let task = if case.terrain { Task::Terrain(TerrainTask::default()) } else { Task::Flat };
+    let mut cfg = EnvConfig::new(paper_params(), task);
+    if case.half_stride {
+        cfg.decision = Decision::HalfStride;
+    }
+    cfg
+}
+
+/// Figures of one run: seconds (wall), seconds (CPU), decisions, events, RK4 steps, probes.
+struct Run {
+    wall: f64,
+    cpu: Option<f64>,
+    decisions: u64,
+    events: u64,
+    rk4: u64,
+    probes: u64,
+}
+
+fn single(case: Case, decisions: usize, acts: &[f32]) -> Run {
+    let mut env = HexEnv::new(config(case)).unwrap();
+    env.reset(Some(0), None).unwrap();
+    let ad = env.act_dim();
+    let zero = vec![0.0f32; ad];
+    let mut obs = vec![0.0; env.obs_dim()];
+    let n_acts = acts.len() / ad;
+    let (mut events, mut steps) = (0u64, 0u64);
+    let c0 = env.sim().counters();
+    let cpu0 = cpu_seconds();
+    let t0 = Instant::now();
+    for k in 0..decisions {
+        let a = if case.random { &acts[(k % n_acts) * ad..(k % n_acts + 1) * ad] } else { &zero[..] };
+        let info = *env.step(a).unwrap();
+        events += info.num_events as u64;
+        steps += 1;
+        env.write_obs(&mut obs);
+        if info.terminated || steps >= MAX_EPISODE_STEPS {
+            env.reset(None, None).unwrap();
+            steps = 0;
+        }
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    let cpu = cpu_seconds().zip(cpu0).map(|(a, b)| a - b);
+    let c1 = env.sim().counters();
+    Run {
+        wall,
+        cpu,
+        decisions: decisions as u64,
+        events,
+        rk4: c1.rk4_steps - c0.rk4_steps,
+        probes: c1.event_probes - c0.event_probes,
+    }
+}
+
+fn batch(case: Case, n: usize, decisions: usize, acts: &[f32]) -> Run {
+    let mut v = VecEnv::new(config(case), n, Autoreset::NextStep, Some(MAX_EPISODE_STEPS)).unwrap();
+    let (od, ad) = (v.obs_dim(), v.act_dim());
+    let mut obs = vec![0.0; n * od];
+    let mut sc = vec![0.0; n * SCALAR_FIELDS];
+    let seeds: Vec<Option<u64>> = (0..n as u64).map(Some).collect();
+    v.reset(Some(&seeds), None, &mut obs, &mut sc).unwrap();
+    let zero = vec![0.0f32; n * ad];
+    let n_batches = (acts.len() / (n * ad)).max(1);
+    let k = (decisions / n).max(4);
+    let counters = |v: &VecEnv| {
+        (0..n).fold((0, 0), |(r, p), i| {
+            let c = v.env(i).unwrap().sim().counters();
+            (r + c.rk4_steps, p + c.event_probes)
+        })
+    };
+    let (r0, p0) = counters(&v);
+    let num_events = 3 + hexrun_env::INFO_FIELDS.iter().position(|f| *f == "num_events").unwrap();
+    let mut events = 0.0;
+    let cpu0 = cpu_seconds();
+    let t0 = Instant::now();
+    for s in 0..k {
+        let b = s % n_batches;
+        let a = if case.random { &acts[b * n * ad..(b + 1) * n * ad] } else { &zero[..] };
+        v.step(a, &mut obs, &mut sc, None).unwrap();
+        events += sc.chunks(SCALAR_FIELDS).map(|r| r[num_events]).sum::<f64>();
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    let cpu = cpu_seconds().zip(cpu0).map(|(a, b)| a - b);
+    let (r1, p1) = counters(&v);
+    Run { wall, cpu, decisions: (n * k) as u64, events: events as u64, rk4: r1 - r0, probes: p1 - p0 }
+}
+
+fn report(what: &str, runs: Vec<Run>) {
+    let d = runs[0].decisions as f64;
+    let wall = median(runs.iter().map(|r| r.wall / r.decisions as f64 * 1e6).collect());
+    let cpu = runs
+        .iter()
+        .all(|r| r.cpu.is_some())
+        .then(|| median(runs.iter().map(|r| r.cpu.unwrap() / r.decisions as f64 * 1e6).collect()));
+    let r = &runs[0];
+    println!(
+        "{what:<58} {:>9.0} /s {:>8.2} us wall {:>8} us CPU | {:>5.2} events {:>6.2} RK4 steps {:>5.2} probes per decision",
+        1e6 / wall,
+        wall,
+        cpu.map_or("-".into(), |c| format!("{c:.2}")),
+        r.events as f64 / d,
+        r.rk4 as f64 / d,
+        r.probes as f64 / d,
+    );
+}
+
 fn main() {
-    let cfg = EnvConfig::new(paper_params(), Task::Flat);
-    let mut env = HexEnv::new(cfg.clone()).unwrap();
+    let quick = std::env::args().any(|a| a == "quick");
+    if std::env::args().any(|a| a == "profile") {
+        // One case, short, for an instruction-count profiler.
+        let mut rng = SplitMix64::new(1);
+        let acts: Vec<f32> = (0..65_536 * 8).map(|_| rng.range(-1.0, 1.0) as f32).collect();
+        let case = Case { label: "", terrain: true, half_stride: true, random: true };
+        let r = single(case, 2000, &acts);
+        println!("{} decisions, {} RK4 steps, {} events", r.decisions, r.rk4, r.events);
+        return;
+    }
+    let scale = if quick { 0.2 } else { 1.0 };
+    let threads = rayon::current_num_threads();
     let mut rng = SplitMix64::new(1);
-    let steps = 200_000;
-    let acts: Vec<f32> = (0..steps * 8).map(|_| rng.range(-1.0, 1.0) as f32).collect();
-    {
-        // The engine alone, for comparison: step(0.05) from the start state.
-        let start = env.start_state().clone();
-        let mut sim = hexrun_core::Simulator::new(paper_params()).unwrap();
-        sim.restore(&start);
-        let t0 = Instant::now();
-        for _ in 0..steps {
-            sim.step(0.05);
-        }
-        let s = t0.elapsed().as_secs_f64();
-        println!("engine alone, step(0.05): {:.2} us/step", s / steps as f64 * 1e6);
-    }
-    for (label, random) in [("zero actions", false), ("random actions", true)] {
-        env.reset(Some(0), None).unwrap();
-        let zero = [0.0f32; 8];
-        let mut obs = vec![0.0; env.obs_dim()];
-        let mut events = 0;
-        let t0 = Instant::now();
-        for k in 0..steps {
-            let a = if random { &acts[k * 8..k * 8 + 8] } else { &zero[..] };
-            let info = *env.step(a).unwrap();
-            events += info.num_events;
-            env.write_obs(&mut obs);
-            if info.terminated {
-                env.reset(None, None).unwrap();
-            }
-        }
-        let s = t0.elapsed().as_secs_f64();
-        println!(
-            "single env, {label}: {:.0} steps/s ({:.2} us/step, {:.2} events/step)",
-            steps as f64 / s,
-            s / steps as f64 * 1e6,
-            events as f64 / steps as f64
+    // Random actions, drawn beforehand (a pool of 65,536 action vectors, cycled).
+    let acts: Vec<f32> = (0..65_536 * 8).map(|_| rng.range(-1.0, 1.0) as f32).collect();
+    println!("median of {REPEATS} runs; machine may be shared; batch on {threads} threads");
+    let half = [
+        Case {
+            label: "HexRun-v0, half stride, zero action",
+            terrain: false,
+            half_stride: true,
+            random: false,
+        },
+        Case {
+            label: "HexRun-v0, half stride, random actions",
+            terrain: false,
+            half_stride: true,
+            random: true,
+        },
+        Case {
+            label: "HexRunTerrain-v0, half stride, zero action",
+            terrain: true,
+            half_stride: true,
+            random: false,
+        },
+        Case {
+            label: "HexRunTerrain-v0, half stride, random actions",
+            terrain: true,
+            half_stride: true,
+            random: true,
+        },
+    ];
+    let fixed = Case {
+        label: "HexRun-v0, control_dt 0.05, random actions",
+        terrain: false,
+        half_stride: false,
+        random: true,
+    };
+    let fixed_terrain = Case {
+        label: "HexRunTerrain-v0, control_dt 0.05, random actions",
+        terrain: true,
+        half_stride: false,
+        random: true,
+    };
+    let n_half = (20_000.0 * scale) as usize;
+    let n_fixed = (400_000.0 * scale) as usize;
+    for case in half {
+        report(
+            &format!("single env, {}", case.label),
+            (0..REPEATS).map(|_| single(case, n_half, &acts)).collect(),
         );
     }
-    for n in [64usize, 256, 1024, 4096] {
-        let mut v = VecEnv::new(cfg.clone(), n, Autoreset::NextStep, Some(1000)).unwrap();
-        let mut obs = vec![0.0; n * v.obs_dim()];
-        let mut sc = vec![0.0; n * SCALAR_FIELDS];
-        v.reset(None, None, &mut obs, &mut sc).unwrap();
-        let a: Vec<f32> = (0..n * 8).map(|_| rng.range(-1.0, 1.0) as f32).collect();
-        let k = (400_000 / n).max(10);
-        let t0 = Instant::now();
-        for _ in 0..k {
-            v.step(&a, &mut obs, &mut sc, None).unwrap();
-        }
-        let s = t0.elapsed().as_secs_f64();
-        println!(
-            "batch of {n}: {:.0} env steps/s on {} threads",
-            (n * k) as f64 / s,
-            rayon::current_num_threads()
+    for case in [fixed, fixed_terrain] {
+        report(
+            &format!("single env, {}", case.label),
+            (0..REPEATS).map(|_| single(case, n_fixed, &acts)).collect(),
         );
+    }
+    let terrain_random = half[3];
+    for n in [32usize, 256, 1024] {
+        let runs =
+            (0..REPEATS).map(|_| batch(terrain_random, n, (40_000.0 * scale) as usize, &acts)).collect();
+        report(&format!("batch N={n}, {}", terrain_random.label), runs);
+    }
+    let runs = (0..REPEATS).map(|_| batch(half[0], 1024, (40_000.0 * scale) as usize, &acts)).collect();
+    report(&format!("batch N=1024, {}", half[0].label), runs);
+    for n in [32usize, 1024, 4096] {
+        let runs = (0..REPEATS).map(|_| batch(fixed, n, (800_000.0 * scale) as usize, &acts)).collect();
+        report(&format!("batch N={n}, {}", fixed.label), runs);
     }
 }

@@ -406,7 +406,7 @@ impl StepInfo {
 }
 
 /// A failure as a small integer: 0 none, 1 height out of bounds, 2 pitch out of bounds,
-/// 3 non-finite state, 4 event storm, 10 + leg index for a hip below ground.
+/// 3 non-finite state, 4 event storm, 5 time out of range, 10 + leg index for a hip below ground.
 pub fn failure_code(f: Option<Failure>) -> u8 {
     match f {
         None => 0,
@@ -414,6 +414,7 @@ pub fn failure_code(f: Option<Failure>) -> u8 {
         Some(Failure::PitchOutOfBounds) => 2,
         Some(Failure::NonFinite) => 3,
         Some(Failure::EventStorm) => 4,
+        Some(Failure::TimeOutOfRange) => 5,
         Some(Failure::HipBelowGround(leg)) => 10 + leg.index() as u8,
     }
 }
@@ -425,6 +426,7 @@ pub fn failure_from_code(c: u8) -> Option<Failure> {
         2 => Some(Failure::PitchOutOfBounds),
         3 => Some(Failure::NonFinite),
         4 => Some(Failure::EventStorm),
+        5 => Some(Failure::TimeOutOfRange),
         10..=15 => Some(Failure::HipBelowGround(Leg::from_index(usize::from(c - 10)))),
         _ => None,
     }

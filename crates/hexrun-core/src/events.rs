@@ -1,0 +1,432 @@
+//! The hybrid part of the engine: the named guards and their one evaluator, the location of
+//! their roots inside an RK4 step (dense output, then the RK4 map itself), and the reset maps
+//! that change the contact mode at an event.
+
+use crate::model::{
+    derivative_and_forces, idx, rest_config, rest_foot, rest_foot_at, Contact, Leg, LegForce, Mode, StateVec,
+    Trig, NUM_LEGS,
+};
+use crate::sim::Simulator;
+use nalgebra::Vector2;
+
+/// The kinds of events the engine locates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum EventKind {
+    /// A swing foot reached the terrain (from above).
+    Touchdown,
+    /// A stance leg's vertical force fell to zero (from above).
+    Liftoff,
+    /// A sticking foot's force left the friction cone: it starts to slide.
+    SlipStart,
+    /// A sliding foot came to rest inside the cone: it sticks again.
+    SlipStop,
+    /// A sliding foot came to rest with its force still outside the cone: it slides back.
+    SlipReverse,
+    /// ż crossed zero from above (the apex of a half stride); no mode change.
+    Apex,
+}
+
+/// One located event.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Event {
+    /// Time of the event.
+    pub t: f64,
+    /// What happened.
+    pub kind: EventKind,
+    /// The leg concerned (None for `Apex`).
+    pub leg: Option<Leg>,
+}
+
+/// The guards the engine watches. Each is a function of the state in the current mode that
+/// crosses zero from above at its event; `f64::INFINITY` means "not armed".
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Guard {
+    /// The leg's contact guard: in swing the rest foot's clearance above the terrain under it
+    /// (touchdown), in stance the vertical ground reaction f_z (lift-off; SPEC §5).
+    Contact(Leg),
+    /// The leg's friction guard (slip model on, stance only): while sticking
+    /// μ_s f_z − |f_x| + [`SLIP_MARGIN`] (the foot slides when its force leaves the cone), while
+    /// sliding dir · v_foot (the foot comes to rest; SPEC §6).
+    Slip(Leg),
+    /// ż: the apex of a half stride (no mode change).
+    Apex,
+}
+
+/// Number of guards.
+pub(crate) const NUM_GUARDS: usize = 2 * NUM_LEGS + 1;
+
+/// Every guard's value at one state, indexed by [`Guard::index`].
+pub(crate) type Guards = [f64; NUM_GUARDS];
+
+impl Guard {
+    /// Every guard, in index order: the contact guards, the friction guards, the apex.
+    pub const ALL: [Guard; NUM_GUARDS] = {
+        let mut all = [Guard::Apex; NUM_GUARDS];
+        let mut i = 0;
+        while i < NUM_LEGS {
+            all[i] = Guard::Contact(Leg::ALL[i]);
+            all[NUM_LEGS + i] = Guard::Slip(Leg::ALL[i]);
+            i += 1;
+        }
+        all
+    };
+
+    /// Position in [`Guard::ALL`].
+    #[inline]
+    pub fn index(self) -> usize {
+        match self {
+            Guard::Contact(leg) => leg.index(),
+            Guard::Slip(leg) => NUM_LEGS + leg.index(),
+            Guard::Apex => 2 * NUM_LEGS,
+        }
+    }
+
+    /// The leg the guard belongs to (None for the apex).
+    pub fn leg(self) -> Option<Leg> {
+        match self {
+            Guard::Contact(leg) | Guard::Slip(leg) => Some(leg),
+            Guard::Apex => None,
+        }
+    }
+}
+
+/// Event times are located to this tolerance (time units), on the integrator's own solution.
+pub const EVENT_TOL: f64 = 1e-9;
+/// A sticking foot slides once |f_x| exceeds μ_s f_z by this much (÷ m g): at a touchdown the leg
+/// is at rest and its force is zero up to rounding, which must not count as outside the cone.
+pub const SLIP_MARGIN: f64 = 1e-12;
+/// Largest Newton correction δ applied to an RK4 probe as a first-order move y + δ ẏ: its error,
+/// O(δ²) in the state and (slope error) · δ ≲ 1e-10 in time, stays below `EVENT_TOL`.
+const CORRECTION_MAX: f64 = 1e-6;
+
+/// The located first event of a step: its guard, its time after the step's start, its state,
+/// and the RK4 probes spent.
+pub(crate) struct Located {
+    pub guard: Guard,
+    pub tau: f64,
+    pub y: StateVec,
+    pub probes: u64,
+}
+
+impl Simulator {
+    /// The one guard evaluator. `trig` is sin/cos of θ_b and φ at y; `grf` is the leg's ground
+    /// reaction force at y if the caller has it (the step's last stage computes every stance
+    /// leg's), else it is computed here.
+    #[inline]
+    pub(crate) fn guard_value(&self, g: Guard, y: &StateVec, trig: &Trig, grf: Option<Vector2<f64>>) -> f64 {
+        let leg = match g {
+            Guard::Apex => return y[idx::ZD],
+            Guard::Contact(leg) | Guard::Slip(leg) => leg.index(),
+        };
+        let contact = self.state.contact[leg];
+        let force = || grf.unwrap_or_else(|| self.stance_force(y, leg, trig).f);
+        match (g, contact) {
+            (Guard::Contact(_), Contact::Swing) => {
+                let c = &self.rhs.legs[leg];
+                let foot =
+                    rest_foot_at(y, c, &rest_config(c, self.rhs.omega, trig.sp, trig.cp), trig.st, trig.ct);
+                foot.y - self.terrain_height(foot.x)
+            }
+            (Guard::Contact(_), _) => force().y,
+            (Guard::Slip(_), Contact::Slip { dir }) => f64::from(dir) * y[idx::FOOT_VX + leg],
+            (Guard::Slip(_), Contact::Stick) if self.params.slip.enabled => {
+                let f = force();
+                self.params.slip.mu_static * f.y - f.x.abs() + SLIP_MARGIN
+            }
+            _ => f64::INFINITY,
+        }
+    }
+
+    /// Guard g at y (root finding).
+    pub(crate) fn guard(&self, y: &StateVec, g: Guard) -> f64 {
+        if g == Guard::Apex {
+            return y[idx::ZD];
+        }
+        let (st, ct) = y[idx::TH].sin_cos();
+        let (sp, cp) = y[idx::PHI].sin_cos();
+        self.guard_value(g, y, &Trig { st, ct, sp, cp }, None)
+    }
+
+    /// f(y) and every guard at y in one pass (the stance legs' forces are computed once), with
+    /// sin φ, cos φ at y given; also returns the trig at y.
+    pub(crate) fn eval_with_guards_phase(
+        &self,
+        y: &StateVec,
+        ext: Vector2<f64>,
+        phase: (f64, f64),
+    ) -> (StateVec, Guards, Trig) {
+        let mode = Mode { contact: &self.state.contact, foot_z: &self.state.foot_z, ext_force: ext };
+        let mut grf = [Vector2::zeros(); NUM_LEGS];
+        let (dy, trig) = derivative_and_forces(&self.rhs, &mode, y, Some(&mut grf), phase);
+        let mut g = [f64::INFINITY; NUM_GUARDS];
+        for guard in Guard::ALL {
+            let f = guard.leg().map(|l| grf[l.index()]);
+            g[guard.index()] = self.guard_value(guard, y, &trig, f);
+        }
+        (dy, g, trig)
+    }
+
+    /// [`Simulator::eval_with_guards_phase`] at y.
+    pub(crate) fn eval_with_guards(&self, y: &StateVec, ext: Vector2<f64>) -> (StateVec, Guards) {
+        let (dy, g, _) = self.eval_with_guards_phase(y, ext, y[idx::PHI].sin_cos());
+        (dy, g)
+    }
+
+    /// Whether guard g crossed zero from above over a step from values g0 to g1.
+    #[inline]
+    pub(crate) fn crossed(g0: &Guards, g1: &Guards, g: Guard) -> bool {
+        g0[g.index()] > 0.0 && g1[g.index()] <= 0.0
+    }
+
+    /// A sticking foot whose force is already outside the friction cone at the start of a step
+    /// (after a touchdown, a feedforward change or a restored state): SPEC §6 makes sticking a
+    /// condition on the force, not an event of its crossing, so such a foot slides now.
+    pub(crate) fn stuck_outside_cone(&self, g0: &Guards) -> Option<Leg> {
+        if !self.params.slip.enabled {
+            return None;
+        }
+        Leg::ALL
+            .into_iter()
+            .find(|l| self.state.contact[l.index()] == Contact::Stick && g0[Guard::Slip(*l).index()] <= 0.0)
+    }
+
+    /// Locates the earliest event of a step from (y0, k1) over s to (y1, f1), where the guards
+    /// went from g0 to g1: the earliest root among the crossing guards on the step's dense output,
+    /// then refined on the RK4 map itself so that the event state is the integrator's own.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn locate(
+        &self,
+        y0: &StateVec,
+        k1: &StateVec,
+        y1: &StateVec,
+        f1: &StateVec,
+        s: f64,
+        ext: Vector2<f64>,
+        g0: &Guards,
+        g1: &Guards,
+    ) -> Located {
+        // Dense output: cubic Hermite through (y0, k1) and (y1, f1), for the states a guard reads
+        // (body, phase, feet); the work integrals are left out.
+        let herm = |tau: f64| -> StateVec {
+            let th = tau / s;
+            let th2 = th * th;
+            let th3 = th2 * th;
+            let (a, b, c, d) = (
+                2.0 * th3 - 3.0 * th2 + 1.0,
+                s * (th3 - 2.0 * th2 + th),
+                3.0 * th2 - 2.0 * th3,
+                s * (th3 - th2),
+            );
+            let mut y = StateVec::zeros();
+            for k in 0..idx::W_LEG {
+                y[k] = y0[k] * a + k1[k] * b + y1[k] * c + f1[k] * d;
+            }
+            y
+        };
+        // The earliest root (itself accurate to O(h^4) ~ 1e-8 in time: the refinement does the rest).
+        let mut first: Option<(Guard, f64)> = None;
+        for g in Guard::ALL.into_iter().filter(|&g| Self::crossed(g0, g1, g)) {
+            let (a, b) = (g0[g.index()], g1[g.index()]);
+            let tau = illinois(|tau| self.guard(&herm(tau), g), 0.0, s, a, b, 10.0 * EVENT_TOL);
+            if first.is_none_or(|(_, t0)| tau < t0) {
+                first = Some((g, tau));
+            }
+        }
+        let (guard, tau_h) = first.expect("a crossing guard has a root");
+        // The guard's local slope on the dense output.
+        let slope = {
+            let e = 1e-7 * s;
+            let (a, b) = ((tau_h - e).max(0.0), (tau_h + e).min(s));
+            (self.guard(&herm(b), guard) - self.guard(&herm(a), guard)) / (b - a)
+        };
+        let (tau, y, probes) = self.refine(y0, k1, s, ext, guard, tau_h, slope, y1);
+        Located { guard, tau, y, probes }
+    }
+
+    /// Locates the root of guard g on the RK4 map τ ↦ RK4(y0, τ). It starts at the dense-output
+    /// root; once a Newton correction δ (with the dense-output slope, then secants of the probes)
+    /// is below `CORRECTION_MAX`, the event state is the RK4 state at τ moved by δ along ẏ. Usually
+    /// one probe does it. The map from state to event stays smooth (the analysis differentiates
+    /// it). Guards that jump (a foot meeting a riser) fall back to bisection of the bracket.
+    #[allow(clippy::too_many_arguments)]
+    fn refine(
+        &self,
+        y0: &StateVec,
+        k1: &StateVec,
+        s: f64,
+        ext: Vector2<f64>,
+        g: Guard,
+        tau_h: f64,
+        slope: f64,
+        y1: &StateVec,
+    ) -> (f64, StateVec, u64) {
+        let (mut lo, mut hi) = (0.0, s);
+        let (mut best_tau, mut best_y) = (s, *y1);
+        let newton_ok = slope.is_finite() && slope < 0.0;
+        let mut slope = slope;
+        let mut prev: Option<(f64, f64)> = None;
+        let mut tau = tau_h;
+        let mut probes = 0;
+        for iter in 0..64u64 {
+            probes = iter + 1;
+            let y = self.rk4(y0, k1, tau, ext);
+            let gv = self.guard(&y, g);
+            if let Some((tp, gp)) = prev {
+                // Secant on the integrator's own guard values, once there are two.
+                let sec = (gv - gp) / (tau - tp);
+                if sec.is_finite() && sec < 0.0 {
+                    slope = sec;
+                }
+            }
+            prev = Some((tau, gv));
+            if gv <= 0.0 {
+                hi = tau;
+                best_tau = tau;
+                best_y = y;
+            } else {
+                lo = tau;
+            }
+            if newton_ok && iter < 6 {
+                // A hair past the root, so that the apex (no mode change) lands on the crossed side.
+                let delta = -gv / slope + 1e-3 * EVENT_TOL;
+                let next = tau + delta;
+                if delta.abs() <= CORRECTION_MAX && next >= 0.0 && next <= s + EVENT_TOL {
+                    let dy = self.f(&y, ext);
+                    return (next, y + dy * delta, probes);
+                }
+                tau = if next > lo && next < hi { next } else { 0.5 * (lo + hi) };
+            } else {
+                if hi - lo <= EVENT_TOL {
+                    break;
+                }
+                tau = 0.5 * (lo + hi);
+            }
+        }
+        (best_tau, best_y, probes)
+    }
+
+    /// The reset map of guard g's event at the current state.
+    pub(crate) fn apply_event(&mut self, g: Guard) -> EventKind {
+        let i = match g {
+            Guard::Apex => return EventKind::Apex,
+            Guard::Contact(leg) | Guard::Slip(leg) => leg.index(),
+        };
+        let y = self.state.y;
+        let (st, ct) = y[idx::TH].sin_cos();
+        let (sp, cp) = y[idx::PHI].sin_cos();
+        let trig = Trig { st, ct, sp, cp };
+        let contact = self.state.contact[i];
+        let slide_dir = |f: Vector2<f64>| if f.x > 0.0 { -1 } else { 1 };
+        match (g, contact) {
+            (Guard::Contact(_), Contact::Swing) => {
+                // Touchdown: the foot is fixed where the rest leg puts it (Δl = Δθ = 0).
+                let foot = rest_foot(&y, &self.rhs.legs[i], &self.rest_of(i, sp, cp));
+                self.state.y[idx::FOOT_X + i] = foot.x;
+                self.state.y[idx::FOOT_VX + i] = 0.0;
+                self.state.foot_z[i] = foot.y;
+                self.state.contact[i] = Contact::Stick;
+                EventKind::Touchdown
+            }
+            (Guard::Contact(_), _) => {
+                // Lift-off: the massless leg snaps back to rest; its spring energy is released.
+                let lf: LegForce = self.stance_force(&y, i, &trig);
+                let c = &self.rhs.legs[i];
+                self.state.liftoff_loss += 0.5 * c.k_l * lf.dl * lf.dl + 0.5 * c.k_h * lf.dth * lf.dth;
+                let v = y[idx::FOOT_VX + i];
+                self.state.foot_ke_loss += 0.5 * self.rhs.foot_mass * v * v;
+                self.state.y[idx::FOOT_VX + i] = 0.0;
+                self.state.contact[i] = Contact::Swing;
+                EventKind::Liftoff
+            }
+            (Guard::Slip(_), Contact::Stick) => {
+                let f = self.stance_force(&y, i, &trig).f;
+                self.state.contact[i] = Contact::Slip { dir: slide_dir(f) };
+                self.state.slipped = true;
+                EventKind::SlipStart
+            }
+            (Guard::Slip(_), Contact::Slip { .. }) => {
+                let f = self.stance_force(&y, i, &trig).f;
+                self.state.y[idx::FOOT_VX + i] = 0.0;
+                if f.x.abs() <= self.params.slip.mu_static * f.y {
+                    self.state.contact[i] = Contact::Stick;
+                    EventKind::SlipStop
+                } else {
+                    self.state.contact[i] = Contact::Slip { dir: slide_dir(f) };
+                    EventKind::SlipReverse
+                }
+            }
+            (Guard::Slip(_), Contact::Swing) | (Guard::Apex, _) => {
+                unreachable!("friction guards of swing legs are never armed")
+            }
+        }
+    }
+}
+
+/// Regula falsi with the Illinois modification on a bracket with f(a) > 0 ≥ f(b); returns a point
+/// on the f ≤ 0 side within `tol` of the root.
+pub(crate) fn illinois(
+    mut f: impl FnMut(f64) -> f64,
+    mut a: f64,
+    mut b: f64,
+    mut fa: f64,
+    mut fb: f64,
+    tol: f64,
+) -> f64 {
+    let mut side = 0;
+    for _ in 0..100 {
+        if b - a <= tol {
+            break;
+        }
+        let mut c = if fa.is_finite() && fb.is_finite() && fa != fb {
+            (a * fb - b * fa) / (fb - fa)
+        } else {
+            f64::NAN
+        };
+        if !(c > a && c < b) {
+            c = 0.5 * (a + b);
+        }
+        let fc = f(c);
+        if fc <= 0.0 {
+            b = c;
+            fb = fc;
+            if side == -1 {
+                fa *= 0.5;
+            }
+            side = -1;
+        } else {
+            a = c;
+            fa = fc;
+            if side == 1 {
+                fb *= 0.5;
+            }
+            side = 1;
+        }
+        if fc == 0.0 {
+            break;
+        }
+    }
+    b
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn illinois_finds_root_on_crossed_side() {
+        let r = illinois(|t| 0.3 - t, 0.0, 1.0, 0.3, -0.7, 1e-14);
+        assert!((r - 0.3).abs() < 1e-13 && 0.3 - r <= 0.0);
+        // A discontinuous guard: converges to the jump.
+        let r = illinois(|t| if t < 0.42 { 1.0 } else { -1.0 }, 0.0, 1.0, 1.0, -1.0, 1e-12);
+        assert!((r - 0.42).abs() < 1e-11);
+    }
+
+    #[test]
+    fn guard_indices_are_a_bijection() {
+        for (k, g) in Guard::ALL.iter().enumerate() {
+            assert_eq!(g.index(), k);
+        }
+        assert_eq!(Guard::ALL[2 * NUM_LEGS], Guard::Apex);
+        assert_eq!(Guard::Slip(Leg::RH).leg(), Some(Leg::RH));
+    }
+}
