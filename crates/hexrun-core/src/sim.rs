@@ -83,6 +83,13 @@ pub struct SimConfig {
     pub bounds: FailureBounds,
 }
 
+/// The smallest RK4 step accepted: 10,000 steps per half stride of the paper gait, far below what
+/// any accuracy asks (SPEC §9's fixed points are within 1e-9 of their h → 0 limit at h ≈ 0.01);
+/// a smaller step only makes every call slower (a fixed-point search at 1e-4 takes about a second).
+pub const H_MIN: f64 = 1e-4;
+/// The largest RK4 step accepted (4 steps per stance phase of the fastest gaits).
+pub const H_MAX: f64 = 0.1;
+
 impl Default for SimConfig {
     fn default() -> Self {
         SimConfig { h: 0.025, bounds: FailureBounds::default() }
@@ -194,7 +201,7 @@ impl Simulator {
     pub fn with_config(params: ModelParams, terrain: Terrain, config: SimConfig) -> Result<Self, ParamError> {
         params.validate()?;
         terrain.validate()?;
-        check(|| "h".into(), config.h, config.h > 0.0 && config.h <= 0.1, "(0, 0.1]")?;
+        check(|| "h".into(), config.h, (H_MIN..=H_MAX).contains(&config.h), "[1e-4, 0.1]")?;
         let b = config.bounds;
         check(|| "bounds.min_height".into(), b.min_height, b.min_height >= 0.0, "[0, max_height)")?;
         check(|| "bounds.max_height".into(), b.max_height, b.max_height > b.min_height, "(min_height, inf)")?;
@@ -558,11 +565,18 @@ impl Simulator {
         // Events located since the last grid point: Zeno behaviour is many events in one RK4
         // step, not many in one (possibly long) call.
         let mut events_in_step = 0;
-        while self.state.t < t_end && self.state.failure.is_none() {
+        loop {
             let t = self.state.t;
-            if t + h == t {
-                // The step no longer advances the clock (|t| ≳ 1e14 h): stop instead of looping.
+            if self.state.failure.is_some() {
+                break;
+            }
+            if !(t + h > t) {
+                // A step no longer advances the clock (|t| ≳ 1e14 h, or t not a number): stop
+                // instead of looping.
                 self.state.failure = Some(Failure::TimeOutOfRange);
+                break;
+            }
+            if t >= t_end {
                 break;
             }
             let tb = self.next_time_boundary(t);
@@ -889,8 +903,40 @@ mod tests {
 
     #[test]
     fn rejects_bad_config() {
-        let cfg = SimConfig { h: -1.0, ..Default::default() };
-        let e = Simulator::with_config(ModelParams::default(), Terrain::Flat, cfg).unwrap_err();
-        assert_eq!(e.field, "h");
+        for h in [-1.0, 0.0, 1e-300, 5e-324, 9.9e-5, 0.2, f64::NAN, f64::INFINITY] {
+            let cfg = SimConfig { h, ..Default::default() };
+            let e = Simulator::with_config(ModelParams::default(), Terrain::Flat, cfg).unwrap_err();
+            assert_eq!(e.field, "h");
+            assert!(e.to_string().contains("[1e-4, 0.1]"), "{e}");
+        }
+        for h in [H_MIN, 0.025, H_MAX] {
+            Simulator::with_config(ModelParams::default(), Terrain::Flat, SimConfig { h, ..Default::default() })
+                .unwrap();
+        }
+    }
+
+    #[test]
+    fn a_time_that_a_step_cannot_advance_fails_instead_of_looping() {
+        let mut sim = Simulator::new(ModelParams::with(0.5, 0.175 * std::f64::consts::PI, 0.0)).unwrap();
+        sim.reset(BodyState { z: 1.05, xd: 0.9, ..Default::default() }, 2.5);
+        for t in [1e15, 1e300, f64::INFINITY, f64::NAN] {
+            let mut s = sim.snapshot();
+            s.t = t;
+            sim.restore(&s);
+            assert_eq!(sim.step(0.05), Some(Failure::TimeOutOfRange));
+            assert!(!sim.run_to_apex(t + 1.0));
+            assert_eq!(sim.failure().map(|f| f.reason()), Some("time_out_of_range"));
+        }
+        // Large but resolvable times still step.
+        let mut s = sim.snapshot();
+        s.t = 1e6;
+        s.failure = None;
+        sim.restore(&s);
+        sim.reset(BodyState { z: 1.05, xd: 0.9, ..Default::default() }, 2.5);
+        let mut s = sim.snapshot();
+        s.t = 1e6;
+        sim.restore(&s);
+        assert_eq!(sim.step(1.0), None);
+        assert!((sim.time() - (1e6 + 1.0)).abs() < 1e-6);
     }
 }
