@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import inspect
 import math
 import pickle
 
@@ -65,9 +66,10 @@ def test_zero_action_is_the_engines_open_loop_gait() -> None:
     env = gym.make("HexRun-v0", reset_noise_scale=0.0)
     obs, info = env.reset(seed=0)
     u = env.unwrapped
-    sim = Simulator(ModelParams.paper())
+    h = inspect.signature(type(u)).parameters["h"].default
+    sim = Simulator(ModelParams.paper(), h=h)
     sim.set_state(u.start_state)
-    fp = hexrun_gym.find_fixed_point()
+    fp = hexrun_gym.find_fixed_point(h=h)
     assert sim.get_state() == fp.state == u.sim_state
     zero = np.zeros(8, np.float32)
     for _ in range(400):

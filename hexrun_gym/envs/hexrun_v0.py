@@ -110,7 +110,7 @@ class HexRunEnv(HexRunBaseEnv):
     | `reset_noise_scale`     | float                  | 0.01         | uniform noise on the start state                         |
     | `healthy_z_range`       | (float, float)         | (0.2, 10.0)  | allowed COM height above the ground                      |
     | `max_pitch`             | float                  | 1.2          | allowed |θ_b| (rad)                                      |
-    | `h`                     | float                  | 0.025        | RK4 step of the engine                                   |
+    | `h`                     | float                  | 0.05         | RK4 step of the engine (the research API: 0.025)         |
     | `render_mode`           | str, None              | None         | "rgb_array" or "human"                                   |
     | `width`, `height`       | int                    | 480, 480     | frame size                                               |
 
@@ -134,7 +134,7 @@ class HexRunEnv(HexRunBaseEnv):
         reset_noise_scale: float = 0.01,
         healthy_z_range: tuple[float, float] = (0.2, 10.0),
         max_pitch: float = 1.2,
-        h: float = 0.025,
+        h: float = 0.05,
         render_mode: str | None = None,
         width: int = 480,
         height: int = 480,

@@ -73,7 +73,7 @@ class HexRunSpeedEnv(HexRunBaseEnv):
         reset_noise_scale: float = 0.01,
         healthy_z_range: tuple[float, float] = (0.2, 10.0),
         max_pitch: float = 1.2,
-        h: float = 0.025,
+        h: float = 0.05,
         target_speed_range: tuple[float, float] = (0.6, 1.2),
         tracking_reward_weight: float = 1.0,
         tracking_sigma: float = 0.25,

@@ -82,7 +82,7 @@ class HexRunTerrainEnv(HexRunBaseEnv):
         reset_noise_scale: float = 0.01,
         healthy_z_range: tuple[float, float] = (0.2, 10.0),
         max_pitch: float = 1.2,
-        h: float = 0.025,
+        h: float = 0.05,
         max_step_height: float = 0.25,
         step_gap: tuple[float, float] = (1.0, 3.0),
         flat_start: float = 2.0,

@@ -15,7 +15,30 @@ fn orbit(params: &ModelParams, h: f64) -> PeriodicOrbit {
     find_fixed_point(params, &opts).expect("the paper's orbit")
 }
 
+/// SPEC §9's right column (an independent adaptive integration, converged to about 1e-10):
+/// (ẋ, ż, θ̇_b, z, θ_b, φ) at the apex, for d_l = 0.01, 0, 0.1.
+const SPEC: [(f64, [f64; 6]); 3] = [
+    (0.01, [0.9243050, 0.0, 0.0024345, 1.0514019, -0.1211371, 2.5137766]),
+    (0.0, [0.9310538, 0.0, 0.0022223, 1.0510922, -0.1211162, 2.5237045]),
+    (0.1, [0.8667198, 0.0, 0.0048550, 1.0550183, -0.1205686, 2.4297069]),
+];
+
+/// The RK4 step of the RL envs: at each candidate, the largest distance of the three SPEC §9
+/// fixed points from SPEC's column (the research default keeps 0.025).
+fn step_candidates() {
+    println!("RK4 step candidates: max |apex - SPEC 9| over d_l = 0.01, 0, 0.1 (SPEC quotes 7 digits)");
+    for h in [0.025, 1.0 / 32.0, 0.04, 0.05, 1.0 / 16.0, 0.08, 0.1] {
+        let mut worst: f64 = 0.0;
+        for (d_l, spec) in SPEC {
+            let a = orbit(&ModelParams::with(0.5, 0.175 * PI, d_l), h).apex.as_spec_tuple();
+            worst = worst.max(a.iter().zip(spec).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max));
+        }
+        println!("  h = {h:<7} ({:>3.0} steps per half stride): {worst:.1e}", 1.0 / h);
+    }
+}
+
 fn main() {
+    step_candidates();
     let params = ModelParams::with(0.5, 0.175 * PI, 0.0);
     let h0 = SimConfig::default().h;
     let limit = orbit(&params, h0 / 64.0).apex;

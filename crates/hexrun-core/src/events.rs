@@ -112,7 +112,7 @@ impl Simulator {
     /// The one guard evaluator. `trig` is sin/cos of θ_b and φ at y; `grf` is the leg's ground
     /// reaction force at y if the caller has it (the step's last stage computes every stance
     /// leg's), else it is computed here.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn guard_value(&self, g: Guard, y: &StateVec, trig: &Trig, grf: Option<Vector2<f64>>) -> f64 {
         let leg = match g {
             Guard::Apex => return y[idx::ZD],

@@ -910,8 +910,12 @@ mod tests {
             assert!(e.to_string().contains("[1e-4, 0.1]"), "{e}");
         }
         for h in [H_MIN, 0.025, H_MAX] {
-            Simulator::with_config(ModelParams::default(), Terrain::Flat, SimConfig { h, ..Default::default() })
-                .unwrap();
+            Simulator::with_config(
+                ModelParams::default(),
+                Terrain::Flat,
+                SimConfig { h, ..Default::default() },
+            )
+            .unwrap();
         }
     }
 

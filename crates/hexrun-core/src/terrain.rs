@@ -17,7 +17,7 @@ impl Clone for TerrainHint {
 
 /// Number of entries of the strictly increasing `xs` at or before x (`partition_point(e <= x)`),
 /// found by walking from the hint; a binary search when the hint is far off.
-#[inline]
+#[inline(always)]
 fn count_at_or_before(xs: &[f64], x: f64, hint: &TerrainHint) -> usize {
     let n = xs.len();
     let mut k = hint.0.load(Ordering::Relaxed).min(n);

@@ -45,9 +45,9 @@ fn cone_excess(mu: f64, t: f64, dt: f64, ff_change: f64) -> (f64, usize, usize) 
 fn sticking_feet_stay_inside_the_friction_cone() {
     for mu in [1e-300, 1e-3, 0.05, 0.2, 0.3, 0.5, 0.8, 2.0, 10.0] {
         let (worst, slips, samples) = cone_excess(mu, 12.0, 0.01, 5.03);
-        assert!(samples > 0 || mu < 0.05, "mu = {mu}: no sticking samples");
+        assert!(samples > 0 || mu < 0.05, "mu = {mu:e}: no sticking samples");
         // Event states sit within the location tolerance of the boundary.
-        assert!(worst <= 1e-7, "mu = {mu}: a sticking foot has |f_x| - mu f_z = {worst:.3e}");
+        assert!(worst <= 1e-7, "mu = {mu:e}: a sticking foot has |f_x| - mu f_z = {worst:.3e}");
         if mu <= 0.3 {
             assert!(slips > 0, "mu = {mu}: the paper gait needs mu ~ 0.65; no slip at all");
         }

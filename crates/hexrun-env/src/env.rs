@@ -118,9 +118,9 @@ pub enum Task {
 pub struct EnvConfig {
     /// The model; its feedforward pattern is the nominal gait (the zero action).
     pub params: ModelParams,
-    /// Integration settings and fall detection (the unhealthy state).
+    /// Integration settings and fall detection (the unhealthy state). Default RK4 step h = 0.05.
     pub sim: SimConfig,
-    /// Simulated time per step in [`Decision::Fixed`] mode. Default 0.05 (2 RK4 steps).
+    /// Simulated time per step in [`Decision::Fixed`] mode. Default 0.05 (one RK4 step).
     pub control_dt: f64,
     /// When the agent decides.
     pub decision: Decision,
@@ -139,7 +139,9 @@ impl EnvConfig {
     pub fn new(params: ModelParams, task: Task) -> Self {
         EnvConfig {
             params,
-            sim: SimConfig::default(),
+            // Twice the research step: SPEC §9's fixed points within 2e-6 instead of 1.3e-7
+            // (`cargo bench -p hexrun-core --bench throughput`); one RK4 step per control_dt.
+            sim: SimConfig { h: 0.05, ..SimConfig::default() },
             control_dt: 0.05,
             decision: Decision::Fixed,
             actions: ActionSpec::all(&params),
@@ -1066,7 +1068,7 @@ mod tests {
         cfg.reset_noise_scale = 0.0;
         let mut e0 = HexEnv::new(cfg).unwrap();
         e0.reset(Some(3), None).unwrap();
-        let mut sim = Simulator::new(paper_params()).unwrap();
+        let mut sim = Simulator::with_config(paper_params(), Terrain::Flat, e0.config().sim).unwrap();
         sim.restore(e0.start_state());
         for _ in 0..400 {
             let info = *e0.step(&[0.0f32; 8]).unwrap();
