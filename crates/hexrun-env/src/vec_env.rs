@@ -34,6 +34,8 @@ pub struct VecEnv {
     /// Where final observations go when the caller does not want them (kept: a fresh buffer of
     /// this size per step is an mmap and a page-zeroing per step).
     final_scratch: Vec<f64>,
+    /// Members per rayon task (see [`members_per_task`]).
+    grain: usize,
 }
 
 #[derive(Clone, Debug)]
@@ -44,8 +46,20 @@ struct Member {
     done: bool,
 }
 
-// Below this many members per task rayon's scheduling costs more than it saves.
-const MIN_PER_TASK: usize = 32;
+/// RK4 steps of work per rayon task at the least: a task costs rayon about a microsecond, an RK4
+/// step about half of one, so smaller tasks spend more on scheduling than they save.
+const MIN_STEPS_PER_TASK: f64 = 32.0;
+
+/// Members per rayon task: split by work, not by a fixed member count. A member's step is
+/// `dt / h` RK4 steps (a control interval, or a half stride of the nominal gait); tasks hold at
+/// least [`MIN_STEPS_PER_TASK`] of them, and the batch still splits into at least two tasks per
+/// thread, so that 32 half-stride members use both cores.
+fn members_per_task(cfg: &EnvConfig, n: usize) -> usize {
+    let steps_per_member = (cfg.dt() / cfg.sim.h).ceil().max(1.0);
+    let by_work = (MIN_STEPS_PER_TASK / steps_per_member).ceil() as usize;
+    let by_threads = n / (2 * rayon::current_num_threads()).max(1);
+    by_work.min(by_threads).max(1)
+}
 
 impl VecEnv {
     /// `n` members sharing `cfg`; each is seeded with 0 until [`VecEnv::reset`].
@@ -63,10 +77,11 @@ impl VecEnv {
         if max_episode_steps == Some(0) {
             return Err(EnvError::Config("max_episode_steps must be >= 1".into()));
         }
+        let grain = members_per_task(&cfg, n);
         let cfg = Arc::new(cfg);
         let env = HexEnv::shared(Arc::clone(&cfg))?;
         let envs = (0..n).map(|_| Member { env: env.with_own_config(), steps: 0, done: false }).collect();
-        Ok(VecEnv { envs, cfg, autoreset, max_episode_steps, final_scratch: Vec::new() })
+        Ok(VecEnv { envs, cfg, autoreset, max_episode_steps, final_scratch: Vec::new(), grain })
     }
 
     /// Number of members.
@@ -125,7 +140,7 @@ impl VecEnv {
         let results: Vec<Result<(), EnvError>> = self
             .envs
             .par_iter_mut()
-            .with_min_len(MIN_PER_TASK)
+            .with_min_len(self.grain)
             .zip(obs.par_chunks_mut(od))
             .zip(scalars.par_chunks_mut(SCALAR_FIELDS))
             .enumerate()
@@ -188,7 +203,7 @@ impl VecEnv {
         let results: Vec<Result<(), EnvError>> = self
             .envs
             .par_iter_mut()
-            .with_min_len(MIN_PER_TASK)
+            .with_min_len(self.grain)
             .zip(act_rows.into_par_iter())
             .zip(obs.par_chunks_mut(od))
             .zip(scalars.par_chunks_mut(SCALAR_FIELDS))
@@ -313,6 +328,20 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn batches_split_by_work() {
+        let threads = rayon::current_num_threads();
+        let mut cfg = EnvConfig::new(paper_params(), Task::Flat);
+        // One RK4 step per member: 32 steps a task, but never one task for the whole batch.
+        assert_eq!(members_per_task(&cfg, 4096), 32);
+        assert_eq!(members_per_task(&cfg, 32), (32 / (2 * threads)).clamp(1, 32));
+        cfg.decision = crate::env::Decision::HalfStride;
+        // 20 RK4 steps per half stride: two members a task.
+        assert_eq!(members_per_task(&cfg, 4096), 2);
+        assert_eq!(members_per_task(&cfg, 32), 2.min(32 / (2 * threads)).max(1));
+        assert_eq!(members_per_task(&cfg, 1), 1);
     }
 
     #[test]
