@@ -3,6 +3,12 @@
 Every env is built with ``gymnasium.make`` (so the wrappers it adds — PassiveEnvChecker,
 OrderEnforcing, TimeLimit — are included) and stepped with random actions drawn beforehand, with
 resets counted in. The native vector env is built with ``gymnasium.make_vec``.
+
+Two settings: ``control_dt = 0.05`` with a new action every step (steps/s), and the setting the
+project trains in, half-stride decisions (``decision="half_stride"``: each step runs to the next
+apex) with random actions on the terrain task beside HexRun-v0's zero action (µs per decision of
+wall time and of process CPU time, all threads, and engine events per decision). On a shared
+machine wall-clock figures are noisy; CPU time per decision is less so.
 """
 
 from __future__ import annotations
@@ -60,6 +66,57 @@ def _vector(env_id: str, num_envs: int, env_steps: int, zero: bool = False) -> f
     return num_envs * k_steps / dt
 
 
+def _decisions_single(env_id: str, decisions: int, zero: bool, **kwargs: Any) -> dict[str, float]:
+    env = gym.make(env_id, decision="half_stride", **kwargs)
+    env.reset(seed=0)
+    shape = env.action_space.shape
+    assert shape is not None
+    rng = np.random.default_rng(0)
+    acts = np.zeros((min(decisions, 100_000), *shape), np.float32)
+    if not zero:
+        acts[:] = rng.uniform(-1.0, 1.0, acts.shape)
+    n_act = len(acts)
+    step, reset = env.step, env.reset
+    for k in range(50):
+        _, _, te, tr, _ = step(acts[k % n_act])
+        if te or tr:
+            reset()
+    events = 0
+    c0, t0 = time.process_time(), time.perf_counter()
+    for k in range(decisions):
+        _, _, te, tr, info = step(acts[k % n_act])
+        events += len(info["events"])
+        if te or tr:
+            reset()
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    env.close()
+    return {"us_wall": wall / decisions * 1e6, "us_cpu": cpu / decisions * 1e6, "events": events / decisions}
+
+
+def _decisions_vector(env_id: str, num_envs: int, decisions: int, zero: bool) -> dict[str, float]:
+    venv = gym.make_vec(env_id, num_envs=num_envs, decision="half_stride")
+    venv.reset(seed=0)
+    rng = np.random.default_rng(0)
+    acts = [rng.uniform(-1.0, 1.0, (num_envs, 8)).astype(np.float32) * (not zero) for _ in range(8)]
+    for k in range(3):
+        venv.step(acts[k % 8])
+    k_steps = max(5, decisions // num_envs)
+    events = 0.0
+    c0, t0 = time.process_time(), time.perf_counter()
+    for k in range(k_steps):
+        _, _, _, _, info = venv.step(acts[k % 8])
+        events += float(np.sum(info["num_events"]))
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    venv.close()
+    n = num_envs * k_steps
+    return {
+        "decisions_per_s": n / wall,
+        "us_wall": wall / n * 1e6,
+        "us_cpu": cpu / n * 1e6,
+        "events": events / n,
+    }
+
+
 def run_bench(
     steps: int = 200_000,
     batches: Sequence[int] = (256, 1024, 4096),
@@ -67,6 +124,8 @@ def run_bench(
     *,
     mujoco: bool = True,
     as_json: bool = False,
+    decisions: int = 20_000,
+    decision_batches: Sequence[int] = (32, 1024),
 ) -> dict[str, Any]:
     """Measures and prints; returns the figures."""
     import hexrun_gym  # noqa: F401  (registers the ids)
@@ -92,6 +151,17 @@ def run_bench(
     # The open-loop gait: the feedforward pattern never changes, so no step re-evaluates it.
     n_max = str(max(batches))
     res["vector_env_zero_action_steps_per_s"] = {n_max: _vector("HexRun-v0", int(n_max), vec_steps, zero=True)}
+    half: dict[str, Any] = {
+        "HexRun-v0, zero action, single env": _decisions_single("HexRun-v0", decisions, zero=True),
+        "HexRunTerrain-v0, random actions, single env": _decisions_single("HexRunTerrain-v0", decisions, zero=False),
+    }
+    for n in decision_batches:
+        half[f"HexRunTerrain-v0, random actions, vector env N={n}"] = _decisions_vector(
+            "HexRunTerrain-v0", n, 2 * decisions, zero=False
+        )
+    n_big = max(decision_batches)
+    half[f"HexRun-v0, zero action, vector env N={n_big}"] = _decisions_vector("HexRun-v0", n_big, 2 * decisions, zero=True)
+    res["half_stride_decisions"] = half
     if as_json:
         print(json.dumps(res, indent=2))
         return res
@@ -113,4 +183,11 @@ def run_bench(
         print(f"  HexRun-v0, native vector env, N={n:<5}: {v:>12,.0f} env steps/s{ratio(v)}")
     for n, v in res["vector_env_zero_action_steps_per_s"].items():
         print(f"  HexRun-v0, vector env, zero action, N={n:<5}: {v:>12,.0f} env steps/s{ratio(v)}")
+    print("half-stride decisions (decision='half_stride'); CPU = process time, all threads")
+    for label, d in half.items():
+        rate = f"{d['decisions_per_s']:>9,.0f} decisions/s, " if "decisions_per_s" in d else ""
+        print(
+            f"  {label:<48}: {rate}{d['us_wall']:6.1f} us wall, {d['us_cpu']:6.1f} us CPU per decision, "
+            f"{d['events']:.2f} events"
+        )
     return res
