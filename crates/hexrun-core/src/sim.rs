@@ -570,7 +570,7 @@ impl Simulator {
             if self.state.failure.is_some() {
                 break;
             }
-            if !(t + h > t) {
+            if t + h <= t || t.is_nan() {
                 // A step no longer advances the clock (|t| ≳ 1e14 h, or t not a number): stop
                 // instead of looping.
                 self.state.failure = Some(Failure::TimeOutOfRange);

@@ -5,6 +5,9 @@
 //! arguments, so that a run and its restored copy stay bit-identical. Arguments outside the
 //! reduced range the polynomials are made for go to the standard library.
 
+// The coefficients as Cephes prints them (more digits than an f64 holds; the compiler rounds).
+#![allow(clippy::excessive_precision)]
+
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 
 const SIN: [f64; 6] = [
@@ -37,7 +40,7 @@ fn poly(x: f64, c: &[f64; 6]) -> f64 {
 #[inline(always)]
 pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
     let a = x.abs();
-    if !(a < 1e5) {
+    if a >= 1e5 || a.is_nan() {
         return x.sin_cos();
     }
     // Octant: j = ⌊a / (π/4)⌋ rounded up to even; z = a − j π/4 in [−π/4, π/4].

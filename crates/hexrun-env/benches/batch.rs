@@ -154,12 +154,15 @@ fn report(what: &str, runs: Vec<Run>) {
 
 fn main() {
     let quick = std::env::args().any(|a| a == "quick");
-    if std::env::args().any(|a| a == "profile") {
-        // One case, short, for an instruction-count profiler.
+    let fixed_profile = std::env::args().any(|a| a == "profile-fixed");
+    if fixed_profile || std::env::args().any(|a| a == "profile") {
+        // One case, short, for an instruction-count profiler (valgrind --tool=callgrind):
+        // `profile` 2,000 terrain half-stride decisions with random actions, `profile-fixed`
+        // 40,000 HexRun-v0 control_dt steps with random actions.
         let mut rng = SplitMix64::new(1);
         let acts: Vec<f32> = (0..65_536 * 8).map(|_| rng.range(-1.0, 1.0) as f32).collect();
-        let case = Case { label: "", terrain: true, half_stride: true, random: true };
-        let r = single(case, 2000, &acts);
+        let case = Case { label: "", terrain: !fixed_profile, half_stride: !fixed_profile, random: true };
+        let r = single(case, if fixed_profile { 40_000 } else { 2000 }, &acts);
         println!("{} decisions, {} RK4 steps, {} events", r.decisions, r.rk4, r.events);
         return;
     }
