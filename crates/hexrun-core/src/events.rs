@@ -142,8 +142,8 @@ impl Simulator {
         if g == Guard::Apex {
             return y[idx::ZD];
         }
-        let (st, ct) = crate::trig::sin_cos(y[idx::TH]);
-        let (sp, cp) = crate::trig::sin_cos(y[idx::PHI]);
+        let (st, ct) = y[idx::TH].sin_cos();
+        let (sp, cp) = y[idx::PHI].sin_cos();
         self.guard_value(g, y, &Trig { st, ct, sp, cp }, None)
     }
 
@@ -168,7 +168,7 @@ impl Simulator {
 
     /// [`Simulator::eval_with_guards_phase`] at y.
     pub(crate) fn eval_with_guards(&self, y: &StateVec, ext: Vector2<f64>) -> (StateVec, Guards) {
-        let (dy, g, _) = self.eval_with_guards_phase(y, ext, crate::trig::sin_cos(y[idx::PHI]));
+        let (dy, g, _) = self.eval_with_guards_phase(y, ext, y[idx::PHI].sin_cos());
         (dy, g)
     }
 
@@ -312,8 +312,8 @@ impl Simulator {
             Guard::Contact(leg) | Guard::Slip(leg) => leg.index(),
         };
         let y = self.state.y;
-        let (st, ct) = crate::trig::sin_cos(y[idx::TH]);
-        let (sp, cp) = crate::trig::sin_cos(y[idx::PHI]);
+        let (st, ct) = y[idx::TH].sin_cos();
+        let (sp, cp) = y[idx::PHI].sin_cos();
         let trig = Trig { st, ct, sp, cp };
         let contact = self.state.contact[i];
         let slide_dir = |f: Vector2<f64>| if f.x > 0.0 { -1 } else { 1 };

@@ -20,7 +20,6 @@ pub mod params;
 pub mod sim;
 pub mod sweep;
 pub mod terrain;
-mod trig;
 
 pub use analysis::{find_fixed_point, Apex, FixedPointOptions, PeriodicOrbit};
 pub use model::{Contact, Leg, LegForce, NUM_LEGS};

@@ -243,7 +243,7 @@ pub(crate) fn hip(y: &StateVec, r_h: f64, s: f64, c: f64) -> (Vector2<f64>, Vect
 /// Where the rest configuration puts a swing foot.
 #[inline]
 pub(crate) fn rest_foot(y: &StateVec, c: &LegConst, rest: &RestConfig) -> Vector2<f64> {
-    let (s, co) = crate::trig::sin_cos(y[idx::TH]);
+    let (s, co) = y[idx::TH].sin_cos();
     rest_foot_at(y, c, rest, s, co)
 }
 
@@ -257,7 +257,7 @@ pub(crate) fn rest_foot_at(
     cos_th: f64,
 ) -> Vector2<f64> {
     let (hp, _) = hip(y, c.r_h, sin_th, cos_th);
-    let (sa, ca) = crate::trig::sin_cos(rest.th0 + y[idx::TH]);
+    let (sa, ca) = (rest.th0 + y[idx::TH]).sin_cos();
     hp + rest.l0 * Vector2::new(ca, -sa)
 }
 
@@ -307,7 +307,7 @@ pub(crate) fn leg_force(
     let vrel = hv - Vector2::new(y[idx::FOOT_VX + i], 0.0);
     let l_dot = er.dot(&vrel);
     // hip → foot = l (cos α, −sin α) with α = θ + θ_b, so α = atan2(d_z, −d_x).
-    let alpha = crate::trig::atan2(d.y, -d.x);
+    let alpha = d.y.atan2(-d.x);
     let alpha_dot = et.dot(&vrel) * inv_l;
     let theta = alpha - y[idx::TH];
     let theta_dot = alpha_dot - y[idx::THD];
@@ -343,7 +343,7 @@ pub(crate) struct Mode<'a> {
 /// ẏ = f(y) in the current mode.
 #[inline]
 pub(crate) fn derivative(rhs: &Rhs, mode: &Mode, y: &StateVec) -> StateVec {
-    derivative_and_forces(rhs, mode, y, None, crate::trig::sin_cos(y[idx::PHI])).0
+    derivative_and_forces(rhs, mode, y, None, y[idx::PHI].sin_cos()).0
 }
 
 /// sin and cos of θ_b and of φ at one state.
@@ -368,7 +368,7 @@ pub(crate) fn derivative_and_forces(
 ) -> (StateVec, Trig) {
     let mut dy = StateVec::zeros();
     let (sp, cp) = phase_trig;
-    let (st, ct) = crate::trig::sin_cos(y[idx::TH]);
+    let (st, ct) = y[idx::TH].sin_cos();
     let mut fx = mode.ext_force.x;
     let mut fz = mode.ext_force.y - 1.0;
     let mut moment = 0.0;

@@ -310,7 +310,7 @@ impl Simulator {
         for i in 0..NUM_LEGS {
             if !self.plant_if_below_ground(i) {
                 let s = &mut self.state;
-                let (sp, cp) = crate::trig::sin_cos(s.y[idx::PHI]);
+                let (sp, cp) = s.y[idx::PHI].sin_cos();
                 let foot = rest_foot(
                     &s.y,
                     &self.rhs.legs[i],
@@ -330,7 +330,7 @@ impl Simulator {
     /// Height of leg i's rest foot above the terrain under it.
     fn rest_foot_clearance(&self, i: usize) -> f64 {
         let y = &self.state.y;
-        let (sp, cp) = crate::trig::sin_cos(y[idx::PHI]);
+        let (sp, cp) = y[idx::PHI].sin_cos();
         let foot = rest_foot(y, &self.rhs.legs[i], &self.rest_of(i, sp, cp));
         foot.y - self.terrain_height(foot.x)
     }
@@ -343,9 +343,9 @@ impl Simulator {
         }
         let s = &mut self.state;
         let c = &self.rhs.legs[i];
-        let (sp, cp) = crate::trig::sin_cos(s.y[idx::PHI]);
+        let (sp, cp) = s.y[idx::PHI].sin_cos();
         let rest = rest_config(c, self.rhs.omega, sp, cp);
-        let (st, ct) = crate::trig::sin_cos(s.y[idx::TH]);
+        let (st, ct) = s.y[idx::TH].sin_cos();
         let (hp, _) = hip(&s.y, c.r_h, st, ct);
         let a = rest.th0 + s.y[idx::TH];
         let (down, along) = (a.sin(), a.cos());
@@ -527,11 +527,11 @@ impl Simulator {
         // φ̇ = ω is constant, so the two midpoint stages have the same φ, bit for bit, and so do
         // the last stage and the step's end, where φ is set to its exact value φ + ω s.
         let y2 = y + k1 * (0.5 * s);
-        let mid = crate::trig::sin_cos(y2[idx::PHI]);
+        let mid = y2[idx::PHI].sin_cos();
         let (k2, _) = derivative_and_forces(&self.rhs, &mode, &y2, None, mid);
         let (k3, _) = derivative_and_forces(&self.rhs, &mode, &(y + k2 * (0.5 * s)), None, mid);
         let y4 = y + k3 * s;
-        let end = crate::trig::sin_cos(y4[idx::PHI]);
+        let end = y4[idx::PHI].sin_cos();
         let (k4, _) = derivative_and_forces(&self.rhs, &mode, &y4, None, end);
         let mut y1 = y + (k1 + (k2 + k3) * 2.0 + k4) * (s / 6.0);
         y1[idx::PHI] = y4[idx::PHI];
@@ -710,7 +710,7 @@ impl Simulator {
         if matches!(self.terrain, Terrain::Flat) && y[idx::Z] > self.max_hip_offset * y[idx::TH].abs() {
             return;
         }
-        let (st, ct) = pitch_trig.unwrap_or_else(|| crate::trig::sin_cos(y[idx::TH]));
+        let (st, ct) = pitch_trig.unwrap_or_else(|| y[idx::TH].sin_cos());
         for leg in Leg::ALL {
             let (hp, _) = hip(y, self.rhs.legs[leg.index()].r_h, st, ct);
             if hp.y < self.terrain_height(hp.x) {
@@ -725,8 +725,8 @@ impl Simulator {
     /// The force of every leg on the body (zero in swing), with its spring and power terms.
     pub fn leg_forces(&self) -> [LegForce; NUM_LEGS] {
         let y = &self.state.y;
-        let (st, ct) = crate::trig::sin_cos(y[idx::TH]);
-        let (sp, cp) = crate::trig::sin_cos(y[idx::PHI]);
+        let (st, ct) = y[idx::TH].sin_cos();
+        let (sp, cp) = y[idx::PHI].sin_cos();
         let mut out = [LegForce::default(); NUM_LEGS];
         for (i, o) in out.iter_mut().enumerate() {
             if self.state.contact[i].in_stance() {
@@ -739,7 +739,7 @@ impl Simulator {
     /// Foot positions (stance: the contact point; swing: the rest-configuration foot).
     pub fn foot_positions(&self) -> [Vector2<f64>; NUM_LEGS] {
         let y = &self.state.y;
-        let (sp, cp) = crate::trig::sin_cos(y[idx::PHI]);
+        let (sp, cp) = y[idx::PHI].sin_cos();
         let mut out = [Vector2::zeros(); NUM_LEGS];
         for (i, o) in out.iter_mut().enumerate() {
             *o = if self.state.contact[i].in_stance() {
@@ -754,7 +754,7 @@ impl Simulator {
     /// Hip positions.
     pub fn hip_positions(&self) -> [Vector2<f64>; NUM_LEGS] {
         let y = &self.state.y;
-        let (st, ct) = crate::trig::sin_cos(y[idx::TH]);
+        let (st, ct) = y[idx::TH].sin_cos();
         let mut out = [Vector2::zeros(); NUM_LEGS];
         for (i, o) in out.iter_mut().enumerate() {
             *o = hip(y, self.rhs.legs[i].r_h, st, ct).0;
