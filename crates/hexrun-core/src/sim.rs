@@ -711,6 +711,13 @@ impl Simulator {
             return;
         }
         let (st, ct) = pitch_trig.unwrap_or_else(|| y[idx::TH].sin_cos());
+        // Every hip is within max |r_h| of x and no lower than z − max |r_h| |sin θ_b|: above the
+        // highest ground there, none is below it.
+        let r = self.max_hip_offset;
+        let (x, z) = (y[idx::X], y[idx::Z]);
+        if z - r * st.abs() > self.terrain.max_height_near(x - r, x + r, &self.terrain_hint) {
+            return;
+        }
         for leg in Leg::ALL {
             let (hp, _) = hip(y, self.rhs.legs[leg.index()].r_h, st, ct);
             if hp.y < self.terrain_height(hp.x) {

@@ -102,6 +102,32 @@ impl Terrain {
         }
     }
 
+    /// The highest ground on [a, b] (a ≤ b), the search starting from the hint.
+    pub fn max_height_near(&self, a: f64, b: f64, hint: &TerrainHint) -> f64 {
+        match self {
+            Terrain::Flat => 0.0,
+            Terrain::Steps { edges, heights } => {
+                let mut k = count_at_or_before(edges, a, hint);
+                let mut m = if k == 0 { 0.0 } else { heights[k - 1] };
+                while k < edges.len() && edges[k] <= b {
+                    m = f64::max(m, heights[k]);
+                    k += 1;
+                }
+                m
+            }
+            Terrain::Profile { xs, zs } => {
+                // Piecewise linear: the ends of [a, b] and the vertices inside it.
+                let mut m = self.height_near(a, hint).max(self.height_near(b, hint));
+                let mut k = count_at_or_before(xs, a, hint);
+                while k < xs.len() && xs[k] <= b {
+                    m = m.max(zs[k]);
+                    k += 1;
+                }
+                m
+            }
+        }
+    }
+
     /// Checks lengths, ordering and finiteness.
     pub fn validate(&self) -> Result<(), ParamError> {
         let (xs, zs, name) = match self {
@@ -170,6 +196,24 @@ mod tests {
                     assert!(hinted.to_bits() == searched.to_bits() || (hinted.is_nan() && searched.is_nan()));
                     assert_eq!(hinted.to_bits(), t.height(q).to_bits());
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn max_height_bounds_every_height_in_the_interval() {
+        let s = Terrain::Steps { edges: vec![1.0, 2.0, 2.5], heights: vec![0.25, -0.1, 0.4] };
+        let p = Terrain::Profile { xs: vec![0.0, 1.0, 2.0], zs: vec![0.0, 0.5, -0.2] };
+        let hint = TerrainHint::default();
+        for t in [&s, &p, &Terrain::Flat] {
+            for k in 0..400 {
+                let a = -1.0 + 0.01 * k as f64;
+                let b = a + 0.6;
+                let m = t.max_height_near(a, b, &hint);
+                let sampled =
+                    (0..=600).map(|i| t.height(a + 0.001 * i as f64)).fold(f64::NEG_INFINITY, f64::max);
+                // An upper bound, attained up to the sampling (0.001 × slope ≤ 0.7).
+                assert!(m >= sampled && m - sampled <= 1e-3, "[{a}, {b}]: {m} vs {sampled}");
             }
         }
     }
