@@ -1,7 +1,8 @@
-//! Throughput of the engine on the paper gait (ω/2π = 0.5, φ0 = 0.175π, d_l = 0), one core:
-//! half strides per second and RK4 steps per second, at the default step and at the largest
-//! step (halving from the default) whose apex fixed point is within 1e-8 of the h → 0 limit.
-//! Prints figures; asserts nothing.
+//! The RK4 step against SPEC §9 (the distance of the fixed points from SPEC's column at each
+//! candidate step), then the throughput of the engine on the paper gait (ω/2π = 0.5,
+//! φ0 = 0.175π, d_l = 0), one core: half strides per second and RK4 steps per second, at the
+//! default step, at the largest step (halving from the default) whose apex fixed point is within
+//! 1e-8 of the h → 0 limit, and at the RL envs' step 0.05. Prints figures; asserts nothing.
 //!
 //! Run: `cargo bench -p hexrun-core --bench throughput`
 use hexrun_core::analysis::{find_fixed_point, FixedPointOptions, PeriodicOrbit};
@@ -48,7 +49,8 @@ fn main() {
     }
     let o = orbit(&params, h0);
     println!("paper gait: f = 0.5, phi0 = 0.175 pi, d_l = 0; half stride = {:.4} time units", o.half_period);
-    for h in [h0, h_fine] {
+    // The research default, the 1e-8 step, and the RL envs' step.
+    for h in [h0, h_fine, 0.05] {
         let err = orbit(&params, h).apex.distance(&limit);
         let cfg = SimConfig { h, ..Default::default() };
         let mut sim = Simulator::with_config(params, Terrain::Flat, cfg).unwrap();
