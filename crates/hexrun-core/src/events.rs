@@ -7,6 +7,7 @@ use crate::model::{
     Trig, NUM_LEGS,
 };
 use crate::sim::Simulator;
+use crate::terrain::RiserContact;
 use nalgebra::Vector2;
 
 /// The kinds of events the engine locates.
@@ -303,6 +304,30 @@ impl Simulator {
             }
         }
         (best_tau, best_y, probes)
+    }
+
+    /// With [`RiserContact::PassThrough`], a swing foot whose touchdown guard fell through zero
+    /// because it crossed onto the face of a step is no touchdown: the leg stays in swing, its
+    /// guard now negative (the foot inside the step) until the foot has come up above the tread.
+    /// As for the apex, the guard sits at a jump and may not fire again before it has been
+    /// positive. Returns whether that was the case (nothing else changes).
+    pub(crate) fn passes_riser(&mut self, g: Guard) -> bool {
+        let Guard::Contact(leg) = g else { return false };
+        let j = leg.index();
+        if self.config().riser != RiserContact::PassThrough || self.state.contact[j].in_stance() {
+            return false;
+        }
+        let y = self.state.y;
+        let (sp, cp) = y[idx::PHI].sin_cos();
+        let foot = rest_foot(&y, &self.rhs.legs[j], &self.rest_of(j, sp, cp));
+        if !self.terrain().on_riser(foot.x, foot.y) {
+            return false;
+        }
+        let (f, mut g) = self.eval_with_guards(&y, self.ext_force(self.state.t));
+        g[j] = g[j].min(0.0);
+        self.k1 = Some(f);
+        self.g0 = Some(g);
+        true
     }
 
     /// The reset map of guard g's event at the current state.

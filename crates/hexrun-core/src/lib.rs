@@ -28,4 +28,4 @@ pub use sim::{
     BodyState, EnergyAccount, Event, EventKind, Failure, Impulse, SimConfig, SimState, Simulator,
     WorkCounters, H_MAX, H_MIN,
 };
-pub use terrain::Terrain;
+pub use terrain::{RiserContact, Terrain};

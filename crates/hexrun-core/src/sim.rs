@@ -8,7 +8,7 @@ use crate::model::{
     Mode, RestConfig, Rhs, StateVec, Trig, NUM_LEGS,
 };
 use crate::params::{check, Feedforward, ModelParams, ParamError};
-use crate::terrain::{Terrain, TerrainHint};
+use crate::terrain::{RiserContact, Terrain, TerrainHint};
 use nalgebra::Vector2;
 use std::f64::consts::TAU;
 
@@ -81,6 +81,9 @@ pub struct SimConfig {
     pub h: f64,
     /// Fall detection.
     pub bounds: FailureBounds,
+    /// What a swing foot does at the vertical face of a step. Default [`RiserContact::Face`]:
+    /// it touches down on the face.
+    pub riser: RiserContact,
 }
 
 /// The smallest RK4 step accepted: 10,000 steps per half stride of the paper gait, far below what
@@ -92,7 +95,7 @@ pub const H_MAX: f64 = 0.1;
 
 impl Default for SimConfig {
     fn default() -> Self {
-        SimConfig { h: 0.025, bounds: FailureBounds::default() }
+        SimConfig { h: 0.025, bounds: FailureBounds::default(), riser: RiserContact::Face }
     }
 }
 
@@ -180,9 +183,9 @@ pub struct Simulator {
     pub(crate) state: SimState,
     events: Vec<Event>,
     /// f(y) at the current state in the current mode (first stage of the next step).
-    k1: Option<StateVec>,
+    pub(crate) k1: Option<StateVec>,
     /// Guards at the current state.
-    g0: Option<Guards>,
+    pub(crate) g0: Option<Guards>,
     /// Events recorded between steps (touchdowns caused by a feedforward change) that the next
     /// step reports instead of clearing.
     keep_events: bool,
@@ -480,7 +483,7 @@ impl Simulator {
         self.advance(t_max, true)
     }
 
-    fn ext_force(&self, t: f64) -> Vector2<f64> {
+    pub(crate) fn ext_force(&self, t: f64) -> Vector2<f64> {
         let mut f = Vector2::zeros();
         for imp in &self.impulses {
             if t >= imp.start && t < imp.start + imp.duration {
@@ -622,6 +625,9 @@ impl Simulator {
             self.state.y = ev.y;
             self.state.t = t + ev.tau;
             self.invalidate();
+            if self.passes_riser(ev.guard) {
+                continue;
+            }
             let kind = self.apply_event(ev.guard);
             if kind == EventKind::Apex {
                 // ż sits at the root, a rounding error from either side: it may not fire again
