@@ -33,6 +33,32 @@ fn cpu_seconds() -> Option<f64> {
     Some((utime + stime) / 100.0)
 }
 
+/// CPU seconds of each thread of the process (Linux), by thread id.
+fn thread_cpu() -> Vec<(u64, f64)> {
+    let Ok(dir) = std::fs::read_dir("/proc/self/task") else { return Vec::new() };
+    let mut out = Vec::new();
+    for e in dir.flatten() {
+        let Some(tid) = e.file_name().to_str().and_then(|s| s.parse::<u64>().ok()) else { continue };
+        let Ok(stat) = std::fs::read_to_string(e.path().join("stat")) else { continue };
+        let Some(close) = stat.rfind(')') else { continue };
+        let f: Vec<&str> = stat[close + 2..].split_whitespace().collect();
+        let t = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+        out.push((tid, (t(11) + t(12)) / 100.0));
+    }
+    out
+}
+
+/// The shares of the CPU time spent between two [`thread_cpu`] readings, largest first.
+fn thread_shares(before: &[(u64, f64)], after: &[(u64, f64)]) -> Vec<f64> {
+    let mut d: Vec<f64> = after
+        .iter()
+        .map(|(tid, c)| c - before.iter().find(|(t, _)| t == tid).map_or(0.0, |(_, b)| *b))
+        .collect();
+    let total: f64 = d.iter().sum();
+    d.sort_by(|a, b| b.total_cmp(a));
+    d.into_iter().filter(|v| *v > 0.0).map(|v| v / total.max(1e-12)).collect()
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
     v[v.len() / 2]
@@ -59,6 +85,8 @@ fn config(case: Case) -> EnvConfig {
 struct Run {
     wall: f64,
     cpu: Option<f64>,
+    /// Shares of the CPU time by thread (batch runs), largest first.
+    shares: Vec<f64>,
     decisions: u64,
     events: u64,
     rk4: u64,
@@ -93,6 +121,7 @@ fn single(case: Case, decisions: usize, acts: &[f32]) -> Run {
     Run {
         wall,
         cpu,
+        shares: Vec::new(),
         decisions: decisions as u64,
         events,
         rk4: c1.rk4_steps - c0.rk4_steps,
@@ -119,6 +148,7 @@ fn batch(case: Case, n: usize, decisions: usize, acts: &[f32]) -> Run {
     let (r0, p0) = counters(&v);
     let num_events = 3 + hexrun_env::INFO_FIELDS.iter().position(|f| *f == "num_events").unwrap();
     let mut events = 0.0;
+    let threads0 = thread_cpu();
     let cpu0 = cpu_seconds();
     let t0 = Instant::now();
     for s in 0..k {
@@ -129,8 +159,9 @@ fn batch(case: Case, n: usize, decisions: usize, acts: &[f32]) -> Run {
     }
     let wall = t0.elapsed().as_secs_f64();
     let cpu = cpu_seconds().zip(cpu0).map(|(a, b)| a - b);
+    let shares = thread_shares(&threads0, &thread_cpu());
     let (r1, p1) = counters(&v);
-    Run { wall, cpu, decisions: (n * k) as u64, events: events as u64, rk4: r1 - r0, probes: p1 - p0 }
+    Run { wall, cpu, shares, decisions: (n * k) as u64, events: events as u64, rk4: r1 - r0, probes: p1 - p0 }
 }
 
 fn report(what: &str, runs: Vec<Run>) {
@@ -141,8 +172,14 @@ fn report(what: &str, runs: Vec<Run>) {
         .all(|r| r.cpu.is_some())
         .then(|| median(runs.iter().map(|r| r.cpu.unwrap() / r.decisions as f64 * 1e6).collect()));
     let r = &runs[0];
+    let shares = if r.shares.is_empty() {
+        String::new()
+    } else {
+        let s: Vec<String> = r.shares.iter().take(3).map(|v| format!("{:.0}%", 100.0 * v)).collect();
+        format!(" | CPU by thread {}", s.join("/"))
+    };
     println!(
-        "{what:<58} {:>9.0} /s {:>8.2} us wall {:>8} us CPU | {:>5.2} events {:>6.2} RK4 steps {:>5.2} probes per decision",
+        "{what:<58} {:>9.0} /s {:>8.2} us wall {:>8} us CPU | {:>5.2} events {:>6.2} RK4 steps {:>5.2} probes per decision{shares}",
         1e6 / wall,
         wall,
         cpu.map_or("-".into(), |c| format!("{c:.2}")),
