@@ -14,6 +14,7 @@
 #![warn(missing_docs)]
 
 pub mod analysis;
+pub mod events;
 pub mod model;
 pub mod params;
 pub mod sim;
@@ -25,5 +26,6 @@ pub use model::{Contact, Leg, LegForce, NUM_LEGS};
 pub use params::{Feedforward, LegParams, LegPosition, ModelParams, ParamError, PhysicalScale, SlipParams};
 pub use sim::{
     BodyState, EnergyAccount, Event, EventKind, Failure, Frame, Impulse, SimConfig, SimState, Simulator,
+    WorkCounters, H_MAX, H_MIN,
 };
 pub use terrain::{RiserContact, Terrain};

@@ -1,12 +1,14 @@
 //! The stepping engine: fixed-step RK4 with touchdown, lift-off, stick/slip and apex events
 //! located inside the step on the step's dense output, then on the RK4 map itself.
 
+pub use crate::events::{Event, EventKind, EVENT_TOL};
+use crate::events::{Guard, Guards};
 use crate::model::{
-    derivative, derivative_and_forces, hip, idx, leg_force, rest_config, rest_foot, rest_foot_at, Contact,
-    Leg, LegForce, Mode, RestConfig, Rhs, StateVec, NUM_LEGS,
+    derivative, derivative_and_forces, hip, idx, leg_force, rest_config, rest_foot, Contact, Leg, LegForce,
+    Mode, RestConfig, Rhs, StateVec, Trig, NUM_LEGS,
 };
-use crate::params::{check, Feedforward, ModelParams, ParamError, SlipParams};
-use crate::terrain::{RiserContact, Terrain};
+use crate::params::{check, Feedforward, ModelParams, ParamError};
+use crate::terrain::{RiserContact, Terrain, TerrainHint};
 use nalgebra::Vector2;
 use std::f64::consts::TAU;
 
@@ -84,38 +86,17 @@ pub struct SimConfig {
     pub riser: RiserContact,
 }
 
+/// The smallest RK4 step accepted: 10,000 steps per half stride of the paper gait, far below what
+/// any accuracy asks (SPEC §9's fixed points are within 1e-9 of their h → 0 limit at h ≈ 0.01);
+/// a smaller step only makes every call slower (a fixed-point search at 1e-4 takes about a second).
+pub const H_MIN: f64 = 1e-4;
+/// The largest RK4 step accepted (4 steps per stance phase of the fastest gaits).
+pub const H_MAX: f64 = 0.1;
+
 impl Default for SimConfig {
     fn default() -> Self {
         SimConfig { h: 0.025, bounds: FailureBounds::default(), riser: RiserContact::Face }
     }
-}
-
-/// The kinds of events the engine locates.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum EventKind {
-    /// A swing foot reached the terrain (from above).
-    Touchdown,
-    /// A stance leg's vertical force fell to zero (from above).
-    Liftoff,
-    /// A sticking foot's force left the friction cone: it starts to slide.
-    SlipStart,
-    /// A sliding foot came to rest inside the cone: it sticks again.
-    SlipStop,
-    /// A sliding foot came to rest with its force still outside the cone: it slides back.
-    SlipReverse,
-    /// ż crossed zero from above (the apex of a half stride); no mode change.
-    Apex,
-}
-
-/// One located event.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Event {
-    /// Time of the event.
-    pub t: f64,
-    /// What happened.
-    pub kind: EventKind,
-    /// The leg concerned (None for `Apex`).
-    pub leg: Option<Leg>,
 }
 
 /// Why a simulation stopped.
@@ -129,8 +110,10 @@ pub enum Failure {
     PitchOutOfBounds,
     /// A state stopped being finite.
     NonFinite,
-    /// More events in one step than the engine accepts (a chattering contact).
+    /// More events in one RK4 step than the engine accepts (a chattering contact: Zeno).
     EventStorm,
+    /// The time is so large that a step of `h` no longer changes it (t + h == t).
+    TimeOutOfRange,
 }
 
 impl Failure {
@@ -142,6 +125,7 @@ impl Failure {
             Failure::PitchOutOfBounds => "pitch_out_of_bounds",
             Failure::NonFinite => "non_finite",
             Failure::EventStorm => "event_storm",
+            Failure::TimeOutOfRange => "time_out_of_range",
         }
     }
 }
@@ -189,33 +173,38 @@ struct FrameGrid {
     frames: Vec<Frame>,
 }
 
-/// Upper bound on events in one call of [`Simulator::step`] before it reports `EventStorm`.
-const MAX_EVENTS_PER_STEP: usize = 256;
-/// Event times are located to this tolerance (time units), on the integrator's own solution.
-pub const EVENT_TOL: f64 = 1e-9;
-/// Largest Newton correction δ applied to an RK4 probe as a first-order move y + δ ẏ: its error,
-/// O(δ²) in the state and (slope error) · δ ≲ 1e-10 in time, stays below `EVENT_TOL`.
-const CORRECTION_MAX: f64 = 1e-6;
+/// Most events located within one RK4 step of `h` before the engine reports `EventStorm`: 13
+/// guards, each of which fires about once in a healthy step; more is a contact chattering (Zeno).
+const MAX_EVENTS_PER_RK4_STEP: usize = 64;
 
-/// Guards: one touchdown-or-lift-off guard per leg, one slip guard per leg, the apex guard.
-const NG: usize = 2 * NUM_LEGS + 1;
-const APEX: usize = 2 * NUM_LEGS;
-type Guards = [f64; NG];
+/// Work counters of a simulator since it was built (for benchmarks and profiles; not part of
+/// the state: [`Simulator::restore`] leaves them alone).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct WorkCounters {
+    /// RK4 steps taken (full or cut short by an event).
+    pub rk4_steps: u64,
+    /// Extra RK4 evaluations made to locate events on the integrator's map.
+    pub event_probes: u64,
+    /// Events located (including apexes).
+    pub events: u64,
+}
 
 /// The hexapod simulator.
 #[derive(Clone, Debug)]
 pub struct Simulator {
-    params: ModelParams,
+    counters: WorkCounters,
+    terrain_hint: TerrainHint,
+    pub(crate) params: ModelParams,
     terrain: Terrain,
     config: SimConfig,
     impulses: Vec<Impulse>,
-    rhs: Rhs,
-    state: SimState,
+    pub(crate) rhs: Rhs,
+    pub(crate) state: SimState,
     events: Vec<Event>,
     /// f(y) at the current state in the current mode (first stage of the next step).
-    k1: Option<StateVec>,
+    pub(crate) k1: Option<StateVec>,
     /// Guards at the current state.
-    g0: Option<Guards>,
+    pub(crate) g0: Option<Guards>,
     /// Events recorded between steps (touchdowns caused by a feedforward change) that the next
     /// step reports instead of clearing.
     keep_events: bool,
@@ -236,7 +225,7 @@ impl Simulator {
     pub fn with_config(params: ModelParams, terrain: Terrain, config: SimConfig) -> Result<Self, ParamError> {
         params.validate()?;
         terrain.validate()?;
-        check(|| "h".into(), config.h, config.h > 0.0 && config.h <= 0.1, "(0, 0.1]")?;
+        check(|| "h".into(), config.h, (H_MIN..=H_MAX).contains(&config.h), "[1e-4, 0.1]")?;
         let b = config.bounds;
         check(|| "bounds.min_height".into(), b.min_height, b.min_height >= 0.0, "[0, max_height)")?;
         check(|| "bounds.max_height".into(), b.max_height, b.max_height > b.min_height, "(min_height, inf)")?;
@@ -253,13 +242,15 @@ impl Simulator {
             failure: None,
         };
         let mut sim = Simulator {
+            counters: WorkCounters::default(),
+            terrain_hint: TerrainHint::default(),
             rhs: Rhs::new(&params),
             params,
             terrain,
             config,
             impulses: Vec::new(),
             state,
-            events: Vec::with_capacity(MAX_EVENTS_PER_STEP + 1),
+            events: Vec::with_capacity(4 * MAX_EVENTS_PER_RK4_STEP),
             k1: None,
             g0: None,
             keep_events: false,
@@ -301,6 +292,10 @@ impl Simulator {
     /// Failure, if the body has fallen.
     pub fn failure(&self) -> Option<Failure> {
         self.state.failure
+    }
+    /// Work done since the simulator was built.
+    pub fn counters(&self) -> WorkCounters {
+        self.counters
     }
     /// Events of the last [`Simulator::step`] call, in time order.
     pub fn events(&self) -> &[Event] {
@@ -362,7 +357,8 @@ impl Simulator {
     fn rest_foot_clearance(&self, i: usize) -> f64 {
         let y = &self.state.y;
         let (sp, cp) = y[idx::PHI].sin_cos();
-        clearance(&self.terrain, rest_foot(y, &self.rhs.legs[i], &self.rest_of(i, sp, cp)))
+        let foot = rest_foot(y, &self.rhs.legs[i], &self.rest_of(i, sp, cp));
+        foot.y - self.terrain_height(foot.x)
     }
 
     /// If leg i's rest foot is at or below the terrain, puts the leg in stance with its foot where
@@ -523,7 +519,6 @@ impl Simulator {
 
     /// Records the frames due in (t0, upto] of a step of length s from (y0, k1) to (y1, f1), on
     /// its dense output, in the contact mode in force.
-    #[allow(clippy::too_many_arguments)]
     fn sample_frames(
         &mut self,
         t0: f64,
@@ -573,7 +568,7 @@ impl Simulator {
         self.advance(t_max, true)
     }
 
-    fn ext_force(&self, t: f64) -> Vector2<f64> {
+    pub(crate) fn ext_force(&self, t: f64) -> Vector2<f64> {
         let mut f = Vector2::zeros();
         for imp in &self.impulses {
             if t >= imp.start && t < imp.start + imp.duration {
@@ -597,13 +592,13 @@ impl Simulator {
     }
 
     #[inline]
-    fn f(&self, y: &StateVec, ext: Vector2<f64>) -> StateVec {
+    pub(crate) fn f(&self, y: &StateVec, ext: Vector2<f64>) -> StateVec {
         let mode = Mode { contact: &self.state.contact, foot_z: &self.state.foot_z, ext_force: ext };
         derivative(&self.rhs, &mode, y)
     }
 
     #[inline]
-    fn rk4(&self, y: &StateVec, k1: &StateVec, s: f64, ext: Vector2<f64>) -> StateVec {
+    pub(crate) fn rk4(&self, y: &StateVec, k1: &StateVec, s: f64, ext: Vector2<f64>) -> StateVec {
         self.rk4_with_phase(y, k1, s, ext).0
     }
 
@@ -633,76 +628,21 @@ impl Simulator {
 
     /// The stance force of leg i at y.
     #[inline]
-    fn stance_force(&self, y: &StateVec, i: usize, st: f64, ct: f64, sp: f64, cp: f64) -> LegForce {
+    pub(crate) fn stance_force(&self, y: &StateVec, i: usize, trig: &Trig) -> LegForce {
         let c = &self.rhs.legs[i];
-        let rest = rest_config(c, self.rhs.omega, sp, cp);
+        let rest = rest_config(c, self.rhs.omega, trig.sp, trig.cp);
         let foot = Vector2::new(y[idx::FOOT_X + i], self.state.foot_z[i]);
-        leg_force(y, i, c, &rest, foot, st, ct)
+        leg_force(y, i, c, &rest, foot, trig.st, trig.ct)
     }
 
-    fn rest_of(&self, i: usize, sp: f64, cp: f64) -> RestConfig {
+    /// The ground height at x.
+    #[inline]
+    pub(crate) fn terrain_height(&self, x: f64) -> f64 {
+        self.terrain.height_near(x, &self.terrain_hint)
+    }
+
+    pub(crate) fn rest_of(&self, i: usize, sp: f64, cp: f64) -> RestConfig {
         rest_config(&self.rhs.legs[i], self.rhs.omega, sp, cp)
-    }
-
-    /// Guard j at y. Each crosses zero from above at its event; `INFINITY` means "not armed".
-    /// The same values as [`Simulator::eval_with_guards`], for one guard (root finding).
-    fn guard(&self, y: &StateVec, j: usize) -> f64 {
-        if j == APEX {
-            return y[idx::ZD];
-        }
-        let (st, ct) = y[idx::TH].sin_cos();
-        let (sp, cp) = y[idx::PHI].sin_cos();
-        let i = j % NUM_LEGS;
-        let contact = self.state.contact[i];
-        match (j < NUM_LEGS, contact) {
-            (true, Contact::Swing) => {
-                clearance(&self.terrain, rest_foot_at(y, &self.rhs.legs[i], &self.rest_of(i, sp, cp), st, ct))
-            }
-            (false, Contact::Swing) => f64::INFINITY,
-            (true, _) => self.stance_force(y, i, st, ct, sp, cp).f.y,
-            (false, Contact::Slip { .. }) => {
-                slip_guard(contact, &self.params.slip, Vector2::zeros(), y[idx::FOOT_VX + i])
-            }
-            (false, Contact::Stick) if !self.params.slip.enabled => f64::INFINITY,
-            (false, Contact::Stick) => {
-                let f = self.stance_force(y, i, st, ct, sp, cp).f;
-                slip_guard(contact, &self.params.slip, f, 0.0)
-            }
-        }
-    }
-
-    /// f(y) and all guards at y in one pass: the stance legs' forces are computed once.
-    fn eval_with_guards(&self, y: &StateVec, ext: Vector2<f64>) -> (StateVec, Guards) {
-        self.eval_with_guards_phase(y, ext, y[idx::PHI].sin_cos())
-    }
-
-    /// [`Simulator::eval_with_guards`] with sin φ, cos φ at y given.
-    fn eval_with_guards_phase(
-        &self,
-        y: &StateVec,
-        ext: Vector2<f64>,
-        phase: (f64, f64),
-    ) -> (StateVec, Guards) {
-        let mode = Mode { contact: &self.state.contact, foot_z: &self.state.foot_z, ext_force: ext };
-        let mut grf = [Vector2::zeros(); NUM_LEGS];
-        let (dy, trig) = derivative_and_forces(&self.rhs, &mode, y, Some(&mut grf), phase);
-        let mut g = [f64::INFINITY; NG];
-        let crate::model::Trig { st, ct, sp, cp } = trig;
-        let slip = &self.params.slip;
-        for i in 0..NUM_LEGS {
-            match self.state.contact[i] {
-                Contact::Swing => {
-                    let foot = rest_foot_at(y, &self.rhs.legs[i], &self.rest_of(i, sp, cp), st, ct);
-                    g[i] = clearance(&self.terrain, foot);
-                }
-                contact => {
-                    g[i] = grf[i].y;
-                    g[NUM_LEGS + i] = slip_guard(contact, slip, grf[i], y[idx::FOOT_VX + i]);
-                }
-            }
-        }
-        g[APEX] = y[idx::ZD];
-        (dy, g)
     }
 
     /// Integrates to `t_end`. With `stop_at_apex`, stops at the first apex and returns true.
@@ -710,13 +650,29 @@ impl Simulator {
         let h = self.config.h;
         // Step boundaries stay on the grid t0 + k h of this call, also after events.
         let mut grid_next = (self.state.t + h).min(t_end);
-        while self.state.t < t_end && self.state.failure.is_none() {
+        // Events located since the last grid point: Zeno behaviour is many events in one RK4
+        // step, not many in one (possibly long) call.
+        let mut events_in_step = 0;
+        loop {
             let t = self.state.t;
+            if self.state.failure.is_some() {
+                break;
+            }
+            if t + h <= t || t.is_nan() {
+                // A step no longer advances the clock (|t| ≳ 1e14 h, or t not a number): stop
+                // instead of looping.
+                self.state.failure = Some(Failure::TimeOutOfRange);
+                break;
+            }
+            if t >= t_end {
+                break;
+            }
             let tb = self.next_time_boundary(t);
             let t_next = grid_next.min(tb).min(t_end);
             let s = t_next - t;
             if s <= 0.0 {
                 grid_next = (grid_next + h).min(t_end);
+                events_in_step = 0;
                 continue;
             }
             let ext = self.ext_force(t);
@@ -725,63 +681,50 @@ impl Simulator {
                 (Some(k), Some(g)) => (k, g),
                 _ => self.eval_with_guards(&y0, ext),
             };
-            let (y1, end_phase) = self.rk4_with_phase(&y0, &k1, s, ext);
-            let (f1, g1) = self.eval_with_guards_phase(&y1, ext, end_phase);
-            let crossed = |j: usize| g0[j] > 0.0 && g1[j] <= 0.0;
-            if !(0..NG).any(crossed) {
-                self.sample_frames(t, s, [&y0, &k1, &y1, &f1], t_next, ext);
-                self.accept(y1, f1, t_next, g1, tb);
-                if t_next >= grid_next {
-                    grid_next = (grid_next + h).min(t_end);
-                }
-                if !self.finite_and_healthy() {
+            if let Some(leg) = self.stuck_outside_cone(&g0) {
+                // Not a crossing to locate: the foot is outside the cone now, so it slides now.
+                let kind = self.apply_event(Guard::Slip(leg));
+                self.invalidate();
+                if !self.record_event(kind, Some(leg), &mut events_in_step) {
                     break;
                 }
                 continue;
             }
-            // Dense output: cubic Hermite through (y0, k1) and (y1, f1).
-            let herm = |tau: f64| hermite(&y0, &k1, &y1, &f1, s, tau);
-            // The earliest root among the crossing guards, on the dense output (itself accurate to
-            // O(h^4) ~ 1e-8 in time: the refinement below does the rest).
-            let mut first: Option<(usize, f64)> = None;
-            for j in (0..NG).filter(|&j| crossed(j)) {
-                let tau = illinois(|tau| self.guard(&herm(tau), j), 0.0, s, g0[j], g1[j], 10.0 * EVENT_TOL);
-                if first.is_none_or(|(_, t0)| tau < t0) {
-                    first = Some((j, tau));
+            let (y1, end_phase) = self.rk4_with_phase(&y0, &k1, s, ext);
+            self.counters.rk4_steps += 1;
+            let (f1, g1, trig1) = self.eval_with_guards_phase(&y1, ext, end_phase);
+            if !Guard::ALL.iter().any(|&g| Self::crossed(&g0, &g1, g)) {
+                self.sample_frames(t, s, [&y0, &k1, &y1, &f1], t_next, ext);
+                self.accept(y1, f1, t_next, g1, tb);
+                if t_next >= grid_next {
+                    grid_next = (grid_next + h).min(t_end);
+                    events_in_step = 0;
                 }
-            }
-            let (j, tau_h) = first.expect("a crossing guard has a root");
-            // The guard's local slope on the dense output.
-            let slope = {
-                let e = 1e-7 * s;
-                let (a, b) = ((tau_h - e).max(0.0), (tau_h + e).min(s));
-                (self.guard(&herm(b), j) - self.guard(&herm(a), j)) / (b - a)
-            };
-            // Refine on the RK4 map itself, so the event state is the integrator's own.
-            let (tau, ye) = self.refine(&y0, &k1, s, ext, j, tau_h, slope, &y1);
-            self.sample_frames(t, s, [&y0, &k1, &y1, &f1], t + tau, ext);
-            self.state.y = ye;
-            self.state.t = t + tau;
-            self.invalidate();
-            if self.passes_riser(j) {
+                self.check_failure_with(Some((trig1.st, trig1.ct)));
+                if self.state.failure.is_some() {
+                    break;
+                }
                 continue;
             }
-            let leg = if j == APEX { None } else { Some(Leg::from_index(j % NUM_LEGS)) };
-            let kind = self.apply_event(j);
+            let ev = self.locate(&y0, &k1, &y1, &f1, s, ext, &g0, &g1);
+            self.counters.event_probes += ev.probes;
+            self.sample_frames(t, s, [&y0, &k1, &y1, &f1], t + ev.tau, ext);
+            self.state.y = ev.y;
+            self.state.t = t + ev.tau;
+            self.invalidate();
+            if self.passes_riser(ev.guard) {
+                continue;
+            }
+            let kind = self.apply_event(ev.guard);
             if kind == EventKind::Apex {
                 // ż sits at the root, a rounding error from either side: it may not fire again
                 // before it has been positive.
                 let (f, mut g) = self.eval_with_guards(&self.state.y, self.ext_force(self.state.t));
-                g[APEX] = g[APEX].min(0.0);
+                g[Guard::Apex.index()] = g[Guard::Apex.index()].min(0.0);
                 self.k1 = Some(f);
                 self.g0 = Some(g);
             }
-            self.events.push(Event { t: self.state.t, kind, leg });
-            if !self.finite_and_healthy() {
-                break;
-            }
-            if self.events.len() > MAX_EVENTS_PER_STEP {
-                self.state.failure = Some(Failure::EventStorm);
+            if !self.record_event(kind, ev.guard.leg(), &mut events_in_step) {
                 break;
             }
             if stop_at_apex && kind == EventKind::Apex {
@@ -791,6 +734,22 @@ impl Simulator {
         }
         self.wrap_phase();
         false
+    }
+
+    /// Records an event at the current time and checks the state after it; false if the
+    /// simulation must stop (a fall, or too many events in one RK4 step).
+    fn record_event(&mut self, kind: EventKind, leg: Option<Leg>, events_in_step: &mut usize) -> bool {
+        self.counters.events += 1;
+        self.events.push(Event { t: self.state.t, kind, leg });
+        *events_in_step += 1;
+        if !self.finite_and_healthy() {
+            return false;
+        }
+        if *events_in_step > MAX_EVENTS_PER_RK4_STEP {
+            self.state.failure = Some(Failure::EventStorm);
+            return false;
+        }
+        true
     }
 
     fn accept(&mut self, y1: StateVec, f1: StateVec, t_next: f64, g1: Guards, tb: f64) {
@@ -803,144 +762,6 @@ impl Simulator {
             self.k1 = Some(f1);
             self.g0 = Some(g1);
         }
-    }
-
-    /// Locates the root of guard j on the RK4 map τ ↦ RK4(y0, τ). It starts at the dense-output
-    /// root; once a Newton correction δ (with the dense-output slope, then secants of the probes)
-    /// is below `CORRECTION_MAX`, the event state is the RK4 state at τ moved by δ along ẏ. Usually
-    /// one probe does it. The map from state to event stays smooth (the analysis differentiates
-    /// it). Guards that jump (a foot meeting a riser) fall back to bisection of the bracket.
-    #[allow(clippy::too_many_arguments)]
-    fn refine(
-        &self,
-        y0: &StateVec,
-        k1: &StateVec,
-        s: f64,
-        ext: Vector2<f64>,
-        j: usize,
-        tau_h: f64,
-        slope: f64,
-        y1: &StateVec,
-    ) -> (f64, StateVec) {
-        let (mut lo, mut hi) = (0.0, s);
-        let (mut best_tau, mut best_y) = (s, *y1);
-        let newton_ok = slope.is_finite() && slope < 0.0;
-        let mut slope = slope;
-        let mut prev: Option<(f64, f64)> = None;
-        let mut tau = tau_h;
-        for iter in 0..64 {
-            let y = self.rk4(y0, k1, tau, ext);
-            let g = self.guard(&y, j);
-            if let Some((tp, gp)) = prev {
-                // Secant on the integrator's own guard values, once there are two.
-                let sec = (g - gp) / (tau - tp);
-                if sec.is_finite() && sec < 0.0 {
-                    slope = sec;
-                }
-            }
-            prev = Some((tau, g));
-            if g <= 0.0 {
-                hi = tau;
-                best_tau = tau;
-                best_y = y;
-            } else {
-                lo = tau;
-            }
-            if newton_ok && iter < 6 {
-                // A hair past the root, so that the apex (no mode change) lands on the crossed side.
-                let delta = -g / slope + 1e-3 * EVENT_TOL;
-                let next = tau + delta;
-                if delta.abs() <= CORRECTION_MAX && next >= 0.0 && next <= s + EVENT_TOL {
-                    let dy = self.f(&y, ext);
-                    return (next, y + dy * delta);
-                }
-                tau = if next > lo && next < hi { next } else { 0.5 * (lo + hi) };
-            } else {
-                if hi - lo <= EVENT_TOL {
-                    break;
-                }
-                tau = 0.5 * (lo + hi);
-            }
-        }
-        (best_tau, best_y)
-    }
-
-    /// With [`RiserContact::PassThrough`], a swing foot whose touchdown guard j fell through zero
-    /// because it crossed onto the face of a step is no touchdown: the leg stays in swing, its
-    /// guard now negative (the foot inside the step) until the foot has come up above the tread.
-    /// As for the apex, the guard sits at a jump and may not fire again before it has been
-    /// positive. Returns whether that was the case (nothing else changes).
-    fn passes_riser(&mut self, j: usize) -> bool {
-        if self.config.riser != RiserContact::PassThrough
-            || j >= NUM_LEGS
-            || self.state.contact[j].in_stance()
-        {
-            return false;
-        }
-        let y = self.state.y;
-        let (sp, cp) = y[idx::PHI].sin_cos();
-        let foot = rest_foot(&y, &self.rhs.legs[j], &self.rest_of(j, sp, cp));
-        if !self.terrain.on_riser(foot.x, foot.y) {
-            return false;
-        }
-        let (f, mut g) = self.eval_with_guards(&y, self.ext_force(self.state.t));
-        g[j] = g[j].min(0.0);
-        self.k1 = Some(f);
-        self.g0 = Some(g);
-        true
-    }
-
-    /// The reset map of event j at the current state.
-    fn apply_event(&mut self, j: usize) -> EventKind {
-        if j == APEX {
-            return EventKind::Apex;
-        }
-        let i = j % NUM_LEGS;
-        let y = self.state.y;
-        let (st, ct) = y[idx::TH].sin_cos();
-        let (sp, cp) = y[idx::PHI].sin_cos();
-        let contact = self.state.contact[i];
-        let kind = match (j < NUM_LEGS, contact) {
-            (true, Contact::Swing) => {
-                // Touchdown: the foot is fixed where the rest leg puts it (Δl = Δθ = 0).
-                let foot = rest_foot(&y, &self.rhs.legs[i], &self.rest_of(i, sp, cp));
-                self.state.y[idx::FOOT_X + i] = foot.x;
-                self.state.y[idx::FOOT_VX + i] = 0.0;
-                self.state.foot_z[i] = foot.y;
-                self.state.contact[i] = Contact::Stick;
-                EventKind::Touchdown
-            }
-            (true, _) => {
-                // Lift-off: the massless leg snaps back to rest; its spring energy is released.
-                let lf = self.stance_force(&y, i, st, ct, sp, cp);
-                let c = &self.rhs.legs[i];
-                self.state.liftoff_loss += 0.5 * c.k_l * lf.dl * lf.dl + 0.5 * c.k_h * lf.dth * lf.dth;
-                let v = y[idx::FOOT_VX + i];
-                self.state.foot_ke_loss += 0.5 * self.rhs.foot_mass * v * v;
-                self.state.y[idx::FOOT_VX + i] = 0.0;
-                self.state.contact[i] = Contact::Swing;
-                EventKind::Liftoff
-            }
-            (false, Contact::Stick) => {
-                let f = self.stance_force(&y, i, st, ct, sp, cp).f;
-                self.state.contact[i] = Contact::Slip { dir: if f.x > 0.0 { -1 } else { 1 } };
-                self.state.slipped = true;
-                EventKind::SlipStart
-            }
-            (false, Contact::Slip { .. }) => {
-                let f = self.stance_force(&y, i, st, ct, sp, cp).f;
-                self.state.y[idx::FOOT_VX + i] = 0.0;
-                if f.x.abs() <= self.params.slip.mu_static * f.y {
-                    self.state.contact[i] = Contact::Stick;
-                    EventKind::SlipStop
-                } else {
-                    self.state.contact[i] = Contact::Slip { dir: if f.x > 0.0 { -1 } else { 1 } };
-                    EventKind::SlipReverse
-                }
-            }
-            (false, Contact::Swing) => unreachable!("slip guards of swing legs are never armed"),
-        };
-        kind
     }
 
     fn wrap_phase(&mut self) {
@@ -957,6 +778,11 @@ impl Simulator {
     }
 
     fn check_failure(&mut self) {
+        self.check_failure_with(None);
+    }
+
+    /// [`Simulator::check_failure`], with sin θ_b and cos θ_b at the state if the caller has them.
+    fn check_failure_with(&mut self, pitch_trig: Option<(f64, f64)>) {
         let y = &self.state.y;
         // The body, phase and feet: every other state is an integral of these.
         if !y.fixed_rows::<{ idx::W_LEG }>(0).iter().all(|v| v.is_finite()) {
@@ -964,7 +790,7 @@ impl Simulator {
             return;
         }
         let b = self.config.bounds;
-        let above = y[idx::Z] - self.terrain.height(y[idx::X]);
+        let above = y[idx::Z] - self.terrain_height(y[idx::X]);
         if above < b.min_height || above > b.max_height {
             self.state.failure = Some(Failure::HeightOutOfBounds);
             return;
@@ -977,10 +803,17 @@ impl Simulator {
         if matches!(self.terrain, Terrain::Flat) && y[idx::Z] > self.max_hip_offset * y[idx::TH].abs() {
             return;
         }
-        let (st, ct) = y[idx::TH].sin_cos();
+        let (st, ct) = pitch_trig.unwrap_or_else(|| y[idx::TH].sin_cos());
+        // Every hip is within max |r_h| of x and no lower than z − max |r_h| |sin θ_b|: above the
+        // highest ground there, none is below it.
+        let r = self.max_hip_offset;
+        let (x, z) = (y[idx::X], y[idx::Z]);
+        if z - r * st.abs() > self.terrain.max_height_near(x - r, x + r, &self.terrain_hint) {
+            return;
+        }
         for leg in Leg::ALL {
             let (hp, _) = hip(y, self.rhs.legs[leg.index()].r_h, st, ct);
-            if hp.y < self.terrain.height(hp.x) {
+            if hp.y < self.terrain_height(hp.x) {
                 self.state.failure = Some(Failure::HipBelowGround(leg));
                 return;
             }
@@ -997,7 +830,7 @@ impl Simulator {
         let mut out = [LegForce::default(); NUM_LEGS];
         for (i, o) in out.iter_mut().enumerate() {
             if self.state.contact[i].in_stance() {
-                *o = self.stance_force(y, i, st, ct, sp, cp);
+                *o = self.stance_force(y, i, &Trig { st, ct, sp, cp });
             }
         }
         out
@@ -1111,28 +944,8 @@ impl EnergyAccount {
     }
 }
 
-/// The touchdown guard: a swing foot's height above the terrain under it.
-#[inline]
-fn clearance(terrain: &Terrain, foot: Vector2<f64>) -> f64 {
-    foot.y - terrain.height(foot.x)
-}
-
-/// The slip guard of a stance leg with ground reaction `f` and foot velocity `v`: a sticking foot
-/// leaves the friction cone (μ_s f_z − |f_x| falls through zero), a sliding foot stops (dir · v
-/// falls through zero); not armed with the slip model off.
-#[inline]
-fn slip_guard(contact: Contact, slip: &SlipParams, f: Vector2<f64>, v: f64) -> f64 {
-    match contact {
-        Contact::Slip { dir } => f64::from(dir) * v,
-        Contact::Stick if slip.enabled => slip.mu_static * f.y - f.x.abs(),
-        _ => f64::INFINITY,
-    }
-}
-
-/// Regula falsi with the Illinois modification on a bracket with f(a) > 0 ≥ f(b); returns a point
-/// on the f ≤ 0 side within `tol` of the root.
 /// The dense output of a step of length s: the cubic Hermite through (y0, k1) and (y1, f1), at τ
-/// into the step.
+/// into the step (the whole state; event location interpolates only what the guards read).
 #[inline]
 fn hermite(y0: &StateVec, k1: &StateVec, y1: &StateVec, f1: &StateVec, s: f64, tau: f64) -> StateVec {
     let th = tau / s;
@@ -1144,62 +957,9 @@ fn hermite(y0: &StateVec, k1: &StateVec, y1: &StateVec, f1: &StateVec, s: f64, t
         + f1 * (s * (th3 - th2))
 }
 
-fn illinois(
-    mut f: impl FnMut(f64) -> f64,
-    mut a: f64,
-    mut b: f64,
-    mut fa: f64,
-    mut fb: f64,
-    tol: f64,
-) -> f64 {
-    let mut side = 0;
-    for _ in 0..100 {
-        if b - a <= tol {
-            break;
-        }
-        let mut c = if fa.is_finite() && fb.is_finite() && fa != fb {
-            (a * fb - b * fa) / (fb - fa)
-        } else {
-            f64::NAN
-        };
-        if !(c > a && c < b) {
-            c = 0.5 * (a + b);
-        }
-        let fc = f(c);
-        if fc <= 0.0 {
-            b = c;
-            fb = fc;
-            if side == -1 {
-                fa *= 0.5;
-            }
-            side = -1;
-        } else {
-            a = c;
-            fa = fc;
-            if side == 1 {
-                fb *= 0.5;
-            }
-            side = 1;
-        }
-        if fc == 0.0 {
-            break;
-        }
-    }
-    b
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn illinois_finds_root_on_crossed_side() {
-        let r = illinois(|t| 0.3 - t, 0.0, 1.0, 0.3, -0.7, 1e-14);
-        assert!((r - 0.3).abs() < 1e-13 && 0.3 - r <= 0.0);
-        // A discontinuous guard: converges to the jump.
-        let r = illinois(|t| if t < 0.42 { 1.0 } else { -1.0 }, 0.0, 1.0, 1.0, -1.0, 1e-12);
-        assert!((r - 0.42).abs() < 1e-11);
-    }
 
     #[test]
     fn starts_with_feet_below_ground_in_stance() {
@@ -1256,8 +1016,44 @@ mod tests {
 
     #[test]
     fn rejects_bad_config() {
-        let cfg = SimConfig { h: -1.0, ..Default::default() };
-        let e = Simulator::with_config(ModelParams::default(), Terrain::Flat, cfg).unwrap_err();
-        assert_eq!(e.field, "h");
+        for h in [-1.0, 0.0, 1e-300, 5e-324, 9.9e-5, 0.2, f64::NAN, f64::INFINITY] {
+            let cfg = SimConfig { h, ..Default::default() };
+            let e = Simulator::with_config(ModelParams::default(), Terrain::Flat, cfg).unwrap_err();
+            assert_eq!(e.field, "h");
+            assert!(e.to_string().contains("[1e-4, 0.1]"), "{e}");
+        }
+        for h in [H_MIN, 0.025, H_MAX] {
+            Simulator::with_config(
+                ModelParams::default(),
+                Terrain::Flat,
+                SimConfig { h, ..Default::default() },
+            )
+            .unwrap();
+        }
+    }
+
+    #[test]
+    fn a_time_that_a_step_cannot_advance_fails_instead_of_looping() {
+        let mut sim = Simulator::new(ModelParams::with(0.5, 0.175 * std::f64::consts::PI, 0.0)).unwrap();
+        sim.reset(BodyState { z: 1.05, xd: 0.9, ..Default::default() }, 2.5);
+        for t in [1e15, 1e300, f64::INFINITY, f64::NAN] {
+            let mut s = sim.snapshot();
+            s.t = t;
+            sim.restore(&s);
+            assert_eq!(sim.step(0.05), Some(Failure::TimeOutOfRange));
+            assert!(!sim.run_to_apex(t + 1.0));
+            assert_eq!(sim.failure().map(|f| f.reason()), Some("time_out_of_range"));
+        }
+        // Large but resolvable times still step.
+        let mut s = sim.snapshot();
+        s.t = 1e6;
+        s.failure = None;
+        sim.restore(&s);
+        sim.reset(BodyState { z: 1.05, xd: 0.9, ..Default::default() }, 2.5);
+        let mut s = sim.snapshot();
+        s.t = 1e6;
+        sim.restore(&s);
+        assert_eq!(sim.step(1.0), None);
+        assert!((sim.time() - (1e6 + 1.0)).abs() < 1e-6);
     }
 }
