@@ -6,11 +6,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
-    "CONFIG_KEYS",
+    "CONTACT_CODES",
     "DEFAULT_HALF_RANGES",
     "Env",
+    "FAILURE_REASONS",
     "FEEDFORWARD_NAMES",
     "INFO_FIELDS",
+    "INFO_FIELD_KINDS",
     "LEG_NAMES",
     "ModelParams",
     "POSITION_NAMES",
@@ -18,11 +20,16 @@ __all__ = [
     "SCALAR_FIELDS",
     "SimState",
     "Simulator",
+    "TASKS",
+    "TASK_INFO_FIELDS",
     "VecEnv",
     "__version__",
     "_model_params_from_dict",
+    "apex_distances",
+    "env_settings",
     "find_fixed_point",
     "orbit_sweep",
+    "strides_to_settle",
 ]
 
 __version__: str
@@ -32,7 +39,13 @@ INFO_FIELDS: list[str]
 SCALAR_FIELDS: int
 LEG_NAMES: list[str]
 POSITION_NAMES: list[str]
-CONFIG_KEYS: list[str]
+TASKS: list[str]
+INFO_FIELD_KINDS: dict[str, tuple[str, bool]]
+TASK_INFO_FIELDS: dict[str, list[str]]
+FAILURE_REASONS: dict[int, str]
+CONTACT_CODES: dict[str, int]
+
+def env_settings(task: str) -> list[dict[str, Any]]: ...
 
 _Body = tuple[float, float, float, float, float, float]
 _Event = tuple[float, str, str | None]
@@ -44,6 +57,8 @@ class ModelParams:
     def paper() -> ModelParams: ...
     def replace(self, **overrides: Any) -> ModelParams: ...
     def to_dict(self) -> dict[str, Any]: ...
+    @staticmethod
+    def field_names() -> list[str]: ...
     @property
     def l0(self) -> tuple[float, float, float]: ...
     @property
@@ -125,6 +140,8 @@ class Simulator:
     ) -> None: ...
     def add_impulse(self, magnitude: float, direction: float, start: float, duration: float) -> None: ...
     def clear_impulses(self) -> None: ...
+    def impulses(self) -> list[tuple[float, float, float, float]]: ...
+    def terrain(self) -> tuple[str, list[float], list[float]]: ...
     def set_terrain(self, kind: str, xs: list[float] | None = None, zs: list[float] | None = None) -> None: ...
     def step(self, dt: float) -> str | None: ...
     def run_to_apex(self, t_max: float) -> bool: ...
@@ -171,6 +188,7 @@ class Env:
     def dt(self) -> float: ...
     @property
     def periodic_start(self) -> bool: ...
+    def config(self) -> dict[str, Any]: ...
     def start_state(self) -> SimState: ...
     def sim_state(self) -> SimState: ...
     def feedforward(self) -> NDArray[np.float64]: ...
@@ -255,3 +273,10 @@ class PaperOrbit:
         tol: float = 1e-3,
         max_strides: int = 60,
     ) -> NDArray[np.int64]: ...
+def apex_distances(
+    body: list[list[float]],
+    phase: list[float],
+    ground: list[float],
+    apex: tuple[float, float, float, float, float],
+) -> NDArray[np.float64]: ...
+def strides_to_settle(distances: list[float], tol: float) -> int | None: ...

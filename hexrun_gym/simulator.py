@@ -14,6 +14,7 @@ Everything is dimensionless (m = g = h0 = 1). Legs are ordered LF, RM, LH, RF, L
 from __future__ import annotations
 
 import csv
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -64,6 +65,9 @@ class Record:
     events: tuple[Event, ...]
     #: The failure reason if the body fell, else None.
     failure: str | None
+    #: Why the run stopped: "t_end", "half_strides", "fell" or "no_apex" (no apex within 2.5
+    #: periods per asked half stride).
+    stop: str | None = None
 
     @property
     def x(self) -> NDArray[np.float64]:
@@ -165,11 +169,24 @@ class Simulator:
         self._sim.set_state(state.state if isinstance(state, FixedPoint) else state)
 
     def get_state(self) -> SimState:
-        """The full state now."""
+        """The engine's evolving state now (body, phase, contacts, feet, work integrals, the
+        feedforward pattern). The terrain and the scheduled impulses are settings of the
+        simulator, not part of it: see :attr:`terrain` and :attr:`impulses`."""
         return self._sim.get_state()
 
+    @property
+    def terrain(self) -> tuple[str, list[float], list[float]]:
+        """The terrain as ``(kind, xs, zs)`` (as the constructor's ``terrain`` takes it)."""
+        return self._sim.terrain()
+
+    @property
+    def impulses(self) -> list[tuple[float, float, float, float]]:
+        """The scheduled impulses: (magnitude, direction, start, duration)."""
+        return self._sim.impulses()
+
     def step(self, dt: float) -> str | None:
-        """Advances by dt; returns the failure reason if the body fell."""
+        """Advances by dt >= 0; returns the failure reason if the body fell. One call takes at
+        most 1e7 RK4 steps (ValueError beyond; use :meth:`run` for long runs)."""
         return self._sim.step(dt)
 
     def run(self, t: float | None = None, *, half_strides: int | None = None, dt: float = 0.01) -> Record:
@@ -177,8 +194,13 @@ class Simulator:
         if both are given), sampling every ``dt``; stops early on a fall."""
         if t is None and half_strides is None:
             raise ValueError("give a duration t or a number of half_strides")
-        if half_strides is not None and half_strides < 1:
-            raise ValueError(f"half_strides = {half_strides}: allowed >= 1")
+        if half_strides is not None:
+            if isinstance(half_strides, bool) or not isinstance(half_strides, (int, np.integer)):
+                raise TypeError(f"half_strides must be an int, not {type(half_strides).__name__}")
+            if half_strides < 1:
+                raise ValueError(f"half_strides = {half_strides}: allowed >= 1")
+        if t is not None and not (math.isfinite(float(t)) and float(t) >= 0):
+            raise ValueError(f"t = {t}: allowed [0, inf)")
         t_end = None if t is None else self._sim.time + float(t)
         d = self._sim.record(float(dt), t_end, half_strides)
         return Record(**d)
@@ -250,6 +272,15 @@ class FixedPoint:
     residual: float
     newton: bool
     state: SimState = field(repr=False)
+
+    @property
+    def theta(self) -> float:
+        """θ_b at the apex (the name of ``reset`` and ``initial_state``; ``th`` is SPEC §9's)."""
+        return self.th
+
+    def initial_state(self) -> dict[str, float]:
+        """The apex as ``reset(options={"initial_state": ...})`` and :meth:`Simulator.reset` take it."""
+        return {"z": self.z, "theta": self.th, "xd": self.xd, "zd": self.zd, "thd": self.thd, "phase": self.phase}
 
     @property
     def spectral_radius(self) -> float:

@@ -20,19 +20,16 @@ from numpy.typing import NDArray
 
 from hexrun_gym import _hexrun
 from hexrun_gym.envs import HexRunEnv, HexRunSpeedEnv, HexRunTerrainEnv
-from hexrun_gym.envs.base import HexRunBaseEnv
+from hexrun_gym.envs.base import SEED_LIMIT, HexRunBaseEnv, check_seed
 
-#: Columns of the scalar rows the Rust batch writes (see hexrun-env's SCALAR_FIELDS).
+#: Columns of the scalar rows the Rust batch writes (hexrun-env's wire tables: reward,
+#: terminated, truncated, the INFO_FIELDS, the episode step, first-of-episode).
 _INFO = {name: 3 + k for k, name in enumerate(_hexrun.INFO_FIELDS)}
 _COL_STEPS = 3 + len(_hexrun.INFO_FIELDS)
-_FAILURES = {
-    1: "height_out_of_bounds",
-    2: "pitch_out_of_bounds",
-    3: "non_finite",
-    4: "event_storm",
-    **{10 + i: "hip_below_ground" for i in range(6)},
-}
+_FAILURES: dict[int, str] = dict(_hexrun.FAILURE_REASONS)
 _CONTACTS = slice(7, 13)
+#: Columns that are not per-step info of the vector env (the duration is the single env's).
+_SKIPPED_INFO = ("duration", "failure_code")
 
 
 class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArray[np.float64]]):
@@ -65,6 +62,8 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
     ) -> None:
         config, render = self.env_class.split_kwargs(**kwargs)
         self._kwargs = dict(kwargs)
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
+            raise TypeError(f"num_envs must be an int, not {type(num_envs).__name__}")
         self.num_envs = int(num_envs)
         self.copy = copy
         self._max_episode_steps = max_episode_steps
@@ -83,7 +82,7 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
         self._obs = np.zeros((self.num_envs, template.obs_dim), np.float64)
         self._scalars = np.zeros((self.num_envs, _hexrun.SCALAR_FIELDS), np.float64)
         self._all = np.ones(self.num_envs, dtype=bool)
-        self._speed = config["task"] == "speed"
+        self._task: str = config["task"]
         self._seeded = False
 
     # ---- Gymnasium VectorEnv API ------------------------------------------------------------------
@@ -94,18 +93,24 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
         """Resets all members (or those of ``options["reset_mask"]``). An int seed s seeds member
         i with s + i; a list gives one seed (or None) per member."""
         seeds: list[int | None] | None
-        if isinstance(seed, (int, np.integer)):
-            self._np_random, self._np_random_seed = _seeding(int(seed))
-            seeds = [int(seed) + i for i in range(self.num_envs)]
+        if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            first = check_seed(seed)
+            assert first is not None
+            if first + self.num_envs > SEED_LIMIT:
+                raise ValueError(f"seed = {seed}: member seeds seed + i must stay below 2**64 (num_envs = {self.num_envs})")
+            self._np_random, self._np_random_seed = _seeding(first)
+            seeds = [first + i for i in range(self.num_envs)]
         elif seed is None:
             if not self._seeded:
                 seeds = [int(s) for s in self.np_random.integers(2**63, size=self.num_envs)]
             else:
                 seeds = None
-        else:
-            seeds = [None if s is None else int(s) for s in seed]
+        elif isinstance(seed, (list, tuple)):
+            seeds = [check_seed(s, "seed[i]") for s in seed]
             if len(seeds) != self.num_envs:
                 raise ValueError(f"seed list has {len(seeds)} entries, expected {self.num_envs}")
+        else:
+            raise TypeError(f"seed must be an int, a list of ints or None, not {type(seed).__name__}")
         self._seeded = True
         mask = None
         if options and options.get("reset_mask") is not None:
@@ -132,43 +137,24 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
     def _info(self, obs: NDArray[np.float64], s: NDArray[np.float64]) -> dict[str, Any]:
         cols = s.T.copy()
         m = self._all
-        info: dict[str, Any] = {
-            "reward_forward": cols[_INFO["reward_forward"]],
-            "_reward_forward": m,
-            "reward_ctrl": cols[_INFO["reward_ctrl"]],
-            "_reward_ctrl": m,
-            "reward_healthy": cols[_INFO["reward_healthy"]],
-            "_reward_healthy": m,
-            "x_position": cols[_INFO["x_position"]],
-            "_x_position": m,
-            "x_velocity": cols[_INFO["x_velocity"]],
-            "_x_velocity": m,
-            "actuator_power": cols[_INFO["actuator_power"]],
-            "_actuator_power": m,
-            "cost_of_transport": cols[_INFO["cost_of_transport"]],
-            "_cost_of_transport": m,
-            "time": cols[_INFO["time"]],
-            "_time": m,
-            "slip": cols[_INFO["slip"]] != 0.0,
-            "_slip": m,
-            "num_events": cols[_INFO["num_events"]].astype(np.int64),
-            "_num_events": m,
-            "episode_step": cols[_COL_STEPS].astype(np.int64),
-            "_episode_step": m,
-            "contacts": obs[:, _CONTACTS] > 0.5,
-            "_contacts": m,
-        }
-        if self._speed:
-            info["reward_tracking"] = cols[_INFO["reward_tracking"]]
-            info["_reward_tracking"] = m
-            info["target_speed"] = cols[_INFO["target_speed"]]
-            info["_target_speed"] = m
+        shown = set(_hexrun.TASK_INFO_FIELDS[self._task])
+        info: dict[str, Any] = {}
+        for name, (kind, optional) in _hexrun.INFO_FIELD_KINDS.items():
+            if name in _SKIPPED_INFO or (optional and name not in shown):
+                continue
+            col = cols[_INFO[name]]
+            info[name] = col != 0.0 if kind == "bool" else col.astype(np.int64) if kind == "int" else col
+            info[f"_{name}"] = m
+        info["episode_step"] = cols[_COL_STEPS].astype(np.int64)
+        info["_episode_step"] = m
+        info["contacts"] = obs[:, _CONTACTS] > 0.5
+        info["_contacts"] = m
         codes = cols[_INFO["failure_code"]]
         failed = codes != 0.0
         if failed.any():
             reasons = np.full(self.num_envs, None, dtype=object)
             for i in np.flatnonzero(failed):
-                reasons[i] = _FAILURES.get(int(codes[i]), "unknown")
+                reasons[i] = _FAILURES[int(codes[i])]
             info["termination_reason"] = reasons
             info["_termination_reason"] = failed
         return info

@@ -108,7 +108,8 @@ def test_start_state_is_the_paper_apex() -> None:
 def test_bad_actions_raise_value_error(action: object) -> None:
     env = gym.make("HexRun-v0").unwrapped
     env.reset(seed=0)
-    with pytest.raises(ValueError):
+    # Wrong values and shapes: ValueError; not numbers at all (a str): TypeError.
+    with pytest.raises(TypeError if isinstance(action, str) else ValueError):
         env.step(action)
 
 

@@ -21,11 +21,72 @@ from hexrun_gym import _hexrun
 if TYPE_CHECKING:
     from hexrun_gym.rendering import Renderer
 
-#: Keyword arguments that configure rendering rather than the simulation.
-_RENDER_KWARGS = ("render_mode", "width", "height")
+#: Keyword arguments that configure rendering rather than the simulation: (name, type, default,
+#: description). The simulation's settings come from the Rust settings table (``settings``).
+RENDER_ARGS: tuple[tuple[str, str, Any, str], ...] = (
+    ("render_mode", "str | None", None, '"rgb_array" or "human"'),
+    ("width", "int", 480, "frame width (pixels)"),
+    ("height", "int", 480, "frame height (pixels)"),
+)
+_RENDER_KWARGS = tuple(r[0] for r in RENDER_ARGS)
 
 #: Order of the exact initial state accepted by ``reset(options={"initial_state": ...})``.
 INITIAL_STATE_KEYS = ("x", "z", "theta", "xd", "zd", "thd", "phase")
+
+#: Seeds are unsigned 64-bit integers.
+SEED_LIMIT = 2**64
+
+
+def settings(task: str) -> list[dict[str, Any]]:
+    """The env settings of a task from the Rust table (hexrun-env's ``settings``): dicts with
+    ``name``, ``type``, ``default``, ``range``, ``doc`` and ``task_only``."""
+    return [dict(s) for s in _hexrun.env_settings(task)]
+
+
+def python_default(s: Mapping[str, Any]) -> Any:
+    """A setting's default as the Python constructor shows it (the paper's params as None)."""
+    if s["name"] == "params":
+        return None
+    return s["default"]
+
+
+def check_seed(seed: Any, what: str = "seed") -> int | None:
+    """A seed: None or an int in [0, 2**64) (not a bool or a float)."""
+    if seed is None:
+        return None
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise TypeError(f"{what} must be an int in [0, 2**64) or None, not {type(seed).__name__}")
+    if not 0 <= int(seed) < SEED_LIMIT:
+        raise ValueError(f"{what} = {seed}: allowed [0, 2**64)")
+    return int(seed)
+
+
+def arguments_table(task: str, *, task_only: bool) -> str:
+    """The docstring's Arguments table, generated from the settings table (and the rendering
+    arguments when ``task_only`` is false)."""
+    rows = [("Parameter", "Type", "Default", "Allowed", "Description")]
+    base = {s["name"]: s["default"] for s in settings("flat")}
+    for s in settings(task):
+        if task_only and not s["task_only"] and base.get(s["name"]) == s["default"]:
+            continue
+        d = python_default(s)
+        rows.append((f"`{s['name']}`", s["type"], repr(d), s["range"], s["doc"]))
+    if not task_only:
+        rows += [(f"`{n}`", t, repr(d), "", doc) for n, t, d, doc in RENDER_ARGS]
+    widths = [max(len(r[k]) for r in rows) for k in range(5)]
+    line = lambda r: "| " + " | ".join(c.ljust(w) for c, w in zip(r, widths)) + " |"  # noqa: E731
+    out = [line(rows[0]), "|" + "|".join("-" * (w + 2) for w in widths) + "|"]
+    out += [line(r) for r in rows[1:]]
+    return "\n    ".join(out)
+
+
+def _signature(task: str) -> inspect.Signature:
+    params = [inspect.Parameter("self", inspect.Parameter.POSITIONAL_OR_KEYWORD)]
+    for s in settings(task):
+        params.append(inspect.Parameter(s["name"], inspect.Parameter.KEYWORD_ONLY, default=python_default(s), annotation=s["type"]))
+    for n, t, d, _ in RENDER_ARGS:
+        params.append(inspect.Parameter(n, inspect.Parameter.KEYWORD_ONLY, default=d, annotation=t))
+    return inspect.Signature(params, return_annotation=None)
 
 
 def as_params(params: _hexrun.ModelParams | Mapping[str, Any] | None) -> _hexrun.ModelParams:
@@ -42,45 +103,72 @@ def as_params(params: _hexrun.ModelParams | Mapping[str, Any] | None) -> _hexrun
 
 def initial_state_tuple(state: Any) -> tuple[float, float, float, float, float, float, float]:
     """Reads an exact initial state: a mapping with keys z, theta, xd, zd, thd, phase (and
-    optionally x, default 0)."""
+    optionally x, default 0); a :class:`hexrun_gym.FixedPoint`'s apex works too."""
+    if callable(getattr(state, "initial_state", None)):
+        state = state.initial_state()
     if not isinstance(state, Mapping):
-        raise ValueError(f"initial_state must be a dict with keys {INITIAL_STATE_KEYS}, got {type(state)}")
+        raise TypeError(f"initial_state must be a dict with keys {INITIAL_STATE_KEYS}, got {type(state)}")
     unknown = set(state) - set(INITIAL_STATE_KEYS)
     missing = set(INITIAL_STATE_KEYS[1:]) - set(state)
     if unknown or missing:
         raise ValueError(f"initial_state keys: unknown {sorted(unknown)}, missing {sorted(missing)}")
-    x, z, th, xd, zd, thd, phase = (float(state.get(k, 0.0)) for k in INITIAL_STATE_KEYS)
+    vals = []
+    for k in INITIAL_STATE_KEYS:
+        v = state.get(k, 0.0)
+        if isinstance(v, (bool, str, bytes, complex)) or not isinstance(v, (int, float, np.integer, np.floating)):
+            raise TypeError(f"initial_state[{k!r}] must be a real number, not {type(v).__name__}")
+        vals.append(float(v))
+    x, z, th, xd, zd, thd, phase = vals
     return (x, z, th, xd, zd, thd, phase)
 
 
+def _pixels(name: str, v: Any) -> int:
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+        raise TypeError(f"{name} must be an int, not {type(v).__name__}")
+    if not 1 <= int(v) <= 8192:
+        raise ValueError(f"{name} = {v}: allowed [1, 8192]")
+    return int(v)
+
+
 class HexRunBaseEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
-    """Base class; see :class:`hexrun_gym.envs.HexRunEnv` for the documentation."""
+    """Base class; see :class:`hexrun_gym.envs.HexRunEnv` for the documentation. A subclass sets
+    ``task``; its constructor's keyword arguments, their defaults and the docstring's Arguments
+    table (``{arguments}`` in the class docstring) come from the Rust settings table."""
 
     metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "render_fps": 20}  # noqa: RUF012
-    #: The Rust task: "flat", "terrain" or "speed".
+    #: The Rust task: one of ``_hexrun.TASKS``.
     task: ClassVar[str] = "flat"
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        sig = _signature(cls.task)
+
+        def __init__(self: HexRunBaseEnv, **kw: Any) -> None:
+            sig.bind(self, **kw)  # TypeError for unknown names, as a plain signature would raise
+            self._setup(kw)
+
+        __init__.__signature__ = sig  # type: ignore[attr-defined]
+        __init__.__doc__ = f"Keyword arguments: see the {cls.__name__} docstring (Arguments)."
+        cls.__init__ = __init__  # type: ignore[method-assign]
+        if cls.__doc__ and "{arguments}" in cls.__doc__:
+            cls.__doc__ = cls.__doc__.replace("{arguments}", arguments_table(cls.task, task_only=cls.task != "flat"))
+
+    def __init__(self, **kwargs: Any) -> None:
+        _signature(self.task).bind(self, **kwargs)
+        self._setup(kwargs)
 
     @classmethod
     def split_kwargs(cls, **kwargs: Any) -> tuple[dict[str, Any], dict[str, Any]]:
         """Binds keyword arguments to this class's signature (its defaults filled in) and splits
         them into the Rust env configuration and the rendering arguments. Unknown names raise
         TypeError, as a call of the constructor would."""
-        sig = inspect.signature(cls.__init__)
+        sig = _signature(cls.task)
         bound = sig.bind(None, **kwargs)
         bound.apply_defaults()
         args = dict(bound.arguments)
         args.pop("self")
         render = {k: args.pop(k) for k in _RENDER_KWARGS if k in args}
         args["params"] = as_params(args.get("params"))
-        if args.get("actions") is not None:
-            args["actions"] = list(args["actions"])
-        if args.get("action_half_ranges") is not None:
-            args["action_half_ranges"] = dict(args["action_half_ranges"])
-        for key in ("healthy_z_range", "step_gap", "impulse_interval", "target_speed_range"):
-            if args.get(key) is not None:
-                args[key] = tuple(float(v) for v in args[key])
-        if args.get("terrain_scan") is not None:
-            args["terrain_scan"] = [float(v) for v in args["terrain_scan"]]
         args["task"] = cls.task
         return args, render
 
@@ -96,8 +184,8 @@ class HexRunBaseEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode {render_mode!r}: allowed {self.metadata['render_modes']}")
         self.render_mode = render_mode
-        self._width = int(render.get("width", 480))
-        self._height = int(render.get("height", 480))
+        self._width = _pixels("width", render.get("width", 480))
+        self._height = _pixels("height", render.get("height", 480))
         self._renderer: Renderer | None = None
         self._seeded = False
 
@@ -108,6 +196,7 @@ class HexRunBaseEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
     ) -> tuple[NDArray[np.float64], dict[str, Any]]:
         """Starts an episode. ``options={"initial_state": {"z": …, "theta": …, "xd": …, "zd": …,
         "thd": …, "phase": …}}`` starts from that exact state (no noise)."""
+        seed = check_seed(seed)
         super().reset(seed=seed)
         if seed is None and not self._seeded:
             # No seed ever given: take one from Gymnasium's entropy-seeded generator.
@@ -200,6 +289,7 @@ class HexRunBaseEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
         }
 
     def __setstate__(self, state: dict[str, Any]) -> None:
+        # Unpickling runs code (as any pickle does): never unpickle data you do not trust.
         self._setup(state["kwargs"])
         self._core.set_state(state["core"])
         self._np_random = state["np_random"]

@@ -2,10 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from typing import Any
-
-from hexrun_gym import _hexrun
 from hexrun_gym.envs.base import HexRunBaseEnv
 
 
@@ -95,48 +91,12 @@ class HexRunEnv(HexRunBaseEnv):
     1000 steps by default (`max_episode_steps` of the registration; 50 time units ≈ 25 strides).
 
     ## Arguments
-    `gymnasium.make("HexRun-v0", **kwargs)`:
+    `gymnasium.make("HexRun-v0", **kwargs)` (generated from the settings table of `hexrun-env`):
 
-    | Parameter               | Type                   | Default      | Description                                              |
-    |-------------------------|------------------------|--------------|----------------------------------------------------------|
-    | `params`                | ModelParams, dict, None| None         | the model; None: the paper's gait; a dict overrides it   |
-    | `control_dt`            | float                  | 0.05         | simulated time per step (the env's `dt`)                 |
-    | `decision`              | str                    | "fixed"      | "half_stride": one step per half stride (to next apex)   |
-    | `actions`               | list[str], None        | None (all 8) | the exposed action components, in order                  |
-    | `action_half_ranges`    | dict[str, float], None | None         | half ranges by action name                               |
-    | `forward_reward_weight` | float                  | 1.0          | weight of ẋ̄                                              |
-    | `ctrl_cost_weight`      | float                  | 0.5          | weight of the positive actuator power                    |
-    | `healthy_reward`        | float                  | 1.0          | reward per step while not fallen                         |
-    | `reset_noise_scale`     | float                  | 0.01         | uniform noise on the start state                         |
-    | `healthy_z_range`       | (float, float)         | (0.2, 10.0)  | allowed COM height above the ground                      |
-    | `max_pitch`             | float                  | 1.2          | allowed |θ_b| (rad)                                      |
-    | `h`                     | float                  | 0.025        | RK4 step of the engine                                   |
-    | `render_mode`           | str, None              | None         | "rgb_array" or "human"                                   |
-    | `width`, `height`       | int                    | 480, 480     | frame size                                               |
+    {arguments}
 
     ## Version History
     * v0: Initial release (hexrun 0.1).
     """
 
     task = "flat"
-
-    def __init__(
-        self,
-        *,
-        params: _hexrun.ModelParams | Mapping[str, Any] | None = None,
-        control_dt: float = 0.05,
-        decision: str = "fixed",
-        actions: Sequence[str] | None = None,
-        action_half_ranges: Mapping[str, float] | None = None,
-        forward_reward_weight: float = 1.0,
-        ctrl_cost_weight: float = 0.5,
-        healthy_reward: float = 1.0,
-        reset_noise_scale: float = 0.01,
-        healthy_z_range: tuple[float, float] = (0.2, 10.0),
-        max_pitch: float = 1.2,
-        h: float = 0.025,
-        render_mode: str | None = None,
-        width: int = 480,
-        height: int = 480,
-    ) -> None:
-        self._setup({k: v for k, v in locals().items() if k not in ("self", "__class__")})

@@ -2,10 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from typing import Any
-
-from hexrun_gym import _hexrun
 from hexrun_gym.envs.base import HexRunBaseEnv
 
 
@@ -24,10 +20,13 @@ class HexRunSpeedEnv(HexRunBaseEnv):
     ## Observation Space
     `Box(low, high, (22,), float64)`:
 
-    | Num  | Observation          | Min                      | Max                      | Unit       |
-    |------|----------------------|--------------------------|--------------------------|------------|
-    | 0–20 | as HexRun-v0         |                          |                          |            |
-    | 21   | target speed v*      | `target_speed_range[0]`  | `target_speed_range[1]`  | sqrt(g h0) |
+    | Num  | Observation          | Min | Max | Unit       |
+    |------|----------------------|-----|-----|------------|
+    | 0–20 | as HexRun-v0         |     |     |            |
+    | 21   | target speed v*      | 0   | 50  | sqrt(g h0) |
+
+    (The bounds are those of any speed, not of `target_speed_range`: a fixed target, low = high,
+    is a valid task but not a valid Box.)
 
     ## Rewards
     - *tracking_reward* = `tracking_reward_weight · exp(−((ẋ̄ − v*) / tracking_sigma)²)`
@@ -45,40 +44,12 @@ class HexRunSpeedEnv(HexRunBaseEnv):
     As HexRun-v0.
 
     ## Arguments
-    Those of HexRun-v0 (with `forward_reward_weight` = 0 by default), and:
+    Those of HexRun-v0, and (with the defaults that differ from HexRun-v0's):
 
-    | Parameter                | Type           | Default    | Description                        |
-    |--------------------------|----------------|------------|------------------------------------|
-    | `target_speed_range`     | (float, float) | (0.6, 1.2) | range of v* (sqrt(g h0))           |
-    | `tracking_reward_weight` | float          | 1.0        | weight of the tracking term        |
-    | `tracking_sigma`         | float          | 0.25       | width σ of the tracking term       |
+    {arguments}
 
     ## Version History
     * v0: Initial release (hexrun 0.1).
     """
 
     task = "speed"
-
-    def __init__(
-        self,
-        *,
-        params: _hexrun.ModelParams | Mapping[str, Any] | None = None,
-        control_dt: float = 0.05,
-        decision: str = "fixed",
-        actions: Sequence[str] | None = None,
-        action_half_ranges: Mapping[str, float] | None = None,
-        forward_reward_weight: float = 0.0,
-        ctrl_cost_weight: float = 0.5,
-        healthy_reward: float = 1.0,
-        reset_noise_scale: float = 0.01,
-        healthy_z_range: tuple[float, float] = (0.2, 10.0),
-        max_pitch: float = 1.2,
-        h: float = 0.025,
-        target_speed_range: tuple[float, float] = (0.6, 1.2),
-        tracking_reward_weight: float = 1.0,
-        tracking_sigma: float = 0.25,
-        render_mode: str | None = None,
-        width: int = 480,
-        height: int = 480,
-    ) -> None:
-        self._setup({k: v for k, v in locals().items() if k not in ("self", "__class__")})

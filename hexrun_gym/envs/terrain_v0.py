@@ -2,14 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from typing import Any
-
-from hexrun_gym import _hexrun
 from hexrun_gym.envs.base import HexRunBaseEnv
-
-_DEFAULT_SCAN = tuple(round(0.2 * k, 10) for k in range(1, 11))
-
 
 class HexRunTerrainEnv(HexRunBaseEnv):
     r"""
@@ -49,50 +42,12 @@ class HexRunTerrainEnv(HexRunBaseEnv):
     steps.
 
     ## Arguments
-    Those of HexRun-v0, and:
+    Those of HexRun-v0, and (with the defaults that differ from HexRun-v0's):
 
-    | Parameter          | Type            | Default        | Description                                    |
-    |--------------------|-----------------|----------------|------------------------------------------------|
-    | `max_step_height`  | float           | 0.25           | largest level change at an edge (h0)           |
-    | `step_gap`         | (float, float)  | (1.0, 3.0)     | range of the distance between edges (h0)       |
-    | `flat_start`       | float           | 2.0            | flat ground ahead of the start (h0)            |
-    | `max_level`        | float           | 0.75           | largest |ground level| (h0)                    |
-    | `impulse_force`    | float           | 1.0            | largest push force (m g); 0: no pushes         |
-    | `impulse_duration` | float           | 0.1            | push duration                                  |
-    | `impulse_interval` | (float, float)  | (2.0, 6.0)     | range of the time between pushes               |
-    | `terrain_scan`     | sequence[float] | 0.2, …, 2.0    | offsets ahead of the COM of the height scan    |
+    {arguments}
 
     ## Version History
     * v0: Initial release (hexrun 0.1).
     """
 
     task = "terrain"
-
-    def __init__(
-        self,
-        *,
-        params: _hexrun.ModelParams | Mapping[str, Any] | None = None,
-        control_dt: float = 0.05,
-        decision: str = "fixed",
-        actions: Sequence[str] | None = None,
-        action_half_ranges: Mapping[str, float] | None = None,
-        forward_reward_weight: float = 1.0,
-        ctrl_cost_weight: float = 0.5,
-        healthy_reward: float = 1.0,
-        reset_noise_scale: float = 0.01,
-        healthy_z_range: tuple[float, float] = (0.2, 10.0),
-        max_pitch: float = 1.2,
-        h: float = 0.025,
-        max_step_height: float = 0.25,
-        step_gap: tuple[float, float] = (1.0, 3.0),
-        flat_start: float = 2.0,
-        max_level: float = 0.75,
-        impulse_force: float = 1.0,
-        impulse_duration: float = 0.1,
-        impulse_interval: tuple[float, float] = (2.0, 6.0),
-        terrain_scan: Sequence[float] = _DEFAULT_SCAN,
-        render_mode: str | None = None,
-        width: int = 480,
-        height: int = 480,
-    ) -> None:
-        self._setup({k: v for k, v in locals().items() if k not in ("self", "__class__")})

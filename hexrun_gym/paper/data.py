@@ -137,27 +137,22 @@ def apex_tuple(fp: FixedPoint) -> tuple[float, ...]:
 
 
 def apex_distances(rec: Record, fp: FixedPoint, ground: Callable[[float], float] | None = None) -> NDArray[np.float64]:
-    """Distance (largest coordinate difference, as ``hexrun_core::Apex::distance``) of each apex
-    of ``rec`` to the orbit's apex. The phase is compared mod π (the tripod swap), z above the
-    ground under the COM."""
+    """Distance of each apex of ``rec`` to the orbit's apex: the engine's
+    ``hexrun_core::Apex::distance`` (largest coordinate difference) of the canonical state (the
+    phase taken mod the tripod swap), z above the ground under the COM."""
     k = rec.is_apex
-    x, z, th, xd, _, thd = rec.body[k].T
-    zg = np.array([ground(v) for v in x]) if ground else 0.0
-    dphi = np.mod(rec.phase[k] - fp.phase + PI / 2, PI) - PI / 2
-    diffs = np.stack([xd - fp.xd, thd - fp.thd, z - zg - fp.z, th - fp.th, dphi])
-    return np.max(np.abs(diffs), axis=0)
+    body = rec.body[k]
+    zg = np.array([ground(v) for v in body[:, 0]]) if ground else np.zeros(len(body))
+    apex = (fp.xd, fp.thd, fp.z, fp.th, fp.phase)
+    return np.asarray(_hexrun.apex_distances(body.tolist(), rec.phase[k].tolist(), zg.tolist(), apex))
 
 
 def strides_to_settle(dist: NDArray[np.float64], tol: float) -> int | None:
-    """Full strides after which every later apex is within ``tol`` (as ``hexrun_core::sweep``);
-    None if the last few apexes are still off."""
-    off = np.nonzero(dist > tol)[0]
-    if len(off) == 0:
-        return 0
-    k = int(off[-1])
-    if k + 4 >= len(dist):
-        return None
-    return (k + 2 + 1) // 2
+    """Full strides after which every later apex is within ``tol``: the engine's one definition
+    (``hexrun_core::sweep::settled``, used by the region-of-attraction maps too); None if the
+    last apexes are still off."""
+    n = _hexrun.strides_to_settle([float(d) for d in dist], float(tol))
+    return None if n is None else int(n)
 
 
 def footfall(rec: Record, legs: Sequence[str] = LEFT_TRIPOD) -> tuple[list[str], float]:

@@ -14,8 +14,10 @@
 #![warn(missing_docs)]
 
 pub mod analysis;
+pub mod continuation;
 pub mod model;
 pub mod params;
+pub mod record;
 pub mod sim;
 pub mod sweep;
 pub mod terrain;

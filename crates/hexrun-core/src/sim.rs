@@ -451,6 +451,11 @@ impl Simulator {
         Ok(())
     }
 
+    /// The scheduled force impulses.
+    pub fn impulses(&self) -> &[Impulse] {
+        &self.impulses
+    }
+
     /// Removes all scheduled impulses.
     pub fn clear_impulses(&mut self) {
         self.impulses.clear();

@@ -103,13 +103,22 @@ pub fn strides_to_settle(
             last_off = Some(k);
         }
     }
+    settled(last_off, 2 * crit.max_strides)
+}
+
+/// The one definition of "settled": of `half_strides` apexes, the last off the orbit was number
+/// `last_off` (from 0; None: none was). The last [`SETTLED_HALF_STRIDES`] must be on the orbit
+/// for the gait to count as settled, after the full strides returned.
+pub fn settled(last_off: Option<usize>, half_strides: usize) -> Transient {
     match last_off {
         None => Transient::Settled(0),
-        // The last few strides must be on the orbit for it to count as settled.
-        Some(k) if k + 10 >= 2 * crit.max_strides => Transient::NotSettled,
+        Some(k) if k + SETTLED_HALF_STRIDES >= half_strides => Transient::NotSettled,
         Some(k) => Transient::Settled((k + 2).div_ceil(2)),
     }
 }
+
+/// Half strides that must end on the orbit after the last one off it (see [`settled`]).
+pub const SETTLED_HALF_STRIDES: usize = 10;
 
 /// A region-of-attraction map (Fig. 8): strides to settle from the orbit's apex with the initial
 /// horizontal and vertical velocities replaced by each pair of `xd` × `zd`, after `modify`

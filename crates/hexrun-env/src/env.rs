@@ -1,5 +1,5 @@
 //! One environment: the hexapod under feedforward control, its observation, reward and
-//! termination, and the task (flat ground, rough ground with pushes, or a target speed).
+//! termination; the task ([`crate::task`]) adds its observations, draws and reward term.
 //!
 //! The batch in [`crate::vec_env`] steps many of these; a single env and the batch run exactly this
 //! code, so equal seeds give bit-identical rollouts.
@@ -7,120 +7,70 @@
 use crate::action::{self, ActionError, ActionSpec, FeedforwardVec, NUM_FEEDFORWARD};
 use crate::orbit;
 use crate::rng::SplitMix64;
+use crate::settings::{self, Value};
+use crate::task::TaskState;
+use crate::wire::{self, Fields};
 use hexrun_core::model::idx;
 use hexrun_core::{
-    BodyState, Contact, Event, Failure, Impulse, Leg, ModelParams, ParamError, SimConfig, SimState,
-    Simulator, Terrain, NUM_LEGS,
+    BodyState, Contact, Event, Failure, ModelParams, ParamError, SimConfig, SimState, Simulator, Terrain,
+    NUM_LEGS,
 };
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::PI;
 use std::fmt;
 use std::sync::Arc;
+
+pub use crate::task::{SpeedTask, Task, TaskKind, TerrainTask};
+pub use crate::wire::{failure_code, failure_from_code, INFO_FIELDS};
 
 /// When the agent decides.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Decision {
     /// Every `control_dt` of simulated time.
     Fixed,
-    /// Once per half stride: each step runs to the next apex (ż crossing zero from above), or for
-    /// at most one stride period 1/f if no apex comes.
+    /// Once per half stride: each step runs to the next apex (ż crossing zero from above), for
+    /// at most one stride period 1/f and never longer than [`MAX_DECISION_PERIODS`] nominal
+    /// periods (a pattern that stands still has no apex).
     HalfStride,
 }
 
-/// Reward weights (MuJoCo-v5 style: every weight is a constructor argument of the env).
-///
-/// `reward = forward · ẋ + tracking · exp(−((ẋ − v*)/σ)²) − ctrl_cost · P⁺ + healthy`, with ẋ the
-/// mean forward speed over the step, v* the target speed (speed task only; the tracking term is 0
-/// otherwise) and P⁺ the mean positive actuator power over the step (the COT integrand, eq. 9).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct RewardWeights {
-    /// Weight of the forward speed. Default 1.
-    pub forward: f64,
-    /// Weight of the speed-tracking term (speed task). Default 1.
-    pub tracking: f64,
-    /// σ of the speed-tracking term (÷ sqrt(g h0)). Default 0.25.
-    pub tracking_sigma: f64,
-    /// Weight of the mean positive actuator power. Default 0.5.
-    pub ctrl_cost: f64,
-    /// Reward per step while healthy (not fallen). Default 1.
-    pub healthy: f64,
-}
-
-impl Default for RewardWeights {
-    fn default() -> Self {
-        RewardWeights { forward: 1.0, tracking: 1.0, tracking_sigma: 0.25, ctrl_cost: 0.5, healthy: 1.0 }
-    }
-}
-
-/// Rough ground: random step-ups and step-downs ahead of the body and random force impulses.
-#[derive(Clone, Debug, PartialEq)]
-pub struct TerrainTask {
-    /// Largest height change at one step edge (÷ h0). Default 0.25 (the paper's Fig. 9).
-    pub max_step: f64,
-    /// Range of the distance between edges (÷ h0). Default (1.0, 3.0).
-    pub gap: (f64, f64),
-    /// Flat ground ahead of the start position (÷ h0). Default 2.0.
-    pub flat_start: f64,
-    /// Largest |ground level| (÷ h0); a step that would leave it goes the other way. Default 0.75.
-    pub max_level: f64,
-    /// Largest impulse force (÷ m g); magnitudes are uniform in [0, this), directions uniform.
-    /// Default 1.0. Zero turns the impulses off.
-    pub impulse_force: f64,
-    /// Duration of an impulse. Default 0.1.
-    pub impulse_duration: f64,
-    /// Range of the time between impulses. Default (2.0, 6.0).
-    pub impulse_interval: (f64, f64),
-    /// Horizontal offsets ahead of the COM where the observation samples the ground (÷ h0).
-    /// Default 0.2, 0.4, …, 2.0.
-    pub scan: Vec<f64>,
-}
-
-impl Default for TerrainTask {
-    fn default() -> Self {
-        TerrainTask {
-            max_step: 0.25,
-            gap: (1.0, 3.0),
-            flat_start: 2.0,
-            max_level: 0.75,
-            impulse_force: 1.0,
-            impulse_duration: 0.1,
-            impulse_interval: (2.0, 6.0),
-            scan: (1..=10).map(|k| 0.2 * k as f64).collect(),
+impl Decision {
+    /// The setting's value.
+    pub fn name(self) -> &'static str {
+        match self {
+            Decision::Fixed => "fixed",
+            Decision::HalfStride => "half_stride",
         }
     }
 }
 
-/// A target speed drawn per episode, in the observation, tracked by the reward.
+/// The longest half-stride decision, in nominal stride periods 1/f of the params' gait: with
+/// the default action ranges (f ≥ f/2) a period 1/f never exceeds it.
+pub const MAX_DECISION_PERIODS: f64 = 2.0;
+
+/// Reward weights of the base reward (MuJoCo-v5 style: every weight is a constructor argument
+/// of the env); the task adds its own term ([`crate::task::TaskLogic::reward`]).
+///
+/// `reward = forward · ẋ + task term − ctrl_cost · P⁺ + healthy`, with ẋ the mean forward speed
+/// over the step and P⁺ the mean positive actuator power over the step (the COT integrand, eq. 9).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SpeedTask {
-    /// Range of the target speed v* (÷ sqrt(g h0)). Default (0.6, 1.2).
-    pub target_range: (f64, f64),
+pub struct RewardWeights {
+    /// Weight of the forward speed.
+    pub forward: f64,
+    /// Weight of the mean positive actuator power.
+    pub ctrl_cost: f64,
+    /// Reward per step while healthy (not fallen).
+    pub healthy: f64,
 }
 
-impl Default for SpeedTask {
-    fn default() -> Self {
-        SpeedTask { target_range: (0.6, 1.2) }
-    }
-}
-
-/// The task on top of the running model.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Task {
-    /// Flat ground, run forward efficiently (HexRun-v0).
-    Flat,
-    /// Rough ground with pushes (HexRunTerrain-v0).
-    Terrain(TerrainTask),
-    /// Track a target speed (HexRunSpeed-v0).
-    Speed(SpeedTask),
-}
-
-/// Everything that defines an environment.
+/// Everything that defines an environment. The defaults, ranges and docs of every setting are in
+/// [`crate::settings`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct EnvConfig {
     /// The model; its feedforward pattern is the nominal gait (the zero action).
     pub params: ModelParams,
     /// Integration settings and fall detection (the unhealthy state).
     pub sim: SimConfig,
-    /// Simulated time per step in [`Decision::Fixed`] mode. Default 0.05 (2 RK4 steps).
+    /// Simulated time per step in [`Decision::Fixed`] mode.
     pub control_dt: f64,
     /// When the agent decides.
     pub decision: Decision,
@@ -128,52 +78,86 @@ pub struct EnvConfig {
     pub actions: ActionSpec,
     /// Reward weights.
     pub reward: RewardWeights,
-    /// Half width of the uniform noise added at reset to z, θ_b, ẋ, ż and θ̇_b. Default 0.01.
+    /// Half width of the uniform noise added at reset to z, θ_b, ẋ, ż and θ̇_b.
     pub reset_noise_scale: f64,
     /// The task.
     pub task: Task,
 }
 
 impl EnvConfig {
-    /// Defaults around `params` (all eight actions, flat ground).
-    pub fn new(params: ModelParams, task: Task) -> Self {
+    /// Every number zero: the tables' defaults are applied to this ([`settings::defaults`]).
+    pub(crate) fn blank(params: ModelParams, task: Task) -> Self {
         EnvConfig {
             params,
             sim: SimConfig::default(),
-            control_dt: 0.05,
+            control_dt: 0.0,
             decision: Decision::Fixed,
             actions: ActionSpec::all(&params),
-            reward: RewardWeights::default(),
-            reset_noise_scale: 0.01,
+            reward: RewardWeights { forward: 0.0, ctrl_cost: 0.0, healthy: 0.0 },
+            reset_noise_scale: 0.0,
             task,
         }
     }
 
-    /// Rejects invalid settings, naming them.
+    /// The defaults of the settings tables around `params` (all eight actions), with `task`.
+    pub fn new(params: ModelParams, task: Task) -> Self {
+        let mut c = settings::defaults(task.kind());
+        c.params = params;
+        c.actions = ActionSpec::all(&params);
+        c.task = task;
+        c
+    }
+
+    /// A configuration from settings by name (as the binding passes them): the task's defaults,
+    /// then `values`; unknown names and values outside their range are errors naming them.
+    pub fn from_settings(task: &str, values: &[(String, Value)]) -> Result<Self, EnvError> {
+        let kind = TaskKind::from_name(task)?;
+        let mut cfg = settings::defaults(kind);
+        let mut found = Vec::with_capacity(values.len());
+        for (k, v) in values {
+            let s = settings::find(kind, k).ok_or_else(|| {
+                let known: Vec<&str> = settings::all(kind).map(|s| s.name).collect();
+                EnvError::Config(format!(
+                    "unknown env setting {k:?} for task {task:?}; known: {}",
+                    known.join(", ")
+                ))
+            })?;
+            s.range.check(k, v).map_err(EnvError::Config)?;
+            found.push((s, v));
+        }
+        // The model first: the action's nominal follows it.
+        found.sort_by_key(|(s, _)| s.name != "params");
+        for (s, v) in &found {
+            (s.set)(&mut cfg, v);
+        }
+        let get = |n: &str| found.iter().find(|(s, _)| s.name == n).map(|(_, v)| *v);
+        let names = match get("actions") {
+            Some(Value::Names(n)) => Some(n.clone()),
+            _ => None,
+        };
+        let ranges = match get("action_half_ranges") {
+            Some(Value::Map(m)) => m.clone(),
+            _ => Vec::new(),
+        };
+        if names.is_some() || !ranges.is_empty() {
+            let names =
+                names.unwrap_or_else(|| action::FEEDFORWARD_NAMES.iter().map(|s| s.to_string()).collect());
+            let nr: Vec<&str> = names.iter().map(String::as_str).collect();
+            let rr: Vec<(&str, f64)> = ranges.iter().map(|(k, v)| (k.as_str(), *v)).collect();
+            cfg.actions = ActionSpec::new(&cfg.params, &nr, &rr)?;
+        }
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Rejects invalid settings, naming them (the ranges of the settings tables, then the checks
+    /// between settings).
     pub fn validate(&self) -> Result<(), EnvError> {
         self.params.validate()?;
-        let bad = |what: &str, v: f64, allowed: &str| {
-            Err(EnvError::Config(format!("{what} = {v}: allowed {allowed}")))
-        };
-        if !(self.control_dt > 0.0 && self.control_dt <= 10.0) {
-            return bad("control_dt", self.control_dt, "(0, 10]");
-        }
-        if !(self.reset_noise_scale >= 0.0 && self.reset_noise_scale <= 0.5) {
-            return bad("reset_noise_scale", self.reset_noise_scale, "[0, 0.5]");
-        }
-        let r = &self.reward;
-        for (name, v) in [
-            ("forward_reward_weight", r.forward),
-            ("tracking_reward_weight", r.tracking),
-            ("ctrl_cost_weight", r.ctrl_cost),
-            ("healthy_reward", r.healthy),
-        ] {
-            if !v.is_finite() {
-                return bad(name, v, "finite");
+        for s in settings::all(self.task.kind()) {
+            if let Some(v) = (s.get)(self) {
+                s.range.check(s.name, &v).map_err(EnvError::Config)?;
             }
-        }
-        if !(r.tracking_sigma > 0.0 && r.tracking_sigma.is_finite()) {
-            return bad("tracking_sigma", r.tracking_sigma, "(0, inf)");
         }
         if self.actions.nominal != action::to_vec(&self.params.feedforward()) {
             return Err(EnvError::Config(
@@ -181,53 +165,12 @@ impl EnvConfig {
             ));
         }
         self.actions.validate()?;
-        match &self.task {
-            Task::Flat => {}
-            Task::Speed(s) => {
-                let (lo, hi) = s.target_range;
-                if !(lo.is_finite() && hi.is_finite() && 0.0 <= lo && lo <= hi && hi <= V_MAX) {
-                    return bad("target_speed_range low", lo, "0 <= low <= high <= 50");
-                }
-            }
-            Task::Terrain(t) => {
-                if !(t.max_step >= 0.0 && t.max_step <= 1.0) {
-                    return bad("max_step_height", t.max_step, "[0, 1]");
-                }
-                if !(t.gap.0 >= 0.1 && t.gap.1 >= t.gap.0 && t.gap.1 <= 100.0) {
-                    return bad("step_gap low", t.gap.0, "0.1 <= low <= high <= 100");
-                }
-                if !(t.flat_start >= 0.0 && t.flat_start <= 100.0) {
-                    return bad("flat_start", t.flat_start, "[0, 100]");
-                }
-                if !(t.max_level >= t.max_step && t.max_level <= 10.0) {
-                    return bad("max_level", t.max_level, "[max_step_height, 10]");
-                }
-                if !(t.impulse_force >= 0.0 && t.impulse_force <= 10.0) {
-                    return bad("impulse_force", t.impulse_force, "[0, 10]");
-                }
-                if !(t.impulse_duration > 0.0 && t.impulse_duration <= 10.0) {
-                    return bad("impulse_duration", t.impulse_duration, "(0, 10]");
-                }
-                let (lo, hi) = t.impulse_interval;
-                if !(lo >= 0.1 && hi >= lo && hi <= 1e6) {
-                    return bad("impulse_interval low", lo, "0.1 <= low <= high");
-                }
-                if t.scan.len() > 64 || t.scan.iter().any(|d| d.is_nan() || d.abs() > 20.0) {
-                    return Err(EnvError::Config("terrain_scan: at most 64 offsets in [-20, 20]".into()));
-                }
-            }
-        }
-        Ok(())
+        self.task.validate()
     }
 
     /// Length of the observation vector.
     pub fn obs_dim(&self) -> usize {
-        BASE_OBS
-            + match &self.task {
-                Task::Flat => 0,
-                Task::Speed(_) => 1,
-                Task::Terrain(t) => t.scan.len(),
-            }
+        BASE_OBS + self.task.observations().len()
     }
 
     /// The name of every observation component.
@@ -237,13 +180,9 @@ impl EnvConfig {
                 .iter()
                 .map(|s| s.to_string())
                 .collect();
-        n.extend(Leg::ALL.iter().map(|l| format!("contact_{}", l.name())));
+        n.extend(hexrun_core::Leg::ALL.iter().map(|l| format!("contact_{}", l.name())));
         n.extend(action::FEEDFORWARD_NAMES.iter().map(|s| format!("ff_{s}")));
-        match &self.task {
-            Task::Flat => {}
-            Task::Speed(_) => n.push("target_speed".into()),
-            Task::Terrain(t) => n.extend(t.scan.iter().map(|d| format!("terrain_{d:.2}"))),
-        }
+        n.extend(self.task.observations().into_iter().map(|o| o.0));
         n
     }
 
@@ -255,19 +194,9 @@ impl EnvConfig {
         hi.extend([1.0; NUM_LEGS]);
         lo.extend([-1.0; NUM_FEEDFORWARD]);
         hi.extend([1.0; NUM_FEEDFORWARD]);
-        match &self.task {
-            Task::Flat => {}
-            // The target's bounds are those of any speed, not of this config's draw: a fixed target
-            // (low = high) is a valid task, but not a valid Box.
-            Task::Speed(_) => {
-                lo.push(0.0);
-                hi.push(V_MAX);
-            }
-            Task::Terrain(t) => {
-                let m = 2.0 * t.max_level;
-                lo.extend(t.scan.iter().map(|_| -m));
-                hi.extend(t.scan.iter().map(|_| m));
-            }
+        for (_, l, h) in self.task.observations() {
+            lo.push(l);
+            hi.push(h);
         }
         (lo, hi)
     }
@@ -283,10 +212,15 @@ impl EnvConfig {
 
 /// Observation components before the task's extras.
 pub const BASE_OBS: usize = 7 + NUM_LEGS + NUM_FEEDFORWARD;
-/// Observation bound on velocities.
-const V_MAX: f64 = 50.0;
+/// Observation bound on velocities (also the largest |velocity| of an initial or saved state).
+pub const V_MAX: f64 = 50.0;
 /// Observation bound on the height above ground.
 const H_MAX: f64 = 10.0;
+/// Largest |x| of an initial or saved state (÷ h0): beyond it steps of x lose the precision that
+/// translation invariance needs.
+pub const X_MAX: f64 = 1e6;
+/// Largest time of a saved state: far below where t + h == t.
+pub const T_MAX: f64 = 1e9;
 
 /// Errors of the task layer.
 #[derive(Clone, Debug, PartialEq)]
@@ -364,104 +298,87 @@ pub struct StepInfo {
     pub num_events: usize,
 }
 
-/// The scalar info fields of a batch row, in this order (see [`StepInfo::write_row`]).
-pub const INFO_FIELDS: [&str; 14] = [
-    "reward_forward",
-    "reward_tracking",
-    "reward_ctrl",
-    "reward_healthy",
-    "x_position",
-    "x_velocity",
-    "actuator_power",
-    "cost_of_transport",
-    "duration",
-    "time",
-    "target_speed",
-    "slip",
-    "num_events",
-    "failure_code",
-];
-
 impl StepInfo {
-    /// Writes the fields of [`INFO_FIELDS`] into `out` (booleans as 0/1, the failure as
-    /// [`failure_code`]).
+    /// Writes the fields of [`INFO_FIELDS`] into `out`, in order.
     pub fn write_row(&self, out: &mut [f64]) {
-        out[..INFO_FIELDS.len()].copy_from_slice(&[
-            self.reward_forward,
-            self.reward_tracking,
-            self.reward_ctrl,
-            self.reward_healthy,
-            self.x_position,
-            self.x_velocity,
-            self.actuator_power,
-            self.cost_of_transport,
-            self.duration,
-            self.time,
-            self.target_speed,
-            f64::from(u8::from(self.slip)),
-            self.num_events as f64,
-            f64::from(failure_code(self.failure)),
-        ]);
+        for (o, f) in out.iter_mut().zip(INFO_FIELDS.iter()) {
+            *o = (f.get)(self);
+        }
     }
 }
 
-/// A failure as a small integer: 0 none, 1 height out of bounds, 2 pitch out of bounds,
-/// 3 non-finite state, 4 event storm, 10 + leg index for a hip below ground.
-pub fn failure_code(f: Option<Failure>) -> u8 {
-    match f {
-        None => 0,
-        Some(Failure::HeightOutOfBounds) => 1,
-        Some(Failure::PitchOutOfBounds) => 2,
-        Some(Failure::NonFinite) => 3,
-        Some(Failure::EventStorm) => 4,
-        Some(Failure::HipBelowGround(leg)) => 10 + leg.index() as u8,
+/// Checks that an engine state makes sense for `params` (finite, time and position within
+/// [`T_MAX`] and [`X_MAX`], velocities within [`V_MAX`], a valid feedforward pattern).
+pub fn check_sim_state(s: &SimState) -> Result<(), EnvError> {
+    let bad = |what: String| Err(EnvError::State(format!("invalid state: {what}")));
+    if !(s.t.is_finite() && (0.0..=T_MAX).contains(&s.t)) {
+        return bad(format!("t = {} (allowed [0, {T_MAX:e}])", s.t));
     }
-}
-
-/// The inverse of [`failure_code`].
-pub fn failure_from_code(c: u8) -> Option<Failure> {
-    match c {
-        1 => Some(Failure::HeightOutOfBounds),
-        2 => Some(Failure::PitchOutOfBounds),
-        3 => Some(Failure::NonFinite),
-        4 => Some(Failure::EventStorm),
-        10..=15 => Some(Failure::HipBelowGround(Leg::from_index(usize::from(c - 10)))),
-        _ => None,
+    if let Some(k) = s.y.iter().position(|v| !v.is_finite()) {
+        return bad(format!("component {k} of the state vector is {}", s.y[k]));
     }
+    if s.y[idx::X].abs() > X_MAX {
+        return bad(format!("x = {} (allowed |x| <= {X_MAX:e})", s.y[idx::X]));
+    }
+    for (name, k) in [("xd", idx::XD), ("zd", idx::ZD), ("thd", idx::THD)] {
+        if s.y[k].abs() > V_MAX {
+            return bad(format!("{name} = {} (allowed |{name}| <= {V_MAX})", s.y[k]));
+        }
+    }
+    if !s.foot_z.iter().chain([&s.liftoff_loss, &s.foot_ke_loss]).all(|v| v.is_finite()) {
+        return bad("foot heights or losses not finite".into());
+    }
+    s.feedforward.validate()?;
+    Ok(())
 }
-
-/// The generated ground of the terrain task: steps, extended ahead of the body as it runs.
-#[derive(Clone, Debug, Default, PartialEq)]
-struct GroundGen {
-    edges: Vec<f64>,
-    heights: Vec<f64>,
-    /// Position of the next edge to generate.
-    next_edge: f64,
-    level: f64,
-}
-
-/// Ground is generated this far ahead of the body (÷ h0), in chunks of this length.
-const GROUND_AHEAD: f64 = 25.0;
-const GROUND_CHUNK: f64 = 25.0;
 
 /// The saved state of an environment (see [`HexEnv::get_state`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct EnvState {
+    /// Fingerprint of the configuration that saved it ([`wire::fingerprint`]).
+    fingerprint: u64,
     sim: SimState,
     rng: SplitMix64,
     ff: FeedforwardVec,
     x_start: f64,
     work_start: f64,
-    target_speed: f64,
-    ground: GroundGen,
-    impulse: Option<Impulse>,
+    steps: u64,
+    task: TaskState,
     last: StepInfo,
+}
+
+impl EnvState {
+    /// The engine state inside.
+    pub fn sim_state(&self) -> &SimState {
+        &self.sim
+    }
+    /// Steps since the episode's reset.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// The fields in order: the one list that writing and reading share.
+    fn fields(&mut self, task: &Task, f: &mut dyn Fields, bad: &mut Option<String>) {
+        wire::sim_state_fields(&mut self.sim, f, bad);
+        let mut r = self.rng.state();
+        f.u64(&mut r);
+        self.rng = SplitMix64::new(r);
+        for v in self.ff.iter_mut() {
+            f.f64(v);
+        }
+        f.f64(&mut self.x_start);
+        f.f64(&mut self.work_start);
+        f.u64(&mut self.steps);
+        task.fields(&mut self.task, f);
+        wire::info_fields(&mut self.last, f);
+    }
 }
 
 /// One environment.
 #[derive(Clone, Debug)]
 pub struct HexEnv {
     cfg: Arc<EnvConfig>,
+    fingerprint: u64,
     low: Arc<[f64]>,
     high: Arc<[f64]>,
     start: Arc<SimState>,
@@ -471,9 +388,8 @@ pub struct HexEnv {
     ff: FeedforwardVec,
     x_start: f64,
     work_start: f64,
-    target_speed: f64,
-    ground: GroundGen,
-    impulse: Option<Impulse>,
+    steps: u64,
+    task: TaskState,
     last: StepInfo,
     events: Vec<Event>,
 }
@@ -488,9 +404,10 @@ impl HexEnv {
     pub fn shared(cfg: Arc<EnvConfig>) -> Result<Self, EnvError> {
         cfg.validate()?;
         let (lo, hi) = cfg.obs_bounds();
-        let start = orbit::start_state(&cfg.params, &cfg.sim);
+        let start = orbit::start_state(&cfg.params, &cfg.sim)?;
         let sim = Simulator::with_config(cfg.params, Terrain::Flat, cfg.sim)?;
         let mut env = HexEnv {
+            fingerprint: wire::fingerprint(&cfg),
             low: lo.into(),
             high: hi.into(),
             start: Arc::new(start.state),
@@ -500,15 +417,45 @@ impl HexEnv {
             ff: cfg.actions.nominal,
             x_start: 0.0,
             work_start: 0.0,
-            target_speed: 0.0,
-            ground: GroundGen::default(),
-            impulse: None,
+            steps: 0,
+            task: cfg.task.new_state(),
             last: StepInfo::default(),
             events: Vec::with_capacity(64),
             cfg,
         };
+        env.check_start_bounds()?;
         env.reset(Some(0), None)?;
         Ok(env)
+    }
+
+    /// Rejects bounds that the start state with the reset noise can violate: every reset would
+    /// otherwise risk an "already fallen" error. The fall checks depend on z and θ_b only, and
+    /// monotonically, so the four corners of the noise box decide.
+    fn check_start_bounds(&mut self) -> Result<(), EnvError> {
+        let n = self.cfg.reset_noise_scale;
+        for dz in [-n, n] {
+            for dth in [-n, n] {
+                let mut s = (*self.start).clone();
+                s.y[idx::Z] += dz;
+                s.y[idx::TH] += dth;
+                self.sim.restore(&s);
+                if let Some(f) = self.sim.failure() {
+                    let b = &self.cfg.sim.bounds;
+                    return Err(EnvError::Config(format!(
+                        "healthy_z_range = ({}, {}), max_pitch = {} and reset_noise_scale = {n}: the start \
+                         state (z = {:.4}, θ_b = {:.4}) with the reset noise can start fallen ({}); widen the \
+                         bounds or lower reset_noise_scale",
+                        b.min_height,
+                        b.max_height,
+                        b.max_pitch,
+                        self.start.y[idx::Z],
+                        self.start.y[idx::TH],
+                        f.reason()
+                    )));
+                }
+            }
+        }
+        Ok(())
     }
 
     /// The configuration.
@@ -552,6 +499,10 @@ impl HexEnv {
     pub fn terminated(&self) -> bool {
         self.sim.failure().is_some()
     }
+    /// Steps since the last reset.
+    pub fn episode_steps(&self) -> u64 {
+        self.steps
+    }
     /// Length of the observation.
     pub fn obs_dim(&self) -> usize {
         self.low.len()
@@ -573,34 +524,22 @@ impl HexEnv {
     /// Starts an episode. `seed` restarts the random stream (else it continues); `init` sets an
     /// exact body state and phase (no noise; legs whose rest foot is below ground start in
     /// stance), else the start is the orbit's apex plus uniform noise of `reset_noise_scale` on
-    /// z, θ_b, ẋ, ż and θ̇_b. The task draws (target speed, ground, impulses) come first.
+    /// z, θ_b, ẋ, ż and θ̇_b. The task draws (target speed, ground, impulses) come first. A bad
+    /// `init` is rejected before anything changes.
     pub fn reset(&mut self, seed: Option<u64>, init: Option<(BodyState, f64)>) -> Result<(), EnvError> {
+        if let Some((body, phase)) = init {
+            check_initial_state(&body, phase)?;
+        }
         if let Some(s) = seed {
             self.rng = SplitMix64::new(s);
         }
         let cfg = Arc::clone(&self.cfg);
-        self.sim.clear_impulses();
-        self.impulse = None;
-        self.target_speed = 0.0;
         let x0 = init.map_or(self.start.y[idx::X], |(b, _)| b.x);
-        match &cfg.task {
-            Task::Flat => {}
-            Task::Speed(s) => self.target_speed = self.rng.range(s.target_range.0, s.target_range.1),
-            Task::Terrain(t) => {
-                self.ground = GroundGen { next_edge: x0 + t.flat_start, ..GroundGen::default() };
-                self.extend_ground(t, x0 + GROUND_AHEAD)?;
-                if t.impulse_force > 0.0 {
-                    self.schedule_impulse(t, 0.0)?;
-                }
-            }
-        }
+        self.task = cfg.task.new_state();
+        cfg.task.reset(&mut self.task, &mut self.rng, &mut self.sim, x0)?;
         self.ff = cfg.actions.nominal;
         match init {
             Some((body, phase)) => {
-                let vals = [body.x, body.z, body.th, body.xd, body.zd, body.thd, phase];
-                if vals.iter().any(|v| !v.is_finite()) {
-                    return Err(EnvError::State(format!("the initial state must be finite, got {vals:?}")));
-                }
                 self.sim.set_feedforward(action::from_vec(&self.ff))?;
                 self.sim.reset(body, phase);
             }
@@ -613,10 +552,8 @@ impl HexEnv {
                 self.sim.restore(&s);
             }
         }
-        if let Some(f) = self.sim.failure() {
-            return Err(EnvError::State(format!("the initial state has already fallen ({})", f.reason())));
-        }
         self.events.clear();
+        self.steps = 0;
         let b = self.sim.body();
         self.x_start = b.x;
         self.work_start = self.positive_work();
@@ -625,46 +562,19 @@ impl HexEnv {
             x_velocity: b.xd,
             cost_of_transport: f64::INFINITY,
             time: self.sim.time(),
-            target_speed: self.target_speed,
+            target_speed: cfg.task.target_speed(&self.task),
+            terminated: self.sim.failure().is_some(),
+            failure: self.sim.failure(),
             ..StepInfo::default()
         };
-        Ok(())
-    }
-
-    fn extend_ground(&mut self, t: &TerrainTask, to: f64) -> Result<(), EnvError> {
-        let g = &mut self.ground;
-        if g.next_edge >= to {
-            return Ok(());
+        if let Some(f) = self.sim.failure() {
+            return Err(EnvError::State(format!("the initial state has already fallen ({})", f.reason())));
         }
-        while g.next_edge < to {
-            let mut dh = self.rng.range(-t.max_step, t.max_step);
-            if (g.level + dh).abs() > t.max_level {
-                dh = -dh;
-            }
-            g.level += dh;
-            g.edges.push(g.next_edge);
-            g.heights.push(g.level);
-            g.next_edge += self.rng.range(t.gap.0, t.gap.1);
-        }
-        let terrain = Terrain::Steps { edges: g.edges.clone(), heights: g.heights.clone() };
-        self.sim.set_terrain(terrain)?;
-        Ok(())
-    }
-
-    /// Replaces the pending impulse by the next one, starting `interval` after `after`.
-    fn schedule_impulse(&mut self, t: &TerrainTask, after: f64) -> Result<(), EnvError> {
-        let start = after + self.rng.range(t.impulse_interval.0, t.impulse_interval.1);
-        let magnitude = self.rng.range(0.0, t.impulse_force);
-        let direction = self.rng.range(0.0, TAU);
-        let imp = Impulse { magnitude, direction, start, duration: t.impulse_duration };
-        self.sim.clear_impulses();
-        self.sim.add_impulse(imp)?;
-        self.impulse = Some(imp);
         Ok(())
     }
 
     /// Applies an action and advances one decision interval. Errors on a wrong length, a
-    /// non-finite component, or a call after the episode terminated.
+    /// non-finite component, or a call after the episode terminated; an error changes nothing.
     pub fn step<A: Copy + Into<f64>>(&mut self, action: &[A]) -> Result<&StepInfo, EnvError> {
         if let Some(f) = self.sim.failure() {
             return Err(EnvError::State(format!(
@@ -681,16 +591,7 @@ impl HexEnv {
         let b0 = self.sim.body();
         let t0 = self.sim.time();
         let w0 = self.positive_work();
-        if let Task::Terrain(t) = &cfg.task {
-            if b0.x + GROUND_AHEAD > self.ground.next_edge {
-                self.extend_ground(t, b0.x + GROUND_AHEAD + GROUND_CHUNK)?;
-            }
-            if let Some(imp) = self.impulse {
-                if t0 >= imp.start + imp.duration {
-                    self.schedule_impulse(t, imp.start + imp.duration)?;
-                }
-            }
-        }
+        cfg.task.before_step(&mut self.task, &mut self.rng, &mut self.sim)?;
         match cfg.decision {
             Decision::Fixed => {
                 self.sim.step(cfg.control_dt);
@@ -699,8 +600,9 @@ impl HexEnv {
             }
             Decision::HalfStride => {
                 // To the next apex at least a quarter of a half stride away (a reset with noise on
-                // ż can put an apex just ahead), within one stride period.
-                let period = 1.0 / ff[0];
+                // ż can put an apex just ahead), within one stride period, and within
+                // MAX_DECISION_PERIODS nominal periods.
+                let period = (1.0 / ff[0]).min(MAX_DECISION_PERIODS / cfg.params.frequency);
                 self.events.clear();
                 loop {
                     let reached = self.sim.run_to_apex(t0 + period);
@@ -711,6 +613,7 @@ impl HexEnv {
                 }
             }
         }
+        self.steps += 1;
         let b1 = self.sim.body();
         let t1 = self.sim.time();
         let w1 = self.positive_work();
@@ -720,13 +623,7 @@ impl HexEnv {
         let failure = self.sim.failure();
         let w = &cfg.reward;
         let reward_forward = w.forward * v;
-        let reward_tracking = match cfg.task {
-            Task::Speed(_) => {
-                let e = (v - self.target_speed) / w.tracking_sigma;
-                w.tracking * (-e * e).exp()
-            }
-            _ => 0.0,
-        };
+        let reward_tracking = cfg.task.reward(&self.task, v);
         let reward_ctrl = -w.ctrl_cost * power;
         let reward_healthy = if failure.is_none() { w.healthy } else { 0.0 };
         let distance = b1.x - self.x_start;
@@ -746,7 +643,7 @@ impl HexEnv {
             cost_of_transport: if distance > 0.0 { (w1 - self.work_start) / distance } else { f64::INFINITY },
             duration,
             time: t1,
-            target_speed: self.target_speed,
+            target_speed: cfg.task.target_speed(&self.task),
             slip,
             terminated: failure.is_some(),
             failure,
@@ -759,9 +656,7 @@ impl HexEnv {
     /// non-finite values (a diverged state) replaced by 0.
     pub fn write_obs(&self, out: &mut [f64]) {
         let y = &self.sim.state().y;
-        let terrain = self.sim.terrain();
-        let x = y[idx::X];
-        let zg = terrain.height(x);
+        let zg = self.sim.terrain().height(y[idx::X]);
         let (sp, cp) = y[idx::PHI].sin_cos();
         out[0] = y[idx::Z] - zg;
         out[1] = y[idx::TH];
@@ -774,15 +669,7 @@ impl HexEnv {
             *o = f64::from(u8::from(c.in_stance()));
         }
         self.cfg.actions.normalise(&self.ff, &mut out[7 + NUM_LEGS..BASE_OBS]);
-        match &self.cfg.task {
-            Task::Flat => {}
-            Task::Speed(_) => out[BASE_OBS] = self.target_speed,
-            Task::Terrain(t) => {
-                for (o, d) in out[BASE_OBS..].iter_mut().zip(&t.scan) {
-                    *o = terrain.height(x + d) - zg;
-                }
-            }
-        }
+        self.cfg.task.write_obs(&self.task, &self.sim, &mut out[BASE_OBS..]);
         for ((o, lo), hi) in out.iter_mut().zip(self.low.iter()).zip(self.high.iter()) {
             *o = if o.is_finite() { o.clamp(*lo, *hi) } else { 0.0 };
         }
@@ -790,262 +677,120 @@ impl HexEnv {
 
     /// The target speed of the episode (speed task; else 0).
     pub fn target_speed(&self) -> f64 {
-        self.target_speed
+        self.cfg.task.target_speed(&self.task)
     }
 
-    /// Saves everything that evolves (engine state, random stream, episode accumulators,
-    /// generated ground, pending impulse).
+    /// Saves everything that evolves (engine state, random stream, episode accumulators and step
+    /// count, the task's state).
     pub fn get_state(&self) -> EnvState {
         EnvState {
+            fingerprint: self.fingerprint,
             sim: self.sim.snapshot(),
             rng: self.rng,
             ff: self.ff,
             x_start: self.x_start,
             work_start: self.work_start,
-            target_speed: self.target_speed,
-            ground: self.ground.clone(),
-            impulse: self.impulse,
+            steps: self.steps,
+            task: self.task.clone(),
             last: self.last,
         }
     }
 
     /// Restores a state saved by [`HexEnv::get_state`] of an env with the same configuration.
+    /// Everything is checked first; on an error the env is unchanged.
     pub fn set_state(&mut self, s: &EnvState) -> Result<(), EnvError> {
-        if let Task::Terrain(_) = self.cfg.task {
-            let g = &s.ground;
-            self.sim.set_terrain(Terrain::Steps { edges: g.edges.clone(), heights: g.heights.clone() })?;
-        } else {
-            self.sim.set_terrain(Terrain::Flat)?;
+        if s.fingerprint != self.fingerprint {
+            return Err(EnvError::State(
+                "the state was saved by an env with other settings (params, task, actions, h, ...)".into(),
+            ));
         }
-        self.sim.clear_impulses();
-        if let Some(imp) = s.impulse {
-            self.sim.add_impulse(imp)?;
+        check_sim_state(&s.sim)?;
+        let ff = action::to_vec(&s.sim.feedforward);
+        if ff != s.ff {
+            return Err(EnvError::State("invalid state: its feedforward and the env's disagree".into()));
         }
-        s.sim.feedforward.validate()?;
-        self.sim.restore(&s.sim);
+        if !s.ff.iter().zip(&self.cfg.actions.nominal).all(|(a, b)| a.is_finite() && b.is_finite()) {
+            return Err(EnvError::State("invalid state: feedforward not finite".into()));
+        }
+        if !(s.x_start.is_finite() && s.work_start.is_finite()) {
+            return Err(EnvError::State("invalid state: episode totals not finite".into()));
+        }
+        self.cfg.task.check_state(&s.task)?;
+        // Apply to a copy of the engine, then commit: nothing changes if a step fails.
+        let mut sim = self.sim.clone();
+        self.cfg.task.restore(&s.task, &mut sim)?;
+        sim.restore(&s.sim);
+        self.sim = sim;
         self.rng = s.rng;
         self.ff = s.ff;
         self.x_start = s.x_start;
         self.work_start = s.work_start;
-        self.target_speed = s.target_speed;
-        self.ground = s.ground.clone();
-        self.impulse = s.impulse;
+        self.steps = s.steps;
+        self.task = s.task.clone();
         self.last = s.last;
+        self.events.clear();
         Ok(())
     }
-}
 
-// ---- Serialisation of EnvState (for pickling) ---------------------------------------------
-
-const STATE_MAGIC: &[u8; 8] = b"HEXENV01";
-
-struct Writer(Vec<u8>);
-impl Writer {
-    fn f(&mut self, v: f64) {
-        self.0.extend_from_slice(&v.to_le_bytes());
-    }
-    fn u(&mut self, v: u64) {
-        self.0.extend_from_slice(&v.to_le_bytes());
-    }
-    fn b(&mut self, v: u8) {
-        self.0.push(v);
-    }
-}
-
-struct Reader<'a>(&'a [u8]);
-impl Reader<'_> {
-    fn take(&mut self, n: usize) -> Result<&[u8], EnvError> {
-        if self.0.len() < n {
-            return Err(EnvError::State("truncated env state".into()));
-        }
-        let (a, b) = self.0.split_at(n);
-        self.0 = b;
-        Ok(a)
-    }
-    fn f(&mut self) -> Result<f64, EnvError> {
-        Ok(f64::from_le_bytes(self.take(8)?.try_into().expect("8 bytes")))
-    }
-    fn u(&mut self) -> Result<u64, EnvError> {
-        Ok(u64::from_le_bytes(self.take(8)?.try_into().expect("8 bytes")))
-    }
-    fn b(&mut self) -> Result<u8, EnvError> {
-        Ok(self.take(1)?[0])
-    }
-}
-
-fn contact_code(c: Contact) -> u8 {
-    match c {
-        Contact::Swing => 0,
-        Contact::Stick => 1,
-        Contact::Slip { dir } if dir > 0 => 2,
-        Contact::Slip { .. } => 3,
-    }
-}
-
-fn contact_from_code(c: u8) -> Result<Contact, EnvError> {
-    match c {
-        0 => Ok(Contact::Swing),
-        1 => Ok(Contact::Stick),
-        2 => Ok(Contact::Slip { dir: 1 }),
-        3 => Ok(Contact::Slip { dir: -1 }),
-        _ => Err(EnvError::State("bad contact code in env state".into())),
-    }
-}
-
-/// Serialises an engine state (little-endian, versioned by the env state's header).
-pub fn write_sim_state(s: &SimState, out: &mut Vec<u8>) {
-    let mut w = Writer(std::mem::take(out));
-    w.f(s.t);
-    s.y.iter().for_each(|&v| w.f(v));
-    s.contact.iter().for_each(|&c| w.b(contact_code(c)));
-    s.foot_z.iter().for_each(|&v| w.f(v));
-    action::to_vec(&s.feedforward).iter().for_each(|&v| w.f(v));
-    w.f(s.liftoff_loss);
-    w.f(s.foot_ke_loss);
-    w.b(u8::from(s.slipped));
-    w.b(failure_code(s.failure));
-    *out = w.0;
-}
-
-fn read_sim_state(r: &mut Reader<'_>) -> Result<SimState, EnvError> {
-    let t = r.f()?;
-    let mut y = hexrun_core::model::StateVec::zeros();
-    for v in y.iter_mut() {
-        *v = r.f()?;
-    }
-    let mut contact = [Contact::Swing; NUM_LEGS];
-    for c in contact.iter_mut() {
-        *c = contact_from_code(r.b()?)?;
-    }
-    let mut foot_z = [0.0; NUM_LEGS];
-    for v in foot_z.iter_mut() {
-        *v = r.f()?;
-    }
-    let mut ff = [0.0; NUM_FEEDFORWARD];
-    for v in ff.iter_mut() {
-        *v = r.f()?;
-    }
-    Ok(SimState {
-        t,
-        y,
-        contact,
-        foot_z,
-        feedforward: action::from_vec(&ff),
-        liftoff_loss: r.f()?,
-        foot_ke_loss: r.f()?,
-        slipped: r.b()? != 0,
-        failure: failure_from_code(r.b()?),
-    })
-}
-
-/// Reads an engine state written by [`write_sim_state`].
-pub fn parse_sim_state(bytes: &[u8]) -> Result<SimState, EnvError> {
-    let mut r = Reader(bytes);
-    let s = read_sim_state(&mut r)?;
-    if !r.0.is_empty() {
-        return Err(EnvError::State("trailing bytes after the simulator state".into()));
-    }
-    Ok(s)
-}
-
-impl EnvState {
-    /// The engine state inside.
-    pub fn sim_state(&self) -> &SimState {
-        &self.sim
-    }
-
-    /// Serialises the state (little-endian, versioned).
-    pub fn to_bytes(&self) -> Vec<u8> {
-        let mut out = STATE_MAGIC.to_vec();
-        write_sim_state(&self.sim, &mut out);
-        let mut w = Writer(out);
-        w.u(self.rng.state());
-        self.ff.iter().for_each(|&v| w.f(v));
-        w.f(self.x_start);
-        w.f(self.work_start);
-        w.f(self.target_speed);
-        let g = &self.ground;
-        w.u(g.edges.len() as u64);
-        g.edges.iter().chain(&g.heights).for_each(|&v| w.f(v));
-        w.f(g.next_edge);
-        w.f(g.level);
-        match self.impulse {
-            None => w.b(0),
-            Some(i) => {
-                w.b(1);
-                [i.magnitude, i.direction, i.start, i.duration].iter().for_each(|&v| w.f(v));
-            }
-        }
-        let l = &self.last;
-        let mut row = [0.0; INFO_FIELDS.len()];
-        l.write_row(&mut row);
-        row.iter().for_each(|&v| w.f(v));
-        w.f(l.reward);
-        w.b(u8::from(l.terminated));
+    /// Serialises the state (versioned, with the configuration's fingerprint).
+    pub fn state_to_bytes(&self, s: &EnvState) -> Vec<u8> {
+        let mut out = Vec::with_capacity(512);
+        wire::write_header(&mut out, wire::ENV_STATE_MAGIC, wire::ENV_STATE_VERSION);
+        out.extend_from_slice(&s.fingerprint.to_le_bytes());
+        let mut w = wire::Writer(out);
+        s.clone().fields(&self.cfg.task, &mut w, &mut None);
         w.0
     }
 
-    /// Reads a state written by [`EnvState::to_bytes`].
-    pub fn from_bytes(bytes: &[u8]) -> Result<Self, EnvError> {
-        let mut r = Reader(bytes);
-        if r.take(8)? != STATE_MAGIC {
-            return Err(EnvError::State("not a hexrun env state (bad header)".into()));
+    /// Reads a state written by [`HexEnv::state_to_bytes`] of an env with this configuration.
+    pub fn state_from_bytes(&self, bytes: &[u8]) -> Result<EnvState, EnvError> {
+        let body = wire::read_header(bytes, wire::ENV_STATE_MAGIC, wire::ENV_STATE_VERSION, "env state")?;
+        if body.len() < 8 || u64::from_le_bytes(body[..8].try_into().unwrap_or([0; 8])) != self.fingerprint {
+            return Err(EnvError::State(
+                "the state was saved by an env with other settings (params, task, actions, h, ...)".into(),
+            ));
         }
-        let sim = read_sim_state(&mut r)?;
-        let rng = SplitMix64::new(r.u()?);
-        let mut ff = [0.0; NUM_FEEDFORWARD];
-        for v in ff.iter_mut() {
-            *v = r.f()?;
+        let mut s = self.get_state();
+        let mut r = wire::Reader::new(&body[8..]);
+        let mut bad = None;
+        s.fields(&self.cfg.task, &mut r, &mut bad);
+        r.finish()?;
+        if let Some(e) = bad {
+            return Err(EnvError::State(e));
         }
-        let x_start = r.f()?;
-        let work_start = r.f()?;
-        let target_speed = r.f()?;
-        let n = r.u()? as usize;
-        if n > bytes.len() / 16 {
-            return Err(EnvError::State("bad ground length in env state".into()));
-        }
-        let mut edges = Vec::with_capacity(n);
-        for _ in 0..n {
-            edges.push(r.f()?);
-        }
-        let mut heights = Vec::with_capacity(n);
-        for _ in 0..n {
-            heights.push(r.f()?);
-        }
-        let ground = GroundGen { edges, heights, next_edge: r.f()?, level: r.f()? };
-        let impulse = match r.b()? {
-            0 => None,
-            _ => Some(Impulse { magnitude: r.f()?, direction: r.f()?, start: r.f()?, duration: r.f()? }),
-        };
-        let mut row = [0.0; INFO_FIELDS.len()];
-        for v in row.iter_mut() {
-            *v = r.f()?;
-        }
-        let reward = r.f()?;
-        let terminated = r.b()? != 0;
-        if !r.0.is_empty() {
-            return Err(EnvError::State("trailing bytes in env state".into()));
-        }
-        let last = StepInfo {
-            reward,
-            reward_forward: row[0],
-            reward_tracking: row[1],
-            reward_ctrl: row[2],
-            reward_healthy: row[3],
-            x_position: row[4],
-            x_velocity: row[5],
-            actuator_power: row[6],
-            cost_of_transport: row[7],
-            duration: row[8],
-            time: row[9],
-            target_speed: row[10],
-            slip: row[11] != 0.0,
-            num_events: row[12] as usize,
-            failure: failure_from_code(row[13] as u8),
-            terminated,
-        };
-        Ok(EnvState { sim, rng, ff, x_start, work_start, target_speed, ground, impulse, last })
+        Ok(s)
     }
+
+    /// The state as bytes ([`HexEnv::get_state`] then [`HexEnv::state_to_bytes`]).
+    pub fn get_state_bytes(&self) -> Vec<u8> {
+        self.state_to_bytes(&self.get_state())
+    }
+
+    /// Restores bytes of [`HexEnv::get_state_bytes`]; on an error the env is unchanged.
+    pub fn set_state_bytes(&mut self, bytes: &[u8]) -> Result<(), EnvError> {
+        let s = self.state_from_bytes(bytes)?;
+        self.set_state(&s)
+    }
+}
+
+/// Checks an exact initial state: finite, |x| ≤ [`X_MAX`], velocities within [`V_MAX`].
+pub fn check_initial_state(b: &BodyState, phase: f64) -> Result<(), EnvError> {
+    let vals = [b.x, b.z, b.th, b.xd, b.zd, b.thd, phase];
+    if vals.iter().any(|v| !v.is_finite()) {
+        return Err(EnvError::State(format!("the initial state must be finite, got {vals:?}")));
+    }
+    if b.x.abs() > X_MAX {
+        return Err(EnvError::State(format!("initial x = {}: allowed |x| <= {X_MAX:e}", b.x)));
+    }
+    for (name, v) in [("xd", b.xd), ("zd", b.zd), ("thd", b.thd)] {
+        if v.abs() > V_MAX {
+            return Err(EnvError::State(format!("initial {name} = {v}: allowed |{name}| <= {V_MAX}")));
+        }
+    }
+    if phase.abs() > 1e6 {
+        return Err(EnvError::State(format!("initial phase = {phase}: allowed |phase| <= 1e6")));
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -1107,8 +852,8 @@ mod tests {
                 }
             }
             let (s, act) = saved.unwrap();
-            let bytes = s.to_bytes();
-            let s2 = EnvState::from_bytes(&bytes).unwrap();
+            let bytes = a.state_to_bytes(&s);
+            let s2 = b.state_from_bytes(&bytes).unwrap();
             assert_eq!(s, s2);
             b.set_state(&s2).unwrap();
             a.set_state(&s).unwrap();

@@ -21,12 +21,15 @@ pub mod action;
 pub mod env;
 pub mod orbit;
 pub mod rng;
+pub mod settings;
+pub mod task;
 pub mod vec_env;
+pub mod wire;
 
 pub use action::{ActionError, ActionSpec, FEEDFORWARD_NAMES, NUM_FEEDFORWARD};
-pub use env::{
-    Decision, EnvConfig, EnvError, EnvState, HexEnv, RewardWeights, SpeedTask, StepInfo, Task, TerrainTask,
-    INFO_FIELDS,
-};
+pub use env::{Decision, EnvConfig, EnvError, EnvState, HexEnv, RewardWeights, StepInfo};
 pub use rng::SplitMix64;
+pub use settings::{Setting, Value};
+pub use task::{SpeedTask, Task, TaskKind, TaskLogic, TerrainTask};
 pub use vec_env::{Autoreset, VecEnv, SCALAR_FIELDS};
+pub use wire::INFO_FIELDS;

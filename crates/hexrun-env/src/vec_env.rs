@@ -102,6 +102,22 @@ impl VecEnv {
         self.envs.get_mut(i).map(|m| &mut m.env)
     }
 
+    /// Restores member `i` from bytes of [`HexEnv::get_state_bytes`] (a single env's or a
+    /// member's, with the same settings): the member continues from that state with its step
+    /// count, and a pending next-step autoreset is dropped unless the state itself has ended.
+    /// On an error nothing changes.
+    pub fn set_state_bytes(&mut self, i: usize, bytes: &[u8]) -> Result<(), EnvError> {
+        let n = self.envs.len();
+        let max = self.max_episode_steps;
+        let m =
+            self.envs.get_mut(i).ok_or_else(|| EnvError::Config(format!("no env {i} in a batch of {n}")))?;
+        m.env.set_state_bytes(bytes)?;
+        m.steps = m.env.episode_steps();
+        m.done = self.autoreset == Autoreset::NextStep
+            && (m.env.terminated() || max.is_some_and(|k| m.steps >= k));
+        Ok(())
+    }
+
     /// Resets the members where `mask` is true (all if `mask` is `None`), member i with
     /// `seeds[i]` if given, and writes their observations and scalar rows (reward 0).
     pub fn reset(

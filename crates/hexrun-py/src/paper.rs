@@ -1,16 +1,26 @@
-//! The paper's section III sweeps for `hexrun paper`: thin shims over `hexrun_core::sweep`
-//! (periodic orbits over parameter grids, region-of-attraction maps). The sweeps run in parallel
-//! in Rust with the GIL released; Python calls them in chunks so that a progress bar advances.
-//! No physics here: every function converts its arguments, calls the core once, and converts
-//! the result into numpy arrays.
+//! `PaperOrbit` and `orbit_sweep`: the paper's section III sweeps for `hexrun paper`, thin
+//! shims over `hexrun_core::sweep` and `hexrun_core::continuation` (periodic orbits over
+//! parameter grids, region-of-attraction maps, settling). The sweeps run in parallel in Rust
+//! with the GIL released; Python calls them in chunks so that a progress bar advances. No
+//! physics here: every function converts its arguments, calls the core once, and converts the
+//! result into numpy arrays.
 
-use hexrun_core::analysis::{find_fixed_point, FixedPointOptions, PeriodicOrbit};
+use crate::analysis::guess_apex;
+use crate::simulator::check_h;
+use hexrun_core::analysis::{canonical, find_fixed_point, FixedPointOptions, PeriodicOrbit};
+use hexrun_core::continuation::orbits_each;
 use hexrun_core::sweep::{self, SettleCriterion};
 use hexrun_core::{Apex, ModelParams, SimConfig};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
+
+/// Most cells of one region-of-attraction call (each is a simulation of up to 2·max_strides
+/// half strides): larger maps go in chunks, as `hexrun paper` does.
+pub const MAX_ROA_CELLS: usize = 1_000_000;
+/// Most points of one orbit sweep call.
+pub const MAX_SWEEP_POINTS: usize = 1_000_000;
 
 /// Table II with the swept parameters of section III (frequency, φ0, leg damping of all legs).
 fn sweep_params(frequency: f64, phi0: f64, d_l: f64, slip: bool) -> PyResult<ModelParams> {
@@ -21,24 +31,11 @@ fn sweep_params(frequency: f64, phi0: f64, d_l: f64, slip: bool) -> PyResult<Mod
 }
 
 fn options(h: f64, guess: Option<(f64, f64, f64, f64, f64)>) -> PyResult<FixedPointOptions> {
-    if h.is_nan() || h <= 0.0 || h > 0.1 {
-        return Err(PyValueError::new_err(format!("h = {h}: allowed (0, 0.1]")));
-    }
+    check_h(h)?;
     Ok(FixedPointOptions {
         config: SimConfig { h, ..SimConfig::default() },
-        guess: guess.map(|(xd, thd, z, th, phase)| Apex { xd, thd, z, th, phase }),
+        guess: guess_apex(guess),
         ..FixedPointOptions::default()
-    })
-}
-
-/// `f` of every item on scoped threads (one per core), results in input order.
-fn each_in_parallel<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(items.len().max(1));
-    let size = items.len().div_ceil(threads).max(1);
-    std::thread::scope(|s| {
-        let handles: Vec<_> =
-            items.chunks(size).map(|c| s.spawn(|| c.iter().map(&f).collect::<Vec<R>>())).collect();
-        handles.into_iter().flat_map(|h| h.join().expect("orbit sweep thread panicked")).collect()
     })
 }
 
@@ -63,6 +60,9 @@ fn orbit_sweep<'py>(
     guesses: Option<Vec<Option<(f64, f64, f64, f64, f64)>>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let n = frequency.len();
+    if n > MAX_SWEEP_POINTS {
+        return Err(PyValueError::new_err(format!("{n} points: at most {MAX_SWEEP_POINTS} per call")));
+    }
     if phi0.len() != n || d_l.len() != n || guesses.as_ref().is_some_and(|g| g.len() != n) {
         return Err(PyValueError::new_err("frequency, phi0, d_l (and guesses) must have the same length"));
     }
@@ -72,12 +72,9 @@ fn orbit_sweep<'py>(
     let points = match guesses {
         None => py.detach(|| sweep::orbits(&params, &opts)),
         Some(g) => {
-            // One start per point: each point is a sweep of one, the points spread over threads.
             let per_point = g.iter().map(|&gk| options(h, gk.or(guess))).collect::<PyResult<Vec<_>>>()?;
             let jobs: Vec<(ModelParams, FixedPointOptions)> = params.into_iter().zip(per_point).collect();
-            py.detach(|| {
-                each_in_parallel(&jobs, |(p, o)| sweep::orbits(std::slice::from_ref(p), o).remove(0))
-            })
+            py.detach(|| orbits_each(&jobs))
         }
     };
 
@@ -203,8 +200,16 @@ impl PyPaperOrbit {
         if !xd.iter().chain(&zd).chain([&z_offset]).all(|v| v.is_finite()) {
             return Err(PyValueError::new_err("initial velocities and z_offset must be finite"));
         }
-        if tol.is_nan() || tol <= 0.0 || max_strides == 0 {
-            return Err(PyValueError::new_err("tol must be > 0 and max_strides >= 1"));
+        if tol.is_nan() || tol <= 0.0 || max_strides == 0 || max_strides > 10_000 {
+            return Err(PyValueError::new_err("tol must be > 0 and max_strides in [1, 10000]"));
+        }
+        let cells = xd.len().saturating_mul(zd.len());
+        if cells > MAX_ROA_CELLS {
+            return Err(PyValueError::new_err(format!(
+                "a {} x {} grid is {cells} cells: at most {MAX_ROA_CELLS} per call (split the grid)",
+                zd.len(),
+                xd.len()
+            )));
         }
         let crit = SettleCriterion { tol, max_strides };
         let modify = move |b: &mut hexrun_core::BodyState| {
@@ -226,9 +231,52 @@ impl PyPaperOrbit {
     }
 }
 
+/// Distances (`hexrun_core::Apex::distance`, largest coordinate difference, phase mod the
+/// tripod swap) of apex samples to an orbit's apex: `body` (n, 6) rows x, z, θ_b, ẋ, ż, θ̇_b,
+/// `phase` (n), `ground` (n) the terrain height under each COM, `apex` (ẋ, θ̇_b, z, θ_b, φ).
+#[pyfunction]
+fn apex_distances<'py>(
+    py: Python<'py>,
+    body: Vec<[f64; 6]>,
+    phase: Vec<f64>,
+    ground: Vec<f64>,
+    apex: (f64, f64, f64, f64, f64),
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    if phase.len() != body.len() || ground.len() != body.len() {
+        return Err(PyValueError::new_err("body, phase and ground must have the same length"));
+    }
+    let target = guess_apex(Some(apex)).unwrap_or_default();
+    let mut sim = hexrun_core::Simulator::new(hexrun_env::orbit::paper_params())
+        .map_err(crate::convert::value_error)?;
+    let d: Vec<f64> = body
+        .iter()
+        .zip(&phase)
+        .zip(&ground)
+        .map(|((b, &ph), &zg)| {
+            let (x, z, th, xd, zd, thd) = (b[0], b[1], b[2], b[3], b[4], b[5]);
+            sim.reset(hexrun_core::BodyState { x, z: z - zg, th, xd, zd, thd }, ph);
+            Apex::of(&canonical(sim.state())).distance(&target)
+        })
+        .collect();
+    Ok(PyArray1::from_vec(py, d))
+}
+
+/// Full strides to settle (`hexrun_core::sweep::settled`, the one definition): `distances` of
+/// successive apexes to the orbit's; None if not settled.
+#[pyfunction]
+fn strides_to_settle(distances: Vec<f64>, tol: f64) -> Option<i64> {
+    let last_off = distances.iter().rposition(|d| *d > tol);
+    match sweep::settled(last_off, distances.len()) {
+        sweep::Transient::Settled(n) => Some(n as i64),
+        _ => None,
+    }
+}
+
 /// Adds the paper sweeps to the compiled module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(orbit_sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(apex_distances, m)?)?;
+    m.add_function(wrap_pyfunction!(strides_to_settle, m)?)?;
     m.add_class::<PyPaperOrbit>()?;
     Ok(())
 }
