@@ -61,6 +61,11 @@ def check_seed(seed: Any, what: str = "seed") -> int | None:
     return int(seed)
 
 
+def type_cell(t: str) -> str:
+    """A type annotation as a Markdown table cell (``|`` separates cells: written ``or``)."""
+    return t.replace(" | ", " or ")
+
+
 def arguments_table(task: str, *, task_only: bool) -> str:
     """The docstring's Arguments table, generated from the settings table (and the rendering
     arguments when ``task_only`` is false)."""
@@ -70,9 +75,9 @@ def arguments_table(task: str, *, task_only: bool) -> str:
         if task_only and not s["task_only"] and base.get(s["name"]) == s["default"]:
             continue
         d = python_default(s)
-        rows.append((f"`{s['name']}`", s["type"], repr(d), s["range"], s["doc"]))
+        rows.append((f"`{s['name']}`", type_cell(s["type"]), repr(d), s["range"], s["doc"]))
     if not task_only:
-        rows += [(f"`{n}`", t, repr(d), "", doc) for n, t, d, doc in RENDER_ARGS]
+        rows += [(f"`{n}`", type_cell(t), repr(d), "", doc) for n, t, d, doc in RENDER_ARGS]
     widths = [max(len(r[k]) for r in rows) for k in range(5)]
     line = lambda r: "| " + " | ".join(c.ljust(w) for c, w in zip(r, widths)) + " |"  # noqa: E731
     out = [line(rows[0]), "|" + "|".join("-" * (w + 2) for w in widths) + "|"]
