@@ -14,6 +14,7 @@ __all__ = [
     "INFO_FIELDS",
     "INFO_FIELD_KINDS",
     "LEG_NAMES",
+    "MAX_RECORD_SAMPLES",
     "ModelParams",
     "POSITION_NAMES",
     "PaperOrbit",
@@ -40,6 +41,7 @@ SCALAR_FIELDS: int
 LEG_NAMES: list[str]
 POSITION_NAMES: list[str]
 TASKS: list[str]
+MAX_RECORD_SAMPLES: int
 INFO_FIELD_KINDS: dict[str, tuple[str, bool]]
 TASK_INFO_FIELDS: dict[str, list[str]]
 FAILURE_REASONS: dict[int, str]

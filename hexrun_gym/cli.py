@@ -21,10 +21,12 @@ import argparse
 import importlib
 import json
 import math
+import os
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from pathlib import Path
+from typing import Any, NoReturn
 
 #: A subcommand's runner: gets the parsed arguments, returns the exit status.
 Runner = Callable[[argparse.Namespace], int]
@@ -57,12 +59,112 @@ def command(name: str, *, help: str) -> Callable[[Setup], Setup]:
     return deco
 
 
+# ---- Argument types: every bad argument is an error before any work ----------------------------
+
+
+def finite_float(text: str) -> float:
+    """A finite number."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"{text!r} is not finite")
+    return v
+
+
+def positive_float(text: str) -> float:
+    """A finite number > 0."""
+    v = finite_float(text)
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"{text} must be > 0")
+    return v
+
+
+def _int(text: str, lo: int, hi: int | None = None) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if v < lo or (hi is not None and v > hi):
+        raise argparse.ArgumentTypeError(f"{v} not in [{lo}, {'inf' if hi is None else hi}]")
+    return v
+
+
+def positive_int(text: str) -> int:
+    """An integer >= 1."""
+    return _int(text, 1)
+
+
+def nonnegative_int(text: str) -> int:
+    """An integer >= 0."""
+    return _int(text, 0)
+
+
+def seed_int(text: str) -> int:
+    """A seed: an integer in [0, 2**64)."""
+    return _int(text, 0, 2**64 - 1)
+
+
+def rk4_step(text: str) -> float:
+    """The RK4 step h, in the range of the env setting ``h``."""
+    from hexrun_gym.envs.base import settings
+
+    v = finite_float(text)
+    entry = next(s for s in settings("flat") if s["name"] == "h")
+    lo, hi = (float(x) for x in entry["range"].strip("[]").split(","))
+    if not lo <= v <= hi:
+        raise argparse.ArgumentTypeError(f"h = {v}: allowed {entry['range']}")
+    return v
+
+
+def output_file(*suffixes: str) -> Callable[[str], Path]:
+    """A file to write: its directory exists and is writable, its suffix one of ``suffixes``."""
+
+    def check(text: str) -> Path:
+        path = Path(text)
+        if suffixes and path.suffix.lower() not in suffixes:
+            raise argparse.ArgumentTypeError(f"{text}: the file must end in {' or '.join(suffixes)}")
+        parent = path.parent if str(path.parent) else Path(".")
+        if path.is_dir():
+            raise argparse.ArgumentTypeError(f"{text} is a directory")
+        if not parent.is_dir():
+            raise argparse.ArgumentTypeError(f"{text}: directory {parent} does not exist")
+        if not os.access(parent, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+            raise argparse.ArgumentTypeError(f"{text}: not writable")
+        return path
+
+    return check
+
+
+def pixels(text: str) -> int:
+    """A frame size in pixels, [1, 8192]."""
+    return _int(text, 1, 8192)
+
+
+def batch_size(text: str) -> int:
+    """A vector env batch size, [1, 65536] (the native vector env's limit)."""
+    return _int(text, 1, 65536)
+
+
+def env_id(text: str) -> str:
+    """A registered env id."""
+    import gymnasium as gym
+
+    import hexrun_gym  # noqa: F401  (registers the ids)
+
+    if text not in gym.registry:
+        ids = ", ".join(k for k in gym.registry if k.startswith("HexRun"))
+        raise argparse.ArgumentTypeError(f"unknown env id {text!r}; hexrun ids: {ids}")
+    return text
+
+
 def _model_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--frequency", type=float, default=0.5, help="actuation frequency ω/2π (default 0.5)")
-    p.add_argument("--phi0", type=float, default=0.175 * math.pi, help="interleg phase φ0 in rad (default 0.175π)")
-    p.add_argument("--leg-damping", type=float, default=0.0, help="leg damping d_l, all legs (default 0)")
-    p.add_argument("--hip-damping", type=float, default=0.0, help="hip damping d_h, all legs (default 0)")
-    p.add_argument("--h", type=float, default=0.025, help="RK4 step (default 0.025)")
+    p.add_argument("--frequency", type=finite_float, default=0.5, help="actuation frequency ω/2π (default 0.5)")
+    p.add_argument("--phi0", type=finite_float, default=0.175 * math.pi, help="interleg phase φ0 in rad (default 0.175π)")
+    p.add_argument("--leg-damping", type=finite_float, default=0.0, help="leg damping d_l, all legs (default 0)")
+    p.add_argument("--hip-damping", type=finite_float, default=0.0, help="hip damping d_h, all legs (default 0)")
+    p.add_argument("--h", type=rk4_step, default=0.025, help="RK4 step (default 0.025)")
 
 
 def _params(args: argparse.Namespace) -> Any:
@@ -96,18 +198,25 @@ def _fixed_point(p: argparse.ArgumentParser) -> Runner:
 @command("simulate", help="simulate the open-loop gait and write a CSV of the samples")
 def _simulate(p: argparse.ArgumentParser) -> Runner:
     _model_args(p)
-    p.add_argument("--t-end", type=float, required=True, help="simulated time")
-    p.add_argument("--dt", type=float, default=0.01, help="sampling interval (default 0.01)")
+    p.add_argument("--t-end", type=positive_float, required=True, help="simulated time")
+    p.add_argument("--dt", type=positive_float, default=0.01, help="sampling interval (default 0.01)")
     p.add_argument(
         "--start",
         default="fixed-point",
         help="'fixed-point' (the orbit's apex) or 'z,theta,xd,zd,thd,phase' (default fixed-point)",
     )
-    p.add_argument("--out", required=True, help="CSV file to write")
+    p.add_argument("--out", type=output_file(".csv"), required=True, help="CSV file to write")
 
     def run(args: argparse.Namespace) -> int:
         from hexrun_gym import Simulator, find_fixed_point
+        from hexrun_gym import _hexrun
 
+        samples = args.t_end / args.dt + 1
+        if samples > _hexrun.MAX_RECORD_SAMPLES:
+            raise ValueError(
+                f"--t-end {args.t_end} / --dt {args.dt} is {samples:.3g} samples; at most "
+                f"{_hexrun.MAX_RECORD_SAMPLES:.0e}: raise --dt"
+            )
         params = _params(args)
         sim = Simulator(params, h=args.h)
         if args.start == "fixed-point":
@@ -129,9 +238,9 @@ def _simulate(p: argparse.ArgumentParser) -> Runner:
 
 @command("bench", help="throughput of the envs (beside Gymnasium's HalfCheetah-v5 if mujoco is installed)")
 def _bench(p: argparse.ArgumentParser) -> Runner:
-    p.add_argument("--steps", type=int, default=200_000, help="single-env steps per measurement")
-    p.add_argument("--batch", type=int, nargs="*", default=[256, 1024, 4096], help="vector env batch sizes")
-    p.add_argument("--vec-steps", type=int, default=2_000_000, help="env steps per batch measurement")
+    p.add_argument("--steps", type=positive_int, default=200_000, help="single-env steps per measurement")
+    p.add_argument("--batch", type=batch_size, nargs="*", default=[256, 1024, 4096], help="vector env batch sizes")
+    p.add_argument("--vec-steps", type=positive_int, default=2_000_000, help="env steps per batch measurement")
     p.add_argument("--no-mujoco", action="store_true", help="skip HalfCheetah-v5")
     p.add_argument("--json", action="store_true", help="print JSON")
 
@@ -146,13 +255,13 @@ def _bench(p: argparse.ArgumentParser) -> Runner:
 
 @command("render", help="render an env's side view: a PNG strip of frames, or a GIF")
 def _render(p: argparse.ArgumentParser) -> Runner:
-    p.add_argument("--env", default="HexRun-v0", help="env id (default HexRun-v0)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--steps", type=int, default=40, help="env steps to run (zero action; default 40 = one stride)")
-    p.add_argument("--every", type=int, default=10, help="keep every k-th frame (default 10)")
-    p.add_argument("--width", type=int, default=320)
-    p.add_argument("--height", type=int, default=240)
-    p.add_argument("--out", required=True, help="output .png (frames side by side) or .gif")
+    p.add_argument("--env", type=env_id, default="HexRun-v0", help="env id (default HexRun-v0)")
+    p.add_argument("--seed", type=seed_int, default=0)
+    p.add_argument("--steps", type=nonnegative_int, default=40, help="env steps to run (zero action; default 40 = one stride)")
+    p.add_argument("--every", type=positive_int, default=10, help="keep every k-th frame (default 10)")
+    p.add_argument("--width", type=pixels, default=320)
+    p.add_argument("--height", type=pixels, default=240)
+    p.add_argument("--out", type=output_file(".png", ".gif"), required=True, help="output .png (frames side by side) or .gif")
 
     def run(args: argparse.Namespace) -> int:
         import gymnasium as gym
@@ -191,10 +300,18 @@ def _load_plugins() -> None:
                 raise
 
 
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line on stderr and exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        print(f"{self.prog}: error: {message}", file=sys.stderr)
+        sys.exit(2)
+
+
 def build_parser() -> argparse.ArgumentParser:
     _load_plugins()
-    parser = argparse.ArgumentParser(prog="hexrun", description="The hexapod runner: analysis, simulation, RL envs.")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    parser = Parser(prog="hexrun", description="The hexapod runner: analysis, simulation, RL envs.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=Parser)
     for cmd in COMMANDS.values():
         sp = sub.add_parser(cmd.name, help=cmd.help, description=cmd.help)
         sp.set_defaults(_run=cmd.setup(sp))
@@ -205,8 +322,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args._run(args))
-    except ValueError as e:
-        print(f"hexrun {args.command}: error: {e}", file=sys.stderr)
+    except (ValueError, TypeError, OSError, MemoryError) as e:
+        msg = " ".join(str(e).split()) or type(e).__name__
+        print(f"hexrun {args.command}: error: {msg}", file=sys.stderr)
         return 2
 
 

@@ -247,5 +247,6 @@ impl PySimulator {
 
 /// Adds the class.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("MAX_RECORD_SAMPLES", hexrun_core::record::MAX_SAMPLES)?;
     m.add_class::<PySimulator>()
 }
