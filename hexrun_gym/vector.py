@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from hexrun_gym import _hexrun
 from hexrun_gym.envs import HexRunEnv, HexRunSpeedEnv, HexRunTerrainEnv
-from hexrun_gym.envs.base import SEED_LIMIT, HexRunBaseEnv, check_seed
+from hexrun_gym.envs.base import SEED_LIMIT, HexRunBaseEnv, check_seed, render_fps
 
 #: Columns of the scalar rows the Rust batch writes (hexrun-env's wire tables: reward,
 #: terminated, truncated, the INFO_FIELDS, the episode step, first-of-episode).
@@ -73,7 +73,7 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
         self.single_observation_space = spaces.Box(template.obs_low, template.obs_high, dtype=np.float64)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
-        self.metadata = {**type(self).metadata, "render_fps": max(1, int(round(1.0 / template.dt)))}
+        self.metadata = {**type(self).metadata, "render_fps": render_fps(template.dt)}
         self.render_mode = render.get("render_mode")
         if self.render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode {self.render_mode!r}: the vector env renders 'rgb_array' only")

@@ -127,6 +127,11 @@ def initial_state_tuple(state: Any) -> tuple[float, float, float, float, float, 
     return (x, z, th, xd, zd, thd, phase)
 
 
+def render_fps(dt: float) -> int:
+    """Frames per second of one frame per step: 1/dt, rounded, in [1, 10**6]."""
+    return max(1, int(round(min(1.0 / dt, 1e6))))
+
+
 def _pixels(name: str, v: Any) -> int:
     if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
         raise TypeError(f"{name} must be an int, not {type(v).__name__}")
@@ -184,7 +189,7 @@ class HexRunBaseEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
         core = self._core
         self.action_space = spaces.Box(-1.0, 1.0, (core.act_dim,), np.float32)
         self.observation_space = spaces.Box(core.obs_low, core.obs_high, dtype=np.float64)
-        self.metadata = {**type(self).metadata, "render_fps": max(1, int(round(1.0 / core.dt)))}
+        self.metadata = {**type(self).metadata, "render_fps": render_fps(core.dt)}
         render_mode = render.get("render_mode")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode {render_mode!r}: allowed {self.metadata['render_modes']}")

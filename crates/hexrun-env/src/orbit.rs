@@ -77,4 +77,14 @@ mod tests {
         let want = Apex { xd: 0.931054, thd: 0.002222, z: 1.051092, th: -0.121116, phase: 2.523704 };
         assert!(a.distance(&want) < 1e-4, "{a:?}");
     }
+
+    #[test]
+    fn the_cache_is_bounded() {
+        for k in 0..CACHE_SIZE + 6 {
+            let p = ModelParams::with(0.5 + 0.001 * k as f64, 0.175 * PI, 0.0);
+            start_state(&p, &SimConfig::default()).unwrap();
+        }
+        assert_eq!(cache_len(), CACHE_SIZE);
+        assert!(start_state(&paper_params(), &SimConfig { h: -1.0, ..SimConfig::default() }).is_err());
+    }
 }
