@@ -4,7 +4,7 @@ VENV   := .venv
 VPY    := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: venv develop test run clean
+.PHONY: venv develop test lint run clean
 
 venv: $(STAMP)
 
@@ -22,11 +22,18 @@ develop: venv
 		$(VENV)/bin/maturin develop --release --quiet --target-dir target/py
 
 test: develop
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
 	cargo fmt --all --check
 	cargo clippy --workspace --all-targets -- -D warnings
 	RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace --quiet
 	cargo test --workspace --release
 	$(VPY) -m pytest -q tests
+
+# Fixes what ruff can fix and formats the Python code.
+lint: venv
+	$(VENV)/bin/ruff check --fix .
+	$(VENV)/bin/ruff format .
 
 run: develop
 	$(VPY) -m training.main

@@ -189,7 +189,9 @@ def evaluate(
         "episodes": episodes,
         "seed": seed,
         "metrics": metrics,
-        "episodes_data": {k: [None if isinstance(v, float) and math.isnan(v) else v for v in vs] for k, vs in col.items()},
+        "episodes_data": {
+            k: [None if isinstance(v, float) and math.isnan(v) else v for v in vs] for k, vs in col.items()
+        },
         "seconds": round(time.perf_counter() - t_start, 3),
     }
 
@@ -233,7 +235,13 @@ def plot(results: Sequence[Mapping[str, Any]], path: str | Path) -> None:
 
     names = [r["name"] for r in results]
     fig, axes = plt.subplots(1, len(METRICS), figsize=(2.4 * len(METRICS), 3.0), constrained_layout=True)
-    labels = {"return": "return", "mean_speed": "mean speed", "cost_of_transport": "COT", "survival": "survival rate", "length": "episode length"}
+    labels = {
+        "return": "return",
+        "mean_speed": "mean speed",
+        "cost_of_transport": "COT",
+        "survival": "survival rate",
+        "length": "episode length",
+    }
     for ax, key in zip(axes, METRICS):
         means: list[float] = []
         err: list[list[float]] = [[], []]

@@ -161,7 +161,9 @@ def env_id(text: str) -> str:
 
 def _model_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--frequency", type=finite_float, default=0.5, help="actuation frequency ω/2π (default 0.5)")
-    p.add_argument("--phi0", type=finite_float, default=0.175 * math.pi, help="interleg phase φ0 in rad (default 0.175π)")
+    p.add_argument(
+        "--phi0", type=finite_float, default=0.175 * math.pi, help="interleg phase φ0 in rad (default 0.175π)"
+    )
     p.add_argument("--leg-damping", type=finite_float, default=0.0, help="leg damping d_l, all legs (default 0)")
     p.add_argument("--hip-damping", type=finite_float, default=0.0, help="hip damping d_h, all legs (default 0)")
     p.add_argument("--h", type=rk4_step, default=0.025, help="RK4 step (default 0.025)")
@@ -186,7 +188,10 @@ def _fixed_point(p: argparse.ArgumentParser) -> Runner:
         if args.json:
             print(json.dumps(d))
         else:
-            print("apex (xd, zd, thd, z, th, phase):", ", ".join(f"{d[k]:.6f}" for k in ("xd", "zd", "thd", "z", "th", "phase")))
+            print(
+                "apex (xd, zd, thd, z, th, phase):",
+                ", ".join(f"{d[k]:.6f}" for k in ("xd", "zd", "thd", "z", "th", "phase")),
+            )
             print(f"mean speed {fp.mean_speed:.6f}, half period {fp.half_period:.6f}, COT {fp.cost_of_transport:.6f}")
             print("Floquet multipliers:", ", ".join(f"{c.real:+.4f}{c.imag:+.4f}j" for c in fp.floquet))
             print(f"spectral radius {fp.spectral_radius:.4f} ({'stable' if fp.spectral_radius < 1 else 'unstable'})")
@@ -208,8 +213,7 @@ def _simulate(p: argparse.ArgumentParser) -> Runner:
     p.add_argument("--out", type=output_file(".csv"), required=True, help="CSV file to write")
 
     def run(args: argparse.Namespace) -> int:
-        from hexrun_gym import Simulator, find_fixed_point
-        from hexrun_gym import _hexrun
+        from hexrun_gym import Simulator, _hexrun, find_fixed_point
 
         samples = args.t_end / args.dt + 1
         if samples > _hexrun.MAX_RECORD_SAMPLES:
@@ -257,11 +261,15 @@ def _bench(p: argparse.ArgumentParser) -> Runner:
 def _render(p: argparse.ArgumentParser) -> Runner:
     p.add_argument("--env", type=env_id, default="HexRun-v0", help="env id (default HexRun-v0)")
     p.add_argument("--seed", type=seed_int, default=0)
-    p.add_argument("--steps", type=nonnegative_int, default=40, help="env steps to run (zero action; default 40 = one stride)")
+    p.add_argument(
+        "--steps", type=nonnegative_int, default=40, help="env steps to run (zero action; default 40 = one stride)"
+    )
     p.add_argument("--every", type=positive_int, default=10, help="keep every k-th frame (default 10)")
     p.add_argument("--width", type=pixels, default=320)
     p.add_argument("--height", type=pixels, default=240)
-    p.add_argument("--out", type=output_file(".png", ".gif"), required=True, help="output .png (frames side by side) or .gif")
+    p.add_argument(
+        "--out", type=output_file(".png", ".gif"), required=True, help="output .png (frames side by side) or .gif"
+    )
 
     def run(args: argparse.Namespace) -> int:
         import gymnasium as gym
@@ -282,7 +290,7 @@ def _render(p: argparse.ArgumentParser) -> Runner:
                 break
         env.close()
         if str(args.out).endswith(".gif"):
-            iio.imwrite(args.out, np.stack(frames), duration=1000 * args.every * float(getattr(env.unwrapped, "dt")), loop=0)
+            iio.imwrite(args.out, np.stack(frames), duration=1000 * args.every * float(env.get_wrapper_attr("dt")), loop=0)
         else:
             iio.imwrite(args.out, np.concatenate(frames, axis=1))
         print(f"wrote {len(frames)} frames to {args.out}")

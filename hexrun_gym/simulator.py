@@ -334,7 +334,9 @@ def find_fixed_point(
     )
 
 
-def floquet_multipliers(params: ModelParams | Mapping[str, Any] | None = None, *, h: float = 0.025) -> NDArray[np.complex128]:
+def floquet_multipliers(
+    params: ModelParams | Mapping[str, Any] | None = None, *, h: float = 0.025
+) -> NDArray[np.complex128]:
     """The Floquet multipliers of the gait's half-stride return map, largest modulus first."""
     return find_fixed_point(params, h=h).floquet
 

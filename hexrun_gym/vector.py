@@ -97,7 +97,9 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
             first = check_seed(seed)
             assert first is not None
             if first + self.num_envs > SEED_LIMIT:
-                raise ValueError(f"seed = {seed}: member seeds seed + i must stay below 2**64 (num_envs = {self.num_envs})")
+                raise ValueError(
+                    f"seed = {seed}: member seeds seed + i must stay below 2**64 (num_envs = {self.num_envs})"
+                )
             self._np_random, self._np_random_seed = _seeding(first)
             seeds = [first + i for i in range(self.num_envs)]
         elif seed is None:

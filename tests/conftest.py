@@ -11,7 +11,7 @@ os.environ.pop("DISPLAY", None)
 os.environ.pop("WAYLAND_DISPLAY", None)
 os.environ.setdefault("MPLBACKEND", "Agg")
 
-import hexrun_gym  # noqa: E402,F401  (registers the ids)
+import hexrun_gym  # noqa: F401  (registers the ids)
 
 ENV_IDS = ["HexRun-v0", "HexRunTerrain-v0", "HexRunSpeed-v0"]
 

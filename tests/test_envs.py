@@ -71,11 +71,11 @@ def test_zero_action_is_the_engines_open_loop_gait() -> None:
     assert sim.get_state() == fp.state == u.sim_state
     zero = np.zeros(8, np.float32)
     for _ in range(400):
-        obs, r, te, tr, info = env.step(zero)
+        obs, _r, te, _tr, info = env.step(zero)
         sim.step(0.05)
         assert not te
         assert u.sim_state == sim.get_state()
-        x, z, th, xd, zd, thd = sim.body
+        x, z, th, xd, _zd, _thd = sim.body
         assert obs[0] == z and obs[1] == th and obs[2] == xd and info["x_position"] == x
     assert np.all(obs[13:21] == 0.0)
     np.testing.assert_array_equal(u.feedforward, [0.5, 0.175 * math.pi, 0.25, 0.25, 0.25, *np.radians([35, 35, 45])])
@@ -146,7 +146,7 @@ def test_action_subset_and_ranges() -> None:
 def test_bad_parameters_raise_documented_errors() -> None:
     with pytest.raises(ValueError, match=r"legs\.front\.k_l = -1 is out of range: allowed \(0, 1000\]"):
         ModelParams(k_l=-1.0)
-    with pytest.raises(ValueError, match="legs.hind.d_l"):
+    with pytest.raises(ValueError, match=r"legs\.hind\.d_l"):
         ModelParams(d_l=(0.0, 0.0, -0.5))
     with pytest.raises(ValueError, match="frequency"):
         ModelParams(frequency=float("nan"))
@@ -196,8 +196,19 @@ def test_info_has_every_term(env_id: str) -> None:
     _, info0 = env.reset(seed=0)
     _, r, _, _, info = env.step(env.action_space.sample())
     assert set(info0) == set(info)
-    for k in ["reward_forward", "reward_ctrl", "reward_healthy", "x_position", "x_velocity", "contacts",
-              "events", "slip", "cost_of_transport", "actuator_power", "time"]:
+    for k in [
+        "reward_forward",
+        "reward_ctrl",
+        "reward_healthy",
+        "x_position",
+        "x_velocity",
+        "contacts",
+        "events",
+        "slip",
+        "cost_of_transport",
+        "actuator_power",
+        "time",
+    ]:
         assert k in info
     terms = info["reward_forward"] + info["reward_ctrl"] + info["reward_healthy"] + info.get("reward_tracking", 0.0)
     assert math.isclose(r, terms, rel_tol=1e-12, abs_tol=1e-12)
@@ -214,7 +225,7 @@ def test_fall_terminates_with_reason() -> None:
     env = gym.make("HexRun-v0")
     env.reset(seed=0, options={"initial_state": {"z": 0.8, "theta": 0.5, "xd": 0, "zd": -1, "thd": 3, "phase": 0}})
     for _ in range(200):
-        _, r, te, tr, info = env.step(np.zeros(8, np.float32))
+        _, _r, te, _tr, info = env.step(np.zeros(8, np.float32))
         if te:
             break
     assert te and info["termination_reason"] in {"height_out_of_bounds", "pitch_out_of_bounds", "hip_below_ground"}
@@ -279,7 +290,7 @@ def test_fuzz_random_params_and_actions_never_crash() -> None:
         space = env.observation_space
         for _ in range(400):
             a = rng.uniform(-3, 3, env.action_space.shape).astype(np.float32)
-            obs, r, te, tr, info = env.step(a)
+            obs, r, te, tr, _info = env.step(a)
             steps += 1
             assert np.all(np.isfinite(obs)) and space.contains(obs)
             assert math.isfinite(r)

@@ -19,7 +19,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import hexrun_gym  # noqa: F401
+import hexrun_gym
 from hexrun_gym import _hexrun
 from hexrun_gym.cli import main
 from hexrun_gym.envs.base import settings as env_settings
@@ -47,7 +47,14 @@ numbers = st.one_of(
     st.integers(min_value=-(2**70), max_value=2**70),
     st.sampled_from([0, 1, -1, 0.5, 1e-300, 5e-324, 1e300, math.nan]),
 )
-junk = st.one_of(st.none(), st.booleans(), st.text(max_size=5), st.binary(max_size=5), st.complex_numbers(), st.lists(numbers, max_size=3))
+junk = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.text(max_size=5),
+    st.binary(max_size=5),
+    st.complex_numbers(),
+    st.lists(numbers, max_size=3),
+)
 
 
 def value_for(entry: dict[str, Any]) -> st.SearchStrategy[Any]:
@@ -112,7 +119,9 @@ actions = st.one_of(
     st.lists(numbers, min_size=0, max_size=10),
     st.lists(st.floats(min_value=-1e6, max_value=1e6), min_size=8, max_size=8).map(lambda v: np.array(v, np.float32)),
     st.lists(st.floats(allow_nan=True), min_size=8, max_size=8).map(lambda v: np.array(v, np.float64)),
-    st.sampled_from([np.zeros((1, 8)), np.zeros(8, np.int64), np.ones(8, np.complex64), np.zeros(8, bool), np.zeros(8, "U1")]),
+    st.sampled_from(
+        [np.zeros((1, 8)), np.zeros(8, np.int64), np.ones(8, np.complex64), np.zeros(8, bool), np.zeros(8, "U1")]
+    ),
     junk,
 )
 
@@ -210,9 +219,34 @@ def test_fuzz_states(saved_state: tuple[Any, bytes, bytes], data: st.DataObject)
 
 tokens = st.sampled_from(
     [
-        "--h", "--t-end", "--dt", "--out", "--frequency", "--leg-damping", "--json", "--start", "--steps",
-        "--every", "--width", "--seed", "--env", "0", "-1", "1e-300", "nan", "inf", "0.01", "0.5", "2", "x",
-        "HexRun-v0", "NoSuch-v0", "1.05,0,0.9,0,0,2.5", "{tmp}/out.csv", "{tmp}/out.png", "{tmp}/no/such.csv",
+        "--h",
+        "--t-end",
+        "--dt",
+        "--out",
+        "--frequency",
+        "--leg-damping",
+        "--json",
+        "--start",
+        "--steps",
+        "--every",
+        "--width",
+        "--seed",
+        "--env",
+        "0",
+        "-1",
+        "1e-300",
+        "nan",
+        "inf",
+        "0.01",
+        "0.5",
+        "2",
+        "x",
+        "HexRun-v0",
+        "NoSuch-v0",
+        "1.05,0,0.9,0,0,2.5",
+        "{tmp}/out.csv",
+        "{tmp}/out.png",
+        "{tmp}/no/such.csv",
     ]
 )
 

@@ -59,7 +59,9 @@ def test_speeds_of_fig4_match_spec(grid: D.Grid) -> None:
     # Almost linear in frequency, and leg damping lowers the speed (φ0 = 0).
     assert fd.summary["curves"]["phi0=0pi,d_l=0"]["linear_fit"]["r2"] > 0.99
     for f in grid.fig4_frequency:
-        v = {d: t["mean_speed"][(t["phi0"] == 0) & (t["d_l"] == d) & (t["frequency"] == f)][0] for d in grid.fig4_damping}
+        v = {
+            d: t["mean_speed"][(t["phi0"] == 0) & (t["d_l"] == d) & (t["frequency"] == f)][0] for d in grid.fig4_damping
+        }
         assert v[0.1] < v[0.0]
 
 
@@ -113,7 +115,9 @@ def test_steps_of_fig9_are_rejected_with_leg_damping(grid: D.Grid) -> None:
         assert cases[name]["final_apex_deviation"] < 1e-4
 
 
-def test_hexrun_paper_only_fig4_writes_png_and_csv(tmp_path: pytest.TempPathFactory, capsys: pytest.CaptureFixture[str]) -> None:
+def test_hexrun_paper_only_fig4_writes_png_and_csv(
+    tmp_path: pytest.TempPathFactory, capsys: pytest.CaptureFixture[str]
+) -> None:
     out = tmp_path / "figs"
     assert main(["paper", "--only", "fig4", "--out", str(out), "--no-progress"]) == 0
     png = (out / "fig4.png").read_bytes()
@@ -158,7 +162,9 @@ def test_baseline_evaluation_schema_and_determinism() -> None:
 
 
 def test_trained_policies_are_scored_by_the_same_code() -> None:
-    faster = evaluate(lambda obs: np.array([0.5, 0, 0, 0, 0, 0, 0, 0], dtype=np.float32), "HexRun-v0", episodes=2, seed=0)
+    faster = evaluate(
+        lambda obs: np.array([0.5, 0, 0, 0, 0, 0, 0, 0], dtype=np.float32), "HexRun-v0", episodes=2, seed=0
+    )
     base = evaluate(None, "HexRun-v0", episodes=2, seed=0)
     assert faster["metrics"]["mean_speed"]["mean"] > base["metrics"]["mean_speed"]["mean"] + 0.1
 

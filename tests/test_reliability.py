@@ -16,8 +16,7 @@ import numpy as np
 import pytest
 
 import hexrun_gym
-from hexrun_gym import ModelParams, SimState, Simulator, find_fixed_point
-from hexrun_gym import _hexrun
+from hexrun_gym import ModelParams, SimState, Simulator, _hexrun, find_fixed_point
 from hexrun_gym.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -206,7 +205,7 @@ def test_unknown_codes_in_states_are_rejected() -> None:
     raw = find_fixed_point().state.to_bytes()
     with pytest.raises(ValueError, match="failure code"):
         SimState.from_bytes(raw[:-1] + bytes([99]))
-    with pytest.raises(ValueError, match="version|header"):
+    with pytest.raises(ValueError, match=r"version|header"):
         SimState.from_bytes(b"HEXSIM\x01\x00" + raw[8:])
 
 
@@ -230,7 +229,7 @@ def test_a_fixed_point_is_an_initial_state() -> None:
     fp = find_fixed_point()
     env = _unwrapped(reset_noise_scale=0.0)
     env.reset(seed=0, options={"initial_state": fp})
-    x, z, th, xd, _, thd = env.sim_state.body
+    _x, z, th, xd, _, thd = env.sim_state.body
     assert (z, th, xd, thd) == (fp.z, fp.theta, fp.xd, fp.thd)
 
 
@@ -277,7 +276,9 @@ def test_simulator_reports_its_terrain_and_impulses() -> None:
         ["bench", "--batch", "10000000"],
     ],
 )
-def test_cli_errors_are_one_line_exit_2_before_any_work(argv: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_cli_errors_are_one_line_exit_2_before_any_work(
+    argv: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
     with pytest.raises(SystemExit) as e:
         code = main(argv)
@@ -339,5 +340,7 @@ def test_the_docs_say_unpickling_runs_code() -> None:
 
 
 def test_cli_module_runs() -> None:
-    r = subprocess.run([sys.executable, "-m", "hexrun_gym.cli", "bench", "--steps", "0"], capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "hexrun_gym.cli", "bench", "--steps", "0"], capture_output=True, text=True
+    )
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1

@@ -103,7 +103,7 @@ def test_wire_tables_come_from_rust() -> None:
     _, info = env.reset(seed=0)
     v = gym.make_vec("HexRunSpeed-v0", num_envs=2)
     _, vinfo = v.reset(seed=0)
-    for name, (kind, optional) in _hexrun.INFO_FIELD_KINDS.items():
+    for name, (_kind, _optional) in _hexrun.INFO_FIELD_KINDS.items():
         if name in ("duration", "failure_code"):
             continue
         assert name in info and name in vinfo, name
@@ -132,7 +132,7 @@ def test_state_carries_version_and_config() -> None:
     with pytest.raises(ValueError, match="other settings"):
         b.set_state(s)
     old = b"HEXENV01" + s[8:]
-    with pytest.raises(ValueError, match="version|header"):
+    with pytest.raises(ValueError, match=r"version|header"):
         a.set_state(old)
     a.set_state(s)
     assert np.array_equal(a._core.observation(), a._core.observation())

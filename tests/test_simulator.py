@@ -59,7 +59,9 @@ def test_simulator_errors() -> None:
 
 
 def test_cli_fixed_point_json(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["fixed-point", "--frequency", "0.5", "--phi0", str(0.175 * math.pi), "--leg-damping", "0", "--json"]) == 0
+    assert (
+        main(["fixed-point", "--frequency", "0.5", "--phi0", str(0.175 * math.pi), "--leg-damping", "0", "--json"]) == 0
+    )
     d = json.loads(capsys.readouterr().out)
     assert set(d) == {"xd", "zd", "thd", "z", "th", "phase", "floquet", "mean_speed"}
     assert abs(d["xd"] - 0.931054) < 1e-5 and len(d["floquet"]) >= 5

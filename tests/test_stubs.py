@@ -18,11 +18,11 @@ def test_stubtest() -> None:
     assert r.returncode == 0, r.stdout + r.stderr
 
 
-def test_mypy_env_package() -> None:
+def test_mypy_whole_package() -> None:
+    # The files of pyproject.toml's [tool.mypy]: the whole hexrun_gym package.
     root = Path(__file__).resolve().parents[1]
-    files = ["envs", "vector.py", "sb3.py", "simulator.py", "cli.py", "bench.py", "rendering.py", "__init__.py"]
     r = subprocess.run(
-        [sys.executable, "-m", "mypy", *[f"hexrun_gym/{f}" for f in files]],
+        [sys.executable, "-m", "mypy"],
         capture_output=True,
         text=True,
         cwd=root,

@@ -12,8 +12,8 @@ import pytest
 pytest.importorskip("stable_baselines3")
 pytest.importorskip("hexrun_gym.baseline")
 
-from training import evaluate as ev  # noqa: E402
-from training import train as tr  # noqa: E402
+from training import evaluate as ev
+from training import train as tr
 
 
 def _small(cfg: dict, algo: str = "ppo") -> dict:
@@ -32,8 +32,7 @@ def _small(cfg: dict, algo: str = "ppo") -> dict:
 def test_train_save_load_evaluate(tmp_path):
     cfg = _small(tr.load_config("terrain"))
     run = tr.train(cfg, tmp_path / "run")
-    for name in ("model.zip", "best_model.zip", "vecnormalize.pkl", "config.yaml", "evaluations.csv",
-                 "progress.csv"):
+    for name in ("model.zip", "best_model.zip", "vecnormalize.pkl", "config.yaml", "evaluations.csv", "progress.csv"):
         assert (run / name).exists(), name
     assert list((run / "checkpoints").glob("model_*_steps.zip"))
 
@@ -60,8 +59,21 @@ def test_train_save_load_evaluate(tmp_path):
 
 def test_sac_and_cli_flags(tmp_path):
     args = tr.build_parser().parse_args(
-        ["--task", "efficient", "--algo", "sac", "--num-envs", "2", "--seed", "3",
-         "--set", "sac.gamma=0.98", "--set", "policy_kwargs.net_arch=[32, 32]"])
+        [
+            "--task",
+            "efficient",
+            "--algo",
+            "sac",
+            "--num-envs",
+            "2",
+            "--seed",
+            "3",
+            "--set",
+            "sac.gamma=0.98",
+            "--set",
+            "policy_kwargs.net_arch=[32, 32]",
+        ]
+    )
     cfg = tr.config_from_args(args)
     assert cfg["algo"] == "sac" and cfg["seed"] == 3 and cfg["sac"]["gamma"] == 0.98
     cfg = _small(cfg, "sac")
@@ -69,5 +81,5 @@ def test_sac_and_cli_flags(tmp_path):
     cfg["total_timesteps"] = 512
     cfg["eval"]["freq"] = 0
     run = tr.train(cfg, tmp_path / "sac")
-    model, vecnorm, meta = tr.load_run(run)
+    _model, _vecnorm, meta = tr.load_run(run)
     assert meta["config"]["algo"] == "sac" and (run / "model.zip").exists()

@@ -28,14 +28,23 @@ def test_make_vec_uses_the_native_batch() -> None:
 def test_vector_env_equals_single_envs(env_id: str) -> None:
     n, max_steps = 4, 60
     native = gym.make_vec(env_id, num_envs=n, max_episode_steps=max_steps)
-    sync = gym.make_vec(env_id, num_envs=n, vectorization_mode="sync", vector_kwargs={"copy": True},
-                        max_episode_steps=max_steps)
+    sync = gym.make_vec(
+        env_id, num_envs=n, vectorization_mode="sync", vector_kwargs={"copy": True}, max_episode_steps=max_steps
+    )
     o1, i1 = native.reset(seed=11)
     o2, i2 = sync.reset(seed=11)
     np.testing.assert_array_equal(o1, o2)
     rng = np.random.default_rng(3)
-    keys = ["x_position", "x_velocity", "reward_forward", "reward_ctrl", "reward_healthy", "cost_of_transport",
-            "contacts", "slip"]
+    keys = [
+        "x_position",
+        "x_velocity",
+        "reward_forward",
+        "reward_ctrl",
+        "reward_healthy",
+        "cost_of_transport",
+        "contacts",
+        "slip",
+    ]
     ends = 0
     for k in range(200):
         a = rng.uniform(-1.5, 1.5, (n, 8)).astype(np.float32)
@@ -98,8 +107,15 @@ def test_sb3_adapter_matches_single_envs_and_trains() -> None:
                 assert infos[i]["TimeLimit.truncated"] == (tr and not te)
                 o, _ = e.reset()
             np.testing.assert_array_equal(obs[i], o)
-    model = PPO("MlpPolicy", VecMonitor(HexRunSB3VecEnv("HexRun-v0", num_envs=4, seed=0)), n_steps=32,
-                batch_size=64, n_epochs=1, device="cpu", seed=0)
+    model = PPO(
+        "MlpPolicy",
+        VecMonitor(HexRunSB3VecEnv("HexRun-v0", num_envs=4, seed=0)),
+        n_steps=32,
+        batch_size=64,
+        n_epochs=1,
+        device="cpu",
+        seed=0,
+    )
     model.learn(256)
     assert venv.get_attr("dt") == [0.05] * n
     assert len(venv.env_method("get_state")) == n

@@ -45,8 +45,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     run_dir = train(cfg, args.out)
     print("3/3 the trained policy on the same seeds", flush=True)
     report = compare(run_dir, episodes=args.episodes, baseline=base)
-    print(f"\n{report['env_id']}: trained {args.timesteps:,} steps; {args.episodes} held-out seeds "
-          f"({report['seeds']}); mean [95 % CI]\n")
+    print(
+        f"\n{report['env_id']}: trained {args.timesteps:,} steps; {args.episodes} held-out seeds "
+        f"({report['seeds']}); mean [95 % CI]\n"
+    )
     print(report["table"])
     print(f"\nsaved {run_dir}/comparison.md and comparison.json; total {time.time() - t0:.0f} s")
 

@@ -88,7 +88,11 @@ def arguments_table(task: str, *, task_only: bool) -> str:
 def _signature(task: str) -> inspect.Signature:
     params = [inspect.Parameter("self", inspect.Parameter.POSITIONAL_OR_KEYWORD)]
     for s in settings(task):
-        params.append(inspect.Parameter(s["name"], inspect.Parameter.KEYWORD_ONLY, default=python_default(s), annotation=s["type"]))
+        params.append(
+            inspect.Parameter(
+                s["name"], inspect.Parameter.KEYWORD_ONLY, default=python_default(s), annotation=s["type"]
+            )
+        )
     for n, t, d, _ in RENDER_ARGS:
         params.append(inspect.Parameter(n, inspect.Parameter.KEYWORD_ONLY, default=d, annotation=t))
     return inspect.Signature(params, return_annotation=None)
@@ -129,7 +133,7 @@ def initial_state_tuple(state: Any) -> tuple[float, float, float, float, float, 
 
 def render_fps(dt: float) -> int:
     """Frames per second of one frame per step: 1/dt, rounded, in [1, 10**6]."""
-    return max(1, int(round(min(1.0 / dt, 1e6))))
+    return max(1, round(min(1.0 / dt, 1e6)))
 
 
 def _pixels(name: str, v: Any) -> int:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from hexrun_gym.envs.base import HexRunBaseEnv
 
+
 class HexRunTerrainEnv(HexRunBaseEnv):
     r"""
     ## Description

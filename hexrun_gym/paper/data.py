@@ -329,7 +329,10 @@ def fig2(grid: Grid, progress: Progress = _noop) -> FigureData:
     peaks = {"xd_peak_minus_z_peak_of_half_stride": lag / fp.half_period}
     fx = {leg: steady.force[r, leg_index(leg), 0] for leg in LEFT_TRIPOD}
     dt = float(np.diff(t).mean())
-    impulses = {leg: {"braking": float(np.sum(np.minimum(v, 0)) * dt), "propulsive": float(np.sum(np.maximum(v, 0)) * dt)} for leg, v in fx.items()}
+    impulses = {
+        leg: {"braking": float(np.sum(np.minimum(v, 0)) * dt), "propulsive": float(np.sum(np.maximum(v, 0)) * dt)}
+        for leg, v in fx.items()
+    }
     stance = {leg: float(np.mean(steady.contacts[r, leg_index(leg)] > 0)) for leg in LEFT_TRIPOD}
     fz_max = {leg: float(steady.force[r, leg_index(leg), 1].max()) for leg in LEFT_TRIPOD}
     progress(1)
@@ -401,7 +404,11 @@ def fig4(grid: Grid, progress: Progress = _noop) -> FigureData:
             if len(f) >= 3:
                 a, b = np.polyfit(f, v, 1)
                 pred = a * f + b
-                c["linear_fit"] = {"slope": float(a), "intercept": float(b), "r2": float(1 - np.sum((v - pred) ** 2) / np.sum((v - v.mean()) ** 2))}
+                c["linear_fit"] = {
+                    "slope": float(a),
+                    "intercept": float(b),
+                    "r2": float(1 - np.sum((v - pred) ** 2) / np.sum((v - v.mean()) ** 2)),
+                }
             summary["curves"][f"phi0={phi0 / PI:g}pi,d_l={d:g}"] = c
     return FigureData(tables={"fig4_speed": t}, summary=summary)
 
@@ -494,7 +501,11 @@ def fig8(grid: Grid, progress: Progress = _noop) -> FigureData:
     cols: dict[str, list[Any]] = {k: [] for k in ("panel", "d_l", "variant", "xd0", "zd0", "strides")}
     summary: dict[str, Any] = {
         "grid": {"xd0": [float(xd[0]), float(xd[-1]), len(xd)], "zd0": [float(zd[0]), float(zd[-1]), len(zd)]},
-        "criterion": {"tol": grid.roa_tol, "max_strides": grid.roa_max_strides, "codes": {"-1": "fell", "-2": "not settled"}},
+        "criterion": {
+            "tol": grid.roa_tol,
+            "max_strides": grid.roa_max_strides,
+            "codes": {"-1": "fell", "-2": "not settled"},
+        },
         "orbits": {},
         "panels": {},
     }
@@ -508,7 +519,13 @@ def fig8(grid: Grid, progress: Progress = _noop) -> FigureData:
             for k in range(len(zd)):
                 rows.append(
                     orb.region_of_attraction(
-                        list(xd), [float(zd[k])], z_offset=z_off, th=th, thd=thd, tol=grid.roa_tol, max_strides=grid.roa_max_strides
+                        list(xd),
+                        [float(zd[k])],
+                        z_offset=z_off,
+                        th=th,
+                        thd=thd,
+                        tol=grid.roa_tol,
+                        max_strides=grid.roa_max_strides,
                     )[0]
                 )
                 progress(len(xd))
@@ -530,7 +547,12 @@ def fig8(grid: Grid, progress: Progress = _noop) -> FigureData:
                 "mean_strides": float(np.mean(s)) if len(s) else None,
             }
     summary["simulations"] = len(cols["panel"])
-    return FigureData(tables={"fig8_roa": {k: np.array(v, dtype=object if k in ("panel", "variant") else float) for k, v in cols.items()}}, summary=summary)
+    return FigureData(
+        tables={
+            "fig8_roa": {k: np.array(v, dtype=object if k in ("panel", "variant") else float) for k, v in cols.items()}
+        },
+        summary=summary,
+    )
 
 
 def fig9(grid: Grid, progress: Progress = _noop) -> FigureData:
@@ -638,13 +660,17 @@ def floquet(grid: Grid, progress: Progress = _noop) -> FigureData:
     return FigureData(
         tables={"floquet_map": t},
         summary={
-            "points": int(len(fs)),
+            "points": len(fs),
             "with_orbit": int(ok.sum()),
             "stable": int(stable.sum()),
             "unstable_orbits": int((ok & (rho >= 1)).sum()),
             "smallest_radius": None
             if best is None
-            else {"frequency": float(t["frequency"][best]), "phi0_over_pi": float(t["phi0"][best] / PI), "radius": float(rho[best])},
+            else {
+                "frequency": float(t["frequency"][best]),
+                "phi0_over_pi": float(t["phi0"][best] / PI),
+                "radius": float(rho[best]),
+            },
         },
     )
 

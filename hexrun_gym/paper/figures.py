@@ -67,7 +67,12 @@ def plot_fig2(fd: D.FigureData, plt: Any) -> Any:
     a, b = fd.tables["fig2a_trajectories"], fd.tables["fig2b_grf"]
     fig, ax = plt.subplots(2, 2, figsize=(8, 5), constrained_layout=True)
     t = a["time"]
-    for axis, key, label in ((ax[0, 0], "xd", "ẋ_b"), (ax[0, 0], "z", "z_b"), (ax[1, 0], "theta", "θ_b"), (ax[1, 0], "thd", "θ̇_b")):
+    for axis, key, label in (
+        (ax[0, 0], "xd", "ẋ_b"),
+        (ax[0, 0], "z", "z_b"),
+        (ax[1, 0], "theta", "θ_b"),
+        (ax[1, 0], "thd", "θ̇_b"),
+    ):
         axis.plot(t, a[key], label=label, lw=0.8)
     for axis in ax[:, 0]:
         axis.legend(loc="lower right")
@@ -114,10 +119,21 @@ def plot_fig4(fd: D.FigureData, plt: Any) -> Any:
         for d in np.unique(t["d_l"][t["phi0"] == phi0]):
             m = (t["phi0"] == phi0) & (t["d_l"] == d)
             ls = "--" if phi0 else "-"
-            (line,) = ax.plot(t["frequency"][m], t["mean_speed"][m], ls, marker="o", ms=3, label=f"φ0 = {_phi_label(phi0)}, d_l = {d:g}")
+            (line,) = ax.plot(
+                t["frequency"][m],
+                t["mean_speed"][m],
+                ls,
+                marker="o",
+                ms=3,
+                label=f"φ0 = {_phi_label(phi0)}, d_l = {d:g}",
+            )
             bad = m & (t["ok"] == 0)
             ax.plot(t["frequency"][bad], np.full(bad.sum(), 0.5), "x", color=line.get_color(), ms=5)
-    ax.set(xlabel="actuation frequency ω/2π", ylabel="mean forward speed", title="Fig. 4: speed against frequency (× : no orbit found)")
+    ax.set(
+        xlabel="actuation frequency ω/2π",
+        ylabel="mean forward speed",
+        title="Fig. 4: speed against frequency (× : no orbit found)",
+    )
     ax.legend()
     ax.grid(alpha=0.3)
     return fig
@@ -135,7 +151,9 @@ def plot_fig5_6(fd: D.FigureData, plt: Any) -> Any:
         for leg, col in TRIPOD_COLORS.items():
             ax[0, j].plot(tt, t[f"fx_{leg}"][m], color=col, label=f"{leg} f_x")
             ax[0, j].plot(tt, t[f"fz_{leg}"][m], color=col, ls="--", lw=0.8)
-        ax[0, j].set_title(f"φ0 = {_phi_label(phi0)}: touchdown {c['footfall']}\n(spread {c['touchdown_spread']:.3f}); single legs (f_z dashed)")
+        ax[0, j].set_title(
+            f"φ0 = {_phi_label(phi0)}: touchdown {c['footfall']}\n(spread {c['touchdown_spread']:.3f}); single legs (f_z dashed)"
+        )
         ax[1, j].plot(tt, t["fx_total"][m], label="Σ f_x")
         ax[1, j].plot(tt, t["fz_total"][m], label="Σ f_z")
         ax[1, j].set_title(f"total GRF; flight {100 * c['flight_fraction']:.0f} % of the stride")
@@ -167,7 +185,9 @@ def plot_fig7(fd: D.FigureData, plt: Any) -> Any:
             ax[1, j].plot(tt, t[f"fx_{leg}"][m], color=col, lw=0.7, label=f"{leg} f_x")
         s = fd.summary[case]
         ax[0, j].set_title(f"{case}: within 1e-2 after {s['strides_to_1e-2']} strides; {s['slip_events']} slips")
-        ax[1, j].set_title(f"left tripod f_x; largest |f_x|/f_z while sticking {s['friction_demand']['max_ratio_sticking']:.2f}")
+        ax[1, j].set_title(
+            f"left tripod f_x; largest |f_x|/f_z while sticking {s['friction_demand']['max_ratio_sticking']:.2f}"
+        )
         for i in range(2):
             ax[i, j].legend(loc="best")
             ax[i, j].set_xlabel("t")
@@ -194,7 +214,15 @@ def plot_fig8(fd: D.FigureData, plt: Any) -> Any:
         a = ax[k // 2, k % 2]
         dx = (xd[1] - xd[0]) / 2 if len(xd) > 1 else 0.5
         dz = (zd[1] - zd[0]) / 2 if len(zd) > 1 else 0.5
-        im = a.imshow(img, origin="lower", aspect="auto", cmap=cmap, vmin=0, vmax=vmax, extent=(xd[0] - dx, xd[-1] + dx, zd[0] - dz, zd[-1] + dz))
+        im = a.imshow(
+            img,
+            origin="lower",
+            aspect="auto",
+            cmap=cmap,
+            vmin=0,
+            vmax=vmax,
+            extent=(xd[0] - dx, xd[-1] + dx, zd[0] - dz, zd[-1] + dz),
+        )
         fell = grid == -1
         if fell.any():
             X, Z = np.meshgrid(xd, zd)
@@ -207,7 +235,9 @@ def plot_fig8(fd: D.FigureData, plt: Any) -> Any:
     if im is not None:
         fig.colorbar(im, ax=ax, shrink=0.5, label="full strides to settle (gray ×: fell)")
     c = s["criterion"]
-    fig.suptitle(f"Fig. 8: region of attraction (slip on; settled: every later apex within {c['tol']:g}; {s['simulations']} simulations)")
+    fig.suptitle(
+        f"Fig. 8: region of attraction (slip on; settled: every later apex within {c['tol']:g}; {s['simulations']} simulations)"
+    )
     return fig
 
 
@@ -276,7 +306,15 @@ def plot_floquet(fd: D.FigureData, plt: Any) -> Any:
     dp = (p[1] - p[0]) / 2 / PI if len(p) > 1 else 0.05
     cmap = plt.get_cmap("magma").copy()
     cmap.set_bad("lightgray")
-    im = ax[0].imshow(rho, origin="lower", aspect="auto", cmap=cmap, vmin=0.5, vmax=1.1, extent=(f[0] - df, f[-1] + df, p[0] / PI - dp, p[-1] / PI + dp))
+    im = ax[0].imshow(
+        rho,
+        origin="lower",
+        aspect="auto",
+        cmap=cmap,
+        vmin=0.5,
+        vmax=1.1,
+        extent=(f[0] - df, f[-1] + df, p[0] / PI - dp, p[-1] / PI + dp),
+    )
     if len(f) > 1 and len(p) > 1 and np.isfinite(rho).any() and np.nanmax(rho) > 1 > np.nanmin(rho):
         ax[0].contour(f, p / PI, np.ma.masked_invalid(rho), levels=[1.0], colors="cyan", linewidths=1)
     fig.colorbar(im, ax=ax[0], label="spectral radius (half-stride map)")
