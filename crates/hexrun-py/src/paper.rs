@@ -16,11 +16,11 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-/// Most cells of one region-of-attraction call (each is a simulation of up to 2·max_strides
-/// half strides): larger maps go in chunks, as `hexrun paper` does.
-pub const MAX_ROA_CELLS: usize = 1_000_000;
-/// Most points of one orbit sweep call.
-pub const MAX_SWEEP_POINTS: usize = 1_000_000;
+/// Most strides (cells × max_strides) of one region-of-attraction call, a few minutes of work on
+/// two cores: a call cannot be interrupted, so larger maps go in chunks, as `hexrun paper` does.
+pub const MAX_ROA_STRIDES: usize = 4_000_000;
+/// Most points of one orbit sweep call (each an orbit search of up to a second).
+pub const MAX_SWEEP_POINTS: usize = 4096;
 
 /// Table II with the swept parameters of section III (frequency, φ0, leg damping of all legs).
 fn sweep_params(frequency: f64, phi0: f64, d_l: f64, slip: bool) -> PyResult<ModelParams> {
@@ -204,9 +204,10 @@ impl PyPaperOrbit {
             return Err(PyValueError::new_err("tol must be > 0 and max_strides in [1, 10000]"));
         }
         let cells = xd.len().saturating_mul(zd.len());
-        if cells > MAX_ROA_CELLS {
+        if cells.saturating_mul(max_strides) > MAX_ROA_STRIDES {
             return Err(PyValueError::new_err(format!(
-                "a {} x {} grid is {cells} cells: at most {MAX_ROA_CELLS} per call (split the grid)",
+                "a {} x {} grid of {cells} cells x {max_strides} strides: at most {MAX_ROA_STRIDES} cells x strides \
+                 per call (split the grid)",
                 zd.len(),
                 xd.len()
             )));
