@@ -290,7 +290,9 @@ def _render(p: argparse.ArgumentParser) -> Runner:
                 break
         env.close()
         if str(args.out).endswith(".gif"):
-            iio.imwrite(args.out, np.stack(frames), duration=1000 * args.every * float(env.get_wrapper_attr("dt")), loop=0)
+            iio.imwrite(
+                args.out, np.stack(frames), duration=1000 * args.every * float(env.get_wrapper_attr("dt")), loop=0
+            )
         else:
             iio.imwrite(args.out, np.concatenate(frames, axis=1))
         print(f"wrote {len(frames)} frames to {args.out}")
