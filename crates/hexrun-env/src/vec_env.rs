@@ -186,6 +186,17 @@ impl VecEnv {
         }
         let mode = self.autoreset;
         let max_steps = self.max_episode_steps;
+        // Every error a member's step can raise is checked here, before any member moves: a
+        // failing batch call changes nothing.
+        if mode == Autoreset::Disabled {
+            if let Some(i) =
+                self.envs.iter().position(|m| m.env.terminated() || max_steps.is_some_and(|k| m.steps >= k))
+            {
+                return Err(EnvError::State(format!(
+                    "step() on finished member {i} with autoreset disabled; reset it"
+                )));
+            }
+        }
         let final_dummy = &mut self.final_scratch;
         let (final_obs, has_final) = match final_obs {
             Some(f) => {
