@@ -73,7 +73,11 @@ impl PySimulator {
     ) -> PyResult<Self> {
         let p = params_arg(params)?;
         check_h(h)?;
-        let cfg = SimConfig { h, bounds: FailureBounds { min_height, max_height, max_pitch } };
+        let cfg = SimConfig {
+            h,
+            bounds: FailureBounds { min_height, max_height, max_pitch },
+            ..Default::default()
+        };
         let t = terrain_arg(terrain, terrain_x, terrain_z)?;
         Ok(PySimulator { inner: Simulator::with_config(p, t, cfg).map_err(value_error)? })
     }
