@@ -16,7 +16,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 import hexrun_gym
@@ -99,12 +99,11 @@ def test_fuzz_env_kwargs(case: tuple[str, dict[str, Any]], seed: int) -> None:
     task, kwargs = case
     try:
         env = gym.make(ENV_IDS[task], **kwargs)
-    except ALLOWED:
+    except ALLOWED as e:
+        event(f"rejected: {type(e).__name__}")
         return
-    try:
-        obs, _ = env.reset(seed=seed)
-    except ALLOWED:
-        return
+    event("built and stepped")
+    obs, _ = env.reset(seed=seed)
     _finite_obs(obs)
     rng = np.random.default_rng(seed % 1000)
     for _ in range(5):
@@ -138,8 +137,10 @@ def test_fuzz_actions(fuzz_env: Any, acts: list[Any]) -> None:
     for a in acts:
         try:
             obs, r, te, _, _ = fuzz_env.step(a)
-        except ALLOWED:
+        except ALLOWED as e:
+            event(f"rejected: {type(e).__name__}")
             continue
+        event("stepped")
         _finite_obs(obs)
         assert math.isfinite(float(r))
         if te:
@@ -165,7 +166,7 @@ def mutations(draw: st.DrawFn, size: int) -> list[tuple[int, bytes]]:
         if kind == "byte":
             out.append((k, bytes([draw(st.integers(0, 255))])))
         elif kind == "f64":
-            out.append((k, struct.pack("<d", draw(numbers.filter(lambda v: isinstance(v, float))))))
+            out.append((k, struct.pack("<d", draw(st.floats(allow_nan=True, allow_infinity=True)))))
         elif kind == "cut":
             out.append((-k - 1, b""))
         else:
@@ -195,7 +196,9 @@ def test_fuzz_states(saved_state: tuple[Any, bytes, bytes], data: st.DataObject)
         try:
             s = hexrun_gym.SimState.from_bytes(bad)
         except ALLOWED:
+            event("sim state rejected")
             return
+        event("sim state accepted")
         sim = hexrun_gym.Simulator()
         sim.set_state(s)
         try:
@@ -207,8 +210,10 @@ def test_fuzz_states(saved_state: tuple[Any, bytes, bytes], data: st.DataObject)
     try:
         env.set_state(bad)
     except ALLOWED:
+        event("env state rejected")
         assert env.get_state() == good  # a rejected state changes nothing
         return
+    event("env state accepted")
     try:
         obs, r, *_ = env.step(np.zeros(8, np.float32))
     except ALLOWED:
@@ -262,4 +267,5 @@ def test_fuzz_cli(tmp_path: Path, command: str, args: list[str]) -> None:
         code = main(argv)
     except SystemExit as e:
         code = e.code  # argparse: bad arguments (2), --help (0)
+    event(f"exit {code}")
     assert code in (0, 2, None)
