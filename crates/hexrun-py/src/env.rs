@@ -10,6 +10,7 @@ use numpy::{PyArray1, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::intern;
 use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyBytes, PyDict, PyString};
 
 /// The initial state tuple (x, z, theta, xd, zd, thd, phase).
@@ -78,17 +79,22 @@ pub fn with_action<T>(
 /// The `info` dict of a step or reset: the info fields of the table (the optional ones when the
 /// task lists them), contacts, events, slip and, on a fall, the reason.
 pub fn info_dict<'py>(py: Python<'py>, env: &HexEnv, info: &StepInfo) -> PyResult<Bound<'py, PyDict>> {
+    // The keys, interned once (a new str per key and step costs as much as the rest of the dict).
+    static KEYS: PyOnceLock<Vec<Py<PyString>>> = PyOnceLock::new();
+    let keys =
+        KEYS.get_or_init(py, || INFO_FIELDS.iter().map(|f| PyString::intern(py, f.name).unbind()).collect());
     let d = PyDict::new(py);
     let shown = env.config().task.kind().info_fields();
-    for f in &INFO_FIELDS {
+    for (f, key) in INFO_FIELDS.iter().zip(keys) {
         if f.optional && !shown.contains(&f.name) {
             continue;
         }
         let v = (f.get)(info);
+        let key = key.bind(py);
         match f.kind {
-            InfoKind::Float => d.set_item(f.name, v)?,
-            InfoKind::Bool => d.set_item(f.name, v != 0.0)?,
-            InfoKind::Count => d.set_item(f.name, v as u64)?,
+            InfoKind::Float => d.set_item(key, v)?,
+            InfoKind::Bool => d.set_item(key, v != 0.0)?,
+            InfoKind::Count => d.set_item(key, v as u64)?,
             InfoKind::Failure => {}
         }
     }
