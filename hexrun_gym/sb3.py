@@ -54,6 +54,8 @@ class HexRunSB3VecEnv(VecEnv):
         **kwargs: Any,
     ) -> None:
         cls = _env_class(env_id)
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
+            raise TypeError(f"num_envs must be an int, not {type(num_envs).__name__}")
         if max_episode_steps is None:
             max_episode_steps = gym.spec(env_id).max_episode_steps
         config, render = cls.split_kwargs(**kwargs)

@@ -53,7 +53,8 @@ class Record:
     power_leg: NDArray[np.float64]
     #: Hip actuator power τ_h·θ̇0 (n, 6).
     power_hip: NDArray[np.float64]
-    #: Contact per leg (n, 6): 0 swing, 1 stick, 2 slip.
+    #: Contact per leg (n, 6), codes of ``_hexrun.CONTACT_CODES``: 0 swing, 1 stick, 2 slipping
+    #: forward, 3 slipping backward (stance: > 0).
     contacts: NDArray[np.int8]
     #: Positive actuator work since the simulator's last reset (n,).
     positive_work: NDArray[np.float64]
