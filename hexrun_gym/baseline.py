@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from hexrun_gym.cli import command
+from hexrun_gym.cli import command, output_dir
 
 Policy = Callable[[Any], Any]
 
@@ -277,7 +277,7 @@ def _baseline(p: argparse.ArgumentParser) -> Callable[[argparse.Namespace], int]
     p.add_argument("--env", default=None, help=f"an env id or a condition ({', '.join(CONDITIONS)}); default: all")
     p.add_argument("--episodes", type=int, default=100, help="episodes per condition (default 100)")
     p.add_argument("--seed", type=int, default=0, help="episode i is seeded seed + i (default 0)")
-    p.add_argument("--out", default="baseline", help="directory for baseline.json and baseline.png")
+    p.add_argument("--out", type=output_dir, default="baseline", help="directory for baseline.json and baseline.png")
     p.add_argument("--json", action="store_true", help="print the JSON instead of the table")
     p.add_argument("--no-plot", action="store_true", help="skip baseline.png")
 

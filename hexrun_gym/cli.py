@@ -147,6 +147,20 @@ def batch_size(text: str) -> int:
     return _int(text, 1, 65536)
 
 
+def output_dir(text: str) -> Path:
+    """A directory to write into: it exists and is writable, or can be created (its nearest
+    existing parent is a writable directory)."""
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text} exists and is not a directory")
+    probe = path
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir() or not os.access(probe, os.W_OK):
+        raise argparse.ArgumentTypeError(f"{text}: {probe} is not a writable directory")
+    return path
+
+
 def env_id(text: str) -> str:
     """A registered env id."""
     import gymnasium as gym

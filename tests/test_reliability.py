@@ -274,6 +274,8 @@ def test_simulator_reports_its_terrain_and_impulses() -> None:
         ["render", "--steps", "-3", "--out", "{tmp}/x.png"],
         ["bench", "--steps", "0"],
         ["bench", "--batch", "10000000"],
+        ["paper", "--quick", "--out", "/dev/null/figures"],
+        ["baseline", "--out", "/dev/null/sub"],
     ],
 )
 def test_cli_errors_are_one_line_exit_2_before_any_work(

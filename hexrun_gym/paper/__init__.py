@@ -62,11 +62,13 @@ def run(
 def _register() -> None:
     import argparse
 
-    from hexrun_gym.cli import command
+    from hexrun_gym.cli import command, output_dir
 
     @command("paper", help="regenerate the paper's section III results as PNG + CSV")
     def _paper(p: argparse.ArgumentParser) -> Any:
-        p.add_argument("--out", default="paper-figures", help="output directory (default: paper-figures)")
+        p.add_argument(
+            "--out", type=output_dir, default="paper-figures", help="output directory (default: paper-figures)"
+        )
         p.add_argument(
             "--only",
             action="append",
