@@ -111,6 +111,8 @@ def test_sizes_are_checked_up_front() -> None:
         sim.run(10.0, dt=1e-9)
     with pytest.raises(ValueError, match="num_envs"):
         gym.make_vec("HexRun-v0", num_envs=10**7)
+    with pytest.raises(ValueError, match="per step call"):
+        gym.make_vec("HexRun-v0", num_envs=60_000, control_dt=10.0, h=0.001)
     orbit = _hexrun.PaperOrbit()
     big = [0.9] * 100_000
     with pytest.raises(ValueError, match="cells"):

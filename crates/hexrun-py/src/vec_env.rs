@@ -11,6 +11,9 @@ use pyo3::types::{PyBytes, PyDict, PyTuple};
 /// The largest batch (each member holds an engine and event buffers, about 10 kB; larger
 /// batches are refused before anything is allocated).
 pub const MAX_ENVS: usize = 1 << 16;
+/// The most RK4 steps (summed over the members) one batch step may take: about a minute of
+/// work on two cores.
+pub const MAX_STEPS_PER_BATCH_CALL: f64 = 1e8;
 
 /// A batch of environments stepped in parallel in Rust (the core of the native vector env and
 /// the SB3 adapter). Buffers are caller-owned numpy arrays written in place.
@@ -61,6 +64,18 @@ impl PyVecEnv {
         };
         if num_envs > MAX_ENVS {
             return Err(PyValueError::new_err(format!("num_envs = {num_envs}: allowed [1, {MAX_ENVS}]")));
+        }
+        // One batch step cannot be interrupted: bound its work (RK4 steps over all members).
+        let per_member = match cfg.decision {
+            hexrun_env::Decision::Fixed => cfg.control_dt,
+            hexrun_env::Decision::HalfStride => hexrun_env::env::MAX_DECISION_PERIODS / cfg.params.frequency,
+        } / cfg.sim.h;
+        let work = per_member * num_envs as f64;
+        if work > MAX_STEPS_PER_BATCH_CALL {
+            return Err(PyValueError::new_err(format!(
+                "num_envs = {num_envs} members x {per_member:.3e} RK4 steps per decision = {work:.3e} per step call; at \
+                 most {MAX_STEPS_PER_BATCH_CALL:e} (fewer members, a smaller control_dt or a larger h)"
+            )));
         }
         Ok(PyVecEnv { inner: py.detach(|| guarded(|| VecEnv::new(cfg, num_envs, mode, max_episode_steps)))? })
     }
