@@ -8,6 +8,7 @@ from numpy.typing import NDArray
 __all__ = [
     "CONTACT_CODES",
     "DEFAULT_HALF_RANGES",
+    "EVENT_KINDS",
     "Env",
     "FAILURE_REASONS",
     "FEEDFORWARD_NAMES",
@@ -45,6 +46,7 @@ MAX_RECORD_SAMPLES: int
 INFO_FIELD_KINDS: dict[str, tuple[str, bool]]
 TASK_INFO_FIELDS: dict[str, list[str]]
 FAILURE_REASONS: dict[int, str]
+EVENT_KINDS: list[str]
 CONTACT_CODES: dict[str, int]
 
 def env_settings(task: str) -> list[dict[str, Any]]: ...

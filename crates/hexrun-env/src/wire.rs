@@ -5,7 +5,7 @@
 
 use crate::action::{self, NUM_FEEDFORWARD};
 use crate::env::{EnvConfig, EnvError, StepInfo};
-use hexrun_core::{Contact, Failure, Leg, SimState, NUM_LEGS};
+use hexrun_core::{Contact, EventKind, Failure, Leg, SimState, NUM_LEGS};
 
 // ---- Failure reasons ----------------------------------------------------------------------------
 
@@ -73,6 +73,31 @@ pub fn contact_from_code(code: u8) -> Result<Contact, EnvError> {
         .map(|r| r.0)
         .ok_or_else(|| EnvError::State(format!("unknown contact code {code}")))
 }
+
+// ---- Event kinds ------------------------------------------------------------------------------
+
+/// The name of an event kind (the `kind` of an event tuple in Python). The match is the table: a
+/// new [`EventKind`] does not compile until it has a name here and a row in [`EVENT_KINDS`].
+pub fn event_kind_name(k: EventKind) -> &'static str {
+    match k {
+        EventKind::Touchdown => "touchdown",
+        EventKind::Liftoff => "liftoff",
+        EventKind::SlipStart => "slip_start",
+        EventKind::SlipStop => "slip_stop",
+        EventKind::SlipReverse => "slip_reverse",
+        EventKind::Apex => "apex",
+    }
+}
+
+/// Every event kind (the rows of the table).
+pub const EVENT_KINDS: [EventKind; 6] = [
+    EventKind::Touchdown,
+    EventKind::Liftoff,
+    EventKind::SlipStart,
+    EventKind::SlipStop,
+    EventKind::SlipReverse,
+    EventKind::Apex,
+];
 
 // ---- Info fields --------------------------------------------------------------------------------
 
@@ -372,6 +397,8 @@ mod tests {
             assert_eq!(failure_from_code(c).unwrap(), Some(f));
         }
         assert!(failure_from_code(99).is_err());
+        let names: std::collections::HashSet<_> = EVENT_KINDS.iter().map(|&k| event_kind_name(k)).collect();
+        assert_eq!(names.len(), EVENT_KINDS.len());
         for (m, c, _) in CONTACTS {
             assert_eq!(contact_code(m), c);
             assert_eq!(contact_from_code(c).unwrap(), m);

@@ -1,8 +1,8 @@
 //! Conversions shared by the classes: errors, events, body tuples, drawing data.
 
 use hexrun_core::model::{idx, StateVec};
-use hexrun_core::{Event, EventKind, Leg, Simulator, NUM_LEGS};
-use hexrun_env::wire::contact_code;
+use hexrun_core::{Event, Leg, Simulator, NUM_LEGS};
+use hexrun_env::wire::{contact_code, event_kind_name};
 use hexrun_env::EnvError;
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -34,18 +34,6 @@ pub fn guarded<T>(f: impl FnOnce() -> Result<T, EnvError>) -> PyResult<T> {
 /// (x, z, θ_b, ẋ, ż, θ̇_b) of a state vector.
 pub fn body_tuple(y: &StateVec) -> (f64, f64, f64, f64, f64, f64) {
     (y[idx::X], y[idx::Z], y[idx::TH], y[idx::XD], y[idx::ZD], y[idx::THD])
-}
-
-/// The name of an event kind.
-pub fn event_kind_name(k: EventKind) -> &'static str {
-    match k {
-        EventKind::Touchdown => "touchdown",
-        EventKind::Liftoff => "liftoff",
-        EventKind::SlipStart => "slip_start",
-        EventKind::SlipStop => "slip_stop",
-        EventKind::SlipReverse => "slip_reverse",
-        EventKind::Apex => "apex",
-    }
 }
 
 /// Events as a tuple of (t, kind, leg).

@@ -174,6 +174,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     }
     m.add("TASK_INFO_FIELDS", task_info)?;
     m.add("SCALAR_FIELDS", hexrun_env::SCALAR_FIELDS)?;
+    m.add("EVENT_KINDS", hexrun_env::wire::EVENT_KINDS.map(hexrun_env::wire::event_kind_name).to_vec())?;
     m.add("FAILURE_REASONS", failure_table().into_iter().collect::<std::collections::BTreeMap<u8, &str>>())?;
     m.add(
         "CONTACT_CODES",
