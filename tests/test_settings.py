@@ -107,6 +107,9 @@ def test_wire_tables_come_from_rust() -> None:
         if name in ("duration", "failure_code"):
             continue
         assert name in info and name in vinfo, name
+    for _ in range(10):
+        *_, step_info = env.step(np.zeros(8, np.float32))
+        assert all(kind in _hexrun.EVENT_KINDS for _, kind, _ in step_info["events"])
     flat_info = gym.make("HexRun-v0").reset(seed=0)[1]
     assert "target_speed" not in flat_info and "reward_tracking" not in flat_info
 
