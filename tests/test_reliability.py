@@ -348,3 +348,21 @@ def test_cli_module_runs() -> None:
         [sys.executable, "-m", "hexrun_gym.cli", "bench", "--steps", "0"], capture_output=True, text=True
     )
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_a_diverged_episode_still_round_trips() -> None:
+    # A fallen state (here: an absurd initial velocity's fall) is saved and restored as it is.
+    env = _unwrapped()
+    env.reset(
+        seed=0, options={"initial_state": {"z": 1.05, "theta": 0.0, "xd": 0.0, "zd": -40.0, "thd": 0.0, "phase": 0.0}}
+    )
+    te = False
+    for _ in range(20):
+        _, _, te, _, info = env.step(np.zeros(8, np.float32))
+        if te:
+            break
+    assert te
+    s = env.get_state()
+    clone = pickle.loads(pickle.dumps(env))
+    assert clone.unwrapped.get_state() == s
+    assert SimState.from_bytes(env.sim_state.to_bytes()) == env.sim_state

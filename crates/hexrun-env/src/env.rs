@@ -307,12 +307,18 @@ impl StepInfo {
     }
 }
 
-/// Checks that an engine state makes sense for `params` (finite, time and position within
-/// [`T_MAX`] and [`X_MAX`], velocities within [`V_MAX`], a valid feedforward pattern).
+/// Checks that an engine state can be stepped: time within [0, [`T_MAX`]], and unless it has
+/// fallen, finite, position within [`X_MAX`], velocities within [`V_MAX`]; a valid feedforward
+/// pattern.
 pub fn check_sim_state(s: &SimState) -> Result<(), EnvError> {
     let bad = |what: String| Err(EnvError::State(format!("invalid state: {what}")));
     if !(s.t.is_finite() && (0.0..=T_MAX).contains(&s.t)) {
         return bad(format!("t = {} (allowed [0, {T_MAX:e}])", s.t));
+    }
+    if s.failure.is_some() {
+        // A state that has fallen (possibly diverged: non-finite) never advances again; it is
+        // kept as it was, so that a finished episode still round-trips.
+        return s.feedforward.validate().map_err(EnvError::from);
     }
     if let Some(k) = s.y.iter().position(|v| !v.is_finite()) {
         return bad(format!("component {k} of the state vector is {}", s.y[k]));
