@@ -358,7 +358,7 @@ def test_a_diverged_episode_still_round_trips() -> None:
     )
     te = False
     for _ in range(20):
-        _, _, te, _, info = env.step(np.zeros(8, np.float32))
+        _, _, te, _, _ = env.step(np.zeros(8, np.float32))
         if te:
             break
     assert te
