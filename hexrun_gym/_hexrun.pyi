@@ -6,6 +6,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
+    "BASE_OBS",
     "CONTACT_CODES",
     "DEFAULT_HALF_RANGES",
     "EVENT_KINDS",
@@ -28,6 +29,7 @@ __all__ = [
     "__version__",
     "_model_params_from_dict",
     "apex_distances",
+    "default_observation_names",
     "env_settings",
     "find_fixed_point",
     "orbit_sweep",
@@ -49,7 +51,10 @@ FAILURE_REASONS: dict[int, str]
 EVENT_KINDS: list[str]
 CONTACT_CODES: dict[str, int]
 
+BASE_OBS: int
+
 def env_settings(task: str) -> list[dict[str, Any]]: ...
+def default_observation_names(task: str) -> list[str]: ...
 
 _Body = tuple[float, float, float, float, float, float]
 _Event = tuple[float, str, str | None]

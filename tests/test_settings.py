@@ -139,3 +139,12 @@ def test_state_carries_version_and_config() -> None:
         a.set_state(old)
     a.set_state(s)
     assert np.array_equal(a._core.observation(), a._core.observation())
+
+
+@pytest.mark.parametrize("task", sorted(CLASSES))
+def test_docstring_sizes_are_the_envs(task: str) -> None:
+    doc = CLASSES[task].__doc__ or ""
+    env = CLASSES[task]()
+    assert f"Box(low, high, ({env.observation_space.shape[0]},), float64)" in doc
+    assert f"Box(-1, 1, ({env.action_space.shape[0]},), float32)" in doc
+    assert "{" + "obs_dim}" not in doc and "{" + "task_obs}" not in doc

@@ -61,6 +61,25 @@ def check_seed(seed: Any, what: str = "seed") -> int | None:
     return int(seed)
 
 
+def _span(lo: int, hi: int) -> str:
+    return str(lo) if hi == lo else f"{lo}–{hi}"
+
+
+def docstring_dims(task: str) -> dict[str, str]:
+    """The sizes a docstring quotes, from the Rust tables (the default settings' observation)."""
+    names = _hexrun.default_observation_names(task)
+    base = _hexrun.BASE_OBS
+    ff = len(_hexrun.FEEDFORWARD_NAMES)
+    return {
+        "num_actions": str(ff),
+        "obs_dim": str(len(names)),
+        "base_dim": str(base),
+        "base_obs": _span(0, base - 1),
+        "ff_obs": _span(base - ff, base - 1),
+        "task_obs": _span(base, len(names) - 1),
+    }
+
+
 def type_cell(t: str) -> str:
     """A type annotation as a Markdown table cell (``|`` separates cells: written ``or``)."""
     return t.replace(" | ", " or ")
@@ -164,8 +183,11 @@ class HexRunBaseEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
         __init__.__signature__ = sig  # type: ignore[attr-defined]
         __init__.__doc__ = f"Keyword arguments: see the {cls.__name__} docstring (Arguments)."
         cls.__init__ = __init__  # type: ignore[method-assign]
-        if cls.__doc__ and "{arguments}" in cls.__doc__:
-            cls.__doc__ = cls.__doc__.replace("{arguments}", arguments_table(cls.task, task_only=cls.task != "flat"))
+        if cls.__doc__:
+            doc = cls.__doc__.replace("{arguments}", arguments_table(cls.task, task_only=cls.task != "flat"))
+            for key, value in docstring_dims(cls.task).items():
+                doc = doc.replace("{" + key + "}", value)
+            cls.__doc__ = doc
 
     def __init__(self, **kwargs: Any) -> None:
         _signature(self.task).bind(self, **kwargs)

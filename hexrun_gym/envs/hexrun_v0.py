@@ -25,7 +25,7 @@ class HexRunEnv(HexRunBaseEnv):
     Contacts, lift-offs and apexes are located exactly inside each RK4 step by the Rust engine.
 
     ## Action Space
-    `Box(-1, 1, (8,), float32)`; component a sets a parameter to `nominal + a · half_range`.
+    `Box(-1, 1, ({num_actions},), float32)`; component a sets a parameter to `nominal + a · half_range`.
     Out-of-range components are clipped to [-1, 1]; NaN, infinite or wrong-shaped actions raise
     `ValueError`. `actions=[...]` exposes a subset (the others stay nominal) and
     `action_half_ranges={name: value}` changes ranges.
@@ -42,7 +42,7 @@ class HexRunEnv(HexRunBaseEnv):
     | 7   | `delta_theta0_hind`   | 45°             | ± 10°               | rad      |
 
     ## Observation Space
-    `Box(low, high, (21,), float64)`; values are clipped to the bounds. The absolute position x
+    `Box(low, high, ({obs_dim},), float64)`; values are clipped to the bounds. The absolute position x
     is excluded (it is in `info["x_position"]`).
 
     | Num   | Observation                                               | Min  | Max | Unit           |
@@ -55,7 +55,7 @@ class HexRunEnv(HexRunBaseEnv):
     | 5     | sin φ (actuation phase)                                   | -1   | 1   | —              |
     | 6     | cos φ                                                     | -1   | 1   | —              |
     | 7–12  | contact flags LF, RM, LH, RF, LM, RH (1 = stance)         | 0    | 1   | —              |
-    | 13–20 | feedforward parameters in force, normalised as the action | -1   | 1   | —              |
+    | {ff_obs} | feedforward parameters in force, normalised as the action | -1   | 1   | —              |
 
     ## Rewards
     With ẋ̄ the mean forward speed over the step and P⁺ the mean positive actuator power over the

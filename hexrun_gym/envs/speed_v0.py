@@ -15,15 +15,15 @@ class HexRunSpeedEnv(HexRunBaseEnv):
     speed against the cost of transport.
 
     ## Action Space
-    As HexRun-v0: `Box(-1, 1, (8,), float32)` modulations of frequency, φ0, Δl0 ×3, Δθ0 ×3.
+    As HexRun-v0: `Box(-1, 1, ({num_actions},), float32)` modulations of frequency, φ0, Δl0 ×3, Δθ0 ×3.
 
     ## Observation Space
-    `Box(low, high, (22,), float64)`:
+    `Box(low, high, ({obs_dim},), float64)`:
 
     | Num  | Observation          | Min | Max | Unit       |
     |------|----------------------|-----|-----|------------|
-    | 0–20 | as HexRun-v0         |     |     |            |
-    | 21   | target speed v*      | 0   | 50  | sqrt(g h0) |
+    | {base_obs} | as HexRun-v0         |     |     |            |
+    | {task_obs}   | target speed v*      | 0   | 50  | sqrt(g h0) |
 
     (The bounds are those of any speed, not of `target_speed_range`: a fixed target, low = high,
     is a valid task but not a valid Box.)

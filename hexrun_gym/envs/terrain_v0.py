@@ -18,16 +18,16 @@ class HexRunTerrainEnv(HexRunBaseEnv):
     survive this; a policy has to adapt the pattern.
 
     ## Action Space
-    As HexRun-v0: `Box(-1, 1, (8,), float32)` modulations of frequency, φ0, Δl0 ×3, Δθ0 ×3.
+    As HexRun-v0: `Box(-1, 1, ({num_actions},), float32)` modulations of frequency, φ0, Δl0 ×3, Δθ0 ×3.
 
     ## Observation Space
-    `Box(low, high, (31,), float64)`: the 21 components of HexRun-v0 (component 0 is the height
+    `Box(low, high, ({obs_dim},), float64)`: the {base_dim} components of HexRun-v0 (component 0 is the height
     above the ground under the COM), then a height scan of the ground ahead.
 
     | Num   | Observation                                                 | Min   | Max  | Unit |
     |-------|-------------------------------------------------------------|-------|------|------|
-    | 0–20  | as HexRun-v0                                                |       |      |      |
-    | 21–30 | z_g(x + d) − z_g(x) at d = 0.2, 0.4, …, 2.0 (`terrain_scan`) | -1.5  | 1.5  | h0   |
+    | {base_obs}  | as HexRun-v0                                                |       |      |      |
+    | {task_obs} | z_g(x + d) − z_g(x) at d = 0.2, 0.4, …, 2.0 (`terrain_scan`) | -1.5  | 1.5  | h0   |
 
     (The scan bounds are ±2·`max_level`.)
 

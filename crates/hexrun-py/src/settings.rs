@@ -143,6 +143,13 @@ fn env_settings<'py>(py: Python<'py>, task: &str) -> PyResult<Bound<'py, PyList>
     Ok(out)
 }
 
+/// The observation names of a task with its default settings (for docstrings).
+#[pyfunction]
+fn default_observation_names(task: &str) -> PyResult<Vec<String>> {
+    let kind = TaskKind::from_name(task).map_err(value_error)?;
+    Ok(settings::defaults(kind).observation_names())
+}
+
 /// The settings of an env's configuration as Python values (name → value).
 pub fn config_dict<'py>(py: Python<'py>, cfg: &EnvConfig) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
@@ -159,6 +166,8 @@ pub fn config_dict<'py>(py: Python<'py>, cfg: &EnvConfig) -> PyResult<Bound<'py,
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add_function(wrap_pyfunction!(env_settings, m)?)?;
+    m.add_function(wrap_pyfunction!(default_observation_names, m)?)?;
+    m.add("BASE_OBS", hexrun_env::env::BASE_OBS)?;
     m.add("TASKS", TaskKind::ALL.iter().map(|k| k.name()).collect::<Vec<_>>())?;
     m.add("FEEDFORWARD_NAMES", action::FEEDFORWARD_NAMES.to_vec())?;
     m.add("DEFAULT_HALF_RANGES", action::DEFAULT_HALF_RANGES.to_vec())?;
