@@ -68,7 +68,8 @@ pub struct RewardWeights {
 pub struct EnvConfig {
     /// The model; its feedforward pattern is the nominal gait (the zero action).
     pub params: ModelParams,
-    /// Integration settings and fall detection (the unhealthy state).
+    /// Integration settings and fall detection (the unhealthy state); the RK4 step's default is
+    /// the settings table's `h`.
     pub sim: SimConfig,
     /// Simulated time per step in [`Decision::Fixed`] mode.
     pub control_dt: f64,
@@ -815,7 +816,7 @@ mod tests {
         cfg.reset_noise_scale = 0.0;
         let mut e0 = HexEnv::new(cfg).unwrap();
         e0.reset(Some(3), None).unwrap();
-        let mut sim = Simulator::new(paper_params()).unwrap();
+        let mut sim = Simulator::with_config(paper_params(), Terrain::Flat, e0.config().sim).unwrap();
         sim.restore(e0.start_state());
         for _ in 0..400 {
             let info = *e0.step(&[0.0f32; 8]).unwrap();

@@ -292,7 +292,7 @@ macro_rules! number {
 
 /// The time step bounds of the env's RK4 integration: below the lower bound the orbit search
 /// at construction takes seconds (h = 1e-5: 14 s) and a step millions of RK4 steps.
-pub const H_RANGE: Interval = Interval::closed(1e-3, 0.1);
+pub const H_RANGE: Interval = Interval::closed(1e-3, hexrun_core::H_MAX);
 
 /// The settings every task has.
 pub const COMMON: &[Setting] = &[
@@ -399,7 +399,9 @@ pub const COMMON: &[Setting] = &[
         },
     },
     number!("max_pitch", 1.2, Interval::left_open(0.0, PI), "allowed |θ_b| (rad)", sim.bounds.max_pitch),
-    number!("h", 0.025, H_RANGE, "the engine's RK4 step", sim.h),
+    // Twice the research step: SPEC §9's fixed points within 2e-6 instead of 1.3e-7
+    // (`cargo bench -p hexrun-core --bench throughput`); one RK4 step per control_dt.
+    number!("h", 0.05, H_RANGE, "the engine's RK4 step (the research API's default: 0.025)", sim.h),
 ];
 
 /// All settings of a task: [`COMMON`], then the task's own.

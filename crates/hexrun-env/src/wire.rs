@@ -10,7 +10,7 @@ use hexrun_core::{Contact, EventKind, Failure, Leg, SimState, NUM_LEGS};
 // ---- Failure reasons ----------------------------------------------------------------------------
 
 /// A failure as a small integer: 0 none, 1 height out of bounds, 2 pitch out of bounds,
-/// 3 non-finite state, 4 event storm, 10 + leg index for a hip below ground. The match is the
+/// 3 non-finite state, 4 event storm, 5 time out of range, 10 + leg index for a hip below ground. The match is the
 /// table: a new [`Failure`] does not compile until it has a code here and a row in [`failures`].
 pub fn failure_code(f: Option<Failure>) -> u8 {
     match f {
@@ -19,15 +19,22 @@ pub fn failure_code(f: Option<Failure>) -> u8 {
         Some(Failure::PitchOutOfBounds) => 2,
         Some(Failure::NonFinite) => 3,
         Some(Failure::EventStorm) => 4,
+        Some(Failure::TimeOutOfRange) => 5,
         Some(Failure::HipBelowGround(leg)) => 10 + leg.index() as u8,
     }
 }
 
 /// Every failure (the rows of the failure table).
 pub fn failures() -> impl Iterator<Item = Failure> {
-    [Failure::HeightOutOfBounds, Failure::PitchOutOfBounds, Failure::NonFinite, Failure::EventStorm]
-        .into_iter()
-        .chain(Leg::ALL.into_iter().map(Failure::HipBelowGround))
+    [
+        Failure::HeightOutOfBounds,
+        Failure::PitchOutOfBounds,
+        Failure::NonFinite,
+        Failure::EventStorm,
+        Failure::TimeOutOfRange,
+    ]
+    .into_iter()
+    .chain(Leg::ALL.into_iter().map(Failure::HipBelowGround))
 }
 
 /// The inverse of [`failure_code`]: `Ok(None)` for 0, an error for a code no failure has.
