@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from hexrun_gym.cli import command
+from hexrun_gym.cli import command, output_dir
 
 Policy = Callable[[Any], Any]
 
@@ -189,7 +189,9 @@ def evaluate(
         "episodes": episodes,
         "seed": seed,
         "metrics": metrics,
-        "episodes_data": {k: [None if isinstance(v, float) and math.isnan(v) else v for v in vs] for k, vs in col.items()},
+        "episodes_data": {
+            k: [None if isinstance(v, float) and math.isnan(v) else v for v in vs] for k, vs in col.items()
+        },
         "seconds": round(time.perf_counter() - t_start, 3),
     }
 
@@ -233,7 +235,13 @@ def plot(results: Sequence[Mapping[str, Any]], path: str | Path) -> None:
 
     names = [r["name"] for r in results]
     fig, axes = plt.subplots(1, len(METRICS), figsize=(2.4 * len(METRICS), 3.0), constrained_layout=True)
-    labels = {"return": "return", "mean_speed": "mean speed", "cost_of_transport": "COT", "survival": "survival rate", "length": "episode length"}
+    labels = {
+        "return": "return",
+        "mean_speed": "mean speed",
+        "cost_of_transport": "COT",
+        "survival": "survival rate",
+        "length": "episode length",
+    }
     for ax, key in zip(axes, METRICS):
         means: list[float] = []
         err: list[list[float]] = [[], []]
@@ -269,7 +277,7 @@ def _baseline(p: argparse.ArgumentParser) -> Callable[[argparse.Namespace], int]
     p.add_argument("--env", default=None, help=f"an env id or a condition ({', '.join(CONDITIONS)}); default: all")
     p.add_argument("--episodes", type=int, default=100, help="episodes per condition (default 100)")
     p.add_argument("--seed", type=int, default=0, help="episode i is seeded seed + i (default 0)")
-    p.add_argument("--out", default="baseline", help="directory for baseline.json and baseline.png")
+    p.add_argument("--out", type=output_dir, default="baseline", help="directory for baseline.json and baseline.png")
     p.add_argument("--json", action="store_true", help="print the JSON instead of the table")
     p.add_argument("--no-plot", action="store_true", help="skip baseline.png")
 

@@ -66,18 +66,21 @@ def _open_window(width: int, height: int) -> tuple[Any, Any, Any]:
     if why is None:
         try:
             import matplotlib
-
             import matplotlib.pyplot as plt
         except ImportError as e:  # pragma: no cover - matplotlib is a pinned dependency
             why = f"matplotlib is not importable ({e})"
         else:
             backend = matplotlib.get_backend().lower()
             if backend in {"agg", "pdf", "ps", "svg", "cairo", "template", "pgf"}:
-                why = (f"matplotlib's backend is {backend!r}, which cannot open windows (set MPLBACKEND to an "
-                       "interactive one such as TkAgg or QtAgg, with its toolkit installed)")
+                why = (
+                    f"matplotlib's backend is {backend!r}, which cannot open windows (set MPLBACKEND to an "
+                    "interactive one such as TkAgg or QtAgg, with its toolkit installed)"
+                )
     if why is not None:
-        raise RuntimeError(f"render_mode='human' needs a window, but {why}. Use render_mode='rgb_array_list' "
-                           "and write a video instead (hexrun_gym.rendering.RecordVideo or write_video).")
+        raise RuntimeError(
+            f"render_mode='human' needs a window, but {why}. Use render_mode='rgb_array_list' "
+            "and write a video instead (hexrun_gym.rendering.RecordVideo or write_video)."
+        )
     dpi = 100
     fig = plt.figure(figsize=(width / dpi, height / dpi), dpi=dpi)
     ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))
@@ -91,8 +94,15 @@ class EnvRenderer:
     """The drawing side of one env (made by the env when ``render_mode`` is set): ``render()``
     returns what the mode asks for. ``core`` is the env's ``_hexrun.Env``."""
 
-    def __init__(self, core: Any, mode: str, width: int = 480, height: int = 480,
-                 fps: float = DEFAULT_RENDER_FPS, label: str = "") -> None:
+    def __init__(
+        self,
+        core: Any,
+        mode: str,
+        width: int = 480,
+        height: int = 480,
+        fps: float = DEFAULT_RENDER_FPS,
+        label: str = "",
+    ) -> None:
         if mode not in RENDER_MODES:
             raise ValueError(f"render_mode {mode!r}: allowed {list(RENDER_MODES)}")
         self.core = core
@@ -168,8 +178,9 @@ def write_video(frames: Sequence[Frame] | NDArray[np.uint8], path: str | os.Path
     try:
         import imageio_ffmpeg  # noqa: F401
     except ImportError as e:
-        raise RuntimeError(f"{path}: MP4 needs the imageio-ffmpeg package (pip install imageio-ffmpeg==0.8.1), "
-                           "or write a .gif") from e
+        raise RuntimeError(
+            f"{path}: MP4 needs the imageio-ffmpeg package (pip install imageio-ffmpeg==0.8.1), or write a .gif"
+        ) from e
     # H.264 in yuv420p wants even sides: repeat the last row or column where one is odd.
     pad = ((0, 0), (0, stack.shape[1] % 2), (0, stack.shape[2] % 2), (0, 0))
     if any(p[1] for p in pad):
@@ -195,14 +206,22 @@ class Runner:
     act: Act | None = None
 
 
-def episode_frames(runner: Runner, seed: int, t_end: float, fps: float = DEFAULT_RENDER_FPS,
-                   width: int = 480, height: int = 240, max_steps: int = 10_000) -> list[Frame]:
+def episode_frames(
+    runner: Runner,
+    seed: int,
+    t_end: float,
+    fps: float = DEFAULT_RENDER_FPS,
+    width: int = 480,
+    height: int = 240,
+    max_steps: int = 10_000,
+) -> list[Frame]:
     """The frames of one seeded episode at ``fps`` per simulated time unit up to ``t_end`` (fewer if
     it ends sooner)."""
     import hexrun_gym  # noqa: F401  (registers the ids)
 
-    env = gym.make(runner.env_id, render_mode="rgb_array_list", width=width, height=height, render_fps=fps,
-                   **runner.env_kwargs)
+    env = gym.make(
+        runner.env_id, render_mode="rgb_array_list", width=width, height=height, render_fps=fps, **runner.env_kwargs
+    )
     try:
         env.unwrapped._renderer.label = runner.label  # type: ignore[attr-defined]
         obs, info = env.reset(seed=seed)
@@ -222,8 +241,14 @@ def episode_frames(runner: Runner, seed: int, t_end: float, fps: float = DEFAULT
     return frames[:n_max]
 
 
-def side_by_side(runners: Sequence[Runner], seed: int, t_end: float, fps: float = DEFAULT_RENDER_FPS,
-                 width: int = 480, height: int = 240) -> list[Frame]:
+def side_by_side(
+    runners: Sequence[Runner],
+    seed: int,
+    t_end: float,
+    fps: float = DEFAULT_RENDER_FPS,
+    width: int = 480,
+    height: int = 240,
+) -> list[Frame]:
     """The runners' episodes on the same seed (the same terrain and pushes when their tasks agree),
     stacked top to bottom frame by frame; an episode that ends sooner holds its last frame."""
     if not runners:
@@ -289,12 +314,14 @@ def open_loop_runner(doc: Mapping[str, Any] | str | os.PathLike[str], label: str
 def policy_runner(policy: Any, label: str = "trained policy") -> Runner:
     """A runner of an object with ``.env_id``, ``.env_kwargs`` and ``.act(obs)`` (as
     ``hexrun_gym.pretrained.load`` returns)."""
-    return Runner(label, str(policy.env_id), dict(policy.env_kwargs),
-                  lambda obs, info: np.asarray(policy.act(obs), np.float32))
+    return Runner(
+        label, str(policy.env_id), dict(policy.env_kwargs), lambda obs, info: np.asarray(policy.act(obs), np.float32)
+    )
 
 
-def standard_runners(task: str, open_loop: str | os.PathLike[str] | None = None,
-                     policy: Any = None, notes: list[str] | None = None) -> list[Runner]:
+def standard_runners(
+    task: str, open_loop: str | os.PathLike[str] | None = None, policy: Any = None, notes: list[str] | None = None
+) -> list[Runner]:
     """The paper gait, the best open-loop gait (``open_loop``, else the task's shipped result in
     ``hexrun_gym/data/open_loop/<task>.json``) and a trained policy (``policy``, else
     ``hexrun_gym.pretrained.load(task)``), those that exist. What is missing goes to ``notes``."""
@@ -326,16 +353,23 @@ def standard_runners(task: str, open_loop: str | os.PathLike[str] | None = None,
 # ---- Benchmark -------------------------------------------------------------------------------
 
 
-def bench(frames: int = 300, width: int = 480, height: int = 480, repeats: int = 5,
-          matplotlib: bool = True) -> dict[str, float]:
+def bench(
+    frames: int = 300, width: int = 480, height: int = 480, repeats: int = 5, matplotlib: bool = True
+) -> dict[str, float]:
     """Frames per second (median of ``repeats``) at ``width``×``height`` of: the Rust rasterizer
     drawing recorded frames (``rgb_array_list``), the same through ``env.render()`` one state at a
     time (``rgb_array``), and the matplotlib reference. One thread each."""
     import hexrun_gym  # noqa: F401
 
     out: dict[str, float] = {}
-    env = gym.make("HexRunTerrain-v0", render_mode="rgb_array_list", width=width, height=height,
-                   render_fps=DEFAULT_RENDER_FPS, decision="half_stride")
+    env = gym.make(
+        "HexRunTerrain-v0",
+        render_mode="rgb_array_list",
+        width=width,
+        height=height,
+        render_fps=DEFAULT_RENDER_FPS,
+        decision="half_stride",
+    )
     env.reset(seed=0)
     core = env.unwrapped._core  # type: ignore[attr-defined]
     rates = []
@@ -440,36 +474,54 @@ class MatplotlibRenderer:
             colour = TRIPOD_COLOURS[i // 3]
             stance = contacts[i] != 0
             pts = _zigzag(hips[i], feet[i])
-            ax.plot(pts[:, 0], pts[:, 1], color=colour, lw=2.2 if stance else 1.4, ls="-" if stance else "--",
-                    alpha=1.0 if stance else 0.6, zorder=4 if i < 3 else 3)
+            ax.plot(
+                pts[:, 0],
+                pts[:, 1],
+                color=colour,
+                lw=2.2 if stance else 1.4,
+                ls="-" if stance else "--",
+                alpha=1.0 if stance else 0.6,
+                zorder=4 if i < 3 else 3,
+            )
             ax.plot(*feet[i], "o", color=colour, ms=5 if stance else 3, mfc=colour if stance else "white", zorder=5)
         front, hind = int(np.argmax(d["r_h"])), int(np.argmin(d["r_h"]))
-        ax.plot([hips[front, 0], hips[hind, 0]], [hips[front, 1], hips[hind, 1]], color="#333333", lw=9,
-                solid_capstyle="round", zorder=6)
+        ax.plot(
+            [hips[front, 0], hips[hind, 0]],
+            [hips[front, 1], hips[hind, 1]],
+            color="#333333",
+            lw=9,
+            solid_capstyle="round",
+            zorder=6,
+        )
         ax.plot(body[0], body[1], "o", color="white", ms=4, mec="#333333", zorder=7)
-        ax.text(0.02, 0.97, f"t={d['time']:.2f} ẋ={body[3]:.3f}", transform=ax.transAxes, va="top",
-                fontsize=max(6, min(10, self.width // 40)), family="monospace")
+        ax.text(
+            0.02,
+            0.97,
+            f"t={d['time']:.2f} ẋ={body[3]:.3f}",
+            transform=ax.transAxes,
+            va="top",
+            fontsize=max(6, min(10, self.width // 40)),
+            family="monospace",
+        )
         self.fig.canvas.draw()
         rgba = np.asarray(self.fig.canvas.buffer_rgba())  # type: ignore[attr-defined]
         return np.ascontiguousarray(rgba[: self.height, : self.width, :3], dtype=np.uint8)
 
 
-def _parse_size(text: str) -> tuple[int, int]:
-    w, _, h = text.lower().partition("x")
-    return int(w), int(h)
-
-
 def render_command(args: Any) -> int:
-    """``hexrun render`` (see its ``--help``)."""
+    """``hexrun render`` (its flags are in ``hexrun_gym.cli``; ``args.size`` is (W, H) or None,
+    ``args.fps`` None is :data:`DEFAULT_RENDER_FPS`)."""
+    if args.fps is None:
+        args.fps = DEFAULT_RENDER_FPS
     if args.bench:
-        w, h = _parse_size(args.size) if args.size else (480, 480)
+        w, h = args.size or (480, 480)
         res = bench(width=w, height=h, matplotlib=not args.no_matplotlib)
         for k, v in res.items():
             print(f"{k:>22}: {v:8.0f} frames/s at {w}x{h} (median of 5, one thread)")
         return 0
     if not args.out:
         raise ValueError("--out is needed (a .gif, .mp4 or .png), or --bench")
-    w, h = _parse_size(args.size) if args.size else (480, 240 if args.compare else 480)
+    w, h = args.size or (480, 240 if args.compare else 480)
     notes: list[str] = []
     if args.compare:
         runners = standard_runners(args.compare, args.open_loop, notes=notes)
@@ -485,32 +537,16 @@ def render_command(args: Any) -> int:
         path = Path(args.out)
         path.parent.mkdir(parents=True, exist_ok=True)
         iio.imwrite(path, np.concatenate([frames[k] for k in picks], axis=1))
-        print(f"wrote {len(picks)} frames at t = {', '.join(f'{k / args.fps:g}' for k in picks)} side by side to {path}")
+        print(
+            f"wrote {len(picks)} frames at t = {', '.join(f'{k / args.fps:g}' for k in picks)} side by side to {path}"
+        )
         return 0
     path = write_video(frames, args.out, args.fps)
     for n in notes:
         print("note:", n)
     rows = ", ".join(r.label for r in runners)
-    print(f"wrote {len(frames)} frames ({rows}; {len(frames) / args.fps:.2f} s at {args.fps:g} frames/s) "
-          f"to {path} ({path.stat().st_size / 1e6:.2f} MB)")
+    print(
+        f"wrote {len(frames)} frames ({rows}; {len(frames) / args.fps:.2f} s at {args.fps:g} frames/s) "
+        f"to {path} ({path.stat().st_size / 1e6:.2f} MB)"
+    )
     return 0
-
-
-def add_render_arguments(p: Any) -> None:
-    """The flags of ``hexrun render``."""
-    p.add_argument("--out", help="output .gif or .mp4 (or .png: --frames frames side by side)")
-    p.add_argument("--frames", type=int, default=5, help="with a .png: frames equally spaced in time (default 5)")
-    p.add_argument("--compare", metavar="TASK",
-                   help="the paper gait, the best open-loop gait and the trained policy of TASK (terrain, speed, "
-                        "efficient) on the same seed, stacked (those that exist)")
-    p.add_argument("--env", default="HexRunTerrain-v0", help="env id without --compare (default HexRunTerrain-v0)")
-    p.add_argument("--decision", default="half_stride", help="decision mode without --compare (default half_stride)")
-    p.add_argument("--open-loop", metavar="JSON", help="an open-loop result (a constant action) to run instead")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--time", type=float, default=12.0, help="simulated time to show (default 12)")
-    p.add_argument("--fps", type=float, default=DEFAULT_RENDER_FPS,
-                   help=f"frames per simulated time unit = video frames/s (default {DEFAULT_RENDER_FPS:g})")
-    p.add_argument("--size", help="WxH of each panel (default 480x480, 480x240 with --compare)")
-    p.add_argument("--bench", action="store_true", help="print frames/s of the Rust rasterizer and matplotlib")
-    p.add_argument("--no-matplotlib", action="store_true", help="--bench without the matplotlib reference")
-

@@ -4,6 +4,7 @@ videos' frame durations, the side-by-side comparison and the human mode's error.
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
@@ -11,7 +12,7 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -24,8 +25,15 @@ FPS = 25.0
 
 
 def half_stride(render_mode: str | None = "rgb_array_list", **kw: Any) -> gym.Env:
-    return gym.make("HexRunTerrain-v0", decision="half_stride", render_mode=render_mode, render_fps=FPS,
-                    width=kw.pop("width", 160), height=kw.pop("height", 120), **kw)
+    return gym.make(
+        "HexRunTerrain-v0",
+        decision="half_stride",
+        render_mode=render_mode,
+        render_fps=FPS,
+        width=kw.pop("width", 160),
+        height=kw.pop("height", 120),
+        **kw,
+    )
 
 
 def test_frames_per_decision_follow_render_fps() -> None:
@@ -96,18 +104,18 @@ def run_frames(seed: int, steps: int = 4) -> tuple[list[np.ndarray], list[Any]]:
 
 def test_identical_pixels_run_to_run_and_the_rollout_unchanged() -> None:
     a, trace_a = run_frames(7)
-    b, trace_b = run_frames(7)
+    b, _ = run_frames(7)
     assert len(a) == len(b)
     assert all(np.array_equal(x, y) for x, y in zip(a, b))
     assert not np.array_equal(a[0], a[-1]), "the runner moves"
-    assert np.mean([np.abs(x.astype(int) - y.astype(int)).mean() for x, y in zip(a, a[1:])]) > 0.5
+    assert np.mean([np.abs(x.astype(int) - y.astype(int)).mean() for x, y in itertools.pairwise(a)]) > 0.5
     # The same rollout without rendering, bit for bit.
     env = gym.make("HexRunTerrain-v0", decision="half_stride")
     obs, _ = env.reset(seed=7)
     plain = [obs]
     rng = np.random.default_rng(1)
     for _ in range(len(trace_a) - 1):
-        obs, r, te, tr, info = env.step(rng.uniform(-1, 1, env.action_space.shape).astype(np.float32))
+        obs, r, _, _, info = env.step(rng.uniform(-1, 1, env.action_space.shape).astype(np.float32))
         plain.append((obs, r, info["time"], info["x_position"]))
     for x, y in zip(trace_a, plain):
         if isinstance(x, tuple):
@@ -191,8 +199,9 @@ def test_record_video_plays_a_half_stride_episode_at_real_speed(tmp_path: Path) 
     assert fps == FPS
     assert n == math.floor(t * FPS) + 1, "every frame of every half stride"
     # gymnasium's own RecordVideo works too, one frame per step.
-    plain = gym.wrappers.RecordVideo(half_stride(width=96, height=64, max_episode_steps=3), str(tmp_path / "g"),
-                                     disable_logger=True)
+    plain = gym.wrappers.RecordVideo(
+        half_stride(width=96, height=64, max_episode_steps=3), str(tmp_path / "g"), disable_logger=True
+    )
     plain.reset(seed=0)
     for _ in range(3):
         plain.step(np.zeros(plain.action_space.shape, np.float32))
@@ -222,15 +231,20 @@ class StandIn:
     """A stand-in for a trained policy (hexrun_gym.pretrained's interface)."""
 
     env_id = "HexRunTerrain-v0"
-    env_kwargs: dict[str, Any] = {"decision": "half_stride", "actions": ["frequency", "phi0"]}
+    env_kwargs: ClassVar[dict[str, Any]] = {"decision": "half_stride", "actions": ["frequency", "phi0"]}
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         return np.array([0.3, -0.2], np.float32)
 
 
 def test_side_by_side_on_the_same_terrain(tmp_path: Path) -> None:
-    doc = {"task": "terrain", "env_id": "HexRunTerrain-v0", "env_kwargs": {"decision": "half_stride"},
-           "actions": ["frequency"], "action": [-0.4]}
+    doc = {
+        "task": "terrain",
+        "env_id": "HexRunTerrain-v0",
+        "env_kwargs": {"decision": "half_stride"},
+        "actions": ["frequency"],
+        "action": [-0.4],
+    }
     path = tmp_path / "terrain.json"
     path.write_text(json.dumps(doc))
     notes: list[str] = []
@@ -241,14 +255,19 @@ def test_side_by_side_on_the_same_terrain(tmp_path: Path) -> None:
     assert len(frames) == 31 and frames[0].shape == (300, 160, 3)
     # At the start all three stand on the same seeded ground in the same state (the labels and
     # the overlay and the label under it aside): the pictures below them agree.
-    top = [frames[0][k * 100 + 60:(k + 1) * 100] for k in range(3)]
+    top = [frames[0][k * 100 + 60 : (k + 1) * 100] for k in range(3)]
     assert np.array_equal(top[0], top[1]) and np.array_equal(top[0], top[2])
     # Later, the three policies run differently.
-    last = [frames[-1][k * 100:(k + 1) * 100] for k in range(3)]
+    last = [frames[-1][k * 100 : (k + 1) * 100] for k in range(3)]
     assert not np.array_equal(last[0], last[1]) and not np.array_equal(last[1], last[2])
     # A speed schedule is interpolated at the episode's target speed.
-    sched = R.open_loop_runner({"env_id": "HexRunSpeed-v0", "actions": ["frequency"],
-                                "schedule": {"target_speed": [0.6, 1.2], "action": [[-1.0], [1.0]]}})
+    sched = R.open_loop_runner(
+        {
+            "env_id": "HexRunSpeed-v0",
+            "actions": ["frequency"],
+            "schedule": {"target_speed": [0.6, 1.2], "action": [[-1.0], [1.0]]},
+        }
+    )
     assert sched.act is not None
     assert sched.act(np.zeros(3), {"target_speed": 0.9})[0] == pytest.approx(0.0)
 
@@ -321,7 +340,8 @@ def test_human_mode_opens_a_window_on_a_display() -> None:
     )
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
     env["MPLBACKEND"] = "TkAgg"
-    r = subprocess.run(["xvfb-run", "-a", sys.executable, "-c", script], capture_output=True, text=True, env=env,
-                       timeout=120)
+    r = subprocess.run(
+        ["xvfb-run", "-a", sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=120
+    )
     assert r.returncode == 0, r.stdout + r.stderr
     assert "windows 1" in r.stdout and "after close 0" in r.stdout

@@ -137,27 +137,22 @@ def apex_tuple(fp: FixedPoint) -> tuple[float, ...]:
 
 
 def apex_distances(rec: Record, fp: FixedPoint, ground: Callable[[float], float] | None = None) -> NDArray[np.float64]:
-    """Distance (largest coordinate difference, as ``hexrun_core::Apex::distance``) of each apex
-    of ``rec`` to the orbit's apex. The phase is compared mod π (the tripod swap), z above the
-    ground under the COM."""
+    """Distance of each apex of ``rec`` to the orbit's apex: the engine's
+    ``hexrun_core::Apex::distance`` (largest coordinate difference) of the canonical state (the
+    phase taken mod the tripod swap), z above the ground under the COM."""
     k = rec.is_apex
-    x, z, th, xd, _, thd = rec.body[k].T
-    zg = np.array([ground(v) for v in x]) if ground else 0.0
-    dphi = np.mod(rec.phase[k] - fp.phase + PI / 2, PI) - PI / 2
-    diffs = np.stack([xd - fp.xd, thd - fp.thd, z - zg - fp.z, th - fp.th, dphi])
-    return np.max(np.abs(diffs), axis=0)
+    body = rec.body[k]
+    zg = np.array([ground(v) for v in body[:, 0]]) if ground else np.zeros(len(body))
+    apex = (fp.xd, fp.thd, fp.z, fp.th, fp.phase)
+    return np.asarray(_hexrun.apex_distances(body.tolist(), rec.phase[k].tolist(), zg.tolist(), apex))
 
 
 def strides_to_settle(dist: NDArray[np.float64], tol: float) -> int | None:
-    """Full strides after which every later apex is within ``tol`` (as ``hexrun_core::sweep``);
-    None if the last few apexes are still off."""
-    off = np.nonzero(dist > tol)[0]
-    if len(off) == 0:
-        return 0
-    k = int(off[-1])
-    if k + 4 >= len(dist):
-        return None
-    return (k + 2 + 1) // 2
+    """Full strides after which every later apex is within ``tol``: the engine's one definition
+    (``hexrun_core::sweep::settled``, used by the region-of-attraction maps too); None if the
+    last apexes are still off."""
+    n = _hexrun.strides_to_settle([float(d) for d in dist], float(tol))
+    return None if n is None else int(n)
 
 
 def footfall(rec: Record, legs: Sequence[str] = LEFT_TRIPOD) -> tuple[list[str], float]:
@@ -334,7 +329,10 @@ def fig2(grid: Grid, progress: Progress = _noop) -> FigureData:
     peaks = {"xd_peak_minus_z_peak_of_half_stride": lag / fp.half_period}
     fx = {leg: steady.force[r, leg_index(leg), 0] for leg in LEFT_TRIPOD}
     dt = float(np.diff(t).mean())
-    impulses = {leg: {"braking": float(np.sum(np.minimum(v, 0)) * dt), "propulsive": float(np.sum(np.maximum(v, 0)) * dt)} for leg, v in fx.items()}
+    impulses = {
+        leg: {"braking": float(np.sum(np.minimum(v, 0)) * dt), "propulsive": float(np.sum(np.maximum(v, 0)) * dt)}
+        for leg, v in fx.items()
+    }
     stance = {leg: float(np.mean(steady.contacts[r, leg_index(leg)] > 0)) for leg in LEFT_TRIPOD}
     fz_max = {leg: float(steady.force[r, leg_index(leg), 1].max()) for leg in LEFT_TRIPOD}
     progress(1)
@@ -406,7 +404,11 @@ def fig4(grid: Grid, progress: Progress = _noop) -> FigureData:
             if len(f) >= 3:
                 a, b = np.polyfit(f, v, 1)
                 pred = a * f + b
-                c["linear_fit"] = {"slope": float(a), "intercept": float(b), "r2": float(1 - np.sum((v - pred) ** 2) / np.sum((v - v.mean()) ** 2))}
+                c["linear_fit"] = {
+                    "slope": float(a),
+                    "intercept": float(b),
+                    "r2": float(1 - np.sum((v - pred) ** 2) / np.sum((v - v.mean()) ** 2)),
+                }
             summary["curves"][f"phi0={phi0 / PI:g}pi,d_l={d:g}"] = c
     return FigureData(tables={"fig4_speed": t}, summary=summary)
 
@@ -499,7 +501,11 @@ def fig8(grid: Grid, progress: Progress = _noop) -> FigureData:
     cols: dict[str, list[Any]] = {k: [] for k in ("panel", "d_l", "variant", "xd0", "zd0", "strides")}
     summary: dict[str, Any] = {
         "grid": {"xd0": [float(xd[0]), float(xd[-1]), len(xd)], "zd0": [float(zd[0]), float(zd[-1]), len(zd)]},
-        "criterion": {"tol": grid.roa_tol, "max_strides": grid.roa_max_strides, "codes": {"-1": "fell", "-2": "not settled"}},
+        "criterion": {
+            "tol": grid.roa_tol,
+            "max_strides": grid.roa_max_strides,
+            "codes": {"-1": "fell", "-2": "not settled"},
+        },
         "orbits": {},
         "panels": {},
     }
@@ -513,7 +519,13 @@ def fig8(grid: Grid, progress: Progress = _noop) -> FigureData:
             for k in range(len(zd)):
                 rows.append(
                     orb.region_of_attraction(
-                        list(xd), [float(zd[k])], z_offset=z_off, th=th, thd=thd, tol=grid.roa_tol, max_strides=grid.roa_max_strides
+                        list(xd),
+                        [float(zd[k])],
+                        z_offset=z_off,
+                        th=th,
+                        thd=thd,
+                        tol=grid.roa_tol,
+                        max_strides=grid.roa_max_strides,
                     )[0]
                 )
                 progress(len(xd))
@@ -535,7 +547,12 @@ def fig8(grid: Grid, progress: Progress = _noop) -> FigureData:
                 "mean_strides": float(np.mean(s)) if len(s) else None,
             }
     summary["simulations"] = len(cols["panel"])
-    return FigureData(tables={"fig8_roa": {k: np.array(v, dtype=object if k in ("panel", "variant") else float) for k, v in cols.items()}}, summary=summary)
+    return FigureData(
+        tables={
+            "fig8_roa": {k: np.array(v, dtype=object if k in ("panel", "variant") else float) for k, v in cols.items()}
+        },
+        summary=summary,
+    )
 
 
 def fig9(grid: Grid, progress: Progress = _noop) -> FigureData:
@@ -643,13 +660,17 @@ def floquet(grid: Grid, progress: Progress = _noop) -> FigureData:
     return FigureData(
         tables={"floquet_map": t},
         summary={
-            "points": int(len(fs)),
+            "points": len(fs),
             "with_orbit": int(ok.sum()),
             "stable": int(stable.sum()),
             "unstable_orbits": int((ok & (rho >= 1)).sum()),
             "smallest_radius": None
             if best is None
-            else {"frequency": float(t["frequency"][best]), "phi0_over_pi": float(t["phi0"][best] / PI), "radius": float(rho[best])},
+            else {
+                "frequency": float(t["frequency"][best]),
+                "phi0_over_pi": float(t["phi0"][best] / PI),
+                "radius": float(rho[best]),
+            },
         },
     )
 

@@ -146,7 +146,7 @@ fn batch(case: Case, n: usize, decisions: usize, acts: &[f32]) -> Run {
         })
     };
     let (r0, p0) = counters(&v);
-    let num_events = 3 + hexrun_env::INFO_FIELDS.iter().position(|f| *f == "num_events").unwrap();
+    let num_events = 3 + hexrun_env::INFO_FIELDS.iter().position(|f| f.name == "num_events").unwrap();
     let mut events = 0.0;
     let threads0 = thread_cpu();
     let cpu0 = cpu_seconds();

@@ -1,7 +1,9 @@
 //! `Renderer`: frames of an `Env` drawn by hexrun-render (RGB uint8 arrays), and the switch for
 //! recording the engine's states at a frame rate between decisions.
 
-use crate::{guarded, value_error, PyEnv, PyVecEnv};
+use crate::convert::{guarded, value_error};
+use crate::env::PyEnv;
+use crate::vec_env::PyVecEnv;
 use hexrun_env::Task;
 use hexrun_render::{Overlay, Renderer, Rgb};
 use numpy::{PyArray1, PyArrayMethods};
@@ -16,7 +18,7 @@ pub struct PyRenderer {
 
 fn scan(env: &hexrun_env::HexEnv) -> &[f64] {
     match &env.config().task {
-        Task::Terrain(t) => &t.scan,
+        Task::Terrain(t) => &t.terrain_scan,
         _ => &[],
     }
 }
