@@ -45,3 +45,7 @@ for _id, (_cls, _vec, _steps) in ENV_IDS.items():
             vector_entry_point=f"hexrun_gym.vector:{_vec}",
             max_episode_steps=_steps,
         )
+
+from hexrun_gym.envs import register_v1 as _register_v1  # noqa: E402  (the v1 ids: half-stride decisions)
+
+_register_v1()

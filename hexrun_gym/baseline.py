@@ -132,6 +132,53 @@ def run_episode(env: Any, policy: Policy, seed: int) -> dict[str, float]:
     return row
 
 
+def batch_rollout(
+    policy: Policy, env_id: str, seeds: Sequence[int], env_kwargs: Mapping[str, Any] | None = None
+) -> dict[str, np.ndarray]:
+    """The first episode from each seed, all at once in one native batch (``gymnasium.make_vec``;
+    member i is bit for bit the single env seeded ``seeds[i]``, so the values equal those of
+    :func:`run_episode`). ``policy`` maps the (n, obs) batch to (n, act) actions. Returns arrays of
+    shape (n,): survived, length, mean_speed, cost_of_transport (NaN without forward progress),
+    speed_error (NaN outside the speed task), return."""
+    import gymnasium as gym
+
+    import hexrun_gym  # noqa: F401  (registers the ids)
+
+    n = len(seeds)
+    env = gym.make_vec(env_id, num_envs=n, **dict(env_kwargs or {}))
+    try:
+        obs, info = env.reset(seed=[int(x) for x in seeds])
+        x0, t0 = info["x_position"].copy(), info["time"].copy()
+        done = np.zeros(n, bool)
+        out = {k: np.full(n, np.nan) for k in ("survived", "x", "t", "cot", "target")}
+        steps, ret = np.zeros(n), np.zeros(n)
+        while not done.all():
+            obs, reward, term, trunc, info = env.step(np.asarray(policy(obs), dtype=np.float32))
+            steps += ~done
+            ret += np.where(done, 0.0, reward)
+            new = (term | trunc) & ~done
+            if new.any():
+                out["survived"][new] = (~term[new]).astype(float)
+                out["x"][new] = info["x_position"][new]
+                out["t"][new] = info["time"][new]
+                out["cot"][new] = info["cost_of_transport"][new]
+                if "target_speed" in info:
+                    out["target"][new] = info["target_speed"][new]
+                done |= new
+    finally:
+        env.close()
+    dx, dt = out["x"] - x0, out["t"] - t0
+    speed = np.where(dt > 0, dx / np.where(dt > 0, dt, 1.0), 0.0)
+    return {
+        "survived": out["survived"],
+        "length": steps,
+        "mean_speed": speed,
+        "cost_of_transport": np.where(np.isfinite(out["cot"]) & (dx > 0), out["cot"], np.nan),
+        "speed_error": np.abs(speed - out["target"]),
+        "return": ret,
+    }
+
+
 def evaluate(
     policy: Policy | None = None,
     env_id: str = "HexRun-v0",
@@ -272,8 +319,30 @@ def _baseline(p: argparse.ArgumentParser) -> Callable[[argparse.Namespace], int]
     p.add_argument("--out", default="baseline", help="directory for baseline.json and baseline.png")
     p.add_argument("--json", action="store_true", help="print the JSON instead of the table")
     p.add_argument("--no-plot", action="store_true", help="skip baseline.png")
+    g = p.add_argument_group("the best open-loop gait (CMA-ES over the constant action, training seeds only)")
+    g.add_argument("--optimize", metavar="TASK", help="tune the constant action of a task (terrain, speed, efficient)")
+    g.add_argument("--budget", type=int, default=300, help="candidates to score (per target speed for speed; default 300)")
+    g.add_argument("--seeds-per-candidate", type=int, default=64, help="training episodes per candidate (default 64)")
+    g.add_argument("--validation-seeds", type=int, default=256, help="episodes of the final re-scoring (default 256)")
+    g.add_argument("--actions", default=None, help="comma-separated components to tune (default all; others stay 0)")
+    g.add_argument("--sigma0", type=float, default=0.3, help="CMA-ES initial step size (default 0.3)")
+    g.add_argument("--result", default=None, help="result file, resumed if it exists (default <out>/open_loop/<task>.json)")
 
     def run(args: argparse.Namespace) -> int:
+        if args.optimize:
+            from hexrun_gym.open_loop import optimize
+
+            result = Path(args.result) if args.result else Path(args.out) / "open_loop" / f"{args.optimize}.json"
+            subset = [a.strip() for a in args.actions.split(",")] if args.actions else None
+            doc = optimize(args.optimize, budget=args.budget, seeds=args.seeds_per_candidate,
+                           validation_seeds=args.validation_seeds, subset=subset, sigma0=args.sigma0,
+                           out=result, progress=not args.json, seed=args.seed or 1)
+            if args.json:
+                print(json.dumps(doc))
+            else:
+                print(f"{args.optimize}: best constant action {doc['action']} (validation {doc.get('validation')}); "
+                      f"wrote {result}")
+            return 0
         results = []
         for name, (env_id, kw) in select(args.env).items():
             results.append(evaluate(None, env_id, args.episodes, args.seed, kw, name=name, progress=not args.json))

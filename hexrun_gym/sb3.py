@@ -54,8 +54,10 @@ class HexRunSB3VecEnv(VecEnv):
         **kwargs: Any,
     ) -> None:
         cls = _env_class(env_id)
+        spec = gym.spec(env_id)
         if max_episode_steps is None:
-            max_episode_steps = gym.spec(env_id).max_episode_steps
+            max_episode_steps = spec.max_episode_steps
+        kwargs = {**spec.kwargs, **kwargs}  # the id's settings (as gymnasium.make), then the caller's
         config, render = cls.split_kwargs(**kwargs)
         self.env_id = env_id
         self.render_mode: str | None = render.get("render_mode")

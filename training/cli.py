@@ -33,3 +33,35 @@ def _evaluate(p: argparse.ArgumentParser) -> Callable[[argparse.Namespace], int]
         return 0
 
     return run
+
+
+def _wrap_bench() -> None:
+    """Adds ``--train`` to ``hexrun bench`` (registered by ``hexrun_gym.cli``): the training
+    throughput of the SB3 path and of the fast trainer (``training.bench``)."""
+    from hexrun_gym.cli import COMMANDS
+
+    base = COMMANDS.get("bench")
+    if base is None:
+        return
+
+    def setup(p: argparse.ArgumentParser) -> Callable[[argparse.Namespace], int]:
+        run_env = base.setup(p)
+        p.add_argument("--train", action="store_true",
+                       help="instead: training env-steps/s of SB3 PPO (terrain.yaml) and of the fast trainer")
+        p.add_argument("--sb3-steps", type=int, default=200_000, help="SB3 steps of --train (default 200,000)")
+        p.add_argument("--fast-steps", type=int, default=1_000_000, help="fast trainer steps of --train (default 1 M)")
+
+        def run(args: argparse.Namespace) -> int:
+            if not args.train:
+                return run_env(args)
+            from training.bench import run_train_bench
+
+            run_train_bench(args.sb3_steps, args.fast_steps, as_json=args.json)
+            return 0
+
+        return run
+
+    command("bench", help=base.help + "; --train: training throughput")(setup)
+
+
+_wrap_bench()

@@ -1,0 +1,353 @@
+"""The best open-loop gait: a constant action (the feedforward pattern held for the whole episode)
+tuned per task by CMA-ES on training seeds, and the policy that plays it back.
+
+The paper's gait (the zero action) is one open-loop gait among many; a learned policy has to beat
+the best of them to show that feedback helps. ``hexrun baseline --optimize TASK`` searches the
+action box (all eight components, or ``--actions`` a subset, the others held at zero) with CMA-ES
+(the ``cma`` package) and writes the result as JSON (``hexrun_gym/data/open_loop/<task>.json``
+ships the three tasks' results)::
+
+    {"task": "terrain", "env_id": "HexRunTerrain-v1", "env_kwargs": {},
+     "actions": ["frequency", ...], "action": [0.12, ...], ...}
+
+For the speed task the open-loop answer is a schedule: the best constant action for each target
+speed of a grid, ``{"schedule": {"target_speed": [...], "action": [[...], ...]}}``, interpolated
+linearly in the target speed (read from the observation: still blind to the state).
+
+Candidates are scored in one native batch (population × seeds members); each generation draws
+fresh training seeds (``SEED_BASE + ...``, disjoint from the held-out test seeds 1,000,000 + i
+and the training runs' seeds), and the final answer is the best of the CMA mean and the best
+candidates re-scored on ``VALIDATION_SEEDS`` more training seeds. The result file is written after
+every generation with the optimizer's state beside it (``<out>.cma.pkl``); running the same
+command again resumes until the budget is spent.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import pickle
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hexrun_gym.tasks import TASKS, Task
+
+#: The result file's schema.
+SCHEMA = "hexrun.open_loop/1"
+#: Training seeds of the optimizer: generation g, seed k (< 1000) is SEED_BASE + g * 1000 + k.
+SEED_BASE = 2_000_000
+#: Seeds of the final re-scoring of the candidates (also training seeds).
+VALIDATION_BASE = 3_000_000
+#: Where the shipped results are.
+DATA_DIR = Path(__file__).resolve().parent / "data" / "open_loop"
+#: Target speeds of the speed task's schedule (the task's range 0.6–1.2, every 0.05).
+SPEED_GRID = tuple(round(0.6 + 0.05 * k, 4) for k in range(13))
+#: Efficient task: the speed window around the target within which only the COT counts.
+SPEED_TOLERANCE = 0.01
+
+# ---- scoring constant actions in one batch --------------------------------------------------------
+
+
+def rollout_batch(
+    env_id: str, env_kwargs: Mapping[str, Any], actions: np.ndarray, seeds: Sequence[int]
+) -> dict[str, np.ndarray]:
+    """The first episode of every (action, seed) pair, all in one native batch: ``actions`` (P, A)
+    held constant, ``seeds`` (S,). Returns :func:`hexrun_gym.baseline.batch_rollout`'s arrays
+    reshaped to (P, S)."""
+    from hexrun_gym.baseline import batch_rollout
+
+    actions = np.asarray(actions, dtype=np.float32)
+    p, s = actions.shape[0], len(seeds)
+    batch = np.repeat(actions, s, axis=0)
+    res = batch_rollout(lambda obs: batch, env_id, [int(x) for _ in range(p) for x in seeds], env_kwargs)
+    return {k: v.reshape(p, s) for k, v in res.items()}
+
+
+def objective(task: Task, r: Mapping[str, np.ndarray], max_steps: int, target: float | None = None) -> np.ndarray:
+    """The loss (lower is better) of each row of a :func:`rollout_batch` result for ``task``:
+
+    - survival (terrain): −(survival rate + mean fraction of the episode survived) / 2, the second
+      term making the rate's steps of 1/S smooth;
+    - cost_of_transport (efficient): the mean COT, plus 10 per unit of mean speed outside
+      ±:data:`SPEED_TOLERANCE` of the target and 10 per fall rate;
+    - speed_error (one target of the speed schedule): the mean speed error plus 10 per fall rate
+      and 0.001·COT (among equally accurate gaits the cheaper).
+    """
+    surv = r["survived"].mean(axis=1)
+    frac = (r["length"] / max_steps).mean(axis=1)
+    fall = 1.0 - surv
+    if task.metric == "survival":
+        return -(surv + frac) / 2
+    cot = np.nan_to_num(np.nanmean(np.where(np.isfinite(r["cost_of_transport"]), r["cost_of_transport"], np.nan), axis=1), nan=10.0)
+    if task.metric == "cost_of_transport":
+        assert target is not None
+        off = np.maximum(np.abs(r["mean_speed"].mean(axis=1) - target) - SPEED_TOLERANCE, 0.0)
+        return cot + 10.0 * off + 10.0 * fall
+    if task.metric == "speed_error":
+        return r["speed_error"].mean(axis=1) + 10.0 * fall + 0.001 * cot
+    raise ValueError(f"task {task.name}: no open-loop objective for metric {task.metric!r}")
+
+
+# ---- CMA-ES ---------------------------------------------------------------------------------------
+
+
+def _env_info(env_id: str, env_kwargs: Mapping[str, Any]) -> tuple[list[str], int]:
+    import gymnasium as gym
+
+    import hexrun_gym  # noqa: F401
+
+    env = gym.make(env_id, **dict(env_kwargs))
+    try:
+        names = list(env.unwrapped.action_names)  # type: ignore[attr-defined]
+        steps = env.spec.max_episode_steps if env.spec and env.spec.max_episode_steps else 1000
+    finally:
+        env.close()
+    return names, int(env_kwargs.get("max_episode_steps", steps))
+
+
+def cma_search(
+    task: Task,
+    env_kwargs: Mapping[str, Any],
+    *,
+    budget: int,
+    seeds_per_candidate: int,
+    validation_seeds: int,
+    subset: Sequence[str] | None,
+    sigma0: float,
+    x0: Sequence[float] | None,
+    state_path: Path | None,
+    target: float | None,
+    label: str,
+    progress: bool,
+    seed: int,
+    log: list[dict[str, Any]],
+) -> dict[str, Any]:
+    """One CMA-ES run over the constant action (resumed from ``state_path`` if it exists);
+    returns {action, loss, validation} with the full-length action (non-optimized components 0)."""
+    import cma
+
+    names, max_steps = _env_info(task.env_id, env_kwargs)
+    chosen = list(names) if not subset else list(subset)
+    unknown = [a for a in chosen if a not in names]
+    if unknown:
+        raise ValueError(f"actions {unknown}: allowed {names}")
+    idx = [names.index(a) for a in chosen]
+    full0 = np.zeros(len(names))
+    if x0 is not None:
+        full0 = np.asarray(x0, float)
+
+    def expand(x: np.ndarray) -> np.ndarray:
+        a = full0.copy()
+        a[idx] = np.clip(x, -1.0, 1.0)
+        return a
+
+    es: Any = None
+    if state_path is not None and state_path.exists():
+        with open(state_path, "rb") as f:
+            saved = pickle.load(f)
+        if saved.get("label") == label and saved.get("idx") == idx:
+            es, best = saved["es"], saved["best"]
+    if es is None:
+        opts = {"bounds": [-1.0, 1.0], "seed": seed, "verbose": -9, "maxfevals": budget}
+        es = cma.CMAEvolutionStrategy(full0[idx].tolist(), sigma0, opts)
+        best = []  # (loss, x) of the best candidates so far
+    es.opts.set({"maxfevals": budget})
+    bar: Any = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=budget, initial=min(es.countevals, budget), desc=label, unit="cand", leave=False)
+    while es.countevals < budget:
+        gen = es.countiter
+        xs = es.ask()
+        seeds = [SEED_BASE + gen * 1000 + k for k in range(seeds_per_candidate)]
+        acts = np.stack([expand(np.asarray(x)) for x in xs])
+        r = rollout_batch(task.env_id, env_kwargs, acts, seeds)
+        loss = objective(task, r, max_steps, target)
+        es.tell(xs, loss.tolist())
+        for x, lv in zip(xs, loss):
+            best.append((float(lv), [float(v) for v in x]))
+        best = sorted(best)[:5]
+        log.append({"label": label, "generation": int(gen), "evaluations": int(es.countevals),
+                    "best_loss": float(loss.min()), "mean_loss": float(loss.mean()),
+                    "sigma": float(es.sigma)})
+        if bar is not None:
+            bar.update(len(xs))
+            bar.set_postfix(best=f"{loss.min():.4f}", sigma=f"{es.sigma:.3f}")
+        if state_path is not None:
+            tmp = state_path.with_suffix(".tmp")
+            with open(tmp, "wb") as f:
+                pickle.dump({"label": label, "idx": idx, "es": es, "best": best}, f)
+            tmp.replace(state_path)
+        if es.stop() and "maxfevals" not in es.stop():
+            break
+    if bar is not None:
+        bar.close()
+    # Final choice: the CMA mean and the best candidates, re-scored on fresh training seeds.
+    cands = [np.asarray(es.result.xfavorite)] + [np.asarray(x) for _, x in best]
+    acts = np.stack([expand(x) for x in cands])
+    vseeds = [VALIDATION_BASE + k for k in range(validation_seeds)]
+    r = rollout_batch(task.env_id, env_kwargs, acts, vseeds)
+    vloss = objective(task, r, max_steps, target)
+    k = int(np.argmin(vloss))
+    return {
+        "action": [round(float(v), 6) for v in acts[k]],
+        "validation_loss": float(vloss[k]),
+        "validation": {m: float(np.nanmean(r[m][k])) for m in ("survived", "mean_speed", "cost_of_transport", "speed_error")},
+        "evaluations": int(es.countevals),
+        "names": names,
+    }
+
+
+def optimize(
+    task_name: str,
+    *,
+    budget: int = 300,
+    seeds: int = 64,
+    validation_seeds: int = 256,
+    subset: Sequence[str] | None = None,
+    sigma0: float = 0.3,
+    out: str | Path | None = None,
+    progress: bool = True,
+    seed: int = 1,
+) -> dict[str, Any]:
+    """Tunes the constant action of ``task_name`` (see :data:`hexrun_gym.tasks.TASKS`) with
+    CMA-ES, ``budget`` candidates (per target speed for the speed task), each scored on ``seeds``
+    training episodes. Writes (and resumes) the JSON result at ``out``; returns it."""
+    task = TASKS[task_name] if task_name in TASKS else None
+    if task is None:
+        raise ValueError(f"task {task_name!r}: allowed {', '.join(TASKS)}")
+    if budget < 1:
+        raise ValueError(f"budget = {budget}: allowed >= 1")
+    if not 1 <= seeds <= 1000 or validation_seeds < 1:
+        raise ValueError(f"seeds = {seeds}, validation_seeds = {validation_seeds}: allowed 1..1000 and >= 1")
+    path = Path(out) if out is not None else Path(f"{task_name}.json")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    state = path.with_name(path.name + ".cma.pkl")
+    doc: dict[str, Any] = {}
+    if path.exists():
+        doc = json.loads(path.read_text())
+    settings = {"budget": budget, "seeds_per_candidate": seeds, "validation_seeds": validation_seeds,
+                "optimized": list(subset) if subset else None, "sigma0": sigma0, "seed": seed}
+    if doc.get("settings", {}) != settings or doc.get("task") != task_name:
+        doc = {}
+    log: list[dict[str, Any]] = doc.get("log", [])
+    t0 = time.perf_counter()
+    common = dict(budget=budget, seeds_per_candidate=seeds, validation_seeds=validation_seeds, subset=subset,
+                  sigma0=sigma0, state_path=state, progress=progress, seed=seed, log=log)
+    doc.update({"schema": SCHEMA, "task": task_name, "env_id": task.env_id, "env_kwargs": dict(task.env_kwargs),
+                "settings": settings, "objective": objective.__doc__ and _objective_text(task)})
+    if task.metric == "speed_error":
+        sched = doc.get("schedule", {"target_speed": [], "action": [], "validation": []})
+        prev: list[float] | None = sched["action"][-1] if sched["action"] else None
+        for v in SPEED_GRID:
+            if v in sched["target_speed"]:
+                continue
+            kw = {**task.env_kwargs, "target_speed_range": [v, v]}
+            res = cma_search(task, kw, x0=prev, target=v, label=f"{task_name} v*={v:.2f}", **common)
+            sched["target_speed"].append(v)
+            sched["action"].append(res["action"])
+            sched["validation"].append(res["validation"])
+            doc["actions"] = res["names"]
+            doc["schedule"] = sched
+            doc["log"] = log
+            prev = res["action"]
+            state.unlink(missing_ok=True)
+            _write(path, doc)
+        doc["action"] = _interp(sched, 0.5 * (SPEED_GRID[0] + SPEED_GRID[-1]))
+    else:
+        if "action" not in doc:
+            target = None
+            if task.metric == "cost_of_transport":
+                target = float(task.env_kwargs["target_speed_range"][0])
+            res = cma_search(task, task.env_kwargs, x0=None, target=target, label=task_name, **common)
+            doc.update({"actions": res["names"], "action": res["action"], "validation": res["validation"],
+                        "validation_loss": res["validation_loss"]})
+            state.unlink(missing_ok=True)
+    doc["log"] = log
+    doc["seconds"] = round(doc.get("seconds", 0.0) + time.perf_counter() - t0, 1)
+    _write(path, doc)
+    return doc
+
+
+def _objective_text(task: Task) -> str:
+    return {
+        "survival": "-(survival rate + mean fraction of the episode survived) / 2",
+        "cost_of_transport": f"mean COT + 10 * max(|mean speed - v*| - {SPEED_TOLERANCE}, 0) + 10 * fall rate",
+        "speed_error": "mean |v - v*| + 10 * fall rate + 0.001 * COT, per target speed",
+    }[task.metric]
+
+
+def _write(path: Path, doc: Mapping[str, Any]) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(doc, indent=1) + "\n")
+    tmp.replace(path)
+
+
+def _interp(schedule: Mapping[str, Any], v: float) -> list[float]:
+    xs = np.asarray(schedule["target_speed"], float)
+    ys = np.asarray(schedule["action"], float)
+    order = np.argsort(xs)
+    xs, ys = xs[order], ys[order]
+    return [float(np.interp(v, xs, ys[:, j])) for j in range(ys.shape[1])]
+
+
+# ---- the policy -----------------------------------------------------------------------------------
+
+
+class OpenLoopPolicy:
+    """Plays back an open-loop result: its constant action, or for a schedule the action
+    interpolated at the observation's target speed (nothing else of the observation is read).
+    ``act(obs)`` takes one observation or a batch."""
+
+    def __init__(self, doc: Mapping[str, Any]) -> None:
+        self.doc = dict(doc)
+        self.task = str(doc.get("task", ""))
+        self.env_id = str(doc["env_id"])
+        self.env_kwargs = dict(doc.get("env_kwargs", {}))
+        self.action = np.asarray(doc["action"], np.float32)
+        self.schedule = doc.get("schedule")
+        self._target_index: int | None = None
+        if self.schedule:
+            import gymnasium as gym
+
+            import hexrun_gym  # noqa: F401
+
+            env = gym.make(self.env_id, **self.env_kwargs)
+            names = list(env.unwrapped.observation_names)  # type: ignore[attr-defined]
+            env.close()
+            self._target_index = names.index("target_speed")
+            order = np.argsort(self.schedule["target_speed"])
+            self._xs = np.asarray(self.schedule["target_speed"], float)[order]
+            self._ys = np.asarray(self.schedule["action"], float)[order]
+        self.__name__ = f"open-loop best ({self.task})"
+
+    def act(self, obs: Any) -> np.ndarray:
+        o = np.asarray(obs, dtype=float)
+        if self._target_index is None:
+            return np.broadcast_to(self.action, o.shape[:-1] + self.action.shape).astype(np.float32)
+        v = o[..., self._target_index]
+        out = np.stack([np.interp(v, self._xs, self._ys[:, j]) for j in range(self._ys.shape[1])], axis=-1)
+        return out.astype(np.float32)
+
+    __call__ = act
+
+
+def load(task: str, path: str | Path | None = None) -> OpenLoopPolicy:
+    """The shipped best open-loop gait of ``task`` (or the result file at ``path``)."""
+    p = Path(path) if path is not None else DATA_DIR / f"{task}.json"
+    if not p.exists():
+        raise ValueError(f"no open-loop result for task {task!r} at {p}")
+    return OpenLoopPolicy(json.loads(p.read_text()))
+
+
+def is_finite_doc(doc: Mapping[str, Any]) -> bool:
+    """All actions in the result are finite and within [-1, 1]."""
+    vals = list(doc.get("action", []))
+    for row in (doc.get("schedule") or {}).get("action", []):
+        vals.extend(row)
+    return bool(vals) and all(math.isfinite(v) and -1.0 <= v <= 1.0 for v in vals)

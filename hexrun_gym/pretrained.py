@@ -1,0 +1,155 @@
+"""Shipped trained policies, one per task, and their comparison with the open-loop gaits.
+
+::
+
+    from hexrun_gym import pretrained
+    pol = pretrained.load("terrain")          # also "speed", "efficient"
+    env = gymnasium.make(pol.env_id, **pol.env_kwargs)
+    obs, _ = env.reset(seed=0)
+    obs, *_ = env.step(pol.act(obs))          # deterministic; one observation or a batch
+
+A policy file (``hexrun_gym/data/pretrained/<task>/policy.npz``, written by ``training.fast``)
+holds the actor's weights (a tanh MLP), the observation normalisation statistics, the open-loop
+action it is a residual on (the task's best open-loop gait) and the training configuration.
+Acting is plain numpy: torch is needed to train, not to run a shipped policy.
+
+``hexrun evaluate --pretrained TASK`` scores the paper gait, the best open-loop gait and the shipped
+policy with :func:`hexrun_gym.baseline.evaluate` on the same seeds (:func:`compare`).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+#: Where the shipped policies are.
+DATA_DIR = Path(__file__).resolve().parent / "data" / "pretrained"
+#: The held-out seeds of the README tables: episode i is seeded TEST_SEED_BASE + i.
+TEST_SEED_BASE = 1_000_000
+
+
+class Policy:
+    """A trained policy: ``act(obs)`` = clip(open-loop action + MLP(normalised obs), -1, 1).
+    ``env_id`` and ``env_kwargs`` are the env it was trained on."""
+
+    def __init__(self, meta: Mapping[str, Any], arrays: Mapping[str, np.ndarray],
+                 obs_stats: tuple[np.ndarray, np.ndarray] | None) -> None:
+        self.meta = dict(meta)
+        self.task = str(meta.get("task", ""))
+        self.env_id = str(meta["env_id"])
+        self.env_kwargs = dict(meta.get("env_kwargs") or {})
+        n = sum(1 for k in arrays if k.startswith("W"))
+        self._layers = [(np.asarray(arrays[f"W{k}"], np.float64), np.asarray(arrays[f"b{k}"], np.float64))
+                        for k in range(n)]
+        if meta.get("activation", "tanh") != "tanh":
+            raise ValueError(f"activation {meta.get('activation')!r}: allowed 'tanh'")
+        self._clip = float(meta.get("obs_clip", 10.0))
+        self._mean: np.ndarray | None = None
+        self._std: np.ndarray | None = None
+        if obs_stats is not None:
+            self._mean = np.asarray(obs_stats[0], np.float64)
+            self._std = np.sqrt(np.asarray(obs_stats[1], np.float64) + 1e-8)
+        self.open_loop: Any = None
+        if meta.get("open_loop"):
+            from hexrun_gym.open_loop import OpenLoopPolicy
+
+            self.open_loop = OpenLoopPolicy(meta["open_loop"])
+        self.obs_dim = self._layers[0][0].shape[1]
+        self.act_dim = self._layers[-1][0].shape[0]
+        self.__name__ = f"trained ({self.task})"
+
+    def act(self, obs: Any) -> np.ndarray:
+        """The deterministic action for one observation (obs_dim,) or a batch (n, obs_dim)."""
+        o = np.asarray(obs, dtype=np.float64)
+        if o.shape[-1] != self.obs_dim or o.ndim not in (1, 2):
+            raise ValueError(f"obs of shape {o.shape}: expected ({self.obs_dim},) or (n, {self.obs_dim})")
+        x = o
+        if self._mean is not None and self._std is not None:
+            x = np.clip((o - self._mean) / self._std, -self._clip, self._clip)
+        for k, (w, b) in enumerate(self._layers):
+            x = x @ w.T + b
+            if k < len(self._layers) - 1:
+                x = np.tanh(x)
+        if self.open_loop is not None:
+            x = x + self.open_loop.act(o)
+        return np.clip(x, -1.0, 1.0).astype(np.float32)
+
+    __call__ = act
+
+
+def load_file(path: str | Path) -> Policy:
+    """A policy from a ``policy.npz`` of ``training.fast``."""
+    with np.load(Path(path)) as z:
+        meta = json.loads(bytes(z["meta"]).decode())
+        arrays = {k: z[k] for k in z.files if k not in ("meta", "obs_mean", "obs_var")}
+        stats = (z["obs_mean"], z["obs_var"]) if "obs_mean" in z.files else None
+    return Policy(meta, arrays, stats)
+
+
+def available() -> list[str]:
+    """The tasks with a shipped policy."""
+    return sorted(p.parent.name for p in DATA_DIR.glob("*/policy.npz"))
+
+
+def load(task: str) -> Policy:
+    """The shipped policy of ``task`` (terrain, speed or efficient)."""
+    path = DATA_DIR / task / "policy.npz"
+    if not path.exists():
+        raise ValueError(f"task {task!r}: no shipped policy (available: {', '.join(available()) or 'none'})")
+    return load_file(path)
+
+
+def compare(task: str, episodes: int = 500, seed_base: int = TEST_SEED_BASE, *,
+            policy: Policy | None = None, progress: bool = False) -> dict[str, Any]:
+    """The paper gait (zero action), the best open-loop gait and the trained policy, each scored
+    by :func:`hexrun_gym.baseline.evaluate` on episodes seeded ``seed_base + i``. Returns
+    ``{"task", "env_id", "env_kwargs", "episodes", "seed_base", "results": {"paper_gait": M,
+    "open_loop_best": M, "trained": M}}`` with M the evaluations' ``metrics``."""
+    from hexrun_gym import open_loop
+    from hexrun_gym.baseline import evaluate
+
+    pol = policy if policy is not None else load(task)
+    ol = open_loop.load(task)
+    kw = pol.env_kwargs
+    runs = {"paper_gait": None, "open_loop_best": ol.act, "trained": pol.act}
+    results = {name: evaluate(p, pol.env_id, episodes, seed_base, kw, name=name, progress=progress)["metrics"]
+               for name, p in runs.items()}
+    return {"task": task, "env_id": pol.env_id, "env_kwargs": kw, "episodes": episodes, "seed_base": seed_base,
+            "main_metric": _main_metric(task), "results": results}
+
+
+def _main_metric(task: str) -> str:
+    from hexrun_gym.tasks import get
+
+    return get(task).metric
+
+
+def table(report: Mapping[str, Any]) -> str:
+    """A markdown table of a :func:`compare` report: one row per metric, mean [95 % CI]."""
+    labels = {"survival": "survival", "speed_error": "speed error |v̄ − v*|", "cost_of_transport": "COT",
+              "mean_speed": "mean speed", "return": "return", "length": "episode length (decisions)"}
+    cols = {"paper_gait": "paper gait (zero action)", "open_loop_best": "best open-loop gait", "trained": "trained policy"}
+    res = report["results"]
+    main = report.get("main_metric")
+    keys = [main] + [k for k in labels if k != main and all(k in res[c] for c in cols)]
+    lines = ["| " + f"{report['episodes']} held-out seeds, mean [95 % CI] | " + " | ".join(cols.values()) + " |",
+             "|---|" + "---|" * len(cols)]
+    for k in keys:
+        if not all(k in res[c] for c in cols):
+            continue
+        digits = {"return": 1, "length": 1, "survival": 3}.get(k, 4 if k == "speed_error" else 3)
+
+        def f(m: Mapping[str, Any]) -> str:
+            if m["mean"] is None:
+                return "—"
+            lo, hi = m["ci95"]
+            return f"{m['mean']:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+
+        cells = [f(res[c][k]) for c in cols]
+        name = labels[k] + (" (main)" if k == main else "")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)

@@ -1,0 +1,68 @@
+"""The three training tasks, declared once: their env, their main metric and how it is ranked.
+
+The open-loop optimizer (``hexrun baseline --optimize``), the shipped policies
+(:mod:`hexrun_gym.pretrained`), ``hexrun evaluate --pretrained`` and the training configs
+(``training/configs``) all read them from here::
+
+    from hexrun_gym.tasks import TASKS
+    TASKS["terrain"].env_id        # "HexRunTerrain-v1"
+    TASKS["terrain"].metric        # "survival" (higher is better)
+
+The env settings themselves (half-stride decisions, 50 decisions per episode, the healthy reward of
+the terrain task) are the defaults of the v1 ids (``hexrun_gym.envs.V1_IDS``); a task adds only
+what differs from its id.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+
+@dataclass(frozen=True)
+class Task:
+    """A training task: ``env_id`` made with ``env_kwargs``, scored by ``metric`` of
+    :func:`hexrun_gym.baseline.evaluate` (``higher_is_better`` says in which direction)."""
+
+    name: str
+    env_id: str
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    metric: str = "return"
+    higher_is_better: bool = True
+    description: str = ""
+
+
+#: The tasks by name.
+TASKS: dict[str, Task] = {
+    "terrain": Task(
+        "terrain",
+        "HexRunTerrain-v1",
+        {},
+        "survival",
+        True,
+        "rough terrain (steps up to ±25 % h0, pushes up to 1 m g): survive the 50 half strides",
+    ),
+    "speed": Task(
+        "speed",
+        "HexRunSpeed-v1",
+        {},
+        "speed_error",
+        False,
+        "flat ground, a target speed v* in (0.6, 1.2) per episode: run at v*",
+    ),
+    "efficient": Task(
+        "efficient",
+        "HexRunSpeed-v1",
+        {"target_speed_range": [0.902, 0.902], "tracking_sigma": 0.12, "ctrl_cost_weight": 3.0},
+        "cost_of_transport",
+        False,
+        "flat ground at the paper gait's speed (0.902): the lowest cost of transport",
+    ),
+}
+
+
+def get(task: str) -> Task:
+    """The task named ``task``; a ValueError names the allowed ones."""
+    if task not in TASKS:
+        raise ValueError(f"task {task!r}: allowed {', '.join(TASKS)}")
+    return TASKS[task]

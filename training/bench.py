@@ -1,0 +1,61 @@
+"""``hexrun bench --train``: training throughput, in env steps per second of wall time, of the
+stable-baselines3 path (PPO with ``configs/terrain.yaml``: 32 envs, 128 steps × 32 per update,
+10 epochs) and of the fast trainer (``training.fast``, ``configs/fast.yaml``) on the terrain task,
+one after the other in the same run. Both train from scratch; periodic evaluations, checkpoints
+and progress bars are off, so the figure is rollouts plus updates.
+"""
+
+from __future__ import annotations
+
+import json
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+
+def run_train_bench(sb3_steps: int = 200_000, fast_steps: int = 1_000_000, as_json: bool = False) -> dict[str, Any]:
+    """Measures both trainers; prints a table (or the JSON object) and returns the figures."""
+    import yaml
+
+    from training import fast
+    from training import train as sb3
+
+    with tempfile.TemporaryDirectory() as tmp:
+        cfg = sb3.load_config("terrain")
+        cfg.update(total_timesteps=int(sb3_steps), checkpoint_freq=0, progress_bar=False, device="cpu")
+        cfg["eval"]["freq"] = 0
+        t0 = time.time()
+        run = sb3.train(cfg, Path(tmp) / "sb3")
+        meta = yaml.safe_load((run / "config.yaml").read_text())
+        sb3_rate = float(meta["timesteps"]) / float(meta["wall_time_s"])
+        sb3_wall = time.time() - t0
+
+        fcfg = fast.load_config("terrain")
+        fcfg.update(total_timesteps=int(fast_steps), progress_bar=False)
+        fcfg["eval"] = {"freq": 0, "episodes": 1}
+        t0 = time.time()
+        run = fast.train(fcfg, Path(tmp) / "fast")
+        fmeta = json.loads((run / "config.json").read_text())
+        fast_rate = float(fmeta["timesteps"]) / float(fmeta["wall_time_s"])
+        fast_wall = time.time() - t0
+    out = {
+        "sb3_steps_per_s": round(sb3_rate, 1),
+        "fast_steps_per_s": round(fast_rate, 1),
+        "speedup": round(fast_rate / sb3_rate, 2),
+        "sb3_timesteps": int(meta["timesteps"]),
+        "fast_timesteps": int(fmeta["timesteps"]),
+        "fast_env_fraction": round(float(fmeta["env_time_s"]) / float(fmeta["wall_time_s"]), 3),
+        "sb3_config": {k: cfg[k] for k in ("num_envs", "ppo")},
+        "fast_config": {k: fcfg[k] for k in ("num_envs", "n_steps", "epochs", "minibatches", "hidden")},
+        "env_id": fmeta["env_id"],
+        "wall_s": round(sb3_wall + fast_wall, 1),
+    }
+    if as_json:
+        print(json.dumps(out))
+    else:
+        print(f"training throughput on {out['env_id']} (env steps per second of wall time, one run)")
+        print(f"  stable-baselines3 PPO, terrain.yaml ({cfg['num_envs']} envs): {sb3_rate:>10,.0f}")
+        print(f"  fast trainer ({fcfg['num_envs']} envs × {fcfg['n_steps']}):          {fast_rate:>10,.0f}"
+              f"  ({out['speedup']:.1f}×; env {100 * out['fast_env_fraction']:.0f} % of its wall time)")
+    return out

@@ -1,0 +1,20 @@
+# The fast trainer (python -m training.fast): a lean batched PPO on the native batch, learning a
+# residual on top of the task's best open-loop gait (hexrun_gym/data/open_loop/<task>.json).
+# `common` applies to every task, then the task's own entry. The env is the task's
+# (hexrun_gym.tasks: the v1 ids, half-stride decisions, 50 per episode); env_kwargs add to it.
+common:
+  num_envs: 256
+  n_steps: 16
+  epochs: 5
+  minibatches: 4
+  lr: 0.0003
+  gamma: 0.98
+  gae_lambda: 0.95
+  hidden: [64, 64]
+  log_std_init: -1.6
+terrain:
+  total_timesteps: 2000000
+speed:
+  total_timesteps: 2000000
+efficient:
+  total_timesteps: 2000000

@@ -1,0 +1,435 @@
+"""A lean batched PPO (CleanRL-style, torch) on the native batch, end to end: one ``VecEnv.step``
+into Rust per decision for all members, the policy run once per decision on the whole batch, no
+per-member Python. The policy learns a *residual on top of the best open-loop gait*: its action is
+``clip(open_loop(obs) + π(obs), -1, 1)`` with ``open_loop`` the task's shipped CMA-ES result
+(``hexrun_gym/data/open_loop/<task>.json``; ``residual: false`` learns on top of the paper gait, the
+zero action), and π's mean starts near zero, so training starts from the best blind gait.
+
+    python -m training.fast --task terrain                       # configs/fast.yaml's defaults
+    python -m training.fast --task speed --total-timesteps 3000000 --set lr=1e-4
+
+A run writes ``runs/fast-<task>-<stamp>/``: ``config.json`` (settings, seeds, versions, wall time),
+``policy.npz`` (final: actor weights, observation statistics, the open-loop base; loadable with
+:func:`hexrun_gym.pretrained.load_file`), ``best_policy.npz`` (best periodic evaluation on the
+evaluation seeds by the task's main metric), ``progress.csv``, ``evaluations.csv``.
+
+Seeds as in :mod:`training.train`: training member i is seeded ``seed·10000 + i``, the periodic
+evaluation uses ``EVAL_SEED_BASE + k``; the held-out test seeds are never seen.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import csv
+import datetime as _dt
+import json
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from training.train import EVAL_SEED_BASE, TEST_SEED_BASE, set_dotted, versions
+
+#: The fast trainer's defaults (``configs/fast.yaml`` per task overrides).
+CONFIG_PATH = Path(__file__).resolve().parent / "configs" / "fast.yaml"
+
+DEFAULTS: dict[str, Any] = {
+    "task": "terrain",
+    "env_kwargs": {},  # on top of the task's (hexrun_gym.tasks)
+    "total_timesteps": 2_000_000,
+    "num_envs": 256,
+    "n_steps": 16,
+    "epochs": 5,
+    "minibatches": 4,
+    "lr": 3e-4,
+    "anneal_lr": True,
+    "gamma": 0.98,
+    "gae_lambda": 0.95,
+    "clip": 0.2,
+    "vf_coef": 0.5,
+    "ent_coef": 0.0,
+    "max_grad_norm": 0.5,
+    "hidden": [64, 64],
+    "log_std_init": -1.6,
+    "residual": True,
+    "norm_obs": True,
+    "norm_reward": True,
+    "seed": 1,
+    "threads": 1,
+    "eval": {"freq": 250_000, "episodes": 128},
+    "runs_dir": "runs",
+    "progress_bar": True,
+}
+
+
+def load_config(task: str) -> dict[str, Any]:
+    """The defaults updated by ``configs/fast.yaml``'s ``common`` and ``<task>`` entries."""
+    from hexrun_gym.tasks import get
+
+    get(task)
+    cfg = copy.deepcopy(DEFAULTS)
+    cfg["task"] = task
+    if CONFIG_PATH.exists():
+        data = yaml.safe_load(CONFIG_PATH.read_text()) or {}
+        for part in (data.get("common") or {}, data.get(task) or {}):
+            for k, v in part.items():
+                if isinstance(v, Mapping) and isinstance(cfg.get(k), dict):
+                    cfg[k] = {**cfg[k], **v}
+                else:
+                    cfg[k] = copy.deepcopy(v)
+    return cfg
+
+
+class RunningMeanStd:
+    """Running mean and variance over batches (Chan's parallel update), float64."""
+
+    def __init__(self, shape: tuple[int, ...]) -> None:
+        self.mean = np.zeros(shape)
+        self.var = np.ones(shape)
+        self.count = 1e-4
+
+    def update(self, x: np.ndarray) -> None:
+        bm, bv, bn = x.mean(axis=0), x.var(axis=0), x.shape[0]
+        delta, tot = bm - self.mean, self.count + bn
+        self.mean = self.mean + delta * bn / tot
+        self.var = (self.var * self.count + bv * bn + delta**2 * self.count * bn / tot) / tot
+        self.count = tot
+
+
+def _agent(obs_dim: int, act_dim: int, hidden: Sequence[int], log_std_init: float) -> Any:
+    import torch
+    from torch import nn
+
+    def mlp(out: int, gain: float) -> nn.Sequential:
+        layers: list[nn.Module] = []
+        d = obs_dim
+        for h in hidden:
+            lin = nn.Linear(d, h)
+            nn.init.orthogonal_(lin.weight, np.sqrt(2))
+            nn.init.zeros_(lin.bias)
+            layers += [lin, nn.Tanh()]
+            d = h
+        last = nn.Linear(d, out)
+        nn.init.orthogonal_(last.weight, gain)
+        nn.init.zeros_(last.bias)
+        layers.append(last)
+        return nn.Sequential(*layers)
+
+    class Agent(nn.Module):
+        def __init__(self) -> None:
+            super().__init__()
+            self.actor = mlp(act_dim, 0.01)
+            self.critic = mlp(1, 1.0)
+            self.log_std = nn.Parameter(torch.full((act_dim,), float(log_std_init)))
+
+    return Agent()
+
+
+def actor_arrays(agent: Any) -> dict[str, np.ndarray]:
+    """The actor's weights as numpy arrays (W0, b0, W1, b1, ...), what the shipped policy runs."""
+    out: dict[str, np.ndarray] = {}
+    k = 0
+    for m in agent.actor:
+        if hasattr(m, "weight"):
+            out[f"W{k}"] = m.weight.detach().cpu().numpy().astype(np.float32)
+            out[f"b{k}"] = m.bias.detach().cpu().numpy().astype(np.float32)
+            k += 1
+    out["log_std"] = agent.log_std.detach().cpu().numpy().astype(np.float32)
+    return out
+
+
+def save_policy(path: Path, agent: Any, obs_rms: RunningMeanStd | None, cfg: Mapping[str, Any],
+                base: Mapping[str, Any] | None, env_id: str, env_kwargs: Mapping[str, Any]) -> None:
+    """Writes the policy file read by :func:`hexrun_gym.pretrained.load_file`."""
+    meta = {
+        "schema": "hexrun.policy/1",
+        "task": cfg["task"],
+        "env_id": env_id,
+        "env_kwargs": dict(env_kwargs),
+        "activation": "tanh",
+        "obs_clip": 10.0,
+        "open_loop": dict(base) if base is not None else None,
+        "config": dict(cfg),
+    }
+    arrays = actor_arrays(agent)
+    if obs_rms is not None:
+        arrays["obs_mean"] = obs_rms.mean.astype(np.float64)
+        arrays["obs_var"] = obs_rms.var.astype(np.float64)
+    tmp = path.with_name(path.stem + ".tmp.npz")
+    np.savez_compressed(tmp, meta=np.frombuffer(json.dumps(meta, default=str).encode(), np.uint8), **arrays)
+    tmp.replace(path)
+
+
+def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
+    """Trains with ``cfg`` (see :data:`DEFAULTS`); returns the run directory."""
+    import torch
+
+    from hexrun_gym import open_loop, pretrained
+    from hexrun_gym.sb3 import HexRunSB3VecEnv
+    from hexrun_gym.tasks import get
+
+    cfg = copy.deepcopy(cfg)
+    task = get(cfg["task"])
+    env_id = task.env_id
+    env_kwargs = {**task.env_kwargs, **dict(cfg.get("env_kwargs") or {})}
+    torch.set_num_threads(max(1, int(cfg["threads"])))
+    seed = int(cfg["seed"])
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    run_dir = Path(out) if out else Path(cfg["runs_dir"]) / f"fast-{task.name}-{stamp}"
+    run_dir.mkdir(parents=True, exist_ok=True)
+
+    n, t_steps = int(cfg["num_envs"]), int(cfg["n_steps"])
+    env = HexRunSB3VecEnv(env_id, num_envs=n, seed=seed * 10_000, **env_kwargs)
+    obs_dim = env.observation_space.shape[0]  # type: ignore[index]
+    act_dim = env.action_space.shape[0]  # type: ignore[index]
+    base_doc = open_loop.load(task.name).doc if cfg["residual"] else None
+    base = open_loop.OpenLoopPolicy(base_doc) if base_doc is not None else None
+
+    agent = _agent(obs_dim, act_dim, cfg["hidden"], cfg["log_std_init"])
+    opt = torch.optim.Adam(agent.parameters(), lr=float(cfg["lr"]), eps=1e-5)
+    obs_rms = RunningMeanStd((obs_dim,)) if cfg["norm_obs"] else None
+    ret_rms = RunningMeanStd(()) if cfg["norm_reward"] else None
+    disc_ret = np.zeros(n)
+    gamma, lam = float(cfg["gamma"]), float(cfg["gae_lambda"])
+
+    def norm(o: np.ndarray) -> np.ndarray:
+        if obs_rms is None:
+            return o.astype(np.float32)
+        return np.clip((o - obs_rms.mean) / np.sqrt(obs_rms.var + 1e-8), -10, 10).astype(np.float32)
+
+    buf_obs = torch.zeros((t_steps, n, obs_dim))
+    buf_act = torch.zeros((t_steps, n, act_dim))
+    buf_logp = torch.zeros((t_steps, n))
+    buf_rew = torch.zeros((t_steps, n))
+    buf_done = torch.zeros((t_steps, n))
+    buf_val = torch.zeros((t_steps, n))
+
+    updates = max(1, int(cfg["total_timesteps"]) // (n * t_steps))
+    batch = n * t_steps
+    mb = batch // int(cfg["minibatches"])
+    eval_freq, eval_eps = int(cfg["eval"]["freq"]), int(cfg["eval"]["episodes"])
+    eval_seeds = [EVAL_SEED_BASE + k for k in range(eval_eps)]
+    best_score, next_eval = -np.inf, eval_freq
+    evals: list[dict[str, float]] = []
+    progress: list[dict[str, float]] = []
+    sign = 1.0 if task.higher_is_better else -1.0
+
+    def evaluate_now(step: int) -> None:
+        nonlocal best_score
+        from hexrun_gym.baseline import batch_rollout
+
+        pol = pretrained.Policy(_meta_dict(cfg, env_id, env_kwargs, base_doc), actor_arrays(agent),
+                                None if obs_rms is None else (obs_rms.mean.copy(), obs_rms.var.copy()))
+        r = batch_rollout(pol.act, env_id, eval_seeds, env_kwargs)
+        row = {"timesteps": float(step), "wall_time": time.time() - t0}
+        for k, v in r.items():
+            row[k] = float(np.nanmean(v)) if np.isfinite(v).any() else float("nan")
+        evals.append(row)
+        _write_csv(run_dir / "evaluations.csv", evals)
+        metric = {"survival": "survived"}.get(task.metric, task.metric)
+        score = sign * row[metric] if np.isfinite(row[metric]) else -np.inf
+        if score >= best_score:
+            best_score = score
+            save_policy(run_dir / "best_policy.npz", agent, obs_rms, cfg, base_doc, env_id, env_kwargs)
+
+    meta: dict[str, Any] = {"config": cfg, "env_id": env_id, "env_kwargs": env_kwargs, "versions": versions(),
+                            "seeds": {"train_members": f"{seed * 10_000} + i, i < {n}",
+                                      "eval": f"{EVAL_SEED_BASE} + k, k < {eval_eps}", "test_base": TEST_SEED_BASE},
+                            "command": " ".join([Path(sys.executable).name, "-m", "training.fast", *sys.argv[1:]]),
+                            "started": stamp}
+    (run_dir / "config.json").write_text(json.dumps(meta, indent=1, default=str) + "\n")
+    print(f"fast PPO on {env_id} {env_kwargs or ''} for {updates * batch:,} steps ({n} envs × {t_steps}, "
+          f"residual on {'the best open-loop gait' if base else 'the zero action'}); run dir {run_dir}", flush=True)
+
+    bar: Any = None
+    if cfg["progress_bar"]:
+        from tqdm import tqdm
+
+        bar = tqdm(total=updates * batch, unit="step", unit_scale=True, leave=False, desc=f"fast {task.name}")
+    obs = env.reset()
+    if obs_rms is not None:
+        obs_rms.update(obs)
+    t0 = time.time()
+    t_env = 0.0
+    ep_ret, ep_len = np.zeros(n), np.zeros(n)
+    done_returns: list[float] = []
+    done_falls: list[float] = []
+    step = 0
+    for upd in range(updates):
+        if cfg["anneal_lr"]:
+            opt.param_groups[0]["lr"] = float(cfg["lr"]) * (1.0 - upd / updates)
+        for t in range(t_steps):
+            o = norm(obs)
+            with torch.no_grad():
+                ot = torch.from_numpy(o)
+                mean = agent.actor(ot)
+                val = agent.critic(ot).squeeze(-1)
+                std = agent.log_std.exp()
+                a = mean + std * torch.randn_like(mean)
+                logp = (-0.5 * ((a - mean) / std) ** 2 - agent.log_std - 0.5 * np.log(2 * np.pi)).sum(-1)
+            act = a.numpy()
+            if base is not None:
+                act = act + base.act(obs)
+            te = time.perf_counter()
+            nobs, rew, dones, infos = env.step(np.clip(act, -1.0, 1.0).astype(np.float32))
+            t_env += time.perf_counter() - te
+            rew = rew.astype(np.float64)
+            ep_ret += rew
+            ep_len += 1
+            r = rew.copy()
+            timeouts = []
+            for i in np.flatnonzero(dones):
+                done_returns.append(float(ep_ret[i]))
+                done_falls.append(0.0 if infos[i].get("TimeLimit.truncated") else 1.0)
+                ep_ret[i] = 0.0
+                ep_len[i] = 0
+                if infos[i].get("TimeLimit.truncated"):
+                    timeouts.append(i)
+            if timeouts:
+                # A time-out is not a fall: bootstrap from the final observation's value (the
+                # critic is in normalised-return units, hence the scale).
+                final = np.stack([infos[i]["terminal_observation"] for i in timeouts])
+                with torch.no_grad():
+                    v_final = agent.critic(torch.from_numpy(norm(final))).squeeze(-1).numpy()
+                scale = np.sqrt(ret_rms.var + 1e-8) if ret_rms is not None else 1.0
+                r[timeouts] += gamma * v_final * scale
+            if ret_rms is not None:
+                disc_ret = disc_ret * gamma + rew
+                ret_rms.update(disc_ret)
+                disc_ret[dones] = 0.0
+                r = np.clip(r / np.sqrt(ret_rms.var + 1e-8), -10, 10)
+            buf_obs[t] = ot
+            buf_act[t] = a
+            buf_logp[t] = logp
+            buf_val[t] = val
+            buf_rew[t] = torch.from_numpy(r.astype(np.float32))
+            buf_done[t] = torch.from_numpy(dones.astype(np.float32))
+            obs = nobs
+            if obs_rms is not None:
+                obs_rms.update(obs)
+        step += batch
+        # GAE(λ); buf_done[t] marks that the episode ended at step t (the next obs is a new episode's).
+        with torch.no_grad():
+            next_val = agent.critic(torch.from_numpy(norm(obs))).squeeze(-1)
+            adv = torch.zeros((t_steps, n))
+            last = torch.zeros(n)
+            for t in reversed(range(t_steps)):
+                nv = next_val if t == t_steps - 1 else buf_val[t + 1]
+                nonterm = 1.0 - buf_done[t]
+                delta = buf_rew[t] + gamma * nv * nonterm - buf_val[t]
+                last = delta + gamma * lam * nonterm * last
+                adv[t] = last
+            ret = adv + buf_val
+        b_obs, b_act = buf_obs.reshape(batch, obs_dim), buf_act.reshape(batch, act_dim)
+        b_logp, b_adv, b_ret = buf_logp.reshape(batch), adv.reshape(batch), ret.reshape(batch)
+        clipfracs = []
+        for _ in range(int(cfg["epochs"])):
+            perm = torch.from_numpy(rng.permutation(batch))
+            for s in range(0, batch, mb):
+                idx = perm[s : s + mb]
+                mean = agent.actor(b_obs[idx])
+                logstd = agent.log_std
+                newlogp = (-0.5 * ((b_act[idx] - mean) / logstd.exp()) ** 2 - logstd - 0.5 * np.log(2 * np.pi)).sum(-1)
+                ratio = (newlogp - b_logp[idx]).exp()
+                a_mb = b_adv[idx]
+                a_mb = (a_mb - a_mb.mean()) / (a_mb.std() + 1e-8)
+                pg = torch.max(-a_mb * ratio, -a_mb * ratio.clamp(1 - cfg["clip"], 1 + cfg["clip"])).mean()
+                v = agent.critic(b_obs[idx]).squeeze(-1)
+                vloss = 0.5 * ((v - b_ret[idx]) ** 2).mean()
+                ent = (logstd + 0.5 * np.log(2 * np.pi * np.e)).sum()
+                loss = pg + cfg["vf_coef"] * vloss - cfg["ent_coef"] * ent
+                opt.zero_grad()
+                loss.backward()
+                torch.nn.utils.clip_grad_norm_(agent.parameters(), cfg["max_grad_norm"])
+                opt.step()
+                clipfracs.append(float(((ratio - 1).abs() > cfg["clip"]).float().mean()))
+        recent = done_returns[-200:]
+        progress.append({"timesteps": float(step), "wall_time": time.time() - t0, "env_time": t_env,
+                         "episode_return": float(np.mean(recent)) if recent else float("nan"),
+                         "fall_rate": float(np.mean(done_falls[-200:])) if done_falls else float("nan"),
+                         "std": float(agent.log_std.detach().exp().mean()), "clipfrac": float(np.mean(clipfracs)),
+                         "value_loss": float(vloss.detach())})
+        if bar is not None:
+            bar.update(batch)
+            bar.set_postfix(ret=f"{progress[-1]['episode_return']:.1f}", fall=f"{progress[-1]['fall_rate']:.3f}")
+        if eval_freq > 0 and step >= next_eval:
+            next_eval += eval_freq
+            evaluate_now(step)
+    wall = time.time() - t0
+    if bar is not None:
+        bar.close()
+    _write_csv(run_dir / "progress.csv", progress)
+    if eval_freq > 0:
+        evaluate_now(step)
+    save_policy(run_dir / "policy.npz", agent, obs_rms, cfg, base_doc, env_id, env_kwargs)
+    meta.update({"wall_time_s": round(wall, 1), "timesteps": step, "steps_per_s": round(step / wall, 1),
+                 "env_time_s": round(t_env, 1)})
+    (run_dir / "config.json").write_text(json.dumps(meta, indent=1, default=str) + "\n")
+    env.close()
+    print(f"done: {step:,} steps in {wall:.0f} s ({step / wall:,.0f} steps/s, env {100 * t_env / wall:.0f} %); "
+          f"saved {run_dir / 'policy.npz'}", flush=True)
+    return run_dir
+
+
+def _meta_dict(cfg: Mapping[str, Any], env_id: str, env_kwargs: Mapping[str, Any],
+               base: Mapping[str, Any] | None) -> dict[str, Any]:
+    return {"task": cfg["task"], "env_id": env_id, "env_kwargs": dict(env_kwargs), "activation": "tanh",
+            "obs_clip": 10.0, "open_loop": None if base is None else dict(base)}
+
+
+def _write_csv(path: Path, rows: Sequence[Mapping[str, float]]) -> None:
+    if not rows:
+        return
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m training.fast", description=__doc__.split("\n\n")[0])
+    add_arguments(p)
+    return p
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--task", default="terrain", choices=["terrain", "speed", "efficient"])
+    p.add_argument("--total-timesteps", type=int)
+    p.add_argument("--num-envs", type=int)
+    p.add_argument("--seed", type=int)
+    p.add_argument("--out", help="exact run directory (default runs/fast-<task>-<timestamp>)")
+    p.add_argument("--no-residual", action="store_true", help="learn on top of the zero action (the paper gait)")
+    p.add_argument("--progress-bar", action=argparse.BooleanOptionalAction, default=None)
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a setting, e.g. lr=1e-4, eval.freq=0 or env_kwargs.tracking_sigma=0.05")
+
+
+def config_from_args(args: argparse.Namespace) -> dict[str, Any]:
+    cfg = load_config(args.task)
+    for key, val in (("total_timesteps", args.total_timesteps), ("num_envs", args.num_envs), ("seed", args.seed),
+                     ("progress_bar", args.progress_bar)):
+        if val is not None:
+            cfg[key] = val
+    if args.no_residual:
+        cfg["residual"] = False
+    for s in args.set:
+        set_dotted(cfg, s)
+    return cfg
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    args = build_parser().parse_args(argv)
+    train(config_from_args(args), args.out)
+
+
+Policy = Callable[[np.ndarray], np.ndarray]
+
+if __name__ == "__main__":
+    main()
