@@ -70,23 +70,24 @@ def rollout_batch(
 def objective(task: Task, r: Mapping[str, np.ndarray], max_steps: int, target: float | None = None) -> np.ndarray:
     """The loss (lower is better) of each row of a :func:`rollout_batch` result for ``task``:
 
-    - survival (terrain): −(survival rate + mean fraction of the episode survived) / 2, the second
-      term making the rate's steps of 1/S smooth;
-    - cost_of_transport (efficient): the mean COT, plus 10 per unit of mean speed outside
+    - survival (terrain): −(mean return), the task's own reward (3 per half stride survived plus
+      the speed, less the actuator cost), which is what the trained policy maximizes. Survival
+      alone is a degenerate target: CMA-ES then finds a gait that hops almost in place
+      (survival 0.98 at speed 0.13, COT 24 on the validation seeds);
+    - cost_of_transport (efficient): the mean COT, plus 5 per unit of mean speed outside
       ±:data:`SPEED_TOLERANCE` of the target and 10 per fall rate;
     - speed_error (one target of the speed schedule): the mean speed error plus 10 per fall rate
       and 0.001·COT (among equally accurate gaits the cheaper).
     """
     surv = r["survived"].mean(axis=1)
-    frac = (r["length"] / max_steps).mean(axis=1)
     fall = 1.0 - surv
     if task.metric == "survival":
-        return -(surv + frac) / 2
+        return -r["return"].mean(axis=1)
     cot = np.nan_to_num(np.nanmean(np.where(np.isfinite(r["cost_of_transport"]), r["cost_of_transport"], np.nan), axis=1), nan=10.0)
     if task.metric == "cost_of_transport":
         assert target is not None
         off = np.maximum(np.abs(r["mean_speed"].mean(axis=1) - target) - SPEED_TOLERANCE, 0.0)
-        return cot + 10.0 * off + 10.0 * fall
+        return cot + 5.0 * off + 10.0 * fall
     if task.metric == "speed_error":
         return r["speed_error"].mean(axis=1) + 10.0 * fall + 0.001 * cot
     raise ValueError(f"task {task.name}: no open-loop objective for metric {task.metric!r}")
@@ -197,7 +198,8 @@ def cma_search(
     return {
         "action": [round(float(v), 6) for v in acts[k]],
         "validation_loss": float(vloss[k]),
-        "validation": {m: float(np.nanmean(r[m][k])) for m in ("survived", "mean_speed", "cost_of_transport", "speed_error")},
+        "validation": {m: float(np.nanmean(r[m][k])) if np.isfinite(r[m][k]).any() else None
+                       for m in ("survived", "mean_speed", "cost_of_transport", "speed_error", "return")},
         "evaluations": int(es.countevals),
         "names": names,
     }
@@ -276,8 +278,8 @@ def optimize(
 
 def _objective_text(task: Task) -> str:
     return {
-        "survival": "-(survival rate + mean fraction of the episode survived) / 2",
-        "cost_of_transport": f"mean COT + 10 * max(|mean speed - v*| - {SPEED_TOLERANCE}, 0) + 10 * fall rate",
+        "survival": "-(mean return): the task's reward",
+        "cost_of_transport": f"mean COT + 5 * max(|mean speed - v*| - {SPEED_TOLERANCE}, 0) + 10 * fall rate",
         "speed_error": "mean |v - v*| + 10 * fall rate + 0.001 * COT, per target speed",
     }[task.metric]
 

@@ -188,8 +188,11 @@ def render_strip(run_dir: str | os.PathLike[str], path: str | os.PathLike[str], 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The command-line flags of the evaluation (also used by ``hexrun evaluate``)."""
-    p.add_argument("run_dir", help="a run directory of training.train")
-    p.add_argument("--episodes", type=int, default=100, help="held-out seeds (default 100)")
+    p.add_argument("run_dir", nargs="?", help="a run directory of training.train (or use --pretrained)")
+    p.add_argument("--pretrained", choices=["terrain", "speed", "efficient"],
+                   help="score the shipped policy of a task against the paper gait and the best open-loop gait")
+    p.add_argument("--json", action="store_true", help="with --pretrained: print one JSON object")
+    p.add_argument("--episodes", type=int, default=None, help="held-out seeds (default 100; 500 with --pretrained)")
     p.add_argument("--seed-base", type=int, default=TEST_SEED_BASE)
     p.add_argument("--which", default="model", help="model (final) or best_model")
     p.add_argument("--out", help="where to write comparison.json/.md (default: the run directory)")
@@ -201,7 +204,29 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="change an env setting for both policies, e.g. impulse_force=0 (use with --out)")
 
 
+def run_pretrained(task: str, episodes: int, seed_base: int, as_json: bool) -> dict[str, Any]:
+    """``--pretrained``: the paper gait, the best open-loop gait and the shipped policy on seeds
+    ``seed_base + i`` (``hexrun_gym.pretrained.compare``)."""
+    from hexrun_gym import pretrained
+
+    report = pretrained.compare(task, episodes, seed_base, progress=not as_json)
+    if as_json:
+        print(json.dumps({"task": report["task"], "env_id": report["env_id"], "env_kwargs": report["env_kwargs"],
+                          "episodes": episodes, "seed_base": seed_base, "main_metric": report["main_metric"],
+                          "results": report["results"]}))
+    else:
+        print(f"{task}: {report['env_id']} {report['env_kwargs'] or ''}, seeds {seed_base} + i, i < {episodes}\n")
+        print(pretrained.table(report))
+    return report
+
+
 def run(args: argparse.Namespace) -> None:
+    if args.pretrained:
+        run_pretrained(args.pretrained, args.episodes or 500, args.seed_base, args.json)
+        return
+    if args.run_dir is None:
+        raise SystemExit("evaluate: give a run directory or --pretrained TASK")
+    args.episodes = args.episodes or 100
     overrides: dict[str, Any] = {}
     for item in args.env_set:
         key, _, raw = item.partition("=")

@@ -1,53 +1,69 @@
-"""The main job of ``make run``: on an embedded default (rough terrain), evaluate the open-loop
-baseline, train a short PPO run (1.2 M steps, about 2.5 minutes on two CPU cores), and compare the two on
-held-out seeds with the evaluator of ``hexrun baseline``. Nothing else needs to be started.
+"""The main job of ``make run``: on rough terrain (``HexRunTerrain-v1``), score the paper's gait and
+the best open-loop gait (the shipped CMA-ES result), train the fast trainer's policy on top of the
+best open-loop gait, and score it on the same held-out seeds with the evaluator of
+``hexrun baseline``; the table ends with whether the intervals of the main metric (survival)
+separate. Nothing else needs to be started.
 
     python -m training.main                      # the embedded default
-    python -m training.main --timesteps 2000000  # longer
+    python -m training.main --timesteps 3000000  # longer
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
-from training.evaluate import METRICS, compare, fmt, score
-from training.train import TEST_SEED_BASE, load_config, summarize, train
-
-#: The embedded default: the rough-terrain task, shortened.
+#: The embedded default.
 DEFAULT_TASK = "terrain"
-DEFAULT_TIMESTEPS = 1_200_000
-DEFAULT_EPISODES = 100
+DEFAULT_TIMESTEPS = 1_500_000
+DEFAULT_EPISODES = 500
+
+
+def separated(a: Mapping[str, Any], b: Mapping[str, Any], higher_is_better: bool) -> bool:
+    """Whether metric ``a``'s 95 % interval lies entirely on the better side of ``b``'s."""
+    (alo, ahi), (blo, bhi) = a["ci95"], b["ci95"]
+    return bool(alo > bhi) if higher_is_better else bool(ahi < blo)
 
 
 def main(argv: Sequence[str] | None = None) -> None:
+    from hexrun_gym import pretrained
+    from hexrun_gym.tasks import get
+    from training import fast
+
     p = argparse.ArgumentParser(prog="python -m training.main", description=__doc__.split("\n\n")[0])
     p.add_argument("--task", default=DEFAULT_TASK, choices=["terrain", "speed", "efficient"])
     p.add_argument("--timesteps", type=int, default=DEFAULT_TIMESTEPS)
     p.add_argument("--episodes", type=int, default=DEFAULT_EPISODES, help="held-out seeds")
-    p.add_argument("--out", help="run directory (default runs/<task>-<timestamp>)")
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--out", help="run directory (default runs/fast-<task>-<timestamp>)")
     p.add_argument("--no-progress-bar", action="store_true")
     args = p.parse_args(argv)
 
-    cfg = load_config(args.task)
-    cfg["total_timesteps"] = args.timesteps
-    cfg["eval"]["freq"] = max(args.timesteps // 4, 1)
-    cfg["eval"]["episodes"] = 10
-    cfg["checkpoint_freq"] = 0
-    cfg["progress_bar"] = not args.no_progress_bar
+    task = get(args.task)
     t0 = time.time()
-    print(f"1/3 the open-loop gait (zero action) on {cfg['env_id']}, {args.episodes} held-out seeds", flush=True)
-    base = score(cfg["env_id"], None, args.episodes, TEST_SEED_BASE, cfg["env_kwargs"], "open-loop gait")
-    for key, s in summarize(base).items():
-        print(f"    {METRICS.get(key, key)}: {fmt(key, s)}")
-    print(f"2/3 training PPO for {args.timesteps:,} steps", flush=True)
-    run_dir = train(cfg, args.out)
-    print("3/3 the trained policy on the same seeds", flush=True)
-    report = compare(run_dir, episodes=args.episodes, baseline=base)
-    print(f"\n{report['env_id']}: trained {args.timesteps:,} steps; {args.episodes} held-out seeds "
-          f"({report['seeds']}); mean [95 % CI]\n")
-    print(report["table"])
+    cfg = fast.load_config(args.task)
+    cfg.update(total_timesteps=args.timesteps, seed=args.seed, progress_bar=not args.no_progress_bar)
+    print(f"1/2 training the fast PPO on {task.env_id} for {args.timesteps:,} steps, on top of the best "
+          f"open-loop gait", flush=True)
+    run_dir = fast.train(cfg, args.out)
+    print(f"2/2 the paper gait, the best open-loop gait and the trained policy on {args.episodes} held-out "
+          f"seeds", flush=True)
+    pol = pretrained.load_file(run_dir / "policy.npz")
+    report = pretrained.compare(args.task, args.episodes, policy=pol, progress=not args.no_progress_bar)
+    (run_dir / "comparison.json").write_text(json.dumps(report, indent=1) + "\n")
+    tab = pretrained.table(report)
+    (run_dir / "comparison.md").write_text(tab + "\n")
+    res, m = report["results"], task.metric
+    print(f"\n{task.env_id}, trained {args.timesteps:,} steps; seeds {report['seed_base']} + i, i < {args.episodes}; "
+          f"mean [95 % CI]\n")
+    print(tab)
+    for other, label in (("paper_gait", "the paper gait"), ("open_loop_best", "the best open-loop gait")):
+        verdict = "better than" if separated(res["trained"][m], res[other][m], task.higher_is_better) else "NOT clearly better than"
+        print(f"trained {verdict} {label} on {m} (95 % intervals {'do not ' if 'NOT' not in verdict else ''}overlap"
+              f"{'' if 'NOT' not in verdict else ' or are on the wrong side'})")
     print(f"\nsaved {run_dir}/comparison.md and comparison.json; total {time.time() - t0:.0f} s")
 
 

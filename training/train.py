@@ -49,7 +49,8 @@ TEST_SEED_BASE = 1_000_000
 #: The defaults every configuration starts from.
 DEFAULTS: dict[str, Any] = {
     "task": "efficient",
-    "env_id": "HexRun-v0",
+    # None: the task's env (hexrun_gym.tasks.TASKS[task]); env_kwargs add to the task's.
+    "env_id": None,
     "env_kwargs": {},
     "algo": "ppo",
     "total_timesteps": 1_000_000,
@@ -125,6 +126,12 @@ def load_config(task: str | None = None, path: str | os.PathLike[str] | None = N
     if path is not None:
         with open(path) as f:
             cfg = deep_update(cfg, yaml.safe_load(f) or {})
+    if cfg.get("env_id") is None:
+        from hexrun_gym.tasks import get
+
+        t = get(cfg["task"])
+        cfg["env_id"] = t.env_id
+        cfg["env_kwargs"] = {**t.env_kwargs, **dict(cfg.get("env_kwargs") or {})}
     return cfg
 
 

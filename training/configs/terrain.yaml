@@ -7,8 +7,7 @@
 # std 0.1 costs 4 % of the flat episodes instead of 37 %, and the credit for a fall is 10 decisions
 # away instead of 200.
 task: terrain
-env_id: HexRunTerrain-v0
-env_kwargs: {healthy_reward: 3.0, decision: half_stride, max_episode_steps: 50}
+# The env (id and settings) is the task's: hexrun_gym.tasks.TASKS["terrain"] (the v1 ids).
 algo: ppo
 total_timesteps: 1500000
 num_envs: 32

@@ -1,0 +1,171 @@
+"""Learning on top of the gait: the v1 ids, the best open-loop gaits (CMA-ES, their shipped
+results), the batch rollouts, the fast trainer and the shipped policies. Nothing here checks that
+a policy learned (that takes millions of steps; the README's Training section has the runs); the
+trainers run a few thousand steps."""
+
+from __future__ import annotations
+
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from hexrun_gym import open_loop, pretrained
+from hexrun_gym.baseline import batch_rollout, evaluate
+from hexrun_gym.envs import V1_IDS
+from hexrun_gym.tasks import TASKS
+
+TASK_NAMES = sorted(TASKS)
+
+
+@pytest.mark.parametrize("env_id", sorted(V1_IDS))
+def test_v1_ids_decide_once_per_half_stride(env_id: str) -> None:
+    env = gym.make(env_id)
+    assert env.spec is not None and env.spec.max_episode_steps == 50
+    assert env.spec.kwargs["decision"] == "half_stride"
+    assert float(env.unwrapped.dt) == pytest.approx(1.0)  # type: ignore[attr-defined]
+    obs, _ = env.reset(seed=0)
+    _, _, _, _, info = env.step(np.zeros(8, np.float32))
+    assert info["time"] == pytest.approx(1.0, abs=0.2)  # one half stride, to the next apex
+    env.close()
+    venv = gym.make_vec(env_id, num_envs=2)
+    assert venv.unwrapped.single_observation_space.shape == env.observation_space.shape  # type: ignore[attr-defined]
+    venv.close()
+
+
+def test_sb3_adapter_takes_the_ids_settings() -> None:
+    pytest.importorskip("stable_baselines3")
+    from hexrun_gym.sb3 import HexRunSB3VecEnv
+
+    v = HexRunSB3VecEnv("HexRunTerrain-v1", num_envs=2, seed=0)
+    assert v.get_attr("dt")[0] == pytest.approx(1.0)
+    v.reset()
+    total = 0
+    for _ in range(60):
+        _, _, dones, infos = v.step(np.zeros((2, 8), np.float32))
+        total += int(dones.sum())
+    assert total >= 2  # episodes of at most 50 decisions
+    v.close()
+
+
+def test_batch_rollout_equals_the_single_env_evaluator() -> None:
+    seeds = list(range(1_000_000, 1_000_006))
+    act = np.linspace(-0.3, 0.3, 8).astype(np.float32)
+    r = batch_rollout(lambda obs: np.tile(act, (obs.shape[0], 1)), "HexRunTerrain-v1", seeds)
+    e = evaluate(lambda obs: act, "HexRunTerrain-v1", len(seeds), seeds[0])["episodes_data"]
+    for key, ekey in (("length", "length"), ("mean_speed", "mean_speed"), ("survived", "survived"), ("return", "return")):
+        assert np.array_equal(r[key], np.asarray(e[ekey], float)), key
+
+
+@pytest.mark.parametrize("task", TASK_NAMES)
+def test_shipped_open_loop_results(task: str) -> None:
+    pol = open_loop.load(task)
+    doc = pol.doc
+    assert doc["task"] == task and doc["env_id"] == TASKS[task].env_id
+    assert {"task", "env_id", "env_kwargs", "actions", "action"} <= set(doc)
+    assert len(doc["actions"]) == len(doc["action"]) == 8 and open_loop.is_finite_doc(doc)
+    env = gym.make(pol.env_id, **pol.env_kwargs)
+    obs, _ = env.reset(seed=0)
+    a = pol.act(obs)
+    assert a.shape == (8,) and a.dtype == np.float32
+    assert pol.act(np.stack([obs, obs])).shape == (2, 8)
+    env.close()
+    if task == "speed":
+        sched = doc["schedule"]
+        assert len(sched["target_speed"]) == len(sched["action"]) >= 2
+        idx = env.unwrapped.observation_names.index("target_speed")  # type: ignore[attr-defined]
+        for v, row in zip(sched["target_speed"], sched["action"]):
+            o = obs.copy()
+            o[idx] = v
+            assert np.allclose(pol.act(o), row, atol=1e-6)
+        o[idx] = 0.5 * (sched["target_speed"][0] + sched["target_speed"][1])
+        assert np.allclose(pol.act(o), 0.5 * (np.asarray(sched["action"][0]) + sched["action"][1]), atol=1e-6)
+    else:
+        assert np.allclose(a, doc["action"], atol=1e-6)
+
+
+def test_optimize_writes_and_resumes(tmp_path) -> None:
+    pytest.importorskip("cma")
+    out = tmp_path / "efficient.json"
+    doc = open_loop.optimize("efficient", budget=4, seeds=2, validation_seeds=2, subset=["frequency", "phi0"],
+                             out=out, progress=False)
+    assert out.exists() and doc["env_id"] == "HexRunSpeed-v1" and len(doc["action"]) == 8
+    assert doc["action"][2:] == [0.0] * 6  # only the chosen components move
+    n = len(doc["log"])
+    assert n >= 1 and json.loads(out.read_text())["action"] == doc["action"]
+    # The same settings again: already finished, nothing re-run.
+    again = open_loop.optimize("efficient", budget=4, seeds=2, validation_seeds=2, subset=["frequency", "phi0"],
+                               out=out, progress=False)
+    assert len(again["log"]) == n
+    with pytest.raises(ValueError, match="budget"):
+        open_loop.optimize("efficient", budget=0, out=out)
+    with pytest.raises(ValueError, match="task"):
+        open_loop.optimize("nope", out=out)
+    with pytest.raises(ValueError, match="actions"):
+        open_loop.optimize("terrain", budget=2, seeds=1, subset=["wings"], out=tmp_path / "t.json", progress=False)
+
+
+@pytest.mark.parametrize("task", TASK_NAMES)
+def test_shipped_policies_load_and_act(task: str) -> None:
+    pol = pretrained.load(task)
+    assert pol.env_id == TASKS[task].env_id
+    env = gym.make(pol.env_id, **pol.env_kwargs)
+    obs, _ = env.reset(seed=3)
+    a = pol.act(obs)
+    assert a.shape == env.action_space.shape and np.all(np.abs(a) <= 1)
+    assert np.array_equal(pol.act(obs), a)  # deterministic
+    assert np.array_equal(pol.act(np.stack([obs, obs]))[1], a)
+    obs, *_ = env.step(a)
+    env.close()
+    with pytest.raises(ValueError, match="obs"):
+        pol.act(np.zeros(3))
+
+
+def test_compare_and_cli_json(capsys) -> None:
+    from hexrun_gym.cli import main
+
+    assert main(["evaluate", "--pretrained", "efficient", "--episodes", "2", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["task"] == "efficient" and set(doc["results"]) == {"paper_gait", "open_loop_best", "trained"}
+    for m in doc["results"].values():
+        assert m["cost_of_transport"]["n"] == 2 and len(m["survival"]["ci95"]) == 2
+    with pytest.raises(ValueError, match="no shipped policy"):
+        pretrained.load("nope")
+
+
+def test_fast_trainer_saves_a_policy_the_loader_runs(tmp_path) -> None:
+    torch = pytest.importorskip("torch")
+    from training import fast
+
+    cfg = fast.load_config("terrain")
+    cfg.update(total_timesteps=2048, num_envs=16, n_steps=64, epochs=2, minibatches=2, progress_bar=False,
+               hidden=[16, 16])
+    cfg["eval"] = {"freq": 1024, "episodes": 4}
+    run = fast.train(cfg, tmp_path / "run")
+    for name in ("policy.npz", "best_policy.npz", "config.json", "progress.csv", "evaluations.csv"):
+        assert (run / name).exists(), name
+    meta = json.loads((run / "config.json").read_text())
+    assert meta["timesteps"] == 2048 and meta["env_id"] == "HexRunTerrain-v1"
+    pol = pretrained.load_file(run / "policy.npz")
+    assert pol.open_loop is not None  # a residual on the best open-loop gait
+    # The numpy policy is the torch actor: rebuild it from the arrays and compare.
+    with np.load(run / "policy.npz") as z:
+        mean, var = z["obs_mean"], z["obs_var"]
+        layers = [(torch.from_numpy(z[f"W{k}"]).double(), torch.from_numpy(z[f"b{k}"]).double()) for k in range(3)]
+    obs = np.random.default_rng(0).normal(size=(5, pol.obs_dim))
+    x = torch.from_numpy(np.clip((obs - mean) / np.sqrt(var + 1e-8), -10, 10))
+    for k, (w, b) in enumerate(layers):
+        x = x @ w.T + b
+        x = torch.tanh(x) if k < 2 else x
+    want = np.clip(x.numpy() + pol.open_loop.act(obs), -1, 1)
+    assert np.allclose(pol.act(obs), want, atol=1e-5)
+
+
+def test_bench_train_json(capsys) -> None:
+    pytest.importorskip("stable_baselines3")
+    from training.bench import run_train_bench
+
+    out = run_train_bench(sb3_steps=1024, fast_steps=4096, as_json=True)
+    doc = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert doc["sb3_steps_per_s"] > 0 and doc["fast_steps_per_s"] > 0 and doc == out
