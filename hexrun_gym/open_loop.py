@@ -47,7 +47,7 @@ DATA_DIR = Path(__file__).resolve().parent / "data" / "open_loop"
 #: Target speeds of the speed task's schedule (the task's range 0.6–1.2, every 0.05).
 SPEED_GRID = tuple(round(0.6 + 0.05 * k, 4) for k in range(13))
 #: Efficient task: the speed window around the target within which only the COT counts.
-SPEED_TOLERANCE = 0.01
+SPEED_TOLERANCE = 0.005
 
 # ---- scoring constant actions in one batch --------------------------------------------------------
 

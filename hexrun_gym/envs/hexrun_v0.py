@@ -116,6 +116,10 @@ class HexRunEnv(HexRunBaseEnv):
 
     ## Version History
     * v0: Initial release (hexrun 0.1).
+    * v1 (`HexRun-v1`, hexrun 0.1): the same env with one decision per half stride
+      (`decision="half_stride"`, to the next apex) and 50 decisions per episode (as long as v0's
+      1000 steps of 0.05). The v0 default, a new pattern every 0.05, is the setting that does not
+      learn (README, Training); v1 is the one the README trains in. The dynamics are unchanged.
     """
 
     task = "flat"

@@ -55,6 +55,8 @@ class HexRunSpeedEnv(HexRunBaseEnv):
 
     ## Version History
     * v0: Initial release (hexrun 0.1).
+    * v1 (`HexRunSpeed-v1`, hexrun 0.1): one decision per half stride (`decision="half_stride"`),
+      50 decisions per episode: the setting of the README's speed and efficiency results.
     """
 
     task = "speed"

@@ -64,6 +64,9 @@ class HexRunTerrainEnv(HexRunBaseEnv):
 
     ## Version History
     * v0: Initial release (hexrun 0.1).
+    * v1 (`HexRunTerrain-v1`, hexrun 0.1): one decision per half stride (`decision="half_stride"`),
+      50 decisions per episode, `healthy_reward = 3` (with 1, PPO trades survival for speed). The
+      setting of the README's terrain results and of the shipped policy; the dynamics are unchanged.
     """
 
     task = "terrain"
