@@ -123,7 +123,9 @@ def _agent(obs_dim: int, act_dim: int, hidden: Sequence[int], log_std_init: floa
     class Agent(nn.Module):
         def __init__(self) -> None:
             super().__init__()
-            self.actor = mlp(act_dim, 0.01)
+            # The residual starts at exactly zero (the open-loop gait), whatever the early
+            # observation statistics make of the inputs.
+            self.actor = mlp(act_dim, 0.0)
             self.critic = mlp(1, 1.0)
             self.log_std = nn.Parameter(torch.full((act_dim,), float(log_std_init)))
 
