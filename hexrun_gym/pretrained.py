@@ -130,7 +130,7 @@ def _main_metric(task: str) -> str:
 
 def table(report: Mapping[str, Any]) -> str:
     """A markdown table of a :func:`compare` report: one row per metric, mean [95 % CI]."""
-    labels = {"survival": "survival", "speed_error": "speed error |v̄ − v*|", "cost_of_transport": "COT",
+    labels = {"survival": "survival", "speed_error": "speed error abs(v̄ − v*)", "cost_of_transport": "COT",
               "mean_speed": "mean speed", "return": "return", "length": "episode length (decisions)"}
     cols = {"paper_gait": "paper gait (zero action)", "open_loop_best": "best open-loop gait", "trained": "trained policy"}
     res = report["results"]
@@ -141,7 +141,7 @@ def table(report: Mapping[str, Any]) -> str:
     for k in keys:
         if not all(k in res[c] for c in cols):
             continue
-        digits = {"return": 1, "length": 1, "survival": 3}.get(k, 4 if k == "speed_error" else 3)
+        digits = {"return": 1, "length": 1, "survival": 3, "speed_error": 4, "cost_of_transport": 4}.get(k, 3)
 
         def f(m: Mapping[str, Any]) -> str:
             if m["mean"] is None:
