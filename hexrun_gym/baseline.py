@@ -147,7 +147,8 @@ def batch_rollout(
     n = len(seeds)
     env = gym.make_vec(env_id, num_envs=n, **dict(env_kwargs or {}))
     try:
-        obs, info = env.reset(seed=[int(x) for x in seeds])
+        # The hexrun batch takes one seed per member.
+        obs, info = env.reset(seed=[int(x) for x in seeds])  # type: ignore[arg-type]
         x0, t0 = info["x_position"].copy(), info["time"].copy()
         done = np.zeros(n, bool)
         out = {k: np.full(n, np.nan) for k in ("survived", "x", "t", "cot", "target")}

@@ -148,8 +148,7 @@ def cma_search(
 
     es: Any = None
     if state_path is not None and state_path.exists():
-        with open(state_path, "rb") as f:
-            saved = pickle.load(f)
+        saved = pickle.loads(state_path.read_bytes())
         if saved.get("label") == label and saved.get("idx") == idx:
             es, best = saved["es"], saved["best"]
     if es is None:
@@ -181,8 +180,7 @@ def cma_search(
             bar.set_postfix(best=f"{loss.min():.4f}", sigma=f"{es.sigma:.3f}")
         if state_path is not None:
             tmp = state_path.with_suffix(".tmp")
-            with open(tmp, "wb") as f:
-                pickle.dump({"label": label, "idx": idx, "es": es, "best": best}, f)
+            tmp.write_bytes(pickle.dumps({"label": label, "idx": idx, "es": es, "best": best}))
             tmp.replace(state_path)
         if es.stop() and "maxfevals" not in es.stop():
             break
@@ -239,7 +237,7 @@ def optimize(
         doc = {}
     log: list[dict[str, Any]] = doc.get("log", [])
     t0 = time.perf_counter()
-    common = dict(budget=budget, seeds_per_candidate=seeds, validation_seeds=validation_seeds, subset=subset,
+    common: dict[str, Any] = dict(budget=budget, seeds_per_candidate=seeds, validation_seeds=validation_seeds, subset=subset,
                   sigma0=sigma0, state_path=state, progress=progress, seed=seed, log=log)
     doc.update({"schema": SCHEMA, "task": task_name, "env_id": task.env_id, "env_kwargs": dict(task.env_kwargs),
                 "settings": settings, "objective": objective.__doc__ and _objective_text(task)})

@@ -134,7 +134,7 @@ def table(report: Mapping[str, Any]) -> str:
               "mean_speed": "mean speed", "return": "return", "length": "episode length (decisions)"}
     cols = {"paper_gait": "paper gait (zero action)", "open_loop_best": "best open-loop gait", "trained": "trained policy"}
     res = report["results"]
-    main = report.get("main_metric")
+    main = str(report.get("main_metric") or "return")
     keys = [main] + [k for k in labels if k != main and all(k in res[c] for c in cols)]
     lines = ["| " + f"{report['episodes']} held-out seeds, mean [95 % CI] | " + " | ".join(cols.values()) + " |",
              "|---|" + "---|" * len(cols)]
