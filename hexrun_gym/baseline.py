@@ -361,3 +361,12 @@ def _baseline(p: argparse.ArgumentParser) -> Callable[[argparse.Namespace], int]
         return 0
 
     return run
+
+
+def _register_pretrained() -> None:
+    from hexrun_gym import pretrained
+
+    pretrained._register()
+
+
+_register_pretrained()

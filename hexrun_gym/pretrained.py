@@ -19,6 +19,7 @@ policy with :func:`hexrun_gym.baseline.evaluate` on the same seeds (:func:`compa
 
 from __future__ import annotations
 
+import argparse
 import json
 from collections.abc import Mapping
 from pathlib import Path
@@ -153,3 +154,37 @@ def table(report: Mapping[str, Any]) -> str:
         name = labels[k] + (" (main)" if k == main else "")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def report(task: str, episodes: int = 500, seed_base: int = TEST_SEED_BASE, as_json: bool = False) -> dict[str, Any]:
+    """Runs :func:`compare` and prints its table (or, with ``as_json``, one JSON object
+    ``{"task", ..., "results": {"paper_gait": M, "open_loop_best": M, "trained": M}}``)."""
+    rep = compare(task, episodes, seed_base, progress=not as_json)
+    if as_json:
+        print(json.dumps(rep))
+    else:
+        print(f"{task}: {rep['env_id']} {rep['env_kwargs'] or ''}, seeds {seed_base} + i, i < {episodes}\n")
+        print(table(rep))
+    return rep
+
+
+def _register() -> None:
+    """``hexrun evaluate --pretrained TASK`` for installs without the source tree's ``training``
+    package (whose ``hexrun evaluate`` replaces this one and also scores run directories)."""
+    from hexrun_gym.cli import COMMANDS, command
+
+    if "evaluate" in COMMANDS:
+        return
+
+    @command("evaluate", help="score a shipped policy against the paper gait and the best open-loop gait")
+    def _evaluate(p: argparse.ArgumentParser) -> Any:
+        p.add_argument("--pretrained", required=True, choices=["terrain", "speed", "efficient"])
+        p.add_argument("--episodes", type=int, default=500, help="held-out seeds (default 500)")
+        p.add_argument("--seed-base", type=int, default=TEST_SEED_BASE)
+        p.add_argument("--json", action="store_true", help="print one JSON object")
+
+        def run(args: argparse.Namespace) -> int:
+            report(args.pretrained, args.episodes, args.seed_base, args.json)
+            return 0
+
+        return run

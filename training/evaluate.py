@@ -206,18 +206,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run_pretrained(task: str, episodes: int, seed_base: int, as_json: bool) -> dict[str, Any]:
     """``--pretrained``: the paper gait, the best open-loop gait and the shipped policy on seeds
-    ``seed_base + i`` (``hexrun_gym.pretrained.compare``)."""
+    ``seed_base + i`` (``hexrun_gym.pretrained.report``)."""
     from hexrun_gym import pretrained
 
-    report = pretrained.compare(task, episodes, seed_base, progress=not as_json)
-    if as_json:
-        print(json.dumps({"task": report["task"], "env_id": report["env_id"], "env_kwargs": report["env_kwargs"],
-                          "episodes": episodes, "seed_base": seed_base, "main_metric": report["main_metric"],
-                          "results": report["results"]}))
-    else:
-        print(f"{task}: {report['env_id']} {report['env_kwargs'] or ''}, seeds {seed_base} + i, i < {episodes}\n")
-        print(pretrained.table(report))
-    return report
+    return pretrained.report(task, episodes, seed_base, as_json)
 
 
 def run(args: argparse.Namespace) -> None:
