@@ -237,7 +237,9 @@ def evaluate(
         "episodes": episodes,
         "seed": seed,
         "metrics": metrics,
-        "episodes_data": {k: [None if isinstance(v, float) and math.isnan(v) else v for v in vs] for k, vs in col.items()},
+        "episodes_data": {
+            k: [None if isinstance(v, float) and math.isnan(v) else v for v in vs] for k, vs in col.items()
+        },
         "seconds": round(time.perf_counter() - t_start, 3),
     }
 
@@ -281,7 +283,13 @@ def plot(results: Sequence[Mapping[str, Any]], path: str | Path) -> None:
 
     names = [r["name"] for r in results]
     fig, axes = plt.subplots(1, len(METRICS), figsize=(2.4 * len(METRICS), 3.0), constrained_layout=True)
-    labels = {"return": "return", "mean_speed": "mean speed", "cost_of_transport": "COT", "survival": "survival rate", "length": "episode length"}
+    labels = {
+        "return": "return",
+        "mean_speed": "mean speed",
+        "cost_of_transport": "COT",
+        "survival": "survival rate",
+        "length": "episode length",
+    }
     for ax, key in zip(axes, METRICS):
         means: list[float] = []
         err: list[list[float]] = [[], []]
@@ -322,12 +330,16 @@ def _baseline(p: argparse.ArgumentParser) -> Callable[[argparse.Namespace], int]
     p.add_argument("--no-plot", action="store_true", help="skip baseline.png")
     g = p.add_argument_group("the best open-loop gait (CMA-ES over the constant action, training seeds only)")
     g.add_argument("--optimize", metavar="TASK", help="tune the constant action of a task (terrain, speed, efficient)")
-    g.add_argument("--budget", type=int, default=300, help="candidates to score (per target speed for speed; default 300)")
+    g.add_argument(
+        "--budget", type=int, default=300, help="candidates to score (per target speed for speed; default 300)"
+    )
     g.add_argument("--seeds-per-candidate", type=int, default=64, help="training episodes per candidate (default 64)")
     g.add_argument("--validation-seeds", type=int, default=256, help="episodes of the final re-scoring (default 256)")
     g.add_argument("--actions", default=None, help="comma-separated components to tune (default all; others stay 0)")
     g.add_argument("--sigma0", type=float, default=0.3, help="CMA-ES initial step size (default 0.3)")
-    g.add_argument("--result", default=None, help="result file, resumed if it exists (default <out>/open_loop/<task>.json)")
+    g.add_argument(
+        "--result", default=None, help="result file, resumed if it exists (default <out>/open_loop/<task>.json)"
+    )
 
     def run(args: argparse.Namespace) -> int:
         if args.optimize:
@@ -335,14 +347,24 @@ def _baseline(p: argparse.ArgumentParser) -> Callable[[argparse.Namespace], int]
 
             result = Path(args.result) if args.result else Path(args.out) / "open_loop" / f"{args.optimize}.json"
             subset = [a.strip() for a in args.actions.split(",")] if args.actions else None
-            doc = optimize(args.optimize, budget=args.budget, seeds=args.seeds_per_candidate,
-                           validation_seeds=args.validation_seeds, subset=subset, sigma0=args.sigma0,
-                           out=result, progress=not args.json, seed=args.seed or 1)
+            doc = optimize(
+                args.optimize,
+                budget=args.budget,
+                seeds=args.seeds_per_candidate,
+                validation_seeds=args.validation_seeds,
+                subset=subset,
+                sigma0=args.sigma0,
+                out=result,
+                progress=not args.json,
+                seed=args.seed or 1,
+            )
             if args.json:
                 print(json.dumps(doc))
             else:
-                print(f"{args.optimize}: best constant action {doc['action']} (validation {doc.get('validation')}); "
-                      f"wrote {result}")
+                print(
+                    f"{args.optimize}: best constant action {doc['action']} (validation {doc.get('validation')}); "
+                    f"wrote {result}"
+                )
             return 0
         results = []
         for name, (env_id, kw) in select(args.env).items():

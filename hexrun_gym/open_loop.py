@@ -83,7 +83,9 @@ def objective(task: Task, r: Mapping[str, np.ndarray], max_steps: int, target: f
     fall = 1.0 - surv
     if task.metric == "survival":
         return -r["return"].mean(axis=1)
-    cot = np.nan_to_num(np.nanmean(np.where(np.isfinite(r["cost_of_transport"]), r["cost_of_transport"], np.nan), axis=1), nan=10.0)
+    cot = np.nan_to_num(
+        np.nanmean(np.where(np.isfinite(r["cost_of_transport"]), r["cost_of_transport"], np.nan), axis=1), nan=10.0
+    )
     if task.metric == "cost_of_transport":
         assert target is not None
         off = np.maximum(np.abs(r["mean_speed"].mean(axis=1) - target) - SPEED_TOLERANCE, 0.0)
@@ -172,9 +174,16 @@ def cma_search(
         for x, lv in zip(xs, loss):
             best.append((float(lv), [float(v) for v in x]))
         best = sorted(best)[:5]
-        log.append({"label": label, "generation": int(gen), "evaluations": int(es.countevals),
-                    "best_loss": float(loss.min()), "mean_loss": float(loss.mean()),
-                    "sigma": float(es.sigma)})
+        log.append(
+            {
+                "label": label,
+                "generation": int(gen),
+                "evaluations": int(es.countevals),
+                "best_loss": float(loss.min()),
+                "mean_loss": float(loss.mean()),
+                "sigma": float(es.sigma),
+            }
+        )
         if bar is not None:
             bar.update(len(xs))
             bar.set_postfix(best=f"{loss.min():.4f}", sigma=f"{es.sigma:.3f}")
@@ -196,8 +205,10 @@ def cma_search(
     return {
         "action": [round(float(v), 6) for v in acts[k]],
         "validation_loss": float(vloss[k]),
-        "validation": {m: float(np.nanmean(r[m][k])) if np.isfinite(r[m][k]).any() else None
-                       for m in ("survived", "mean_speed", "cost_of_transport", "speed_error", "return")},
+        "validation": {
+            m: float(np.nanmean(r[m][k])) if np.isfinite(r[m][k]).any() else None
+            for m in ("survived", "mean_speed", "cost_of_transport", "speed_error", "return")
+        },
         "evaluations": int(es.countevals),
         "names": names,
     }
@@ -231,16 +242,39 @@ def optimize(
     doc: dict[str, Any] = {}
     if path.exists():
         doc = json.loads(path.read_text())
-    settings = {"budget": budget, "seeds_per_candidate": seeds, "validation_seeds": validation_seeds,
-                "optimized": list(subset) if subset else None, "sigma0": sigma0, "seed": seed}
+    settings = {
+        "budget": budget,
+        "seeds_per_candidate": seeds,
+        "validation_seeds": validation_seeds,
+        "optimized": list(subset) if subset else None,
+        "sigma0": sigma0,
+        "seed": seed,
+    }
     if doc.get("settings", {}) != settings or doc.get("task") != task_name:
         doc = {}
     log: list[dict[str, Any]] = doc.get("log", [])
     t0 = time.perf_counter()
-    common: dict[str, Any] = dict(budget=budget, seeds_per_candidate=seeds, validation_seeds=validation_seeds, subset=subset,
-                  sigma0=sigma0, state_path=state, progress=progress, seed=seed, log=log)
-    doc.update({"schema": SCHEMA, "task": task_name, "env_id": task.env_id, "env_kwargs": dict(task.env_kwargs),
-                "settings": settings, "objective": objective.__doc__ and _objective_text(task)})
+    common: dict[str, Any] = dict(
+        budget=budget,
+        seeds_per_candidate=seeds,
+        validation_seeds=validation_seeds,
+        subset=subset,
+        sigma0=sigma0,
+        state_path=state,
+        progress=progress,
+        seed=seed,
+        log=log,
+    )
+    doc.update(
+        {
+            "schema": SCHEMA,
+            "task": task_name,
+            "env_id": task.env_id,
+            "env_kwargs": dict(task.env_kwargs),
+            "settings": settings,
+            "objective": objective.__doc__ and _objective_text(task),
+        }
+    )
     if task.metric == "speed_error":
         sched = doc.get("schedule", {"target_speed": [], "action": [], "validation": []})
         prev: list[float] | None = sched["action"][-1] if sched["action"] else None
@@ -265,8 +299,14 @@ def optimize(
             if task.metric == "cost_of_transport":
                 target = float(task.env_kwargs["target_speed_range"][0])
             res = cma_search(task, task.env_kwargs, x0=None, target=target, label=task_name, **common)
-            doc.update({"actions": res["names"], "action": res["action"], "validation": res["validation"],
-                        "validation_loss": res["validation_loss"]})
+            doc.update(
+                {
+                    "actions": res["names"],
+                    "action": res["action"],
+                    "validation": res["validation"],
+                    "validation_loss": res["validation_loss"],
+                }
+            )
             state.unlink(missing_ok=True)
     doc["log"] = log
     doc["seconds"] = round(doc.get("seconds", 0.0) + time.perf_counter() - t0, 1)

@@ -37,15 +37,17 @@ class Policy:
     """A trained policy: ``act(obs)`` = clip(open-loop action + MLP(normalised obs), -1, 1).
     ``env_id`` and ``env_kwargs`` are the env it was trained on."""
 
-    def __init__(self, meta: Mapping[str, Any], arrays: Mapping[str, np.ndarray],
-                 obs_stats: tuple[np.ndarray, np.ndarray] | None) -> None:
+    def __init__(
+        self, meta: Mapping[str, Any], arrays: Mapping[str, np.ndarray], obs_stats: tuple[np.ndarray, np.ndarray] | None
+    ) -> None:
         self.meta = dict(meta)
         self.task = str(meta.get("task", ""))
         self.env_id = str(meta["env_id"])
         self.env_kwargs = dict(meta.get("env_kwargs") or {})
         n = sum(1 for k in arrays if k.startswith("W"))
-        self._layers = [(np.asarray(arrays[f"W{k}"], np.float64), np.asarray(arrays[f"b{k}"], np.float64))
-                        for k in range(n)]
+        self._layers = [
+            (np.asarray(arrays[f"W{k}"], np.float64), np.asarray(arrays[f"b{k}"], np.float64)) for k in range(n)
+        ]
         if meta.get("activation", "tanh") != "tanh":
             raise ValueError(f"activation {meta.get('activation')!r}: allowed 'tanh'")
         self._clip = float(meta.get("obs_clip", 10.0))
@@ -104,8 +106,14 @@ def load(task: str) -> Policy:
     return load_file(path)
 
 
-def compare(task: str, episodes: int = 500, seed_base: int = TEST_SEED_BASE, *,
-            policy: Policy | None = None, progress: bool = False) -> dict[str, Any]:
+def compare(
+    task: str,
+    episodes: int = 500,
+    seed_base: int = TEST_SEED_BASE,
+    *,
+    policy: Policy | None = None,
+    progress: bool = False,
+) -> dict[str, Any]:
     """The paper gait (zero action), the best open-loop gait and the trained policy, each scored
     by :func:`hexrun_gym.baseline.evaluate` on episodes seeded ``seed_base + i``. Returns
     ``{"task", "env_id", "env_kwargs", "episodes", "seed_base", "results": {"paper_gait": M,
@@ -117,10 +125,19 @@ def compare(task: str, episodes: int = 500, seed_base: int = TEST_SEED_BASE, *,
     ol = open_loop.load(task)
     kw = pol.env_kwargs
     runs = {"paper_gait": None, "open_loop_best": ol.act, "trained": pol.act}
-    results = {name: evaluate(p, pol.env_id, episodes, seed_base, kw, name=name, progress=progress)["metrics"]
-               for name, p in runs.items()}
-    return {"task": task, "env_id": pol.env_id, "env_kwargs": kw, "episodes": episodes, "seed_base": seed_base,
-            "main_metric": _main_metric(task), "results": results}
+    results = {
+        name: evaluate(p, pol.env_id, episodes, seed_base, kw, name=name, progress=progress)["metrics"]
+        for name, p in runs.items()
+    }
+    return {
+        "task": task,
+        "env_id": pol.env_id,
+        "env_kwargs": kw,
+        "episodes": episodes,
+        "seed_base": seed_base,
+        "main_metric": _main_metric(task),
+        "results": results,
+    }
 
 
 def _main_metric(task: str) -> str:
@@ -131,29 +148,42 @@ def _main_metric(task: str) -> str:
 
 def table(report: Mapping[str, Any]) -> str:
     """A markdown table of a :func:`compare` report: one row per metric, mean [95 % CI]."""
-    labels = {"survival": "survival", "speed_error": "speed error abs(v̄ − v*)", "cost_of_transport": "COT",
-              "mean_speed": "mean speed", "return": "return", "length": "episode length (decisions)"}
-    cols = {"paper_gait": "paper gait (zero action)", "open_loop_best": "best open-loop gait", "trained": "trained policy"}
+    labels = {
+        "survival": "survival",
+        "speed_error": "speed error abs(v̄ − v*)",
+        "cost_of_transport": "COT",
+        "mean_speed": "mean speed",
+        "return": "return",
+        "length": "episode length (decisions)",
+    }
+    cols = {
+        "paper_gait": "paper gait (zero action)",
+        "open_loop_best": "best open-loop gait",
+        "trained": "trained policy",
+    }
     res = report["results"]
     main = str(report.get("main_metric") or "return")
     keys = [main] + [k for k in labels if k != main and all(k in res[c] for c in cols)]
-    lines = ["| " + f"{report['episodes']} held-out seeds, mean [95 % CI] | " + " | ".join(cols.values()) + " |",
-             "|---|" + "---|" * len(cols)]
+    lines = [
+        "| " + f"{report['episodes']} held-out seeds, mean [95 % CI] | " + " | ".join(cols.values()) + " |",
+        "|---|" + "---|" * len(cols),
+    ]
     for k in keys:
         if not all(k in res[c] for c in cols):
             continue
         digits = {"return": 1, "length": 1, "survival": 3, "speed_error": 4, "cost_of_transport": 4}.get(k, 3)
 
-        def f(m: Mapping[str, Any]) -> str:
-            if m["mean"] is None:
-                return "—"
-            lo, hi = m["ci95"]
-            return f"{m['mean']:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
-
-        cells = [f(res[c][k]) for c in cols]
+        cells = [_cell(res[c][k], digits) for c in cols]
         name = labels[k] + (" (main)" if k == main else "")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def _cell(m: Mapping[str, Any], digits: int) -> str:
+    if m["mean"] is None:
+        return "—"
+    lo, hi = m["ci95"]
+    return f"{m['mean']:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
 
 
 def report(task: str, episodes: int = 500, seed_base: int = TEST_SEED_BASE, as_json: bool = False) -> dict[str, Any]:

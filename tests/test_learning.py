@@ -25,7 +25,7 @@ def test_v1_ids_decide_once_per_half_stride(env_id: str) -> None:
     assert env.spec is not None and env.spec.max_episode_steps == 50
     assert env.spec.kwargs["decision"] == "half_stride"
     assert float(env.unwrapped.dt) == pytest.approx(1.0)  # type: ignore[attr-defined]
-    obs, _ = env.reset(seed=0)
+    env.reset(seed=0)
     _, _, _, _, info = env.step(np.zeros(8, np.float32))
     assert info["time"] == pytest.approx(1.0, abs=0.2)  # one half stride, to the next apex
     env.close()
@@ -43,7 +43,7 @@ def test_sb3_adapter_takes_the_ids_settings() -> None:
     v.reset()
     total = 0
     for _ in range(60):
-        _, _, dones, infos = v.step(np.zeros((2, 8), np.float32))
+        _, _, dones, _ = v.step(np.zeros((2, 8), np.float32))
         total += int(dones.sum())
     assert total >= 2  # episodes of at most 50 decisions
     v.close()
@@ -54,7 +54,12 @@ def test_batch_rollout_equals_the_single_env_evaluator() -> None:
     act = np.linspace(-0.3, 0.3, 8).astype(np.float32)
     r = batch_rollout(lambda obs: np.tile(act, (obs.shape[0], 1)), "HexRunTerrain-v1", seeds)
     e = evaluate(lambda obs: act, "HexRunTerrain-v1", len(seeds), seeds[0])["episodes_data"]
-    for key, ekey in (("length", "length"), ("mean_speed", "mean_speed"), ("survived", "survived"), ("return", "return")):
+    for key, ekey in (
+        ("length", "length"),
+        ("mean_speed", "mean_speed"),
+        ("survived", "survived"),
+        ("return", "return"),
+    ):
         assert np.array_equal(r[key], np.asarray(e[ekey], float)), key
 
 
@@ -88,15 +93,17 @@ def test_shipped_open_loop_results(task: str) -> None:
 def test_optimize_writes_and_resumes(tmp_path) -> None:
     pytest.importorskip("cma")
     out = tmp_path / "efficient.json"
-    doc = open_loop.optimize("efficient", budget=4, seeds=2, validation_seeds=2, subset=["frequency", "phi0"],
-                             out=out, progress=False)
+    doc = open_loop.optimize(
+        "efficient", budget=4, seeds=2, validation_seeds=2, subset=["frequency", "phi0"], out=out, progress=False
+    )
     assert out.exists() and doc["env_id"] == "HexRunSpeed-v1" and len(doc["action"]) == 8
     assert doc["action"][2:] == [0.0] * 6  # only the chosen components move
     n = len(doc["log"])
     assert n >= 1 and json.loads(out.read_text())["action"] == doc["action"]
     # The same settings again: already finished, nothing re-run.
-    again = open_loop.optimize("efficient", budget=4, seeds=2, validation_seeds=2, subset=["frequency", "phi0"],
-                               out=out, progress=False)
+    again = open_loop.optimize(
+        "efficient", budget=4, seeds=2, validation_seeds=2, subset=["frequency", "phi0"], out=out, progress=False
+    )
     assert len(again["log"]) == n
     with pytest.raises(ValueError, match="budget"):
         open_loop.optimize("efficient", budget=0, out=out)
@@ -139,8 +146,9 @@ def test_fast_trainer_saves_a_policy_the_loader_runs(tmp_path) -> None:
     from training import fast
 
     cfg = fast.load_config("terrain")
-    cfg.update(total_timesteps=2048, num_envs=16, n_steps=64, epochs=2, minibatches=2, progress_bar=False,
-               hidden=[16, 16])
+    cfg.update(
+        total_timesteps=2048, num_envs=16, n_steps=64, epochs=2, minibatches=2, progress_bar=False, hidden=[16, 16]
+    )
     cfg["eval"] = {"freq": 1024, "episodes": 4}
     run = fast.train(cfg, tmp_path / "run")
     for name in ("policy.npz", "best_policy.npz", "config.json", "progress.csv", "evaluations.csv"):

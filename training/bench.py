@@ -56,6 +56,8 @@ def run_train_bench(sb3_steps: int = 200_000, fast_steps: int = 1_000_000, as_js
     else:
         print(f"training throughput on {out['env_id']} (env steps per second of wall time, one run)")
         print(f"  stable-baselines3 PPO, terrain.yaml ({cfg['num_envs']} envs): {sb3_rate:>10,.0f}")
-        print(f"  fast trainer ({fcfg['num_envs']} envs × {fcfg['n_steps']}):          {fast_rate:>10,.0f}"
-              f"  ({out['speedup']:.1f}×; env {100 * out['fast_env_fraction']:.0f} % of its wall time)")
+        print(
+            f"  fast trainer ({fcfg['num_envs']} envs × {fcfg['n_steps']}):          {fast_rate:>10,.0f}"
+            f"  ({out['speedup']:.1f}×; env {100 * out['fast_env_fraction']:.0f} % of its wall time)"
+        )
     return out

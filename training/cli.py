@@ -46,8 +46,11 @@ def _wrap_bench() -> None:
 
     def setup(p: argparse.ArgumentParser) -> Callable[[argparse.Namespace], int]:
         run_env = base.setup(p)
-        p.add_argument("--train", action="store_true",
-                       help="instead: training env-steps/s of SB3 PPO (terrain.yaml) and of the fast trainer")
+        p.add_argument(
+            "--train",
+            action="store_true",
+            help="instead: training env-steps/s of SB3 PPO (terrain.yaml) and of the fast trainer",
+        )
         p.add_argument("--sb3-steps", type=int, default=200_000, help="SB3 steps of --train (default 200,000)")
         p.add_argument("--fast-steps", type=int, default=1_000_000, help="fast trainer steps of --train (default 1 M)")
 

@@ -34,8 +34,14 @@ METRICS = {
 }
 
 
-def score(env_id: str, policy: Callable[[np.ndarray], np.ndarray] | None, episodes: int, seed: int,
-          env_kwargs: Mapping[str, Any] | None = None, name: str | None = None) -> dict[str, Any]:
+def score(
+    env_id: str,
+    policy: Callable[[np.ndarray], np.ndarray] | None,
+    episodes: int,
+    seed: int,
+    env_kwargs: Mapping[str, Any] | None = None,
+    name: str | None = None,
+) -> dict[str, Any]:
     """The shared evaluator (``hexrun_gym.baseline.evaluate``, the code of ``hexrun baseline``) on
     episodes seeded ``seed + i``; ``policy`` None is the zero action."""
     from hexrun_gym.baseline import evaluate
@@ -63,10 +69,15 @@ def markdown_table(results: Mapping[str, Mapping[str, Mapping[str, float]]]) -> 
     return "\n".join(lines)
 
 
-def compare(run_dir: str | os.PathLike[str], episodes: int = 100, which: str = "model",
-            out: str | os.PathLike[str] | None = None, seed_base: int = TEST_SEED_BASE,
-            baseline: Mapping[str, Any] | None = None,
-            env_overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
+def compare(
+    run_dir: str | os.PathLike[str],
+    episodes: int = 100,
+    which: str = "model",
+    out: str | os.PathLike[str] | None = None,
+    seed_base: int = TEST_SEED_BASE,
+    baseline: Mapping[str, Any] | None = None,
+    env_overrides: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
     """Scores ``<run_dir>/<which>.zip`` and the zero action on the same held-out seeds; saves
     ``comparison.json`` and ``comparison.md`` in ``out`` (default: the run directory).
     ``baseline``: the zero action's evaluation on these seeds, if already computed;
@@ -103,9 +114,15 @@ def compare(run_dir: str | os.PathLike[str], episodes: int = 100, which: str = "
     return report
 
 
-def render_episode(run_dir: str | os.PathLike[str], path: str | os.PathLike[str], which: str = "model",
-                   seed: int = TEST_SEED_BASE, max_steps: int = 600, every: int | None = None,
-                   zero: bool = False) -> Path:
+def render_episode(
+    run_dir: str | os.PathLike[str],
+    path: str | os.PathLike[str],
+    which: str = "model",
+    seed: int = TEST_SEED_BASE,
+    max_steps: int = 600,
+    every: int | None = None,
+    zero: bool = False,
+) -> Path:
     """Renders one episode of the policy (or of the zero action with ``zero``) to a GIF or an MP4
     (by the file's suffix; MP4 needs imageio's ffmpeg plugin). ``every``: keep every k-th step's
     frame (default 2 for 0.05 steps, 1 for half-stride decisions)."""
@@ -133,20 +150,26 @@ def render_episode(run_dir: str | os.PathLike[str], path: str | os.PathLike[str]
     env.close()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fps = max(1, int(round(env.metadata.get("render_fps", 20) / every)))
+    fps = max(1, round(env.metadata.get("render_fps", 20) / every))
     if path.suffix.lower() == ".gif":
         imageio.mimsave(path, frames, duration=1.0 / fps, loop=0)
     else:
         try:
             imageio.mimsave(path, frames, fps=fps)
         except ValueError as e:
-            raise SystemExit(f"{path}: {e}\n(MP4 needs imageio's ffmpeg plugin: pip install imageio[ffmpeg]; "
-                             "or render a .gif)") from None
+            raise SystemExit(
+                f"{path}: {e}\n(MP4 needs imageio's ffmpeg plugin: pip install imageio[ffmpeg]; or render a .gif)"
+            ) from None
     return path
 
 
-def _episode_frames(cfg: Mapping[str, Any], act: Callable[[np.ndarray], np.ndarray] | None, seed: int,
-                    times: Sequence[float], size: tuple[int, int]) -> list[Any]:
+def _episode_frames(
+    cfg: Mapping[str, Any],
+    act: Callable[[np.ndarray], np.ndarray] | None,
+    seed: int,
+    times: Sequence[float],
+    size: tuple[int, int],
+) -> list[Any]:
     """Frames of one episode at the simulated times ``times`` (the last frame if it ends sooner)."""
     import gymnasium as gym
 
@@ -169,8 +192,15 @@ def _episode_frames(cfg: Mapping[str, Any], act: Callable[[np.ndarray], np.ndarr
     return frames
 
 
-def render_strip(run_dir: str | os.PathLike[str], path: str | os.PathLike[str], seed: int, which: str = "model",
-                 frames: int = 6, t_end: float = 60.0, size: tuple[int, int] = (200, 170)) -> Path:
+def render_strip(
+    run_dir: str | os.PathLike[str],
+    path: str | os.PathLike[str],
+    seed: int,
+    which: str = "model",
+    frames: int = 6,
+    t_end: float = 60.0,
+    size: tuple[int, int] = (200, 170),
+) -> Path:
     """A PNG of one seeded episode: the open-loop gait (top row) and the trained policy (bottom
     row) at ``frames`` equally spaced times up to ``t_end`` (a fallen body stays in its last pose)."""
     import imageio.v2 as imageio
@@ -178,8 +208,9 @@ def render_strip(run_dir: str | os.PathLike[str], path: str | os.PathLike[str], 
     model, vecnorm, meta = load_run(run_dir, which)
     cfg = meta["config"]
     times = [t_end * (k + 1) / frames for k in range(frames)]
-    rows = [np.concatenate(_episode_frames(cfg, a, seed, times, size), axis=1)
-            for a in (None, policy_fn(model, vecnorm))]
+    rows = [
+        np.concatenate(_episode_frames(cfg, a, seed, times, size), axis=1) for a in (None, policy_fn(model, vecnorm))
+    ]
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     imageio.imwrite(path, np.concatenate(rows, axis=0))
@@ -189,8 +220,11 @@ def render_strip(run_dir: str | os.PathLike[str], path: str | os.PathLike[str], 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The command-line flags of the evaluation (also used by ``hexrun evaluate``)."""
     p.add_argument("run_dir", nargs="?", help="a run directory of training.train (or use --pretrained)")
-    p.add_argument("--pretrained", choices=["terrain", "speed", "efficient"],
-                   help="score the shipped policy of a task against the paper gait and the best open-loop gait")
+    p.add_argument(
+        "--pretrained",
+        choices=["terrain", "speed", "efficient"],
+        help="score the shipped policy of a task against the paper gait and the best open-loop gait",
+    )
     p.add_argument("--json", action="store_true", help="with --pretrained: print one JSON object")
     p.add_argument("--episodes", type=int, default=None, help="held-out seeds (default 100; 500 with --pretrained)")
     p.add_argument("--seed-base", type=int, default=TEST_SEED_BASE)
@@ -200,8 +234,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mp4", help="render one episode of the trained policy to this MP4")
     p.add_argument("--render-zero", action="store_true", help="render the zero action instead")
     p.add_argument("--png", help="a PNG strip of one episode (seed --seed-base): gait above, policy below")
-    p.add_argument("--env-set", action="append", default=[], metavar="KEY=VALUE",
-                   help="change an env setting for both policies, e.g. impulse_force=0 (use with --out)")
+    p.add_argument(
+        "--env-set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="change an env setting for both policies, e.g. impulse_force=0 (use with --out)",
+    )
 
 
 def run_pretrained(task: str, episodes: int, seed_base: int, as_json: bool) -> dict[str, Any]:

@@ -145,8 +145,15 @@ def actor_arrays(agent: Any) -> dict[str, np.ndarray]:
     return out
 
 
-def save_policy(path: Path, agent: Any, obs_rms: RunningMeanStd | None, cfg: Mapping[str, Any],
-                base: Mapping[str, Any] | None, env_id: str, env_kwargs: Mapping[str, Any]) -> None:
+def save_policy(
+    path: Path,
+    agent: Any,
+    obs_rms: RunningMeanStd | None,
+    cfg: Mapping[str, Any],
+    base: Mapping[str, Any] | None,
+    env_id: str,
+    env_kwargs: Mapping[str, Any],
+) -> None:
     """Writes the policy file read by :func:`hexrun_gym.pretrained.load_file`."""
     meta = {
         "schema": "hexrun.policy/1",
@@ -227,8 +234,11 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
         nonlocal best_score
         from hexrun_gym.baseline import batch_rollout
 
-        pol = pretrained.Policy(_meta_dict(cfg, env_id, env_kwargs, base_doc), actor_arrays(agent),
-                                None if obs_rms is None else (obs_rms.mean.copy(), obs_rms.var.copy()))
+        pol = pretrained.Policy(
+            _meta_dict(cfg, env_id, env_kwargs, base_doc),
+            actor_arrays(agent),
+            None if obs_rms is None else (obs_rms.mean.copy(), obs_rms.var.copy()),
+        )
         r = batch_rollout(pol.act, env_id, eval_seeds, env_kwargs)
         row = {"timesteps": float(step), "wall_time": time.time() - t0}
         for k, v in r.items():
@@ -241,14 +251,25 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
             best_score = score
             save_policy(run_dir / "best_policy.npz", agent, obs_rms, cfg, base_doc, env_id, env_kwargs)
 
-    meta: dict[str, Any] = {"config": cfg, "env_id": env_id, "env_kwargs": env_kwargs, "versions": versions(),
-                            "seeds": {"train_members": f"{seed * 10_000} + i, i < {n}",
-                                      "eval": f"{EVAL_SEED_BASE} + k, k < {eval_eps}", "test_base": TEST_SEED_BASE},
-                            "command": " ".join([Path(sys.executable).name, "-m", "training.fast", *sys.argv[1:]]),
-                            "started": stamp}
+    meta: dict[str, Any] = {
+        "config": cfg,
+        "env_id": env_id,
+        "env_kwargs": env_kwargs,
+        "versions": versions(),
+        "seeds": {
+            "train_members": f"{seed * 10_000} + i, i < {n}",
+            "eval": f"{EVAL_SEED_BASE} + k, k < {eval_eps}",
+            "test_base": TEST_SEED_BASE,
+        },
+        "command": " ".join([Path(sys.executable).name, "-m", "training.fast", *sys.argv[1:]]),
+        "started": stamp,
+    }
     (run_dir / "config.json").write_text(json.dumps(meta, indent=1, default=str) + "\n")
-    print(f"fast PPO on {env_id} {env_kwargs or ''} for {updates * batch:,} steps ({n} envs × {t_steps}, "
-          f"residual on {'the best open-loop gait' if base else 'the zero action'}); run dir {run_dir}", flush=True)
+    print(
+        f"fast PPO on {env_id} {env_kwargs or ''} for {updates * batch:,} steps ({n} envs × {t_steps}, "
+        f"residual on {'the best open-loop gait' if base else 'the zero action'}); run dir {run_dir}",
+        flush=True,
+    )
 
     bar: Any = None
     if cfg["progress_bar"]:
@@ -353,11 +374,18 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
                 opt.step()
                 clipfracs.append(float(((ratio - 1).abs() > cfg["clip"]).float().mean()))
         recent = done_returns[-200:]
-        progress.append({"timesteps": float(step), "wall_time": time.time() - t0, "env_time": t_env,
-                         "episode_return": float(np.mean(recent)) if recent else float("nan"),
-                         "fall_rate": float(np.mean(done_falls[-200:])) if done_falls else float("nan"),
-                         "std": float(agent.log_std.detach().exp().mean()), "clipfrac": float(np.mean(clipfracs)),
-                         "value_loss": float(vloss.detach())})
+        progress.append(
+            {
+                "timesteps": float(step),
+                "wall_time": time.time() - t0,
+                "env_time": t_env,
+                "episode_return": float(np.mean(recent)) if recent else float("nan"),
+                "fall_rate": float(np.mean(done_falls[-200:])) if done_falls else float("nan"),
+                "std": float(agent.log_std.detach().exp().mean()),
+                "clipfrac": float(np.mean(clipfracs)),
+                "value_loss": float(vloss.detach()),
+            }
+        )
         if bar is not None:
             bar.update(batch)
             bar.set_postfix(ret=f"{progress[-1]['episode_return']:.1f}", fall=f"{progress[-1]['fall_rate']:.3f}")
@@ -371,19 +399,35 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
     if eval_freq > 0:
         evaluate_now(step)
     save_policy(run_dir / "policy.npz", agent, obs_rms, cfg, base_doc, env_id, env_kwargs)
-    meta.update({"wall_time_s": round(wall, 1), "timesteps": step, "steps_per_s": round(step / wall, 1),
-                 "env_time_s": round(t_env, 1)})
+    meta.update(
+        {
+            "wall_time_s": round(wall, 1),
+            "timesteps": step,
+            "steps_per_s": round(step / wall, 1),
+            "env_time_s": round(t_env, 1),
+        }
+    )
     (run_dir / "config.json").write_text(json.dumps(meta, indent=1, default=str) + "\n")
     env.close()
-    print(f"done: {step:,} steps in {wall:.0f} s ({step / wall:,.0f} steps/s, env {100 * t_env / wall:.0f} %); "
-          f"saved {run_dir / 'policy.npz'}", flush=True)
+    print(
+        f"done: {step:,} steps in {wall:.0f} s ({step / wall:,.0f} steps/s, env {100 * t_env / wall:.0f} %); "
+        f"saved {run_dir / 'policy.npz'}",
+        flush=True,
+    )
     return run_dir
 
 
-def _meta_dict(cfg: Mapping[str, Any], env_id: str, env_kwargs: Mapping[str, Any],
-               base: Mapping[str, Any] | None) -> dict[str, Any]:
-    return {"task": cfg["task"], "env_id": env_id, "env_kwargs": dict(env_kwargs), "activation": "tanh",
-            "obs_clip": 10.0, "open_loop": None if base is None else dict(base)}
+def _meta_dict(
+    cfg: Mapping[str, Any], env_id: str, env_kwargs: Mapping[str, Any], base: Mapping[str, Any] | None
+) -> dict[str, Any]:
+    return {
+        "task": cfg["task"],
+        "env_id": env_id,
+        "env_kwargs": dict(env_kwargs),
+        "activation": "tanh",
+        "obs_clip": 10.0,
+        "open_loop": None if base is None else dict(base),
+    }
 
 
 def _write_csv(path: Path, rows: Sequence[Mapping[str, float]]) -> None:
@@ -409,14 +453,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", help="exact run directory (default runs/fast-<task>-<timestamp>)")
     p.add_argument("--no-residual", action="store_true", help="learn on top of the zero action (the paper gait)")
     p.add_argument("--progress-bar", action=argparse.BooleanOptionalAction, default=None)
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a setting, e.g. lr=1e-4, eval.freq=0 or env_kwargs.tracking_sigma=0.05")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a setting, e.g. lr=1e-4, eval.freq=0 or env_kwargs.tracking_sigma=0.05",
+    )
 
 
 def config_from_args(args: argparse.Namespace) -> dict[str, Any]:
     cfg = load_config(args.task)
-    for key, val in (("total_timesteps", args.total_timesteps), ("num_envs", args.num_envs), ("seed", args.seed),
-                     ("progress_bar", args.progress_bar)):
+    for key, val in (
+        ("total_timesteps", args.total_timesteps),
+        ("num_envs", args.num_envs),
+        ("seed", args.seed),
+        ("progress_bar", args.progress_bar),
+    ):
         if val is not None:
             cfg[key] = val
     if args.no_residual:

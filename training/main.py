@@ -46,24 +46,36 @@ def main(argv: Sequence[str] | None = None) -> None:
     t0 = time.time()
     cfg = fast.load_config(args.task)
     cfg.update(total_timesteps=args.timesteps, seed=args.seed, progress_bar=not args.no_progress_bar)
-    print(f"1/2 training the fast PPO on {task.env_id} for {args.timesteps:,} steps, on top of the best "
-          f"open-loop gait", flush=True)
+    print(
+        f"1/2 training the fast PPO on {task.env_id} for {args.timesteps:,} steps, on top of the best open-loop gait",
+        flush=True,
+    )
     run_dir = fast.train(cfg, args.out)
-    print(f"2/2 the paper gait, the best open-loop gait and the trained policy on {args.episodes} held-out "
-          f"seeds", flush=True)
+    print(
+        f"2/2 the paper gait, the best open-loop gait and the trained policy on {args.episodes} held-out seeds",
+        flush=True,
+    )
     pol = pretrained.load_file(run_dir / "policy.npz")
     report = pretrained.compare(args.task, args.episodes, policy=pol, progress=not args.no_progress_bar)
     (run_dir / "comparison.json").write_text(json.dumps(report, indent=1) + "\n")
     tab = pretrained.table(report)
     (run_dir / "comparison.md").write_text(tab + "\n")
     res, m = report["results"], task.metric
-    print(f"\n{task.env_id}, trained {args.timesteps:,} steps; seeds {report['seed_base']} + i, i < {args.episodes}; "
-          f"mean [95 % CI]\n")
+    print(
+        f"\n{task.env_id}, trained {args.timesteps:,} steps; seeds {report['seed_base']} + i, i < {args.episodes}; "
+        f"mean [95 % CI]\n"
+    )
     print(tab)
     for other, label in (("paper_gait", "the paper gait"), ("open_loop_best", "the best open-loop gait")):
-        verdict = "better than" if separated(res["trained"][m], res[other][m], task.higher_is_better) else "NOT clearly better than"
-        print(f"trained {verdict} {label} on {m} (95 % intervals {'do not ' if 'NOT' not in verdict else ''}overlap"
-              f"{'' if 'NOT' not in verdict else ' or are on the wrong side'})")
+        verdict = (
+            "better than"
+            if separated(res["trained"][m], res[other][m], task.higher_is_better)
+            else "NOT clearly better than"
+        )
+        print(
+            f"trained {verdict} {label} on {m} (95 % intervals {'do not ' if 'NOT' not in verdict else ''}overlap"
+            f"{'' if 'NOT' not in verdict else ' or are on the wrong side'})"
+        )
     print(f"\nsaved {run_dir}/comparison.md and comparison.json; total {time.time() - t0:.0f} s")
 
 

@@ -34,8 +34,12 @@ EVAL_KEYS = {
 }
 
 
-def plot_run(run_dir: str | Path, out: str | Path, title: str | None = None,
-             eval_keys: Sequence[str] = ("survival", "mean_speed")) -> Path:
+def plot_run(
+    run_dir: str | Path,
+    out: str | Path,
+    title: str | None = None,
+    eval_keys: Sequence[str] = ("survival", "mean_speed"),
+) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -56,8 +60,14 @@ def plot_run(run_dir: str | Path, out: str | Path, title: str | None = None,
         steps = [r["time/total_timesteps"] / 1e6 for r in prog]
         ax.plot(steps, [r[key] for r in prog], lw=1, label="training episodes (stochastic)")
         if evals:
-            ax.plot([r["timesteps"] / 1e6 for r in evals], [r[ekey] for r in evals], "o-", ms=3, lw=1,
-                    label="periodic evaluation (deterministic)")
+            ax.plot(
+                [r["timesteps"] / 1e6 for r in evals],
+                [r[ekey] for r in evals],
+                "o-",
+                ms=3,
+                lw=1,
+                label="periodic evaluation (deterministic)",
+            )
         if base is not None:
             ax.axhline(base[bkey]["mean"], ls="--", c="k", lw=1, label="open-loop gait (held-out seeds)")
         ax.set_xlabel("env steps (millions)")
@@ -92,8 +102,11 @@ def main(argv: Sequence[str] | None = None) -> None:
     p.add_argument("run_dir")
     p.add_argument("out", help="the PNG to write")
     p.add_argument("--title")
-    p.add_argument("--eval-keys", default="survival,mean_speed",
-                   help=f"metrics of the third panel, comma-separated ({', '.join(EVAL_KEYS)})")
+    p.add_argument(
+        "--eval-keys",
+        default="survival,mean_speed",
+        help=f"metrics of the third panel, comma-separated ({', '.join(EVAL_KEYS)})",
+    )
     args = p.parse_args(argv)
     print("wrote", plot_run(args.run_dir, args.out, args.title, args.eval_keys.split(",")))
 

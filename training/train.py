@@ -158,8 +158,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--progress-bar", action=argparse.BooleanOptionalAction, default=None)
     p.add_argument("--runs-dir", help="parent of the run directory (default runs/)")
     p.add_argument("--out", help="exact run directory (default <runs-dir>/<task>-<timestamp>)")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override any config entry, e.g. ppo.n_epochs=10 or env_kwargs.ctrl_cost_weight=1")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override any config entry, e.g. ppo.n_epochs=10 or env_kwargs.ctrl_cost_weight=1",
+    )
 
 
 def config_from_args(args: argparse.Namespace) -> dict[str, Any]:
@@ -233,8 +238,12 @@ def versions() -> dict[str, str]:
         import subprocess
 
         root = Path(__file__).resolve().parent.parent
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True,
-                                text=True, timeout=5).stdout.strip() or "unknown"
+        commit = (
+            subprocess.run(
+                ["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True, timeout=5
+            ).stdout.strip()
+            or "unknown"
+        )
     except (OSError, subprocess.SubprocessError):
         commit = "unknown"
     ext = Path(hexrun_gym._hexrun.__file__)
@@ -272,9 +281,15 @@ def _periodic_eval_callback(cfg: dict[str, Any], run_dir: Path, vecnorm_getter: 
             self.rows: list[dict[str, float]] = []
 
         def _run(self) -> None:
-            res = evaluate(policy_fn(self.model, vecnorm_getter()), cfg["env_id"], episodes, EVAL_SEED_BASE,
-                           cfg["env_kwargs"], name="periodic evaluation",
-                           max_episode_steps=cfg["eval"].get("max_episode_steps"))
+            res = evaluate(
+                policy_fn(self.model, vecnorm_getter()),
+                cfg["env_id"],
+                episodes,
+                EVAL_SEED_BASE,
+                cfg["env_kwargs"],
+                name="periodic evaluation",
+                max_episode_steps=cfg["eval"].get("max_episode_steps"),
+            )
             summary = summarize(res)
             row = {"timesteps": float(self.num_timesteps), "wall_time": time.time() - self.t0}
             for k, v in summary.items():
@@ -313,9 +328,12 @@ def summarize(result: Mapping[str, Any]) -> dict[str, dict[str, float]]:
     for k, m in result["metrics"].items():
         lo, hi = m["ci95"]
         nan = float("nan")
-        out[k] = {"mean": nan if m["mean"] is None else float(m["mean"]),
-                  "low": nan if lo is None else float(lo), "high": nan if hi is None else float(hi),
-                  "n": int(m["n"])}
+        out[k] = {
+            "mean": nan if m["mean"] is None else float(m["mean"]),
+            "low": nan if lo is None else float(lo),
+            "high": nan if hi is None else float(hi),
+            "n": int(m["n"]),
+        }
     return out
 
 
@@ -356,8 +374,9 @@ def train(cfg: dict[str, Any], out: str | os.PathLike[str] | None = None) -> Pat
         vecnorm = venv = VecNormalize(venv, norm_obs=True, norm_reward=algo == "ppo", gamma=gamma)
 
     policy_kwargs = dict(cfg.get("policy_kwargs") or {})
-    common: dict[str, Any] = dict(policy="MlpPolicy", env=venv, seed=seed, device=device, verbose=0,
-                                  policy_kwargs=policy_kwargs)
+    common: dict[str, Any] = dict(
+        policy="MlpPolicy", env=venv, seed=seed, device=device, verbose=0, policy_kwargs=policy_kwargs
+    )
     model: PPO | SAC
     if algo == "ppo":
         model = PPO(**common, **cfg["ppo"])
@@ -369,9 +388,14 @@ def train(cfg: dict[str, Any], out: str | os.PathLike[str] | None = None) -> Pat
     callbacks: list[Any] = []
     n = int(cfg["num_envs"])
     if int(cfg["checkpoint_freq"]) > 0:
-        callbacks.append(CheckpointCallback(
-            save_freq=max(1, int(cfg["checkpoint_freq"]) // n), save_path=str(run_dir / "checkpoints"),
-            name_prefix="model", save_vecnormalize=vecnorm is not None))
+        callbacks.append(
+            CheckpointCallback(
+                save_freq=max(1, int(cfg["checkpoint_freq"]) // n),
+                save_path=str(run_dir / "checkpoints"),
+                name_prefix="model",
+                save_vecnormalize=vecnorm is not None,
+            )
+        )
     if int(cfg["eval"]["freq"]) > 0:
         callbacks.append(_periodic_eval_callback(cfg, run_dir, lambda: vecnorm))
 
@@ -389,11 +413,17 @@ def train(cfg: dict[str, Any], out: str | os.PathLike[str] | None = None) -> Pat
         "started": stamp,
     }
     _write_yaml(run_dir / "config.yaml", meta)
-    print(f"training {algo.upper()} on {cfg['env_id']} for {cfg['total_timesteps']:,} steps "
-          f"({n} envs, seed {seed}, {device}); run dir {run_dir}", flush=True)
+    print(
+        f"training {algo.upper()} on {cfg['env_id']} for {cfg['total_timesteps']:,} steps "
+        f"({n} envs, seed {seed}, {device}); run dir {run_dir}",
+        flush=True,
+    )
     t0 = time.time()
-    model.learn(total_timesteps=int(cfg["total_timesteps"]), callback=CallbackList(callbacks),
-                progress_bar=bool(cfg["progress_bar"]))
+    model.learn(
+        total_timesteps=int(cfg["total_timesteps"]),
+        callback=CallbackList(callbacks),
+        progress_bar=bool(cfg["progress_bar"]),
+    )
     wall = time.time() - t0
     model.logger.close()
     model.save(run_dir / "model.zip")
@@ -404,8 +434,11 @@ def train(cfg: dict[str, Any], out: str | os.PathLike[str] | None = None) -> Pat
     meta["steps_per_s"] = round(model.num_timesteps / wall, 1)
     _write_yaml(run_dir / "config.yaml", meta)
     venv.close()
-    print(f"done: {model.num_timesteps:,} steps in {wall:.0f} s ({model.num_timesteps / wall:,.0f} steps/s); "
-          f"saved {run_dir / 'model.zip'}", flush=True)
+    print(
+        f"done: {model.num_timesteps:,} steps in {wall:.0f} s ({model.num_timesteps / wall:,.0f} steps/s); "
+        f"saved {run_dir / 'model.zip'}",
+        flush=True,
+    )
     return run_dir
 
 
