@@ -28,7 +28,7 @@ import json
 import math
 import pickle
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -128,9 +128,11 @@ def cma_search(
     progress: bool,
     seed: int,
     log: list[dict[str, Any]],
+    on_generation: Callable[[], None] | None = None,
 ) -> dict[str, Any]:
     """One CMA-ES run over the constant action (resumed from ``state_path`` if it exists);
-    returns {action, loss, validation} with the full-length action (non-optimized components 0)."""
+    returns {action, loss, validation} with the full-length action (non-optimized components 0).
+    ``on_generation`` is called after each generation (once its state is saved)."""
     import cma
 
     names, max_steps = _env_info(task.env_id, env_kwargs)
@@ -138,6 +140,8 @@ def cma_search(
     unknown = [a for a in chosen if a not in names]
     if unknown:
         raise ValueError(f"actions {unknown}: allowed {names}")
+    if len(set(chosen)) < 2:
+        raise ValueError(f"actions {chosen}: allowed 2 or more distinct components (CMA-ES needs 2 dimensions)")
     idx = [names.index(a) for a in chosen]
     full0 = np.zeros(len(names))
     if x0 is not None:
@@ -191,6 +195,8 @@ def cma_search(
             tmp = state_path.with_suffix(".tmp")
             tmp.write_bytes(pickle.dumps({"label": label, "idx": idx, "es": es, "best": best}))
             tmp.replace(state_path)
+        if on_generation is not None:
+            on_generation()
         if es.stop() and "maxfevals" not in es.stop():
             break
     if bar is not None:
@@ -264,6 +270,7 @@ def optimize(
         progress=progress,
         seed=seed,
         log=log,
+        on_generation=lambda: _write(path, {**doc, "log": log, "status": "running"}),
     )
     doc.update(
         {
@@ -309,6 +316,7 @@ def optimize(
             )
             state.unlink(missing_ok=True)
     doc["log"] = log
+    doc["status"] = "done"
     doc["seconds"] = round(doc.get("seconds", 0.0) + time.perf_counter() - t0, 1)
     _write(path, doc)
     return doc

@@ -107,10 +107,35 @@ def test_optimize_writes_and_resumes(tmp_path) -> None:
     assert len(again["log"]) == n
     with pytest.raises(ValueError, match="budget"):
         open_loop.optimize("efficient", budget=0, out=out)
+
+
+def test_an_interrupted_search_resumes(tmp_path, monkeypatch) -> None:
+    pytest.importorskip("cma")
+    out = tmp_path / "terrain.json"
+    kw = dict(budget=30, seeds=2, validation_seeds=2, subset=["frequency", "phi0"], out=out, progress=False)
+    real, calls = open_loop.rollout_batch, []
+
+    def flaky(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(open_loop, "rollout_batch", flaky)
+    with pytest.raises(KeyboardInterrupt):
+        open_loop.optimize("terrain", **kw)
+    partial = json.loads(out.read_text())
+    assert partial["status"] == "running" and [g["generation"] for g in partial["log"]] == [0, 1]
+    assert out.with_name(out.name + ".cma.pkl").exists()
+    doc = open_loop.optimize("terrain", **kw)
+    gens = [g["generation"] for g in doc["log"]]
+    assert gens[:3] == [0, 1, 2] and doc["status"] == "done" and doc["log"][-1]["evaluations"] >= 30
+    assert not out.with_name(out.name + ".cma.pkl").exists()
     with pytest.raises(ValueError, match="task"):
         open_loop.optimize("nope", out=out)
-    with pytest.raises(ValueError, match="actions"):
-        open_loop.optimize("terrain", budget=2, seeds=1, subset=["wings"], out=tmp_path / "t.json", progress=False)
+    for bad in (["wings"], ["phi0"]):
+        with pytest.raises(ValueError, match="actions"):
+            open_loop.optimize("terrain", budget=2, seeds=1, subset=bad, out=tmp_path / "t.json", progress=False)
 
 
 @pytest.mark.parametrize("task", TASK_NAMES)
