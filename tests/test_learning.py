@@ -202,3 +202,17 @@ def test_bench_train_json(capsys) -> None:
     out = run_train_bench(sb3_steps=1024, fast_steps=4096, as_json=True)
     doc = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert doc["sb3_steps_per_s"] > 0 and doc["fast_steps_per_s"] > 0 and doc == out
+
+
+def test_make_run_main_end_to_end(tmp_path, capsys) -> None:
+    pytest.importorskip("torch")
+    from training import main as make_run
+
+    make_run.main(["--timesteps", "4096", "--episodes", "2", "--out", str(tmp_path / "run"), "--no-progress-bar"])
+    out = capsys.readouterr().out
+    assert "| survival (main) |" in out and "trained" in out
+    rep = json.loads((tmp_path / "run" / "comparison.json").read_text())
+    assert set(rep["results"]) == {"paper_gait", "open_loop_best", "trained"}
+    lo, hi = {"ci95": [0.5, 0.6]}, {"ci95": [0.7, 0.8]}
+    assert make_run.separated(hi, lo, True) and not make_run.separated(lo, hi, True)
+    assert make_run.separated(lo, hi, False) and not make_run.separated(hi, hi, False)
