@@ -1,7 +1,8 @@
-//! Throughput of the engine on the paper gait (ω/2π = 0.5, φ0 = 0.175π, d_l = 0), one core:
-//! half strides per second and RK4 steps per second, at the default step and at the largest
-//! step (halving from the default) whose apex fixed point is within 1e-8 of the h → 0 limit.
-//! Prints figures; asserts nothing.
+//! The RK4 step against SPEC §9 (the distance of the fixed points from SPEC's column at each
+//! candidate step), then the throughput of the engine on the paper gait (ω/2π = 0.5,
+//! φ0 = 0.175π, d_l = 0), one core: half strides per second and RK4 steps per second, at the
+//! default step, at the largest step (halving from the default) whose apex fixed point is within
+//! 1e-8 of the h → 0 limit, and at the RL envs' step 0.05. Prints figures; asserts nothing.
 //!
 //! Run: `cargo bench -p hexrun-core --bench throughput`
 use hexrun_core::analysis::{find_fixed_point, FixedPointOptions, PeriodicOrbit};
@@ -15,7 +16,30 @@ fn orbit(params: &ModelParams, h: f64) -> PeriodicOrbit {
     find_fixed_point(params, &opts).expect("the paper's orbit")
 }
 
+/// SPEC §9's right column (an independent adaptive integration, converged to about 1e-10):
+/// (ẋ, ż, θ̇_b, z, θ_b, φ) at the apex, for d_l = 0.01, 0, 0.1.
+const SPEC: [(f64, [f64; 6]); 3] = [
+    (0.01, [0.9243050, 0.0, 0.0024345, 1.0514019, -0.1211371, 2.5137766]),
+    (0.0, [0.9310538, 0.0, 0.0022223, 1.0510922, -0.1211162, 2.5237045]),
+    (0.1, [0.8667198, 0.0, 0.0048550, 1.0550183, -0.1205686, 2.4297069]),
+];
+
+/// The RK4 step of the RL envs: at each candidate, the largest distance of the three SPEC §9
+/// fixed points from SPEC's column (the research default keeps 0.025).
+fn step_candidates() {
+    println!("RK4 step candidates: max |apex - SPEC 9| over d_l = 0.01, 0, 0.1 (SPEC quotes 7 digits)");
+    for h in [0.025, 1.0 / 32.0, 0.04, 0.05, 1.0 / 16.0, 0.08, 0.1] {
+        let mut worst: f64 = 0.0;
+        for (d_l, spec) in SPEC {
+            let a = orbit(&ModelParams::with(0.5, 0.175 * PI, d_l), h).apex.as_spec_tuple();
+            worst = worst.max(a.iter().zip(spec).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max));
+        }
+        println!("  h = {h:<7} ({:>3.0} steps per half stride): {worst:.1e}", 1.0 / h);
+    }
+}
+
 fn main() {
+    step_candidates();
     let params = ModelParams::with(0.5, 0.175 * PI, 0.0);
     let h0 = SimConfig::default().h;
     let limit = orbit(&params, h0 / 64.0).apex;
@@ -25,7 +49,8 @@ fn main() {
     }
     let o = orbit(&params, h0);
     println!("paper gait: f = 0.5, phi0 = 0.175 pi, d_l = 0; half stride = {:.4} time units", o.half_period);
-    for h in [h0, h_fine] {
+    // The research default, the 1e-8 step, and the RL envs' step.
+    for h in [h0, h_fine, 0.05] {
         let err = orbit(&params, h).apex.distance(&limit);
         let cfg = SimConfig { h, ..Default::default() };
         let mut sim = Simulator::with_config(params, Terrain::Flat, cfg).unwrap();
