@@ -160,7 +160,9 @@ def run_bench(
             "HexRunTerrain-v0", n, 2 * decisions, zero=False
         )
     n_big = max(decision_batches)
-    half[f"HexRun-v0, zero action, vector env N={n_big}"] = _decisions_vector("HexRun-v0", n_big, 2 * decisions, zero=True)
+    half[f"HexRun-v0, zero action, vector env N={n_big}"] = _decisions_vector(
+        "HexRun-v0", n_big, 2 * decisions, zero=True
+    )
     res["half_stride_decisions"] = half
     if as_json:
         print(json.dumps(res, indent=2))

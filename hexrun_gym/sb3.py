@@ -54,6 +54,8 @@ class HexRunSB3VecEnv(VecEnv):
         **kwargs: Any,
     ) -> None:
         cls = _env_class(env_id)
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
+            raise TypeError(f"num_envs must be an int, not {type(num_envs).__name__}")
         spec = gym.spec(env_id)
         if max_episode_steps is None:
             max_episode_steps = spec.max_episode_steps

@@ -2,10 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from typing import Any
-
-from hexrun_gym import _hexrun
 from hexrun_gym.envs.base import HexRunBaseEnv
 
 
@@ -29,7 +25,7 @@ class HexRunEnv(HexRunBaseEnv):
     Contacts, lift-offs and apexes are located exactly inside each RK4 step by the Rust engine.
 
     ## Action Space
-    `Box(-1, 1, (8,), float32)`; component a sets a parameter to `nominal + a · half_range`.
+    `Box(-1, 1, ({num_actions},), float32)`; component a sets a parameter to `nominal + a · half_range`.
     Out-of-range components are clipped to [-1, 1]; NaN, infinite or wrong-shaped actions raise
     `ValueError`. `actions=[...]` exposes a subset (the others stay nominal) and
     `action_half_ranges={name: value}` changes ranges.
@@ -46,7 +42,7 @@ class HexRunEnv(HexRunBaseEnv):
     | 7   | `delta_theta0_hind`   | 45°             | ± 10°               | rad      |
 
     ## Observation Space
-    `Box(low, high, (21,), float64)`; values are clipped to the bounds. The absolute position x
+    `Box(low, high, ({obs_dim},), float64)`; values are clipped to the bounds. The absolute position x
     is excluded (it is in `info["x_position"]`).
 
     | Num   | Observation                                               | Min  | Max | Unit           |
@@ -59,7 +55,7 @@ class HexRunEnv(HexRunBaseEnv):
     | 5     | sin φ (actuation phase)                                   | -1   | 1   | —              |
     | 6     | cos φ                                                     | -1   | 1   | —              |
     | 7–12  | contact flags LF, RM, LH, RF, LM, RH (1 = stance)         | 0    | 1   | —              |
-    | 13–20 | feedforward parameters in force, normalised as the action | -1   | 1   | —              |
+    | {ff_obs} | feedforward parameters in force, normalised as the action | -1   | 1   | —              |
 
     ## Rewards
     With ẋ̄ the mean forward speed over the step and P⁺ the mean positive actuator power over the
@@ -95,24 +91,9 @@ class HexRunEnv(HexRunBaseEnv):
     1000 steps by default (`max_episode_steps` of the registration; 50 time units ≈ 25 strides).
 
     ## Arguments
-    `gymnasium.make("HexRun-v0", **kwargs)`:
+    `gymnasium.make("HexRun-v0", **kwargs)` (generated from the settings table of `hexrun-env`):
 
-    | Parameter               | Type                   | Default      | Description                                              |
-    |-------------------------|------------------------|--------------|----------------------------------------------------------|
-    | `params`                | ModelParams, dict, None| None         | the model; None: the paper's gait; a dict overrides it   |
-    | `control_dt`            | float                  | 0.05         | simulated time per step (the env's `dt`)                 |
-    | `decision`              | str                    | "fixed"      | "half_stride": one step per half stride (to next apex)   |
-    | `actions`               | list[str], None        | None (all 8) | the exposed action components, in order                  |
-    | `action_half_ranges`    | dict[str, float], None | None         | half ranges by action name                               |
-    | `forward_reward_weight` | float                  | 1.0          | weight of ẋ̄                                              |
-    | `ctrl_cost_weight`      | float                  | 0.5          | weight of the positive actuator power                    |
-    | `healthy_reward`        | float                  | 1.0          | reward per step while not fallen                         |
-    | `reset_noise_scale`     | float                  | 0.01         | uniform noise on the start state                         |
-    | `healthy_z_range`       | (float, float)         | (0.2, 10.0)  | allowed COM height above the ground                      |
-    | `max_pitch`             | float                  | 1.2          | allowed |θ_b| (rad)                                      |
-    | `h`                     | float                  | 0.05         | RK4 step of the engine (the research API: 0.025)         |
-    | `render_mode`           | str, None              | None         | "rgb_array" or "human"                                   |
-    | `width`, `height`       | int                    | 480, 480     | frame size                                               |
+    {arguments}
 
     ## Version History
     * v0: Initial release (hexrun 0.1).
@@ -123,24 +104,3 @@ class HexRunEnv(HexRunBaseEnv):
     """
 
     task = "flat"
-
-    def __init__(
-        self,
-        *,
-        params: _hexrun.ModelParams | Mapping[str, Any] | None = None,
-        control_dt: float = 0.05,
-        decision: str = "fixed",
-        actions: Sequence[str] | None = None,
-        action_half_ranges: Mapping[str, float] | None = None,
-        forward_reward_weight: float = 1.0,
-        ctrl_cost_weight: float = 0.5,
-        healthy_reward: float = 1.0,
-        reset_noise_scale: float = 0.01,
-        healthy_z_range: tuple[float, float] = (0.2, 10.0),
-        max_pitch: float = 1.2,
-        h: float = 0.05,
-        render_mode: str | None = None,
-        width: int = 480,
-        height: int = 480,
-    ) -> None:
-        self._setup({k: v for k, v in locals().items() if k not in ("self", "__class__")})
