@@ -56,8 +56,10 @@ class HexRunSB3VecEnv(VecEnv):
         cls = _env_class(env_id)
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
             raise TypeError(f"num_envs must be an int, not {type(num_envs).__name__}")
+        spec = gym.spec(env_id)
         if max_episode_steps is None:
-            max_episode_steps = gym.spec(env_id).max_episode_steps
+            max_episode_steps = spec.max_episode_steps
+        kwargs = {**spec.kwargs, **kwargs}  # the id's settings (as gymnasium.make), then the caller's
         config, render = cls.split_kwargs(**kwargs)
         self.env_id = env_id
         self.render_mode: str | None = render.get("render_mode")

@@ -215,8 +215,14 @@ def render_strip(
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The command-line flags of the evaluation (also used by ``hexrun evaluate``)."""
-    p.add_argument("run_dir", help="a run directory of training.train")
-    p.add_argument("--episodes", type=int, default=100, help="held-out seeds (default 100)")
+    p.add_argument("run_dir", nargs="?", help="a run directory of training.train (or use --pretrained)")
+    p.add_argument(
+        "--pretrained",
+        choices=["terrain", "speed", "efficient"],
+        help="score the shipped policy of a task against the paper gait and the best open-loop gait",
+    )
+    p.add_argument("--json", action="store_true", help="with --pretrained: print one JSON object")
+    p.add_argument("--episodes", type=int, default=None, help="held-out seeds (default 100; 500 with --pretrained)")
     p.add_argument("--seed-base", type=int, default=TEST_SEED_BASE)
     p.add_argument("--which", default="model", help="model (final) or best_model")
     p.add_argument("--out", help="where to write comparison.json/.md (default: the run directory)")
@@ -238,7 +244,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
+def run_pretrained(task: str, episodes: int, seed_base: int, as_json: bool) -> dict[str, Any]:
+    """``--pretrained``: the paper gait, the best open-loop gait and the shipped policy on seeds
+    ``seed_base + i`` (``hexrun_gym.pretrained.report``)."""
+    from hexrun_gym import pretrained
+
+    return pretrained.report(task, episodes, seed_base, as_json)
+
+
 def run(args: argparse.Namespace) -> None:
+    if args.pretrained:
+        run_pretrained(args.pretrained, args.episodes or 500, args.seed_base, args.json)
+        return
+    if args.run_dir is None:
+        raise SystemExit("evaluate: give a run directory or --pretrained TASK")
+    args.episodes = args.episodes or 100
     overrides: dict[str, Any] = {}
     for item in args.env_set:
         key, _, raw = item.partition("=")
