@@ -266,14 +266,9 @@ def _data_file(*parts: str) -> Path | None:
 
 
 def task_env(task: str) -> tuple[str, dict[str, Any]]:
-    """The env id and settings of a training task (``hexrun_gym.tasks`` when present)."""
-    try:
-        from hexrun_gym.tasks import get  # type: ignore[import-not-found, unused-ignore]
-    except ImportError:
-        ids = {"terrain": "HexRunTerrain-v0", "speed": "HexRunSpeed-v0", "efficient": "HexRun-v0"}
-        if task not in ids:
-            raise ValueError(f"task {task!r}: allowed {', '.join(ids)}") from None
-        return ids[task], {"decision": "half_stride"}
+    """The env id and settings of a training task (``hexrun_gym.tasks``)."""
+    from hexrun_gym.tasks import get
+
     t = get(task)
     return t.env_id, dict(t.env_kwargs)
 
