@@ -336,12 +336,19 @@ def _write(path: Path, doc: Mapping[str, Any]) -> None:
     tmp.replace(path)
 
 
-def _interp(schedule: Mapping[str, Any], v: float) -> list[float]:
+def schedule_action(schedule: Mapping[str, Any], v: Any) -> np.ndarray:
+    """The action of a speed schedule ``{"target_speed": [...], "action": [[...], ...]}`` at target
+    speed ``v`` (a float or an array of them), interpolated linearly per component and held
+    constant outside the grid; shape ``np.shape(v) + (components,)``."""
     xs = np.asarray(schedule["target_speed"], float)
     ys = np.asarray(schedule["action"], float)
     order = np.argsort(xs)
     xs, ys = xs[order], ys[order]
-    return [float(np.interp(v, xs, ys[:, j])) for j in range(ys.shape[1])]
+    return np.stack([np.interp(v, xs, ys[:, j]) for j in range(ys.shape[1])], axis=-1)
+
+
+def _interp(schedule: Mapping[str, Any], v: float) -> list[float]:
+    return [float(a) for a in schedule_action(schedule, v)]
 
 
 # ---- the policy -----------------------------------------------------------------------------------
@@ -369,18 +376,14 @@ class OpenLoopPolicy:
             names = list(env.unwrapped.observation_names)  # type: ignore[attr-defined]
             env.close()
             self._target_index = names.index("target_speed")
-            order = np.argsort(self.schedule["target_speed"])
-            self._xs = np.asarray(self.schedule["target_speed"], float)[order]
-            self._ys = np.asarray(self.schedule["action"], float)[order]
         self.__name__ = f"open-loop best ({self.task})"
 
     def act(self, obs: Any) -> np.ndarray:
         o = np.asarray(obs, dtype=float)
         if self._target_index is None:
             return np.broadcast_to(self.action, o.shape[:-1] + self.action.shape).astype(np.float32)
-        v = o[..., self._target_index]
-        out = np.stack([np.interp(v, self._xs, self._ys[:, j]) for j in range(self._ys.shape[1])], axis=-1)
-        return out.astype(np.float32)
+        assert self.schedule is not None  # a target index exists only with a schedule
+        return schedule_action(self.schedule, o[..., self._target_index]).astype(np.float32)
 
     __call__ = act
 

@@ -290,12 +290,12 @@ def open_loop_runner(doc: Mapping[str, Any] | str | os.PathLike[str], label: str
     kwargs = dict(doc.get("env_kwargs") or {})
     kwargs["actions"] = list(doc["actions"])
     if "schedule" in doc:
-        v = np.asarray(doc["schedule"]["target_speed"], float)
-        table = np.asarray(doc["schedule"]["action"], np.float32)
+        from hexrun_gym.open_loop import schedule_action
+
+        schedule = doc["schedule"]
 
         def act(obs: NDArray[np.float64], info: Mapping[str, Any]) -> NDArray[np.float32]:
-            target = float(info["target_speed"])
-            return np.array([np.interp(target, v, table[:, k]) for k in range(table.shape[1])], np.float32)
+            return schedule_action(schedule, float(info["target_speed"])).astype(np.float32)
     elif "action" in doc:
         action = np.asarray(doc["action"], np.float32)
 
