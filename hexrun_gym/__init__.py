@@ -2,7 +2,8 @@
 
 Importing the package registers ``HexRun-v0`` (flat ground), ``HexRunTerrain-v0`` (random
 step-ups/downs and pushes) and ``HexRunSpeed-v0`` (a target speed per episode), each with a native
-vector entry point (``gymnasium.make_vec(id, num_envs=N)`` steps all N in Rust)::
+vector entry point (``gymnasium.make_vec(id, num_envs=N)`` steps all N in Rust), and their v1
+versions with one decision per half stride (``hexrun_gym.envs.ENV_IDS`` is the table)::
 
     import gymnasium as gym
     import hexrun_gym  # noqa: F401  (registers the ids)
@@ -15,12 +16,11 @@ vector entry point (``gymnasium.make_vec(id, num_envs=N)`` steps all N in Rust):
 
 from __future__ import annotations
 
-from gymnasium.envs.registration import register, registry
-
 from hexrun_gym._hexrun import ModelParams, SimState, __version__
 from hexrun_gym.simulator import FixedPoint, Record, Simulator, find_fixed_point
 
 __all__ = [
+    "ENV_IDS",
     "FixedPoint",
     "ModelParams",
     "Record",
@@ -30,22 +30,6 @@ __all__ = [
     "find_fixed_point",
 ]
 
-#: Registered ids and their episode length in steps (1000 steps of 0.05 = 50 time units).
-ENV_IDS = {
-    "HexRun-v0": ("HexRunEnv", "HexRunVectorEnv", 1000),
-    "HexRunTerrain-v0": ("HexRunTerrainEnv", "HexRunTerrainVectorEnv", 1000),
-    "HexRunSpeed-v0": ("HexRunSpeedEnv", "HexRunSpeedVectorEnv", 1000),
-}
+from hexrun_gym.envs import ENV_IDS, register_envs
 
-for _id, (_cls, _vec, _steps) in ENV_IDS.items():
-    if _id not in registry:
-        register(
-            id=_id,
-            entry_point=f"hexrun_gym.envs:{_cls}",
-            vector_entry_point=f"hexrun_gym.vector:{_vec}",
-            max_episode_steps=_steps,
-        )
-
-from hexrun_gym.envs import register_v1 as _register_v1  # noqa: E402  (the v1 ids: half-stride decisions)
-
-_register_v1()
+register_envs()
