@@ -216,3 +216,62 @@ def test_make_run_main_end_to_end(tmp_path, capsys) -> None:
     lo, hi = {"ci95": [0.5, 0.6]}, {"ci95": [0.7, 0.8]}
     assert make_run.separated(hi, lo, True) and not make_run.separated(lo, hi, True)
     assert make_run.separated(lo, hi, False) and not make_run.separated(hi, hi, False)
+
+
+@pytest.mark.parametrize("parts", [1, 3])
+def test_fast_trainers_native_batch_is_the_sb3_adapters(parts: int) -> None:
+    pytest.importorskip("stable_baselines3")
+    from hexrun_gym.sb3 import HexRunSB3VecEnv
+    from training.fast import NativeBatch
+
+    n = 7
+    ref = HexRunSB3VecEnv("HexRunTerrain-v1", num_envs=n, seed=40, max_episode_steps=3)
+    nb = NativeBatch("HexRunTerrain-v1", n, 40, parts, max_episode_steps=3)
+    obs = ref.reset()
+    nb.reset()
+    assert np.array_equal(np.concatenate(nb.obs), obs)
+    rng = np.random.default_rng(0)
+    ended = 0
+    for _ in range(7):
+        act = rng.uniform(-0.3, 0.3, (n, 8)).astype(np.float32)
+        obs, rew, dones, infos = ref.step(act)
+        for p, sl in enumerate(nb.slices):
+            nb.step(p, np.ascontiguousarray(act[sl]))
+        assert np.array_equal(np.concatenate(nb.obs), obs)
+        sc = np.concatenate(nb.scalars)
+        assert np.array_equal(sc[:, 0].astype(np.float32), rew)
+        assert np.array_equal((sc[:, 1] != 0) | (sc[:, 2] != 0), dones)
+        for i in np.flatnonzero(dones):
+            assert np.array_equal(np.concatenate(nb.final)[i], infos[i]["terminal_observation"])
+            ended += 1
+    assert ended >= n  # every member timed out at least once (3 decisions)
+    with pytest.raises(ValueError, match="parts"):
+        NativeBatch("HexRunTerrain-v1", 2, 0, 3)
+
+
+def test_plot_reads_both_trainers_runs(tmp_path) -> None:
+    pytest.importorskip("matplotlib")
+    from training import plot
+
+    fast_run = tmp_path / "fast"
+    fast_run.mkdir()
+    (fast_run / "progress.csv").write_text(
+        "timesteps,wall_time,episode_return,episode_length,fall_rate\n4096,1,150,45,0.1\n8192,2,160,47,0.05\n"
+    )
+    (fast_run / "evaluations.csv").write_text(
+        "timesteps,wall_time,survival,length,mean_speed,return\n8192,2,0.9,48,0.8,170\n"
+    )
+    rep = {"results": {k: {"survival": {"mean": 0.9}, "return": {"mean": 160.0}} for k in plot.BASELINES}}
+    (fast_run / "comparison.json").write_text(json.dumps(rep))
+    assert plot.plot_run(fast_run, tmp_path / "fast.png").stat().st_size > 1000
+    sb3_run = tmp_path / "sb3"
+    sb3_run.mkdir()
+    (sb3_run / "progress.csv").write_text(
+        "time/total_timesteps,rollout/ep_rew_mean,rollout/ep_len_mean\n4096,,\n8192,150,45\n"
+    )
+    assert plot.plot_run(sb3_run, tmp_path / "sb3.png").stat().st_size > 1000
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "progress.csv").write_text("steps,score\n1,2\n")
+    with pytest.raises(ValueError, match=r"progress\.csv with columns"):
+        plot.plot_run(bad, tmp_path / "bad.png")

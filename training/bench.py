@@ -45,9 +45,12 @@ def run_train_bench(sb3_steps: int = 200_000, fast_steps: int = 1_000_000, as_js
         "speedup": round(fast_rate / sb3_rate, 2),
         "sb3_timesteps": int(meta["timesteps"]),
         "fast_timesteps": int(fmeta["timesteps"]),
-        "fast_env_fraction": round(float(fmeta["env_time_s"]) / float(fmeta["wall_time_s"]), 3),
+        "fast_env_wait_fraction": round(float(fmeta["env_wait_time_s"]) / float(fmeta["wall_time_s"]), 3),
+        "fast_update_fraction": round(float(fmeta["update_time_s"]) / float(fmeta["wall_time_s"]), 3),
         "sb3_config": {k: cfg[k] for k in ("num_envs", "ppo")},
-        "fast_config": {k: fcfg[k] for k in ("num_envs", "n_steps", "epochs", "minibatches", "hidden")},
+        "fast_config": {
+            k: fcfg[k] for k in ("num_envs", "n_steps", "epochs", "minibatches", "hidden", "pipeline_parts")
+        },
         "env_id": fmeta["env_id"],
         "wall_s": round(sb3_wall + fast_wall, 1),
     }
@@ -58,6 +61,7 @@ def run_train_bench(sb3_steps: int = 200_000, fast_steps: int = 1_000_000, as_js
         print(f"  stable-baselines3 PPO, terrain.yaml ({cfg['num_envs']} envs): {sb3_rate:>10,.0f}")
         print(
             f"  fast trainer ({fcfg['num_envs']} envs × {fcfg['n_steps']}):          {fast_rate:>10,.0f}"
-            f"  ({out['speedup']:.1f}×; env {100 * out['fast_env_fraction']:.0f} % of its wall time)"
+            f"  ({out['speedup']:.1f}×; of its wall time waiting for the env {100 * out['fast_env_wait_fraction']:.0f} %, "
+            f"update {100 * out['fast_update_fraction']:.0f} %)"
         )
     return out

@@ -23,6 +23,7 @@ import argparse
 import copy
 import csv
 import datetime as _dt
+import itertools
 import json
 import sys
 import time
@@ -60,7 +61,9 @@ DEFAULTS: dict[str, Any] = {
     "norm_obs": True,
     "norm_reward": True,
     "seed": 1,
-    "threads": 1,
+    "threads": 1,  # torch threads while collecting rollouts
+    "update_threads": 1,  # torch threads in the update (the env is idle then)
+    "pipeline_parts": 2,  # the batch in parts: one part's env step overlaps the policy on another
     "eval": {"freq": 250_000, "episodes": 128},
     "runs_dir": "runs",
     "progress_bar": True,
@@ -174,19 +177,64 @@ def save_policy(
     tmp.replace(path)
 
 
+class NativeBatch:
+    """``n`` members of a registered hexrun id in ``parts`` native batches (Rust; same-step
+    autoreset: a finished member's row is already the next episode's first observation, its last
+    one is in ``final``). Member i is seeded ``seed + i`` at the first reset, as in
+    :class:`hexrun_gym.sb3.HexRunSB3VecEnv`, whatever ``parts`` is. Each part's step releases the
+    GIL, so one part can step in a thread while the policy runs on another."""
+
+    def __init__(self, env_id: str, n: int, seed: int, parts: int = 1, **kwargs: Any) -> None:
+        import importlib
+
+        import gymnasium as gym
+
+        import hexrun_gym  # noqa: F401  (registers the ids)
+        from hexrun_gym import _hexrun
+
+        if not 1 <= parts <= n:
+            raise ValueError(f"parts = {parts}: allowed 1 ..= num_envs = {n}")
+        spec = gym.spec(env_id)
+        module, _, name = str(spec.entry_point).partition(":")
+        cls = getattr(importlib.import_module(module), name)
+        kwargs = {**spec.kwargs, **kwargs}  # the id's settings (as gymnasium.make), then the caller's
+        max_steps = kwargs.pop("max_episode_steps", spec.max_episode_steps)
+        config, _ = cls.split_kwargs(**kwargs)
+        edges = np.linspace(0, n, parts + 1).astype(int)
+        self.slices = [slice(int(lo), int(hi)) for lo, hi in itertools.pairwise(edges)]
+        self.cores = [_hexrun.VecEnv(config, sl.stop - sl.start, "same_step", max_steps) for sl in self.slices]
+        od, self.act_dim = self.cores[0].obs_dim, self.cores[0].act_dim
+        self.obs_dim = od
+        self.obs = [np.zeros((sl.stop - sl.start, od)) for sl in self.slices]
+        self.final = [np.zeros((sl.stop - sl.start, od)) for sl in self.slices]
+        self.scalars = [np.zeros((sl.stop - sl.start, _hexrun.SCALAR_FIELDS)) for sl in self.slices]
+        self.seed = int(seed)
+
+    def reset(self) -> None:
+        for core, sl, o, s in zip(self.cores, self.slices, self.obs, self.scalars):
+            core.reset(o, s, [self.seed + i for i in range(sl.start, sl.stop)], None)
+
+    def step(self, part: int, actions: np.ndarray) -> None:
+        """Steps part ``part`` (its ``obs``, ``scalars`` and ``final`` are written in place)."""
+        self.cores[part].step(actions, self.obs[part], self.scalars[part], self.final[part])
+
+
 def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
     """Trains with ``cfg`` (see :data:`DEFAULTS`); returns the run directory."""
+    from concurrent.futures import Future, ThreadPoolExecutor
+
     import torch
 
     from hexrun_gym import open_loop, pretrained
-    from hexrun_gym.sb3 import HexRunSB3VecEnv
     from hexrun_gym.tasks import get
 
     cfg = copy.deepcopy(cfg)
     task = get(cfg["task"])
     env_id = task.env_id
     env_kwargs = {**task.env_kwargs, **dict(cfg.get("env_kwargs") or {})}
-    torch.set_num_threads(max(1, int(cfg["threads"])))
+    rollout_threads = max(1, int(cfg["threads"]))
+    update_threads = max(1, int(cfg.get("update_threads") or rollout_threads))
+    torch.set_num_threads(rollout_threads)
     seed = int(cfg["seed"])
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
@@ -195,9 +243,9 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
     run_dir.mkdir(parents=True, exist_ok=True)
 
     n, t_steps = int(cfg["num_envs"]), int(cfg["n_steps"])
-    env = HexRunSB3VecEnv(env_id, num_envs=n, seed=seed * 10_000, **env_kwargs)
-    obs_dim = env.observation_space.shape[0]  # type: ignore[index]
-    act_dim = env.action_space.shape[0]  # type: ignore[index]
+    parts = int(cfg.get("pipeline_parts") or 1)
+    env = NativeBatch(env_id, n, seed * 10_000, parts, **env_kwargs)
+    obs_dim, act_dim = env.obs_dim, env.act_dim
     base_doc = open_loop.load(task.name).doc if cfg["residual"] else None
     base = open_loop.OpenLoopPolicy(base_doc) if base_doc is not None else None
 
@@ -207,6 +255,7 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
     ret_rms = RunningMeanStd(()) if cfg["norm_reward"] else None
     disc_ret = np.zeros(n)
     gamma, lam = float(cfg["gamma"]), float(cfg["gae_lambda"])
+    log_2pi = 0.5 * np.log(2 * np.pi)
 
     def norm(o: np.ndarray) -> np.ndarray:
         if obs_rms is None:
@@ -242,11 +291,11 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
         r = batch_rollout(pol.act, env_id, eval_seeds, env_kwargs)
         row = {"timesteps": float(step), "wall_time": time.time() - t0}
         for k, v in r.items():
-            row[k] = float(np.nanmean(v)) if np.isfinite(v).any() else float("nan")
+            # The survived flags' mean is the survival, the name of evaluate()'s metric.
+            row["survival" if k == "survived" else k] = float(np.nanmean(v)) if np.isfinite(v).any() else float("nan")
         evals.append(row)
         _write_csv(run_dir / "evaluations.csv", evals)
-        metric = {"survival": "survived"}.get(task.metric, task.metric)
-        score = sign * row[metric] if np.isfinite(row[metric]) else -np.inf
+        score = sign * row[task.metric] if np.isfinite(row[task.metric]) else -np.inf
         if score >= best_score:
             best_score = score
             save_policy(run_dir / "best_policy.npz", agent, obs_rms, cfg, base_doc, env_id, env_kwargs)
@@ -276,71 +325,99 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
         from tqdm import tqdm
 
         bar = tqdm(total=updates * batch, unit="step", unit_scale=True, leave=False, desc=f"fast {task.name}")
-    obs = env.reset()
+    env.reset()
     if obs_rms is not None:
-        obs_rms.update(obs)
+        obs_rms.update(np.concatenate(env.obs))
     t0 = time.time()
-    t_env = 0.0
     ep_ret, ep_len = np.zeros(n), np.zeros(n)
     done_returns: list[float] = []
     done_falls: list[float] = []
+    done_lengths: list[float] = []
     step = 0
+    # One worker: the parts' env steps run one after another, each overlapping the policy's work on
+    # the other parts (the step releases the GIL; the batch inside it runs on rayon's threads).
+    pool = ThreadPoolExecutor(max_workers=1)
+    pending: list[Future[None] | None] = [None] * parts
+    t_wait = t_update = 0.0
+
+    def act(p: int, t: int) -> None:
+        """Samples part p's actions at rollout step t and starts its env step."""
+        sl = env.slices[p]
+        ot = torch.from_numpy(norm(env.obs[p]))
+        with torch.no_grad():
+            mean = agent.actor(ot)
+            val = agent.critic(ot).squeeze(-1)
+            a = mean + agent.log_std.exp() * torch.randn_like(mean)
+            logp = (-0.5 * ((a - mean) / agent.log_std.exp()) ** 2 - agent.log_std - log_2pi).sum(-1)
+        act_np = a.numpy().astype(np.float64)
+        if base is not None:
+            act_np = act_np + base.act(env.obs[p])
+        buf_obs[t, sl] = ot
+        buf_act[t, sl] = a
+        buf_logp[t, sl] = logp
+        buf_val[t, sl] = val
+        actions = np.ascontiguousarray(np.clip(act_np, -1.0, 1.0), dtype=np.float32)
+        pending[p] = pool.submit(env.step, p, actions)
+
+    def collect(p: int, t: int) -> None:
+        """Waits for part p's env step of rollout step t and books its rewards and ends."""
+        nonlocal disc_ret, t_wait
+        fut = pending[p]
+        assert fut is not None
+        tw = time.perf_counter()
+        fut.result()
+        t_wait += time.perf_counter() - tw
+        pending[p] = None
+        sl = env.slices[p]
+        sc = env.scalars[p]
+        rew = sc[:, 0].copy()
+        term, trunc = sc[:, 1] != 0.0, sc[:, 2] != 0.0
+        dones = term | trunc
+        ep_ret[sl] += rew
+        ep_len[sl] += 1
+        r = rew.copy()
+        ended = np.flatnonzero(dones)
+        if ended.size:
+            g = ended + sl.start
+            done_returns.extend(ep_ret[g].tolist())
+            done_lengths.extend(ep_len[g].tolist())
+            done_falls.extend(term[ended].astype(float).tolist())
+            ep_ret[g] = 0.0
+            ep_len[g] = 0
+            timeouts = ended[trunc[ended] & ~term[ended]]
+            if timeouts.size:
+                # A time-out is not a fall: bootstrap from the final observation's value (the
+                # critic is in normalised-return units, hence the scale).
+                with torch.no_grad():
+                    v_final = agent.critic(torch.from_numpy(norm(env.final[p][timeouts]))).squeeze(-1).numpy()
+                scale = np.sqrt(ret_rms.var + 1e-8) if ret_rms is not None else 1.0
+                r[timeouts] += gamma * v_final * scale
+        if ret_rms is not None:
+            d = disc_ret[sl] * gamma + rew
+            ret_rms.update(d)
+            d[dones] = 0.0
+            disc_ret[sl] = d
+            r = np.clip(r / np.sqrt(ret_rms.var + 1e-8), -10, 10)
+        buf_rew[t, sl] = torch.from_numpy(r.astype(np.float32))
+        buf_done[t, sl] = torch.from_numpy(dones.astype(np.float32))
+        if obs_rms is not None:
+            obs_rms.update(env.obs[p])
+
     for upd in range(updates):
         if cfg["anneal_lr"]:
             opt.param_groups[0]["lr"] = float(cfg["lr"]) * (1.0 - upd / updates)
         for t in range(t_steps):
-            o = norm(obs)
-            with torch.no_grad():
-                ot = torch.from_numpy(o)
-                mean = agent.actor(ot)
-                val = agent.critic(ot).squeeze(-1)
-                std = agent.log_std.exp()
-                a = mean + std * torch.randn_like(mean)
-                logp = (-0.5 * ((a - mean) / std) ** 2 - agent.log_std - 0.5 * np.log(2 * np.pi)).sum(-1)
-            act = a.numpy()
-            if base is not None:
-                act = act + base.act(obs)
-            te = time.perf_counter()
-            nobs, rew, dones, infos = env.step(np.clip(act, -1.0, 1.0).astype(np.float32))
-            t_env += time.perf_counter() - te
-            rew = rew.astype(np.float64)
-            ep_ret += rew
-            ep_len += 1
-            r = rew.copy()
-            timeouts = []
-            for i in np.flatnonzero(dones):
-                done_returns.append(float(ep_ret[i]))
-                done_falls.append(0.0 if infos[i].get("TimeLimit.truncated") else 1.0)
-                ep_ret[i] = 0.0
-                ep_len[i] = 0
-                if infos[i].get("TimeLimit.truncated"):
-                    timeouts.append(i)
-            if timeouts:
-                # A time-out is not a fall: bootstrap from the final observation's value (the
-                # critic is in normalised-return units, hence the scale).
-                final = np.stack([infos[i]["terminal_observation"] for i in timeouts])
-                with torch.no_grad():
-                    v_final = agent.critic(torch.from_numpy(norm(final))).squeeze(-1).numpy()
-                scale = np.sqrt(ret_rms.var + 1e-8) if ret_rms is not None else 1.0
-                r[timeouts] += gamma * v_final * scale
-            if ret_rms is not None:
-                disc_ret = disc_ret * gamma + rew
-                ret_rms.update(disc_ret)
-                disc_ret[dones] = 0.0
-                r = np.clip(r / np.sqrt(ret_rms.var + 1e-8), -10, 10)
-            buf_obs[t] = ot
-            buf_act[t] = a
-            buf_logp[t] = logp
-            buf_val[t] = val
-            buf_rew[t] = torch.from_numpy(r.astype(np.float32))
-            buf_done[t] = torch.from_numpy(dones.astype(np.float32))
-            obs = nobs
-            if obs_rms is not None:
-                obs_rms.update(obs)
+            for p in range(parts):
+                if pending[p] is not None:
+                    collect(p, t - 1)
+                act(p, t)
+        for p in range(parts):
+            collect(p, t_steps - 1)
         step += batch
+        tu = time.perf_counter()
         # GAE(λ); buf_done[t] marks that the episode ended at step t (the next obs is a new episode's).
         with torch.no_grad():
-            next_val = agent.critic(torch.from_numpy(norm(obs))).squeeze(-1)
+            next_val = agent.critic(torch.from_numpy(norm(np.concatenate(env.obs)))).squeeze(-1)
             adv = torch.zeros((t_steps, n))
             last = torch.zeros(n)
             for t in reversed(range(t_steps)):
@@ -353,13 +430,15 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
         b_obs, b_act = buf_obs.reshape(batch, obs_dim), buf_act.reshape(batch, act_dim)
         b_logp, b_adv, b_ret = buf_logp.reshape(batch), adv.reshape(batch), ret.reshape(batch)
         clipfracs = []
+        if update_threads != rollout_threads:
+            torch.set_num_threads(update_threads)
         for _ in range(int(cfg["epochs"])):
             perm = torch.from_numpy(rng.permutation(batch))
             for s in range(0, batch, mb):
                 idx = perm[s : s + mb]
                 mean = agent.actor(b_obs[idx])
                 logstd = agent.log_std
-                newlogp = (-0.5 * ((b_act[idx] - mean) / logstd.exp()) ** 2 - logstd - 0.5 * np.log(2 * np.pi)).sum(-1)
+                newlogp = (-0.5 * ((b_act[idx] - mean) / logstd.exp()) ** 2 - logstd - log_2pi).sum(-1)
                 ratio = (newlogp - b_logp[idx]).exp()
                 a_mb = b_adv[idx]
                 a_mb = (a_mb - a_mb.mean()) / (a_mb.std() + 1e-8)
@@ -373,13 +452,18 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
                 torch.nn.utils.clip_grad_norm_(agent.parameters(), cfg["max_grad_norm"])
                 opt.step()
                 clipfracs.append(float(((ratio - 1).abs() > cfg["clip"]).float().mean()))
+        if update_threads != rollout_threads:
+            torch.set_num_threads(rollout_threads)
+        t_update += time.perf_counter() - tu
         recent = done_returns[-200:]
         progress.append(
             {
                 "timesteps": float(step),
                 "wall_time": time.time() - t0,
-                "env_time": t_env,
+                "env_wait_time": t_wait,
+                "update_time": t_update,
                 "episode_return": float(np.mean(recent)) if recent else float("nan"),
+                "episode_length": float(np.mean(done_lengths[-200:])) if done_lengths else float("nan"),
                 "fall_rate": float(np.mean(done_falls[-200:])) if done_falls else float("nan"),
                 "std": float(agent.log_std.detach().exp().mean()),
                 "clipfrac": float(np.mean(clipfracs)),
@@ -393,6 +477,7 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
             next_eval += eval_freq
             evaluate_now(step)
     wall = time.time() - t0
+    pool.shutdown()
     if bar is not None:
         bar.close()
     _write_csv(run_dir / "progress.csv", progress)
@@ -404,14 +489,14 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
             "wall_time_s": round(wall, 1),
             "timesteps": step,
             "steps_per_s": round(step / wall, 1),
-            "env_time_s": round(t_env, 1),
+            "env_wait_time_s": round(t_wait, 1),
+            "update_time_s": round(t_update, 1),
         }
     )
     (run_dir / "config.json").write_text(json.dumps(meta, indent=1, default=str) + "\n")
-    env.close()
     print(
-        f"done: {step:,} steps in {wall:.0f} s ({step / wall:,.0f} steps/s, env {100 * t_env / wall:.0f} %); "
-        f"saved {run_dir / 'policy.npz'}",
+        f"done: {step:,} steps in {wall:.0f} s ({step / wall:,.0f} steps/s; waiting for the env "
+        f"{100 * t_wait / wall:.0f} %, update {100 * t_update / wall:.0f} %); saved {run_dir / 'policy.npz'}",
         flush=True,
     )
     return run_dir
