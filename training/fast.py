@@ -42,6 +42,7 @@ CONFIG_PATH = Path(__file__).resolve().parent / "configs" / "fast.yaml"
 DEFAULTS: dict[str, Any] = {
     "task": "terrain",
     "env_kwargs": {},  # on top of the task's (hexrun_gym.tasks)
+    "train_env_kwargs": {},  # on top of those, for the training members only (not the evaluations)
     "total_timesteps": 2_000_000,
     "num_envs": 256,
     "n_steps": 16,
@@ -244,7 +245,8 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
 
     n, t_steps = int(cfg["num_envs"]), int(cfg["n_steps"])
     parts = int(cfg.get("pipeline_parts") or 1)
-    env = NativeBatch(env_id, n, seed * 10_000, parts, **env_kwargs)
+    train_kwargs = {**env_kwargs, **dict(cfg.get("train_env_kwargs") or {})}
+    env = NativeBatch(env_id, n, seed * 10_000, parts, **train_kwargs)
     obs_dim, act_dim = env.obs_dim, env.act_dim
     base_doc = open_loop.load(task.name).doc if cfg["residual"] else None
     base = open_loop.OpenLoopPolicy(base_doc) if base_doc is not None else None
@@ -304,6 +306,7 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
         "config": cfg,
         "env_id": env_id,
         "env_kwargs": env_kwargs,
+        "train_env_kwargs": train_kwargs,
         "versions": versions(),
         "seeds": {
             "train_members": f"{seed * 10_000} + i, i < {n}",
