@@ -2,17 +2,18 @@
 //! candidate step), then the throughput of the engine on the paper gait (ω/2π = 0.5,
 //! φ0 = 0.175π, d_l = 0), one core: half strides per second and RK4 steps per second, at the
 //! default step, at the largest step (halving from the default) whose apex fixed point is within
-//! 1e-8 of the h → 0 limit, and at the RL envs' step 0.05. Prints figures; asserts nothing.
+//! 1e-8 of the h → 0 limit, and with the RL envs' numerics (h = 0.05, events on the dense
+//! output). Prints figures; asserts nothing (`-- candidates`: the candidates only).
 //!
 //! Run: `cargo bench -p hexrun-core --bench throughput`
 use hexrun_core::analysis::{find_fixed_point, FixedPointOptions, PeriodicOrbit};
-use hexrun_core::{ModelParams, SimConfig, Simulator, Terrain};
+use hexrun_core::{EventLocation, ModelParams, SimConfig, Simulator, Terrain};
 use std::f64::consts::PI;
 use std::hint::black_box;
 use std::time::Instant;
 
-fn orbit(params: &ModelParams, h: f64) -> PeriodicOrbit {
-    let opts = FixedPointOptions { config: SimConfig { h, ..Default::default() }, ..Default::default() };
+fn orbit(params: &ModelParams, config: SimConfig) -> PeriodicOrbit {
+    let opts = FixedPointOptions { config, ..Default::default() };
     find_fixed_point(params, &opts).expect("the paper's orbit")
 }
 
@@ -24,35 +25,53 @@ const SPEC: [(f64, [f64; 6]); 3] = [
     (0.1, [0.8667198, 0.0, 0.0048550, 1.0550183, -0.1205686, 2.4297069]),
 ];
 
-/// The RK4 step of the RL envs: at each candidate, the largest distance of the three SPEC §9
-/// fixed points from SPEC's column (the research default keeps 0.025).
+/// The largest distance of the three SPEC §9 fixed points from SPEC's column.
+fn spec_error(config: SimConfig) -> f64 {
+    let mut worst: f64 = 0.0;
+    for (d_l, spec) in SPEC {
+        let a = orbit(&ModelParams::with(0.5, 0.175 * PI, d_l), config).apex.as_spec_tuple();
+        worst = worst.max(a.iter().zip(spec).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max));
+    }
+    worst
+}
+
+/// The RK4 step and event location of the RL envs: at each candidate step, the largest distance
+/// of the three SPEC §9 fixed points from SPEC's column with either event location (the research
+/// default keeps h = 0.025 and the RK4 map).
 fn step_candidates() {
     println!("RK4 step candidates: max |apex - SPEC 9| over d_l = 0.01, 0, 0.1 (SPEC quotes 7 digits)");
+    println!("  h        steps per half stride   events on the RK4 map   on the dense output");
     for h in [0.025, 1.0 / 32.0, 0.04, 0.05, 1.0 / 16.0, 0.08, 0.1] {
-        let mut worst: f64 = 0.0;
-        for (d_l, spec) in SPEC {
-            let a = orbit(&ModelParams::with(0.5, 0.175 * PI, d_l), h).apex.as_spec_tuple();
-            worst = worst.max(a.iter().zip(spec).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max));
-        }
-        println!("  h = {h:<7} ({:>3.0} steps per half stride): {worst:.1e}", 1.0 / h);
+        let at = |events| spec_error(SimConfig { h, events, ..Default::default() });
+        println!(
+            "  {h:<8} {:>10.0} {:>25.1e} {:>21.1e}",
+            1.0 / h,
+            at(EventLocation::Rk4Map),
+            at(EventLocation::DenseOutput)
+        );
     }
 }
 
 fn main() {
     step_candidates();
+    if std::env::args().any(|a| a == "candidates") {
+        return;
+    }
+    let at = |h| SimConfig { h, ..Default::default() };
     let params = ModelParams::with(0.5, 0.175 * PI, 0.0);
     let h0 = SimConfig::default().h;
-    let limit = orbit(&params, h0 / 64.0).apex;
+    let limit = orbit(&params, at(h0 / 64.0)).apex;
     let mut h_fine = h0;
-    while orbit(&params, h_fine).apex.distance(&limit) >= 1e-8 {
+    while orbit(&params, at(h_fine)).apex.distance(&limit) >= 1e-8 {
         h_fine /= 2.0;
     }
-    let o = orbit(&params, h0);
+    let o = orbit(&params, at(h0));
     println!("paper gait: f = 0.5, phi0 = 0.175 pi, d_l = 0; half stride = {:.4} time units", o.half_period);
-    // The research default, the 1e-8 step, and the RL envs' step.
-    for h in [h0, h_fine, 0.05] {
-        let err = orbit(&params, h).apex.distance(&limit);
-        let cfg = SimConfig { h, ..Default::default() };
+    // The research default, the 1e-8 step, and the RL envs' numerics.
+    let rl = SimConfig { h: 0.05, events: EventLocation::DenseOutput, ..Default::default() };
+    for cfg in [at(h0), at(h_fine), rl] {
+        let h = cfg.h;
+        let err = orbit(&params, cfg).apex.distance(&limit);
         let mut sim = Simulator::with_config(params, Terrain::Flat, cfg).unwrap();
         let half_strides = 2000.0;
         let t_end = half_strides * o.half_period;
@@ -74,8 +93,9 @@ fn main() {
         }
         let steps = t_end / h;
         println!(
-            "h = {h:<9} (fixed point within {err:.0e} of h -> 0): {:>7.0} half strides/s, {:>9.0} RK4 steps/s, \
-             {:.0} ns/step, {:.1} events/half stride",
+            "h = {h:<9} events {:<12} (fixed point within {err:.0e} of h -> 0): {:>7.0} half strides/s, \
+             {:>9.0} RK4 steps/s, {:.0} ns/step, {:.1} events/half stride",
+            cfg.events.name(),
             half_strides / best,
             steps / best,
             best / steps * 1e9,

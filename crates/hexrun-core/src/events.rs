@@ -6,7 +6,7 @@ use crate::model::{
     derivative_and_forces, idx, rest_config, rest_foot, rest_foot_at, Contact, Leg, LegForce, Mode, StateVec,
     Trig, NUM_LEGS,
 };
-use crate::sim::Simulator;
+use crate::sim::{hermite, EventLocation, Simulator};
 use crate::terrain::RiserContact;
 use nalgebra::Vector2;
 
@@ -193,7 +193,8 @@ impl Simulator {
 
     /// Locates the earliest event of a step from (y0, k1) over s to (y1, f1), where the guards
     /// went from g0 to g1: the earliest root among the crossing guards on the step's dense output,
-    /// then refined on the RK4 map itself so that the event state is the integrator's own.
+    /// then ([`EventLocation::Rk4Map`]) refined on the RK4 map itself so that the event state is
+    /// the integrator's own, or ([`EventLocation::DenseOutput`]) taken on the dense output.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn locate(
         &self,
@@ -225,21 +226,33 @@ impl Simulator {
             y
         };
         // The earliest root (itself accurate to O(h^4) ~ 1e-8 in time: the refinement does the rest).
-        let mut first: Option<(Guard, f64)> = None;
+        let mut first: Option<(Guard, f64, f64)> = None;
         for g in Guard::ALL.into_iter().filter(|&g| Self::crossed(g0, g1, g)) {
             let (a, b) = (g0[g.index()], g1[g.index()]);
-            let tau = illinois(|tau| self.guard(&herm(tau), g), 0.0, s, a, b, 10.0 * EVENT_TOL);
-            if first.is_none_or(|(_, t0)| tau < t0) {
-                first = Some((g, tau));
+            let (tau, gv) = illinois(|tau| self.guard(&herm(tau), g), 0.0, s, a, b, 10.0 * EVENT_TOL);
+            if first.is_none_or(|(_, t0, _)| tau < t0) {
+                first = Some((g, tau, gv));
             }
         }
-        let (guard, tau_h) = first.expect("a crossing guard has a root");
+        let (guard, tau_h, g_h) = first.expect("a crossing guard has a root");
         // The guard's local slope on the dense output.
         let slope = {
             let e = 1e-7 * s;
             let (a, b) = ((tau_h - e).max(0.0), (tau_h + e).min(s));
             (self.guard(&herm(b), guard) - self.guard(&herm(a), guard)) / (b - a)
         };
+        if self.config().events == EventLocation::DenseOutput {
+            // One Newton step from the bracketed root: the event time is then a smooth function
+            // of the step's start (to ~1e-16), as the analysis's differences need, and the
+            // state is the dense output there.
+            let delta = -g_h / slope + 1e-3 * EVENT_TOL;
+            let tau = if slope.is_finite() && slope < 0.0 && delta.abs() <= CORRECTION_MAX {
+                (tau_h + delta).clamp(0.0, s)
+            } else {
+                tau_h
+            };
+            return Located { guard, tau, y: hermite(y0, k1, y1, f1, s, tau), probes: 0 };
+        }
         let (tau, y, probes) = self.refine(y0, k1, s, ext, guard, tau_h, slope, y1);
         Located { guard, tau, y, probes }
     }
@@ -388,7 +401,7 @@ impl Simulator {
 }
 
 /// Regula falsi with the Illinois modification on a bracket with f(a) > 0 ≥ f(b); returns a point
-/// on the f ≤ 0 side within `tol` of the root.
+/// on the f ≤ 0 side within `tol` of the root, and f there.
 pub(crate) fn illinois(
     mut f: impl FnMut(f64) -> f64,
     mut a: f64,
@@ -396,8 +409,10 @@ pub(crate) fn illinois(
     mut fa: f64,
     mut fb: f64,
     tol: f64,
-) -> f64 {
+) -> (f64, f64) {
     let mut side = 0;
+    // f(b) itself (fb is halved by the Illinois rule).
+    let mut fb_true = fb;
     for _ in 0..100 {
         if b - a <= tol {
             break;
@@ -414,6 +429,7 @@ pub(crate) fn illinois(
         if fc <= 0.0 {
             b = c;
             fb = fc;
+            fb_true = fc;
             if side == -1 {
                 fa *= 0.5;
             }
@@ -430,7 +446,7 @@ pub(crate) fn illinois(
             break;
         }
     }
-    b
+    (b, fb_true)
 }
 
 #[cfg(test)]
@@ -439,10 +455,10 @@ mod tests {
 
     #[test]
     fn illinois_finds_root_on_crossed_side() {
-        let r = illinois(|t| 0.3 - t, 0.0, 1.0, 0.3, -0.7, 1e-14);
-        assert!((r - 0.3).abs() < 1e-13 && 0.3 - r <= 0.0);
+        let (r, fr) = illinois(|t| 0.3 - t, 0.0, 1.0, 0.3, -0.7, 1e-14);
+        assert!((r - 0.3).abs() < 1e-13 && 0.3 - r <= 0.0 && fr == 0.3 - r);
         // A discontinuous guard: converges to the jump.
-        let r = illinois(|t| if t < 0.42 { 1.0 } else { -1.0 }, 0.0, 1.0, 1.0, -1.0, 1e-12);
+        let (r, _) = illinois(|t| if t < 0.42 { 1.0 } else { -1.0 }, 0.0, 1.0, 1.0, -1.0, 1e-12);
         assert!((r - 0.42).abs() < 1e-11);
     }
 

@@ -27,7 +27,7 @@ pub use analysis::{find_fixed_point, Apex, FixedPointOptions, PeriodicOrbit};
 pub use model::{Contact, Leg, LegForce, NUM_LEGS};
 pub use params::{Feedforward, LegParams, LegPosition, ModelParams, ParamError, PhysicalScale, SlipParams};
 pub use sim::{
-    BodyState, EnergyAccount, Event, EventKind, Failure, Frame, Impulse, SimConfig, SimState, Simulator,
-    WorkCounters, H_MAX, H_MIN,
+    BodyState, EnergyAccount, Event, EventKind, EventLocation, Failure, Frame, Impulse, SimConfig, SimState,
+    Simulator, WorkCounters, H_MAX, H_MIN,
 };
 pub use terrain::{RiserContact, Terrain};

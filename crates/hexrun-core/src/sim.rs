@@ -84,6 +84,36 @@ pub struct SimConfig {
     /// What a swing foot does at the vertical face of a step. Default [`RiserContact::Face`]:
     /// it touches down on the face.
     pub riser: RiserContact,
+    /// Where an event's time and state come from. Default [`EventLocation::Rk4Map`].
+    pub events: EventLocation,
+}
+
+/// How the engine locates an event inside an RK4 step. Both start from the earliest root of the
+/// crossing guards on the step's dense output (the cubic Hermite through the step's ends and
+/// slopes, found by regula falsi to 1e-8 in time).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum EventLocation {
+    /// The root is refined on the RK4 map τ ↦ RK4(y0, τ) to [`EVENT_TOL`], so that the event
+    /// state is the integrator's own (usually one extra RK4 evaluation, a probe, per event), and
+    /// the steps after the event stay on the grid t0 + k h of the call (the rest of the cut step
+    /// is a step of its own). The research default.
+    #[default]
+    Rk4Map,
+    /// The root gets one Newton step on the dense output and the event state is the dense output
+    /// there (its error O(h⁴), the order of the integrator's own), and the next step is a full
+    /// step of h from the event: no probe, and about half a step less per event. The RL envs'
+    /// choice.
+    DenseOutput,
+}
+
+impl EventLocation {
+    /// The setting's name: "rk4_map" or "dense_output".
+    pub fn name(self) -> &'static str {
+        match self {
+            EventLocation::Rk4Map => "rk4_map",
+            EventLocation::DenseOutput => "dense_output",
+        }
+    }
 }
 
 /// The smallest RK4 step accepted: 10,000 steps per half stride of the paper gait, far below what
@@ -95,7 +125,12 @@ pub const H_MAX: f64 = 0.1;
 
 impl Default for SimConfig {
     fn default() -> Self {
-        SimConfig { h: 0.025, bounds: FailureBounds::default(), riser: RiserContact::Face }
+        SimConfig {
+            h: 0.025,
+            bounds: FailureBounds::default(),
+            riser: RiserContact::Face,
+            events: EventLocation::Rk4Map,
+        }
     }
 }
 
@@ -653,7 +688,8 @@ impl Simulator {
     /// Integrates to `t_end`. With `stop_at_apex`, stops at the first apex and returns true.
     fn advance(&mut self, t_end: f64, stop_at_apex: bool) -> bool {
         let h = self.config.h;
-        // Step boundaries stay on the grid t0 + k h of this call, also after events.
+        // Step boundaries stay on the grid t0 + k h of this call, also after events (with
+        // EventLocation::DenseOutput, the grid restarts at each event).
         let mut grid_next = (self.state.t + h).min(t_end);
         // Events located since the last grid point: Zeno behaviour is many events in one RK4
         // step, not many in one (possibly long) call.
@@ -717,6 +753,10 @@ impl Simulator {
             self.state.y = ev.y;
             self.state.t = t + ev.tau;
             self.invalidate();
+            if self.config.events == EventLocation::DenseOutput {
+                // A full step from the event on.
+                grid_next = (self.state.t + h).min(t_end);
+            }
             if self.passes_riser(ev.guard) {
                 continue;
             }
@@ -952,7 +992,14 @@ impl EnergyAccount {
 /// The dense output of a step of length s: the cubic Hermite through (y0, k1) and (y1, f1), at τ
 /// into the step (the whole state; event location interpolates only what the guards read).
 #[inline]
-fn hermite(y0: &StateVec, k1: &StateVec, y1: &StateVec, f1: &StateVec, s: f64, tau: f64) -> StateVec {
+pub(crate) fn hermite(
+    y0: &StateVec,
+    k1: &StateVec,
+    y1: &StateVec,
+    f1: &StateVec,
+    s: f64,
+    tau: f64,
+) -> StateVec {
     let th = tau / s;
     let th2 = th * th;
     let th3 = th2 * th;

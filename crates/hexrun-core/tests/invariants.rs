@@ -2,7 +2,9 @@
 //! and recovery from steps and impulses.
 
 use hexrun_core::analysis::{find_fixed_point, settle, Apex, FixedPointOptions, PeriodicOrbit};
-use hexrun_core::{BodyState, EventKind, Impulse, ModelParams, SimConfig, SimState, Simulator, Terrain};
+use hexrun_core::{
+    BodyState, EventKind, EventLocation, Impulse, ModelParams, SimConfig, SimState, Simulator, Terrain,
+};
 use std::f64::consts::PI;
 
 const PHI0_SLIP: f64 = 0.175 * PI;
@@ -323,4 +325,83 @@ fn a_feedforward_jump_that_puts_a_swing_foot_into_the_ground_touches_it_down() {
     }
     assert!(!planted.is_empty(), "a foot was planted");
     assert!(planted.iter().all(|l| l.tripod() == 1), "{planted:?}");
+}
+
+/// The RL envs' event location ([`EventLocation::DenseOutput`]) at step h.
+fn dense(h: f64) -> SimConfig {
+    SimConfig { h, events: EventLocation::DenseOutput, ..Default::default() }
+}
+
+#[test]
+fn dense_output_events_keep_order_four() {
+    // Events located on the dense output (no RK4 probe, the grid restarting at each event): the
+    // error is still the integrator's order.
+    let (p, o) = paper_orbit(0.0);
+    let t = 4.0;
+    let reference = flow(p, &o.state, 0.025 / 64.0, t);
+    let run = |h| {
+        let mut sim = Simulator::with_config(p, Terrain::Flat, dense(h)).unwrap();
+        sim.restore(&o.state);
+        sim.step(t);
+        let b = sim.body();
+        err(&[b.x, b.z, b.th, b.xd, b.zd, b.thd], &reference)
+    };
+    let errors: Vec<f64> = [0.05, 0.025, 0.0125].iter().map(|&h| run(h)).collect();
+    for w in errors.windows(2) {
+        let order = (w[0] / w[1]).log2();
+        assert!((3.5..5.5).contains(&order), "observed order {order:.2}; errors {errors:?}");
+    }
+}
+
+#[test]
+fn dense_output_events_are_located_and_ordered() {
+    let (p, o) = paper_orbit(0.0);
+    let mut sim = Simulator::with_config(p, Terrain::Flat, dense(0.05)).unwrap();
+    sim.restore(&o.state);
+    for _ in 0..10 {
+        assert!(sim.run_to_apex(sim.time() + 5.0));
+        let dt_err = sim.body().zd.abs();
+        assert!(dt_err < 1e-9, "apex located to {dt_err:.1e}");
+        let count = |k| sim.events().iter().filter(|e| e.kind == k).count();
+        assert_eq!(
+            (count(EventKind::Touchdown), count(EventKind::Liftoff), count(EventKind::Apex)),
+            (3, 3, 1)
+        );
+        let ev = sim.events();
+        assert!(ev.windows(2).all(|w| w[0].t <= w[1].t), "{ev:?}");
+        // At a touchdown the leg is at rest: no force.
+        for (i, c) in sim.contacts().iter().enumerate() {
+            if c.in_stance()
+                && ev.iter().any(|e| e.kind == EventKind::Touchdown && e.leg.unwrap().index() == i)
+            {
+                assert!(sim.state().foot_z[i].abs() < 1e-7, "foot z {}", sim.state().foot_z[i]);
+            }
+        }
+    }
+}
+
+#[test]
+fn dense_output_events_keep_the_energy_balance() {
+    // The event state is the dense output of every state, the work integrals included: the
+    // balance drifts at the integrator's order. Over 50 strides at h = 0.05 (measured): 9.5e-4
+    // against 24 of positive work (events on the RK4 map: 1.2e-4); at 0.025, 2.6e-5.
+    let start = BodyState { z: 1.05, xd: 0.9, th: -0.12, ..Default::default() };
+    for d_l in [0.0, 0.1] {
+        let p = ModelParams::with(0.5, PHI0_SLIP, d_l);
+        let drift = |h| {
+            let mut sim = Simulator::with_config(p, Terrain::Flat, dense(h)).unwrap();
+            sim.reset(start, 2.5);
+            let e0 = sim.energy().total();
+            let mut worst: f64 = 0.0;
+            while sim.time() < 100.0 {
+                sim.step(0.5);
+                assert!(sim.failure().is_none(), "{:?}", sim.failure());
+                worst = worst.max((sim.energy().total() - e0).abs());
+            }
+            worst
+        };
+        let (coarse, fine) = (drift(0.05), drift(0.025));
+        assert!(coarse < 2e-3, "d_l = {d_l}: drift {coarse:.2e}");
+        assert!(fine < coarse / 8.0, "drift {coarse:.2e} -> {fine:.2e}");
+    }
 }

@@ -1,7 +1,9 @@
 //! SPEC §9: the numbers and qualitative results this model must reproduce.
 
 use hexrun_core::analysis::{find_fixed_point, half_stride_energetics, FixedPointOptions, PeriodicOrbit};
-use hexrun_core::{EventKind, Leg, LegPosition, ModelParams, RiserContact, SimConfig, Simulator, Terrain};
+use hexrun_core::{
+    EventKind, EventLocation, Leg, LegPosition, ModelParams, RiserContact, SimConfig, Simulator, Terrain,
+};
 use std::f64::consts::PI;
 
 const PHI0_SLIP: f64 = 0.175 * PI;
@@ -354,5 +356,21 @@ fn with_slip_on_every_stance_slips_just_before_lift_off() {
             }
         }
         assert!(liftoffs >= 12, "every leg twice in two strides: {liftoffs}");
+    }
+}
+
+/// The RL envs' numerics (h = 0.05, events on the dense output): SPEC §9's fixed points within
+/// 1e-5, a tenth of the paper's last printed digit (measured: 7.0e-6, in ẋ at d_l = 0.01), the
+/// orbits still stable (`cargo bench -p hexrun-core --bench throughput` prints the other steps).
+#[test]
+fn rl_env_numerics_keep_fixed_points_within_1e5_of_spec() {
+    let config = |h| SimConfig { h, events: EventLocation::DenseOutput, ..Default::default() };
+    for (d_l, spec) in SPEC_CASES {
+        let opts = FixedPointOptions { config: config(0.05), ..Default::default() };
+        let o = find_fixed_point(&ModelParams::with(0.5, PHI0_SLIP, d_l), &opts).unwrap();
+        assert!(o.newton, "Newton converged");
+        let d = max_diff(&o.apex.as_spec_tuple(), &spec);
+        assert!(d <= 1e-5 && d > SPEC_TOL_DEFAULT_STEP, "d_l = {d_l}: max diff {d:.2e}");
+        assert!(o.spectral_radius() < 1.0, "{:?}", o.floquet);
     }
 }

@@ -9,7 +9,7 @@
 use crate::env::EnvConfig;
 use crate::orbit::paper_params;
 use crate::task::{Task, TaskKind};
-use hexrun_core::ModelParams;
+use hexrun_core::{EventLocation, ModelParams};
 use std::f64::consts::PI;
 use std::fmt;
 
@@ -399,9 +399,25 @@ pub const COMMON: &[Setting] = &[
         },
     },
     number!("max_pitch", 1.2, Interval::left_open(0.0, PI), "allowed |θ_b| (rad)", sim.bounds.max_pitch),
-    // Twice the research step: SPEC §9's fixed points within 2e-6 instead of 1.3e-7
-    // (`cargo bench -p hexrun-core --bench throughput`); one RK4 step per control_dt.
+    // Twice the research step, events on the dense output: SPEC §9's fixed points within 7e-6
+    // (the research default: 1.3e-7), below a tenth of the paper's last digit (1e-4), at 0.83×
+    // the instructions of a terrain decision with events on the RK4 map (`cargo bench -p
+    // hexrun-core --bench throughput` prints each candidate); one RK4 step per control_dt.
     number!("h", 0.05, H_RANGE, "the engine's RK4 step (the research API's default: 0.025)", sim.h),
+    Setting {
+        name: "event_location",
+        default: Init::Str("dense_output"),
+        range: Range::Choice(&["dense_output", "rk4_map"]),
+        doc: "events on the RK4 step's dense output, or refined on the RK4 map (the research API's)",
+        get: |c| Some(Value::Str(c.sim.events.name().into())),
+        set: |c, v| {
+            if let Value::Str(s) = v {
+                c.sim.events =
+                    if s == "rk4_map" { EventLocation::Rk4Map } else { EventLocation::DenseOutput };
+            }
+            true
+        },
+    },
 ];
 
 /// All settings of a task: [`COMMON`], then the task's own.
