@@ -138,6 +138,7 @@ class Simulator:
         terrain: str = "flat",
         terrain_x: list[float] | None = None,
         terrain_z: list[float] | None = None,
+        event_location: str = "rk4_map",
     ) -> Simulator: ...
     def reset(self, body: _Body, phase: float) -> None: ...
     def get_state(self) -> SimState: ...
@@ -173,6 +174,7 @@ def find_fixed_point(
     *,
     h: float = 0.025,
     guess: tuple[float, float, float, float, float] | None = None,
+    event_location: str = "rk4_map",
 ) -> dict[str, Any]: ...
 @final
 class Env:

@@ -123,7 +123,9 @@ class Record:
 
 class Simulator:
     """One hexapod in the engine. ``terrain`` is None (flat), ``("steps", edges, heights)`` or
-    ``("profile", xs, zs)``; ``h`` is the RK4 step; the bounds say when the body has fallen."""
+    ``("profile", xs, zs)``; ``h`` is the RK4 step; the bounds say when the body has fallen;
+    ``event_location`` is ``"rk4_map"`` (events refined on the RK4 map) or ``"dense_output"``
+    (on the step's dense output, as the RL envs do)."""
 
     def __init__(
         self,
@@ -134,6 +136,7 @@ class Simulator:
         min_height: float = 0.2,
         max_height: float = 10.0,
         max_pitch: float = 1.2,
+        event_location: str = "rk4_map",
     ) -> None:
         from hexrun_gym.envs.base import as_params
 
@@ -148,6 +151,7 @@ class Simulator:
             terrain=kind,
             terrain_x=None if xs is None else [float(v) for v in xs],
             terrain_z=None if zs is None else [float(v) for v in zs],
+            event_location=event_location,
         )
 
     def reset(
@@ -307,13 +311,15 @@ def find_fixed_point(
     *,
     h: float = 0.025,
     guess: tuple[float, float, float, float, float] | None = None,
+    event_location: str = "rk4_map",
 ) -> FixedPoint:
     """The periodic orbit of ``params`` (None: the paper's gait) as the fixed point of the apex
-    return map, with its Floquet multipliers. ``guess`` = (ẋ, θ̇_b, z, θ_b, φ) of a start apex.
-    Raises ValueError if the gait falls or does not settle."""
+    return map, with its Floquet multipliers. ``guess`` = (ẋ, θ̇_b, z, θ_b, φ) of a start apex;
+    ``h`` and ``event_location`` as for :class:`Simulator`. Raises ValueError if the gait falls or
+    does not settle."""
     from hexrun_gym.envs.base import as_params
 
-    d = _hexrun.find_fixed_point(as_params(params), h=h, guess=guess)
+    d = _hexrun.find_fixed_point(as_params(params), h=h, guess=guess, event_location=event_location)
     floquet = np.array([complex(re, im) for re, im in d["floquet"]], dtype=np.complex128)
     return FixedPoint(
         xd=d["xd"],

@@ -66,10 +66,11 @@ def test_zero_action_is_the_engines_open_loop_gait() -> None:
     env = gym.make("HexRun-v0", reset_noise_scale=0.0)
     obs, info = env.reset(seed=0)
     u = env.unwrapped
-    h = inspect.signature(type(u)).parameters["h"].default
-    sim = Simulator(ModelParams.paper(), h=h)
+    sig = inspect.signature(type(u)).parameters
+    h, ev = sig["h"].default, sig["event_location"].default
+    sim = Simulator(ModelParams.paper(), h=h, event_location=ev)
     sim.set_state(u.start_state)
-    fp = hexrun_gym.find_fixed_point(h=h)
+    fp = hexrun_gym.find_fixed_point(h=h, event_location=ev)
     assert sim.get_state() == fp.state == u.sim_state
     zero = np.zeros(8, np.float32)
     for _ in range(400):

@@ -3,7 +3,7 @@
 use crate::convert::guarded;
 use crate::model_params::params_arg;
 use crate::sim_state::PySimState;
-use crate::simulator::check_h;
+use crate::simulator::{check_h, event_location_arg};
 use hexrun_core::analysis::FixedPointOptions;
 use hexrun_core::continuation::orbit_with_energetics;
 use hexrun_core::{Apex, SimConfig};
@@ -21,17 +21,18 @@ pub fn guess_apex(g: Option<(f64, f64, f64, f64, f64)>) -> Option<Apex> {
 /// first), mean_speed, half_period, half_stride_length, residual, newton, spectral_radius,
 /// cost_of_transport (positive work per distance over a half stride, eq. 9), and the full state.
 #[pyfunction]
-#[pyo3(signature = (params=None, *, h=0.025, guess=None))]
+#[pyo3(signature = (params=None, *, h=0.025, guess=None, event_location="rk4_map"))]
 fn find_fixed_point<'py>(
     py: Python<'py>,
     params: Option<&Bound<'py, PyAny>>,
     h: f64,
     guess: Option<(f64, f64, f64, f64, f64)>,
+    event_location: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = params_arg(params)?;
     check_h(h)?;
     let opts = FixedPointOptions {
-        config: SimConfig { h, ..SimConfig::default() },
+        config: SimConfig { h, events: event_location_arg(event_location)?, ..SimConfig::default() },
         guess: guess_apex(guess),
         ..FixedPointOptions::default()
     };

@@ -5,7 +5,7 @@ use crate::model_params::params_arg;
 use crate::sim_state::PySimState;
 use hexrun_core::record::{record, RecordSpec};
 use hexrun_core::sim::FailureBounds;
-use hexrun_core::{BodyState, Feedforward, Impulse, SimConfig, Simulator, Terrain, NUM_LEGS};
+use hexrun_core::{BodyState, EventLocation, Feedforward, Impulse, SimConfig, Simulator, Terrain, NUM_LEGS};
 use hexrun_env::env::check_sim_state;
 use hexrun_env::settings::H_RANGE;
 use hexrun_env::wire::contact_code;
@@ -26,6 +26,13 @@ fn terrain_arg(kind: &str, xs: Option<Vec<f64>>, zs: Option<Vec<f64>>) -> PyResu
         "profile" => Ok(Terrain::Profile { xs: xs.unwrap_or_default(), zs: zs.unwrap_or_default() }),
         _ => Err(PyValueError::new_err(format!("terrain kind {kind:?}: allowed 'flat', 'steps', 'profile'"))),
     }
+}
+
+/// The event location named as the env setting `event_location` names it.
+pub fn event_location_arg(name: &str) -> PyResult<EventLocation> {
+    [EventLocation::Rk4Map, EventLocation::DenseOutput].into_iter().find(|e| e.name() == name).ok_or_else(
+        || PyValueError::new_err(format!("event_location = {name:?}: allowed 'rk4_map', 'dense_output'")),
+    )
 }
 
 /// Checks the RK4 step against the env's range (the same bound as the env setting `h`).
@@ -59,7 +66,7 @@ impl PySimulator {
 #[pymethods]
 impl PySimulator {
     #[new]
-    #[pyo3(signature = (params=None, *, h=0.025, min_height=0.2, max_height=10.0, max_pitch=1.2, terrain="flat", terrain_x=None, terrain_z=None))]
+    #[pyo3(signature = (params=None, *, h=0.025, min_height=0.2, max_height=10.0, max_pitch=1.2, terrain="flat", terrain_x=None, terrain_z=None, event_location="rk4_map"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         params: Option<&Bound<'_, PyAny>>,
@@ -70,12 +77,14 @@ impl PySimulator {
         terrain: &str,
         terrain_x: Option<Vec<f64>>,
         terrain_z: Option<Vec<f64>>,
+        event_location: &str,
     ) -> PyResult<Self> {
         let p = params_arg(params)?;
         check_h(h)?;
         let cfg = SimConfig {
             h,
             bounds: FailureBounds { min_height, max_height, max_pitch },
+            events: event_location_arg(event_location)?,
             ..Default::default()
         };
         let t = terrain_arg(terrain, terrain_x, terrain_z)?;
