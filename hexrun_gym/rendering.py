@@ -148,7 +148,8 @@ class RecordVideo(_GymRecordVideo):
 
     def _capture_frame(self) -> None:
         assert self.recording, "Cannot capture a frame, recording wasn't started."
-        frames = self.env.render()
+        # Any: gymnasium 1.2's RenderFrame is a TypeVar, 1.4's a union.
+        frames: Any = self.env.render()
         if isinstance(frames, list):
             self.recorded_frames += frames
         elif isinstance(frames, np.ndarray):

@@ -161,7 +161,8 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
             info["_termination_reason"] = failed
         return info
 
-    def render(self) -> tuple[NDArray[np.uint8], ...] | None:
+    # The ignore: gymnasium 1.2 types VectorEnv.render with an unbound TypeVar (1.4: a union).
+    def render(self) -> tuple[NDArray[np.uint8], ...] | None:  # type: ignore[override]
         """One rgb_array frame per member (render_mode="rgb_array")."""
         if self.render_mode is None:
             return None

@@ -47,6 +47,7 @@ def test_fixed_target_speed_is_a_valid_box() -> None:
 
 
 def test_sb3_check_env(env_id: str) -> None:
+    pytest.importorskip("stable_baselines3", reason="the [sb3] extra is not installed")
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
     sb3_check_env(gym.make(env_id).unwrapped, warn=True)
@@ -196,6 +197,7 @@ def test_initial_state_option_is_exact() -> None:
 def test_info_has_every_term(env_id: str) -> None:
     env = gym.make(env_id)
     _, info0 = env.reset(seed=0)
+    env.action_space.seed(0)  # unseeded, one random action in ~12 ends the terrain episode before an apex
     _, r, _, _, info = env.step(env.action_space.sample())
     assert set(info0) == set(info)
     for k in [

@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
 
-from hexrun_gym.sb3 import HexRunSB3VecEnv
 from hexrun_gym.vector import HexRunVectorEnv
 
 
@@ -84,8 +83,11 @@ def test_vector_partial_reset_and_errors() -> None:
 
 
 def test_sb3_adapter_matches_single_envs_and_trains() -> None:
+    pytest.importorskip("stable_baselines3", reason="the [sb3] extra is not installed")
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecMonitor
+
+    from hexrun_gym.sb3 import HexRunSB3VecEnv
 
     n, max_steps = 3, 40
     venv = HexRunSB3VecEnv("HexRun-v0", num_envs=n, seed=5, max_episode_steps=max_steps)
