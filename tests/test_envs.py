@@ -47,6 +47,7 @@ def test_fixed_target_speed_is_a_valid_box() -> None:
 
 
 def test_sb3_check_env(env_id: str) -> None:
+    pytest.importorskip("stable_baselines3", reason="the [sb3] extra is not installed")
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
     sb3_check_env(gym.make(env_id).unwrapped, warn=True)
@@ -66,10 +67,11 @@ def test_zero_action_is_the_engines_open_loop_gait() -> None:
     env = gym.make("HexRun-v0", reset_noise_scale=0.0)
     obs, info = env.reset(seed=0)
     u = env.unwrapped
-    h = inspect.signature(type(u)).parameters["h"].default
-    sim = Simulator(ModelParams.paper(), h=h)
+    sig = inspect.signature(type(u)).parameters
+    h, ev = sig["h"].default, sig["event_location"].default
+    sim = Simulator(ModelParams.paper(), h=h, event_location=ev)
     sim.set_state(u.start_state)
-    fp = hexrun_gym.find_fixed_point(h=h)
+    fp = hexrun_gym.find_fixed_point(h=h, event_location=ev)
     assert sim.get_state() == fp.state == u.sim_state
     zero = np.zeros(8, np.float32)
     for _ in range(400):
@@ -196,6 +198,7 @@ def test_initial_state_option_is_exact() -> None:
 def test_info_has_every_term(env_id: str) -> None:
     env = gym.make(env_id)
     _, info0 = env.reset(seed=0)
+    env.action_space.seed(0)  # unseeded, one random action in ~12 ends the terrain episode before an apex
     _, r, _, _, info = env.step(env.action_space.sample())
     assert set(info0) == set(info)
     for k in [
