@@ -36,6 +36,7 @@ __all__ = [
     "find_fixed_point",
     "orbit_sweep",
     "strides_to_settle",
+    "study_chunk",
 ]
 
 __version__: str
@@ -291,6 +292,18 @@ def apex_distances(
     apex: tuple[float, float, float, float, float],
 ) -> NDArray[np.float64]: ...
 def strides_to_settle(distances: list[float], tol: float) -> int | None: ...
+
+# ---- One chunk of `hexrun sweep` (crates/hexrun-py/src/study.rs) ---------------------------------
+
+def study_chunk(
+    params: list[ModelParams],
+    starts: list[dict[str, float] | None] | None = None,
+    *,
+    h: float = 0.025,
+    tol: float = 1e-3,
+    max_strides: int = 60,
+    threads: int | None = None,
+) -> dict[str, Any]: ...
 
 RENDER_COLOURS: dict[str, tuple[int, int, int]]
 

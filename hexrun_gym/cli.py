@@ -46,7 +46,7 @@ COMMANDS: dict[str, Command] = {}
 
 #: Modules imported before parsing so that they can register subcommands (missing ones are
 #: skipped).
-PLUGIN_MODULES: list[str] = ["hexrun_gym.paper", "hexrun_gym.baseline", "training.cli"]
+PLUGIN_MODULES: list[str] = ["hexrun_gym.paper", "hexrun_gym.baseline", "training.cli", "hexrun_gym.sweep"]
 
 
 def command(name: str, *, help: str) -> Callable[[Setup], Setup]:

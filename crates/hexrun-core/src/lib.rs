@@ -20,6 +20,7 @@ pub mod model;
 pub mod params;
 pub mod record;
 pub mod sim;
+pub mod study;
 pub mod sweep;
 pub mod terrain;
 

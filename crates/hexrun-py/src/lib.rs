@@ -16,6 +16,7 @@ mod render;
 mod settings;
 mod sim_state;
 mod simulator;
+mod study;
 mod vec_env;
 
 use pyo3::prelude::*;
@@ -32,6 +33,7 @@ fn _hexrun(m: &Bound<'_, PyModule>) -> PyResult<()> {
     paper::register(m)?;
     render::register(m)?;
     settings::register(m)?;
+    study::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -9,7 +9,7 @@ use crate::analysis::guess_apex;
 use crate::simulator::check_h;
 use hexrun_core::analysis::{canonical, find_fixed_point, FixedPointOptions, PeriodicOrbit};
 use hexrun_core::continuation::orbits_each;
-use hexrun_core::sweep::{self, SettleCriterion};
+use hexrun_core::sweep::{self, OrbitPoint, SettleCriterion};
 use hexrun_core::{Apex, ModelParams, SimConfig};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::PyValueError;
@@ -77,7 +77,13 @@ fn orbit_sweep<'py>(
             py.detach(|| orbits_each(&jobs))
         }
     };
+    orbit_points(py, &points)
+}
 
+/// The columns of orbit-sweep points (`orbit_sweep`'s dict; `hexrun sweep` adds its own), one
+/// entry per point: numpy arrays, and lists for `floquet` and `error`.
+pub fn orbit_points<'py>(py: Python<'py>, points: &[OrbitPoint]) -> PyResult<Bound<'py, PyDict>> {
+    let n = points.len();
     let nan = f64::NAN;
     let mut ok = Vec::with_capacity(n);
     let mut apex = Vec::with_capacity(6 * n);
@@ -85,7 +91,7 @@ fn orbit_sweep<'py>(
     let (mut cot, mut fluct, mut work) = (vec![], vec![], vec![]);
     let floquet = PyList::empty(py);
     let errors = PyList::empty(py);
-    for p in &points {
+    for p in points {
         match &p.orbit {
             Ok(o) => {
                 ok.push(true);
