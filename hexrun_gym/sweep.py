@@ -36,7 +36,7 @@ import os
 import shutil
 import sys
 import time
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -715,8 +715,7 @@ def plot_sweep(path: Path, table: Table, spec: SweepSpec) -> Path | None:
         else:
             a1 = spec.axes[1]
             x1 = np.array([float(v) for v in a1.values])
-            cmap = plt.get_cmap("viridis").copy()
-            cmap.set_bad("lightgrey")
+            cmap = plt.get_cmap("viridis").with_extremes(bad="lightgrey")
             im = ax.pcolormesh(_edges(x1), _edges(x0), np.ma.masked_invalid(z), cmap=cmap, shading="flat")
             fig.colorbar(im, ax=ax)
             ax.set_xlabel(a1.name)
