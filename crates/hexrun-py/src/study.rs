@@ -22,7 +22,10 @@ const START_KEYS: [&str; 7] = ["xd", "zd", "z", "dz", "th", "thd", "phase"];
 fn start_arg(d: &HashMap<String, f64>) -> PyResult<Start> {
     for (k, v) in d {
         if !START_KEYS.contains(&k.as_str()) {
-            return Err(PyValueError::new_err(format!("unknown start key {k:?}; known: {}", START_KEYS.join(", "))));
+            return Err(PyValueError::new_err(format!(
+                "unknown start key {k:?}; known: {}",
+                START_KEYS.join(", ")
+            )));
         }
         if !v.is_finite() {
             return Err(PyValueError::new_err(format!("start {k} = {v}: allowed a finite number")));
@@ -82,7 +85,8 @@ fn study_chunk<'py>(
     };
     let points: Vec<StudyPoint> =
         params.iter().zip(starts).map(|(p, start)| StudyPoint { params: p.inner, start }).collect();
-    let opts = FixedPointOptions { config: SimConfig { h, ..SimConfig::default() }, ..FixedPointOptions::default() };
+    let opts =
+        FixedPointOptions { config: SimConfig { h, ..SimConfig::default() }, ..FixedPointOptions::default() };
     let crit = SettleCriterion { tol, max_strides };
     let pool = match threads {
         None => None,
