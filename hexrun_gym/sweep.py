@@ -690,7 +690,8 @@ def summarize(table: Table, spec: SweepSpec) -> dict[str, Any]:
 
 
 def plot_sweep(path: Path, table: Table, spec: SweepSpec) -> Path | None:
-    """Heat maps for a 2-D grid, lines for a 1-D one (None for more axes or without matplotlib)."""
+    """Heat maps for a 2-D grid, lines for a 1-D one, of the quantities of :data:`PLOTTED` that
+    vary over the grid (None for more axes or without matplotlib)."""
     if len(spec.axes) > 2:
         return None
     try:
@@ -700,7 +701,9 @@ def plot_sweep(path: Path, table: Table, spec: SweepSpec) -> Path | None:
         import matplotlib.pyplot as plt
     except ImportError:
         return None
-    keys = [k for k in PLOTTED if k in table]
+    # Only what varies over the grid (a grid of starts alone has one orbit: only its transients).
+    varies = [k for k in PLOTTED if k in table and len({v for v in table[k] if v != ""}) > 1]
+    keys = varies or [k for k in PLOTTED if k in table][:1]
     fig, axs = plt.subplots(1, len(keys), figsize=(3.6 * len(keys), 3.2), constrained_layout=True, squeeze=False)
     a0 = spec.axes[0]
     x0 = np.array([float(v) for v in a0.values])
@@ -720,7 +723,8 @@ def plot_sweep(path: Path, table: Table, spec: SweepSpec) -> Path | None:
             fig.colorbar(im, ax=ax)
             ax.set_xlabel(a1.name)
             ax.set_ylabel(a0.name)
-        ax.set_title(PLOTTED[key] + (" (grey: none)" if len(spec.axes) == 2 else ""), fontsize=9)
+        grey = "fell, not settled or no orbit" if key == "strides_to_settle" else "no orbit"
+        ax.set_title(PLOTTED[key] + (f" (grey: {grey})" if len(spec.axes) == 2 else ""), fontsize=9)
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
