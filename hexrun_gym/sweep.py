@@ -510,8 +510,14 @@ def _run_ray(
         if address:
             ray.init(address=address, logging_level=logging.WARNING, log_to_driver=False)
         else:
-            # A local embedded Ray (RAY_ADDRESS unset: ray.init then starts one).
-            ray.init(num_cpus=cpus or os.cpu_count() or 1, include_dashboard=False, logging_level=logging.WARNING)
+            # A new local Ray of our own: "local", since a bare ray.init() would join any Ray
+            # already running on this machine (the last `ray start`, or another user's).
+            ray.init(
+                address="local",
+                num_cpus=cpus or os.cpu_count() or 1,
+                include_dashboard=False,
+                logging_level=logging.WARNING,
+            )
         started = True
     try:
         task: Any = ray.remote(num_cpus=threads)(compute_chunk)

@@ -44,6 +44,18 @@ def test_a_tiny_sweep_in_process_gives_the_research_api_numbers(tmp_path: Path) 
         code = int(orb.region_of_attraction([xd], [0.0], tol=1e-3, max_strides=40)[0, 0])
         assert code >= 0, "the tiny grid's starts all settle"
         assert int(t["strides_to_settle"][k]) == code and t["in_region"][k] == "1"
+    # With pyarrow, the same table as Parquet (typed columns).
+    try:
+        import pyarrow.parquet as pq
+    except ImportError:
+        pq = None
+    if pq is not None:
+        p = pq.read_table(tmp_path / "results.parquet").to_pydict()
+        assert list(p) == list(t) and p["index"] == list(range(6)) and p["ok"] == [True] * 6
+        assert p["spectral_radius"] == [float(v) for v in t["spectral_radius"]]
+        assert p["strides_to_settle"] == [int(v) for v in t["strides_to_settle"]]
+    else:
+        assert not (tmp_path / "results.parquet").exists()
     # The faster gaits run faster.
     speeds = [float(v) for v in t["mean_speed"][::2]]
     assert speeds == sorted(speeds) and speeds[0] < speeds[-1]
