@@ -165,6 +165,8 @@ class Axis:
             raise ValueError(f"grid axis {text!r}: expected NAME=LO:HI:N or NAME=V1,V2,...")
         check_name(name)
         if ":" in spec:
+            if name in _param_names() and _is_bool_field(name):
+                raise ValueError(f"grid axis {name}: a bool, give its values (true,false), not LO:HI:N")
             parts = spec.split(":")
             if len(parts) != 3:
                 raise ValueError(f"grid axis {name}: {spec!r} is not LO:HI:N")
@@ -793,6 +795,8 @@ def _register() -> None:
                 plot=not args.no_plot,
             )
             print(json.dumps(r.summary))
+            if not args.no_plot and not any(f.suffix == ".png" for f in r.files):
+                print("no sweep.png: plots are of 1-D and 2-D grids, and need matplotlib (hexrun[render])")
             print(
                 f"{spec.n_points} points in {spec.n_chunks} chunks ({r.computed_chunks} computed, "
                 f"{r.reused_chunks} reused) on {r.summary['backend']} in {r.seconds:.1f} s: "

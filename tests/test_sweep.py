@@ -141,6 +141,7 @@ def test_another_grid_in_the_same_directory_is_refused_or_started_fresh(tmp_path
         (["frequency=0.5,0.5"], [], r"repeated values"),
         (["frequency=0.5,0.6"], ["frequency=0.7"], r"given twice.*frequency"),
         (["slip=true,maybe"], [], r"slip = 'maybe': allowed true or false"),
+        (["slip=0:1:2"], [], r"grid axis slip: a bool, give its values \(true,false\)"),
         ([], [], r"at least one grid axis"),
     ],
 )
