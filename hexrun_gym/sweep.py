@@ -627,9 +627,12 @@ def run_sweep(
 
 
 def _progress_bar(total: int, todo: int, enabled: bool) -> Callable[[int | None], None]:
+    try:
+        from tqdm import tqdm
+    except ImportError:  # tqdm is not a dependency of the wheel: no bar then
+        enabled = False
     if not enabled:
         return lambda n: None
-    from tqdm import tqdm
 
     bar = tqdm(total=total, initial=total - todo, unit="pt", desc="sweep", file=sys.stderr)
 
