@@ -96,6 +96,9 @@ pub const EVENT_TOL: f64 = 1e-9;
 /// A sticking foot slides once |f_x| exceeds μ_s f_z by this much (÷ m g): at a touchdown the leg
 /// is at rest and its force is zero up to rounding, which must not count as outside the cone.
 pub const SLIP_MARGIN: f64 = 1e-12;
+/// Width of the bracket a dense-output event ends on: the chord through its ends is within
+/// |g''/g'| w²/8 ≈ 1e-12 of the root (w = 1e-6, |g''/g'| ≲ 10 per time unit).
+const DENSE_BRACKET: f64 = 1e-6;
 /// Largest Newton correction δ applied to an RK4 probe as a first-order move y + δ ẏ: its error,
 /// O(δ²) in the state and (slope error) · δ ≲ 1e-10 in time, stays below `EVENT_TOL`.
 const CORRECTION_MAX: f64 = 1e-6;
@@ -226,33 +229,31 @@ impl Simulator {
             y
         };
         // The earliest root (itself accurate to O(h^4) ~ 1e-8 in time: the refinement does the rest).
-        let mut first: Option<(Guard, f64, f64)> = None;
+        let dense = self.config().events == EventLocation::DenseOutput;
+        let tol = if dense { DENSE_BRACKET } else { 10.0 * EVENT_TOL };
+        let mut first: Option<(Guard, Bracket)> = None;
         for g in Guard::ALL.into_iter().filter(|&g| Self::crossed(g0, g1, g)) {
             let (a, b) = (g0[g.index()], g1[g.index()]);
-            let (tau, gv) = illinois(|tau| self.guard(&herm(tau), g), 0.0, s, a, b, 10.0 * EVENT_TOL);
-            if first.is_none_or(|(_, t0, _)| tau < t0) {
-                first = Some((g, tau, gv));
+            let br = illinois(|tau| self.guard(&herm(tau), g), 0.0, s, a, b, tol);
+            if first.is_none_or(|(_, f)| br.b < f.b) {
+                first = Some((g, br));
             }
         }
-        let (guard, tau_h, g_h) = first.expect("a crossing guard has a root");
+        let (guard, br) = first.expect("a crossing guard has a root");
+        if dense {
+            // The chord of the last bracket: the event time is then a smooth function of the
+            // step's start (to ~1e-12), as the analysis's differences need, and the state is the
+            // dense output there.
+            let tau = if br.b - br.a <= tol { br.chord_root() } else { br.b };
+            return Located { guard, tau, y: hermite(y0, k1, y1, f1, s, tau), probes: 0 };
+        }
+        let tau_h = br.b;
         // The guard's local slope on the dense output.
         let slope = {
             let e = 1e-7 * s;
             let (a, b) = ((tau_h - e).max(0.0), (tau_h + e).min(s));
             (self.guard(&herm(b), guard) - self.guard(&herm(a), guard)) / (b - a)
         };
-        if self.config().events == EventLocation::DenseOutput {
-            // One Newton step from the bracketed root: the event time is then a smooth function
-            // of the step's start (to ~1e-16), as the analysis's differences need, and the
-            // state is the dense output there.
-            let delta = -g_h / slope + 1e-3 * EVENT_TOL;
-            let tau = if slope.is_finite() && slope < 0.0 && delta.abs() <= CORRECTION_MAX {
-                (tau_h + delta).clamp(0.0, s)
-            } else {
-                tau_h
-            };
-            return Located { guard, tau, y: hermite(y0, k1, y1, f1, s, tau), probes: 0 };
-        }
         let (tau, y, probes) = self.refine(y0, k1, s, ext, guard, tau_h, slope, y1);
         Located { guard, tau, y, probes }
     }
@@ -400,8 +401,30 @@ impl Simulator {
     }
 }
 
-/// Regula falsi with the Illinois modification on a bracket with f(a) > 0 ≥ f(b); returns a point
-/// on the f ≤ 0 side within `tol` of the root, and f there.
+/// The bracket a regula falsi search ends on: f(a) > 0 ≥ f(b), with f's values there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Bracket {
+    pub a: f64,
+    pub fa: f64,
+    pub b: f64,
+    pub fb: f64,
+}
+
+impl Bracket {
+    /// The root of the chord through the bracket's ends, a hair past it towards b (within
+    /// [a, b]); b if the chord has no root inside.
+    pub fn chord_root(&self) -> f64 {
+        let c = self.b - self.fb * (self.b - self.a) / (self.fb - self.fa);
+        if c >= self.a && c <= self.b {
+            (c + 1e-3 * EVENT_TOL).min(self.b)
+        } else {
+            self.b
+        }
+    }
+}
+
+/// Regula falsi with the Illinois modification on a bracket with f(a) > 0 ≥ f(b); returns the
+/// last bracket: b is on the f ≤ 0 side within `tol` of the root.
 pub(crate) fn illinois(
     mut f: impl FnMut(f64) -> f64,
     mut a: f64,
@@ -409,10 +432,10 @@ pub(crate) fn illinois(
     mut fa: f64,
     mut fb: f64,
     tol: f64,
-) -> (f64, f64) {
+) -> Bracket {
     let mut side = 0;
-    // f(b) itself (fb is halved by the Illinois rule).
-    let mut fb_true = fb;
+    // f(a) and f(b) themselves (fa and fb are halved by the Illinois rule).
+    let (mut fa_true, mut fb_true) = (fa, fb);
     for _ in 0..100 {
         if b - a <= tol {
             break;
@@ -437,6 +460,7 @@ pub(crate) fn illinois(
         } else {
             a = c;
             fa = fc;
+            fa_true = fc;
             if side == 1 {
                 fb *= 0.5;
             }
@@ -446,7 +470,7 @@ pub(crate) fn illinois(
             break;
         }
     }
-    (b, fb_true)
+    Bracket { a, fa: fa_true, b, fb: fb_true }
 }
 
 #[cfg(test)]
@@ -455,10 +479,15 @@ mod tests {
 
     #[test]
     fn illinois_finds_root_on_crossed_side() {
-        let (r, fr) = illinois(|t| 0.3 - t, 0.0, 1.0, 0.3, -0.7, 1e-14);
-        assert!((r - 0.3).abs() < 1e-13 && 0.3 - r <= 0.0 && fr == 0.3 - r);
+        let br = illinois(|t| 0.3 - t, 0.0, 1.0, 0.3, -0.7, 1e-14);
+        let r = br.b;
+        assert!((r - 0.3).abs() < 1e-13 && 0.3 - r <= 0.0 && br.fb == 0.3 - r);
+        assert!(br.fa == 0.3 - br.a && br.fa > 0.0);
+        // The chord of a bracket of a smooth function: within rounding of the root.
+        let br = illinois(|t| (t - 0.3) * (t - 2.0), 0.0, 1.0, 0.6, -1.0, 1e-8);
+        assert!((br.chord_root() - 0.3).abs() < 1e-14, "{br:?}");
         // A discontinuous guard: converges to the jump.
-        let (r, _) = illinois(|t| if t < 0.42 { 1.0 } else { -1.0 }, 0.0, 1.0, 1.0, -1.0, 1e-12);
+        let r = illinois(|t| if t < 0.42 { 1.0 } else { -1.0 }, 0.0, 1.0, 1.0, -1.0, 1e-12).b;
         assert!((r - 0.42).abs() < 1e-11);
     }
 
