@@ -400,7 +400,7 @@ pub const COMMON: &[Setting] = &[
     },
     number!("max_pitch", 1.2, Interval::left_open(0.0, PI), "allowed |θ_b| (rad)", sim.bounds.max_pitch),
     // Twice the research step, events on the dense output: SPEC §9's fixed points within 7e-6
-    // (the research default: 1.3e-7), below a tenth of the paper's last digit (1e-4), at 0.83×
+    // (the research default: 1.3e-7), below a tenth of the paper's last digit (1e-4), at 0.79×
     // the instructions of a terrain decision with events on the RK4 map (`cargo bench -p
     // hexrun-core --bench throughput` prints each candidate); one RK4 step per control_dt.
     number!("h", 0.05, H_RANGE, "the engine's RK4 step (the research API's default: 0.025)", sim.h),
