@@ -85,7 +85,7 @@ def _decisions_single(env_id: str, decisions: int, zero: bool, **kwargs: Any) ->
     c0, t0 = time.process_time(), time.perf_counter()
     for k in range(decisions):
         _, _, te, tr, info = step(acts[k % n_act])
-        events += len(info["events"])
+        events += info["num_events"]
         if te or tr:
             reset()
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0

@@ -4,8 +4,16 @@ in one call per batch, into preallocated arrays.
 ``gymnasium.make_vec("HexRun-v0", num_envs=N)`` builds one. Member i of a batch reset with
 ``seed=s`` runs exactly (bit for bit) the episodes of a single env reset with ``seed=s + i`` and
 then reset without a seed after each episode, i.e. what ``SyncVectorEnv`` over N single envs
-gives. The autoreset mode is ``NEXT_STEP`` (Gymnasium's default): the step after an episode ends
-resets that member, ignores its action and returns reward 0, not terminated, not truncated.
+gives, in each of Gymnasium's autoreset modes (``autoreset_mode=``, as a keyword argument of
+``gymnasium.make_vec``):
+
+- ``AutoresetMode.NEXT_STEP`` (the default, Gymnasium's): the step after an episode ends resets
+  that member, ignores its action and returns reward 0, not terminated, not truncated.
+- ``AutoresetMode.SAME_STEP``: a member whose episode ends is reset in the same step; the
+  returned observation and info are the new episode's, the last ones are in
+  ``info["final_obs"]`` and ``info["final_info"]`` (masked by ``info["_final_obs"]``).
+- ``AutoresetMode.DISABLED``: finished members stay finished until
+  ``reset(options={"reset_mask": mask})``; stepping one raises.
 """
 
 from __future__ import annotations
@@ -20,7 +28,7 @@ from numpy.typing import NDArray
 
 from hexrun_gym import _hexrun
 from hexrun_gym.envs import HexRunEnv, HexRunSpeedEnv, HexRunTerrainEnv
-from hexrun_gym.envs.base import SEED_LIMIT, HexRunBaseEnv, check_seed, render_fps
+from hexrun_gym.envs.base import SEED_LIMIT, HexRunBaseEnv, check_seed, info_events_flag, render_fps
 
 #: Columns of the scalar rows the Rust batch writes (hexrun-env's wire tables: reward,
 #: terminated, truncated, the INFO_FIELDS, the episode step, first-of-episode).
@@ -32,16 +40,43 @@ _CONTACTS = slice(7, 13)
 _SKIPPED_INFO = ("duration", "failure_code")
 
 
+#: The Rust batch's name of each autoreset mode.
+_RUST_AUTORESET = {
+    AutoresetMode.NEXT_STEP: "next_step",
+    # The Gymnasium convention needs the reset's info as well as the last step's: the batch runs
+    # without autoreset and the Python side resets the finished members in the same call.
+    AutoresetMode.SAME_STEP: "disabled",
+    AutoresetMode.DISABLED: "disabled",
+}
+
+
+def autoreset_mode_arg(mode: Any) -> AutoresetMode:
+    """The ``autoreset_mode`` argument: an ``AutoresetMode`` or its value ("NextStep",
+    "SameStep", "Disabled")."""
+    if isinstance(mode, AutoresetMode):
+        return mode
+    if isinstance(mode, str):
+        try:
+            return AutoresetMode(mode)
+        except ValueError:
+            pass
+    allowed = ", ".join(f"AutoresetMode.{m.name} ({m.value!r})" for m in AutoresetMode)
+    raise ValueError(f"autoreset_mode = {mode!r}: allowed {allowed}")
+
+
 class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArray[np.float64]]):
     """A batch of :class:`hexrun_gym.envs.HexRunEnv` stepped natively; takes the single env's
-    keyword arguments, plus ``num_envs``, ``max_episode_steps`` and ``copy`` (return copies of the
+    keyword arguments, plus ``num_envs``, ``max_episode_steps``, ``autoreset_mode``
+    (``gymnasium.vector.AutoresetMode``, default NEXT_STEP) and ``copy`` (return copies of the
     observation buffer; with False the returned array is overwritten by the next step).
 
     ``info`` holds arrays of shape (num_envs,) with Gymnasium's ``_key`` masks: reward_forward,
     reward_ctrl, reward_healthy (and reward_tracking, target_speed for the speed task),
     x_position, x_velocity, actuator_power, cost_of_transport, time, slip, num_events,
     episode_step, contacts (num_envs, 6), and termination_reason (str, masked by terminated).
-    Per-member engine events are available from :meth:`events`.
+    In SAME_STEP mode ``final_obs`` and ``final_info`` carry the last observation and info of
+    the episodes that ended. Per-member engine events are available from :meth:`events`
+    (and as ``info["events"]``, an object array of tuples, with ``info_events=True``).
     """
 
     metadata: dict[str, Any] = {  # noqa: RUF012
@@ -50,13 +85,13 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
         "autoreset_mode": AutoresetMode.NEXT_STEP,
     }
     env_class: ClassVar[type[HexRunBaseEnv]] = HexRunEnv
-    _rust_autoreset: ClassVar[str] = "next_step"
 
     def __init__(
         self,
         num_envs: int = 1,
         *,
         max_episode_steps: int | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         copy: bool = True,
         **kwargs: Any,
     ) -> None:
@@ -65,15 +100,21 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
             raise TypeError(f"num_envs must be an int, not {type(num_envs).__name__}")
         self.num_envs = int(num_envs)
+        self.autoreset_mode = autoreset_mode_arg(autoreset_mode)
         self.copy = copy
         self._max_episode_steps = max_episode_steps
-        self._core = _hexrun.VecEnv(config, self.num_envs, self._rust_autoreset, max_episode_steps)
+        self._info_events = info_events_flag(render.get("info_events", False))
+        self._core = _hexrun.VecEnv(config, self.num_envs, _RUST_AUTORESET[self.autoreset_mode], max_episode_steps)
         template = _hexrun.Env(config)
         self.single_action_space = spaces.Box(-1.0, 1.0, (template.act_dim,), np.float32)
         self.single_observation_space = spaces.Box(template.obs_low, template.obs_high, dtype=np.float64)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
-        self.metadata = {**type(self).metadata, "render_fps": render_fps(template.dt)}
+        self.metadata = {
+            **type(self).metadata,
+            "render_fps": render_fps(template.dt),
+            "autoreset_mode": self.autoreset_mode,
+        }
         self.render_mode = render.get("render_mode")
         if self.render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode {self.render_mode!r}: the vector env renders 'rgb_array' only")
@@ -90,8 +131,9 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float64], dict[str, Any]]:
-        """Resets all members (or those of ``options["reset_mask"]``). An int seed s seeds member
-        i with s + i; a list gives one seed (or None) per member."""
+        """Resets all members (or those of ``options["reset_mask"]``, a bool array of shape
+        (num_envs,); info then masks the others out). An int seed s seeds member i with s + i;
+        a list gives one seed (or None) per member."""
         seeds: list[int | None] | None
         if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
             first = check_seed(seed)
@@ -114,15 +156,14 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
         else:
             raise TypeError(f"seed must be an int, a list of ints or None, not {type(seed).__name__}")
         self._seeded = True
-        mask = None
+        mask = self._all
         if options and options.get("reset_mask") is not None:
-            m = np.asarray(options["reset_mask"], dtype=bool)
-            if m.shape != (self.num_envs,):
+            mask = np.asarray(options["reset_mask"], dtype=bool)
+            if mask.shape != (self.num_envs,):
                 raise ValueError(f"reset_mask must have shape ({self.num_envs},)")
-            mask = m.tolist()
-        self._core.reset(self._obs, self._scalars, seeds, mask)
+        self._core.reset(self._obs, self._scalars, seeds, None if mask is self._all else mask.tolist())
         obs = self._obs.copy() if self.copy else self._obs
-        return obs, self._info(obs, self._scalars)
+        return obs, self._info(obs, self._scalars, mask.copy())
 
     def step(self, actions: NDArray[np.float32]) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
         """Steps every member (one call into Rust, the GIL released)."""
@@ -133,12 +174,31 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
             a = np.ascontiguousarray(a)
         s = self._scalars
         self._core.step(a, self._obs, s)
+        rewards, terminated, truncated = s[:, 0].copy(), s[:, 1] != 0.0, s[:, 2] != 0.0
+        if self.autoreset_mode != AutoresetMode.SAME_STEP:
+            obs = self._obs.copy() if self.copy else self._obs
+            return obs, rewards, terminated, truncated, self._info(obs, s, self._all)
+        done = terminated | truncated
+        if not done.any():
+            obs = self._obs.copy() if self.copy else self._obs
+            return obs, rewards, terminated, truncated, self._info(obs, s, self._all)
+        # Same-step autoreset: keep the last step's rows, reset the finished members (no seed: their
+        # random streams continue, as a single env's reset() does).
+        final_obs_rows, final_scalars = self._obs[done].copy(), s.copy()
+        final_info = self._info(self._obs, final_scalars, done)
+        self._core.reset(self._obs, s, None, done.tolist())
         obs = self._obs.copy() if self.copy else self._obs
-        return obs, s[:, 0].copy(), s[:, 1] != 0.0, s[:, 2] != 0.0, self._info(obs, s)
+        info = self._info(obs, s, self._all)
+        final_obs = np.full(self.num_envs, None, dtype=object)
+        for row, i in zip(final_obs_rows, np.flatnonzero(done)):
+            final_obs[i] = row
+        info["final_obs"], info["_final_obs"] = final_obs, done
+        info["final_info"], info["_final_info"] = final_info, done
+        return obs, rewards, terminated, truncated, info
 
-    def _info(self, obs: NDArray[np.float64], s: NDArray[np.float64]) -> dict[str, Any]:
+    def _info(self, obs: NDArray[np.float64], s: NDArray[np.float64], m: NDArray[np.bool_]) -> dict[str, Any]:
+        """The info of scalar rows ``s``; ``m`` masks the members it describes."""
         cols = s.T.copy()
-        m = self._all
         shown = set(_hexrun.TASK_INFO_FIELDS[self._task])
         info: dict[str, Any] = {}
         for name, (kind, optional) in _hexrun.INFO_FIELD_KINDS.items():
@@ -152,13 +212,19 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
         info["contacts"] = obs[:, _CONTACTS] > 0.5
         info["_contacts"] = m
         codes = cols[_INFO["failure_code"]]
-        failed = codes != 0.0
+        failed = (codes != 0.0) & m
         if failed.any():
             reasons = np.full(self.num_envs, None, dtype=object)
             for i in np.flatnonzero(failed):
                 reasons[i] = _FAILURES[int(codes[i])]
             info["termination_reason"] = reasons
             info["_termination_reason"] = failed
+        if self._info_events:
+            events = np.full(self.num_envs, None, dtype=object)
+            for i in np.flatnonzero(m):
+                events[i] = self._core.events(int(i))
+            info["events"] = events
+            info["_events"] = m
         return info
 
     def render(self) -> tuple[NDArray[np.uint8], ...] | None:

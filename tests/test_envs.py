@@ -194,7 +194,7 @@ def test_initial_state_option_is_exact() -> None:
 
 
 def test_info_has_every_term(env_id: str) -> None:
-    env = gym.make(env_id)
+    env = gym.make(env_id, info_events=True)
     _, info0 = env.reset(seed=0)
     _, r, _, _, info = env.step(env.action_space.sample())
     assert set(info0) == set(info)
@@ -220,7 +220,24 @@ def test_info_has_every_term(env_id: str) -> None:
     for _ in range(40):
         _, _, _, _, info = env.step(np.zeros(8, np.float32))
         kinds |= {k for _, k, _ in info["events"]}
+        assert info["events"] == env.unwrapped.events() and info["num_events"] == len(info["events"])
     assert {"touchdown", "liftoff", "apex"} <= kinds
+
+
+def test_info_values_have_fixed_shapes_by_default(env_id: str) -> None:
+    # Without info_events every info value is a number or a fixed-shape array, step after step
+    # (what torchrl's spec readers need); termination_reason (a str) only on falls.
+    env = gym.make(env_id)
+    _, info0 = env.reset(seed=0)
+    shapes = {k: np.shape(v) for k, v in info0.items()}
+    assert "events" not in info0
+    for _ in range(30):
+        *_, info = env.step(np.zeros(8, np.float32))
+        assert {k: np.shape(v) for k, v in info.items() if k != "termination_reason"} == shapes
+        assert all(np.asarray(v).dtype.kind in "biuf" for k, v in info.items() if k != "termination_reason")
+    assert info["num_events"] == len(env.unwrapped.events())
+    with pytest.raises(TypeError, match="info_events"):
+        gym.make(env_id, info_events=1)
 
 
 def test_fall_terminates_with_reason() -> None:
@@ -243,7 +260,7 @@ def test_half_stride_decisions() -> None:
     for _ in range(6):
         obs, _, te, _, info = env.step(np.zeros(8, np.float32))
         assert not te
-        assert info["events"][-1][1] == "apex"
+        assert env.unwrapped.events()[-1][1] == "apex"
         assert abs(obs[3]) < 1e-6  # ż = 0 at the apex
     # The paper gait's apex repeats (period-1 orbit seen through the tripod swap).
     assert abs(obs[2] - 0.931054) < 1e-4 and abs(obs[0] - 1.051092) < 1e-4

@@ -13,7 +13,7 @@ import pytest
 import hexrun_gym  # noqa: F401
 from hexrun_gym import _hexrun
 from hexrun_gym.envs import HexRunEnv, HexRunSpeedEnv, HexRunTerrainEnv
-from hexrun_gym.envs.base import RENDER_ARGS, as_params, python_default, settings, type_cell
+from hexrun_gym.envs.base import PYTHON_ARGS, as_params, python_default, settings, type_cell
 
 CLASSES = {"flat": HexRunEnv, "terrain": HexRunTerrainEnv, "speed": HexRunSpeedEnv}
 
@@ -32,7 +32,7 @@ def test_signature_defaults_are_the_tables(task: str) -> None:
     assert cls.task == task and set(_hexrun.TASKS) == set(CLASSES)
     sig = inspect.signature(cls)
     table = settings(task)
-    names = [s["name"] for s in table] + [r[0] for r in RENDER_ARGS]
+    names = [s["name"] for s in table] + [r[0] for r in PYTHON_ARGS]
     assert list(sig.parameters) == names
     for s in table:
         p = sig.parameters[s["name"]]
@@ -99,7 +99,7 @@ def test_wire_tables_come_from_rust() -> None:
     assert list(_hexrun.INFO_FIELD_KINDS) == list(_hexrun.INFO_FIELDS)
     assert _hexrun.SCALAR_FIELDS == 3 + len(_hexrun.INFO_FIELDS) + 2
     # The single env's info and the vector env's info carry the same table fields.
-    env = gym.make("HexRunSpeed-v0").unwrapped
+    env = gym.make("HexRunSpeed-v0", info_events=True).unwrapped
     _, info = env.reset(seed=0)
     v = gym.make_vec("HexRunSpeed-v0", num_envs=2)
     _, vinfo = v.reset(seed=0)

@@ -29,7 +29,19 @@ RENDER_ARGS: tuple[tuple[str, str, Any, str], ...] = (
     ("height", "int", 480, "frame height (pixels)"),
     ("render_fps", "float | None", None, "frames per simulated time unit in rgb_array_list and human (None: 25)"),
 )
-_RENDER_KWARGS = tuple(r[0] for r in RENDER_ARGS)
+#: Keyword arguments that shape ``info`` (same layout as :data:`RENDER_ARGS`).
+INFO_ARGS: tuple[tuple[str, str, Any, str], ...] = (
+    (
+        "info_events",
+        "bool",
+        False,
+        'add the step\'s engine events to info["events"] as tuples (t, kind, leg); off, every info value has a '
+        'fixed shape (info["num_events"] counts them, env.unwrapped.events() lists them)',
+    ),
+)
+#: The keyword arguments of the Python layer, not settings of the Rust env.
+PYTHON_ARGS = RENDER_ARGS + INFO_ARGS
+_PYTHON_KWARGS = tuple(r[0] for r in PYTHON_ARGS)
 #: The render modes (``hexrun_gym.rendering``).
 RENDER_MODES = ["human", "rgb_array", "rgb_array_list"]
 
@@ -99,7 +111,7 @@ def arguments_table(task: str, *, task_only: bool) -> str:
         d = python_default(s)
         rows.append((f"`{s['name']}`", type_cell(s["type"]), repr(d), s["range"], s["doc"]))
     if not task_only:
-        rows += [(f"`{n}`", type_cell(t), repr(d), "", doc) for n, t, d, doc in RENDER_ARGS]
+        rows += [(f"`{n}`", type_cell(t), repr(d), "", doc) for n, t, d, doc in PYTHON_ARGS]
     widths = [max(len(r[k]) for r in rows) for k in range(5)]
     line = lambda r: "| " + " | ".join(c.ljust(w) for c, w in zip(r, widths)) + " |"  # noqa: E731
     out = [line(rows[0]), "|" + "|".join("-" * (w + 2) for w in widths) + "|"]
@@ -115,7 +127,7 @@ def _signature(task: str) -> inspect.Signature:
                 s["name"], inspect.Parameter.KEYWORD_ONLY, default=python_default(s), annotation=s["type"]
             )
         )
-    for n, t, d, _ in RENDER_ARGS:
+    for n, t, d, _ in PYTHON_ARGS:
         params.append(inspect.Parameter(n, inspect.Parameter.KEYWORD_ONLY, default=d, annotation=t))
     return inspect.Signature(params, return_annotation=None)
 
@@ -156,6 +168,13 @@ def initial_state_tuple(state: Any) -> tuple[float, float, float, float, float, 
 def render_fps(dt: float) -> int:
     """Frames per second of one frame per step: 1/dt, rounded, in [1, 10**6]."""
     return max(1, round(min(1.0 / dt, 1e6)))
+
+
+def info_events_flag(v: Any) -> bool:
+    """The ``info_events`` argument: a bool."""
+    if not isinstance(v, (bool, np.bool_)):
+        raise TypeError(f"info_events must be a bool, not {type(v).__name__}")
+    return bool(v)
 
 
 def _pixels(name: str, v: Any) -> int:
@@ -199,14 +218,14 @@ class HexRunBaseEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
     @classmethod
     def split_kwargs(cls, **kwargs: Any) -> tuple[dict[str, Any], dict[str, Any]]:
         """Binds keyword arguments to this class's signature (its defaults filled in) and splits
-        them into the Rust env configuration and the rendering arguments. Unknown names raise
-        TypeError, as a call of the constructor would."""
+        them into the Rust env configuration and the Python layer's arguments (rendering,
+        ``info_events``). Unknown names raise TypeError, as a call of the constructor would."""
         sig = _signature(cls.task)
         bound = sig.bind(None, **kwargs)
         bound.apply_defaults()
         args = dict(bound.arguments)
         args.pop("self")
-        render = {k: args.pop(k) for k in _RENDER_KWARGS if k in args}
+        render = {k: args.pop(k) for k in _PYTHON_KWARGS if k in args}
         args["params"] = as_params(args.get("params"))
         args["task"] = cls.task
         return args, render
@@ -216,6 +235,7 @@ class HexRunBaseEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
         config, render = self.split_kwargs(**kwargs)
         self._core = _hexrun.Env(config)
         core = self._core
+        core.info_events = info_events_flag(render.get("info_events", False))
         self.action_space = spaces.Box(-1.0, 1.0, (core.act_dim,), np.float32)
         self.observation_space = spaces.Box(core.obs_low, core.obs_high, dtype=np.float64)
         render_mode = render.get("render_mode")
@@ -288,6 +308,11 @@ class HexRunBaseEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
     def dt(self) -> float:
         """Simulated time per step (``control_dt``, or the nominal half stride 1/(2f))."""
         return float(self._core.dt)
+
+    def events(self) -> tuple[tuple[float, str, str | None], ...]:
+        """The engine events of the last step: (t, kind, leg), kind one of touchdown, liftoff,
+        slip_start, slip_stop, slip_reverse, apex (``info["events"]`` with ``info_events=True``)."""
+        return self._core.events()
 
     @property
     def action_names(self) -> list[str]:

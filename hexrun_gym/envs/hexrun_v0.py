@@ -69,9 +69,10 @@ class HexRunEnv(HexRunBaseEnv):
     `reward = forward_reward − ctrl_cost + healthy_reward`. `info` carries `reward_forward`,
     `reward_ctrl` (= −ctrl_cost), `reward_healthy`, `x_position`, `x_velocity` (= ẋ̄),
     `actuator_power` (= P⁺), `cost_of_transport` (the episode's positive work / distance so far;
-    inf until the body has moved forward), `time`, `contacts` (6 booleans), `events` (the engine
-    events of the step: tuples (t, kind, leg) with kind in touchdown, liftoff, slip_start,
-    slip_stop, slip_reverse, apex), `slip` (a foot slipped in the step) and, on a fall,
+    inf until the body has moved forward), `time`, `contacts` (6 booleans), `num_events` (the engine
+    events of the step; with `info_events=True` also `events`, tuples (t, kind, leg) with kind in
+    touchdown, liftoff, slip_start, slip_stop, slip_reverse, apex, which `env.unwrapped.events()`
+    lists in any case), `slip` (a foot slipped in the step) and, on a fall,
     `termination_reason`.
 
     ## Starting State

@@ -11,7 +11,7 @@ use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
-use pyo3::types::{PyBytes, PyDict, PyString};
+use pyo3::types::{PyBytes, PyDict, PyString, PyTuple};
 
 /// The initial state tuple (x, z, theta, xd, zd, thd, phase).
 pub type InitTuple = (f64, f64, f64, f64, f64, f64, f64);
@@ -77,8 +77,14 @@ pub fn with_action<T>(
 }
 
 /// The `info` dict of a step or reset: the info fields of the table (the optional ones when the
-/// task lists them), contacts, events, slip and, on a fall, the reason.
-pub fn info_dict<'py>(py: Python<'py>, env: &HexEnv, info: &StepInfo) -> PyResult<Bound<'py, PyDict>> {
+/// task lists them), contacts, slip, the events when `events` is set (tuples: the one value of no
+/// fixed shape) and, on a fall, the reason.
+pub fn info_dict<'py>(
+    py: Python<'py>,
+    env: &HexEnv,
+    info: &StepInfo,
+    events: bool,
+) -> PyResult<Bound<'py, PyDict>> {
     // The keys, interned once (a new str per key and step costs as much as the rest of the dict).
     static KEYS: PyOnceLock<Vec<Py<PyString>>> = PyOnceLock::new();
     let keys =
@@ -100,7 +106,9 @@ pub fn info_dict<'py>(py: Python<'py>, env: &HexEnv, info: &StepInfo) -> PyResul
     }
     let contacts: [bool; NUM_LEGS] = env.sim().contacts().map(|c| c.in_stance());
     d.set_item(intern!(py, "contacts"), PyArray1::from_slice(py, &contacts))?;
-    d.set_item(intern!(py, "events"), events_tuple(py, env.events())?)?;
+    if events {
+        d.set_item(intern!(py, "events"), events_tuple(py, env.events())?)?;
+    }
     if let Some(f) = info.failure {
         d.set_item(intern!(py, "termination_reason"), f.reason())?;
     }
@@ -112,6 +120,9 @@ pub fn info_dict<'py>(py: Python<'py>, env: &HexEnv, info: &StepInfo) -> PyResul
 pub struct PyEnv {
     pub(crate) inner: HexEnv,
     obs: Vec<f64>,
+    /// Whether `info` carries the step's events (opt-in: off, every info value has a fixed shape).
+    #[pyo3(get, set)]
+    info_events: bool,
 }
 
 impl PyEnv {
@@ -129,7 +140,7 @@ impl PyEnv {
         let cfg = env_config(config)?;
         let inner = py.detach(|| guarded(|| HexEnv::new(cfg)))?;
         let obs = vec![0.0; inner.obs_dim()];
-        Ok(PyEnv { inner, obs })
+        Ok(PyEnv { inner, obs, info_events: false })
     }
 
     /// Starts an episode: returns (obs, info). `initial_state` = (x, z, theta, xd, zd, thd, phase).
@@ -143,7 +154,7 @@ impl PyEnv {
         let env = &mut self.inner;
         guarded(|| env.reset(seed, parse_init(initial_state)))?;
         let info = *self.inner.last_info();
-        let d = info_dict(py, &self.inner, &info)?;
+        let d = info_dict(py, &self.inner, &info, self.info_events)?;
         Ok((self.obs_array(py), d))
     }
 
@@ -162,8 +173,13 @@ impl PyEnv {
                 ActionRef::F64(s) => env.step(s).copied(),
             })
         })?;
-        let d = info_dict(py, &self.inner, &info)?;
+        let d = info_dict(py, &self.inner, &info, self.info_events)?;
         Ok((self.obs_array(py), info.reward, info.terminated, false, d))
+    }
+
+    /// The events of the last step (or reset): tuples (t, kind, leg).
+    fn events<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        events_tuple(py, self.inner.events())
     }
 
     /// Length of the observation.
