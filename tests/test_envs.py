@@ -258,7 +258,7 @@ def test_half_stride_decisions() -> None:
     assert env.unwrapped.dt == 1.0 and env.metadata["render_fps"] == 1
     env.reset(seed=0)
     for _ in range(6):
-        obs, _, te, _, info = env.step(np.zeros(8, np.float32))
+        obs, _, te, _, _ = env.step(np.zeros(8, np.float32))
         assert not te
         assert env.unwrapped.events()[-1][1] == "apex"
         assert abs(obs[3]) < 1e-6  # ż = 0 at the apex
