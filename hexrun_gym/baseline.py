@@ -276,7 +276,9 @@ def table(results: Sequence[Mapping[str, Any]]) -> str:
 
 def plot(results: Sequence[Mapping[str, Any]], path: str | Path) -> None:
     """Bar charts of each metric with its 95 % interval, one bar per condition."""
-    import matplotlib
+    from hexrun_gym.optional import require
+
+    matplotlib = require("matplotlib", "the baseline plot")
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -28,6 +28,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NoReturn
 
+from gymnasium.error import DependencyNotInstalled
+
 #: A subcommand's runner: gets the parsed arguments, returns the exit status.
 Runner = Callable[[argparse.Namespace], int]
 #: A subcommand's setup: adds its arguments to the parser and returns the runner.
@@ -47,6 +49,22 @@ COMMANDS: dict[str, Command] = {}
 #: Modules imported before parsing so that they can register subcommands (missing ones are
 #: skipped).
 PLUGIN_MODULES: list[str] = ["hexrun_gym.paper", "hexrun_gym.baseline", "training.cli"]
+
+#: Subcommands of the repository's ``training/`` package (``training.cli``), which the wheel does
+#: not ship: without it they are still listed, and say so in one line when run.
+REPO_COMMANDS: dict[str, str] = {
+    "train": "train a policy with stable-baselines3 (PPO or SAC) on a hexrun task",
+    "evaluate": "score a trained policy against the zero-action gait on held-out seeds",
+    "tune": "seeds x config overrides of the training tasks on Ray Tune",
+}
+_NEEDS_REPO = (
+    "needs the repository's training/ package, which the hexrun wheel does not ship: run it from the root "
+    "of a clone of the hexrun repository"
+)
+
+
+class Unavailable(Exception):
+    """A subcommand (or an option of one) that cannot run in this installation, and why."""
 
 
 def command(name: str, *, help: str) -> Callable[[Setup], Setup]:
@@ -331,6 +349,59 @@ def _load_plugins() -> None:
         except ModuleNotFoundError as e:
             if e.name is None or not (name == e.name or name.startswith(e.name + ".")):
                 raise
+            if name == "training.cli":
+                _register_repo_placeholders()
+
+
+def _unavailable(name: str, why: str) -> Setup:
+    def setup(p: argparse.ArgumentParser) -> Runner:
+        p.add_argument("args", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
+
+        def run(args: argparse.Namespace) -> int:
+            raise Unavailable(why)
+
+        return run
+
+    return setup
+
+
+def _register_repo_placeholders() -> None:
+    """Without ``training/``: its subcommands say why they cannot run, and so does ``bench --train``
+    (once: the parser may be built many times in one process)."""
+    if getattr(_register_repo_placeholders, "done", False):
+        return
+    _register_repo_placeholders.done = True  # type: ignore[attr-defined]
+    for name, text in REPO_COMMANDS.items():
+        if name not in COMMANDS:
+            command(name, help=f"{text} ({_NEEDS_REPO.split(':')[0]})")(_unavailable(name, _NEEDS_REPO))
+    bench = COMMANDS.get("bench")
+    if bench is None:
+        return
+
+    def setup(p: argparse.ArgumentParser) -> Runner:
+        run_env = bench.setup(p)
+        p.add_argument("--train", action="store_true", help=f"training throughput ({_NEEDS_REPO.split(':')[0]})")
+
+        def run(args: argparse.Namespace) -> int:
+            if args.train:
+                raise Unavailable(f"--train {_NEEDS_REPO}")
+            return run_env(args)
+
+        return run
+
+    command("bench", help=bench.help)(setup)
+
+
+def _missing_module(e: ModuleNotFoundError) -> str:
+    """Why a subcommand cannot be set up: the missing package, and the extra that brings it."""
+    from hexrun_gym.optional import EXTRAS, missing
+
+    top = (e.name or "").partition(".")[0]
+    if top == "training":
+        return _NEEDS_REPO
+    if top in EXTRAS:
+        return str(missing(top, "it"))
+    return f"needs the {top or 'a'} package, which is not installed ({e})"
 
 
 class Parser(argparse.ArgumentParser):
@@ -347,7 +418,12 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=Parser)
     for cmd in COMMANDS.values():
         sp = sub.add_parser(cmd.name, help=cmd.help, description=cmd.help)
-        sp.set_defaults(_run=cmd.setup(sp))
+        try:
+            run = cmd.setup(sp)
+        except ModuleNotFoundError as e:
+            # A subcommand whose setup imports an optional package still lists, and says why.
+            run = _unavailable(cmd.name, _missing_module(e))(sp)
+        sp.set_defaults(_run=run)
     return parser
 
 
@@ -355,7 +431,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args._run(args))
-    except (ValueError, TypeError, OSError, MemoryError) as e:
+    except (ValueError, TypeError, OSError, MemoryError, Unavailable, DependencyNotInstalled) as e:
         msg = " ".join(str(e).split()) or type(e).__name__
         print(f"hexrun {args.command}: error: {msg}", file=sys.stderr)
         return 2

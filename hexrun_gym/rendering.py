@@ -41,6 +41,7 @@ from gymnasium.wrappers import RecordVideo as _GymRecordVideo
 from numpy.typing import NDArray
 
 from hexrun_gym import _hexrun
+from hexrun_gym.optional import require
 
 #: The render modes of the hexrun envs.
 RENDER_MODES = ("human", "rgb_array", "rgb_array_list")
@@ -64,18 +65,15 @@ def _open_window(width: int, height: int) -> tuple[Any, Any, Any]:
     """A matplotlib window for frames; RuntimeError saying why if none can open."""
     why = _display()
     if why is None:
-        try:
-            import matplotlib
-            import matplotlib.pyplot as plt
-        except ImportError as e:  # pragma: no cover - matplotlib is a pinned dependency
-            why = f"matplotlib is not importable ({e})"
-        else:
-            backend = matplotlib.get_backend().lower()
-            if backend in {"agg", "pdf", "ps", "svg", "cairo", "template", "pgf"}:
-                why = (
-                    f"matplotlib's backend is {backend!r}, which cannot open windows (set MPLBACKEND to an "
-                    "interactive one such as TkAgg or QtAgg, with its toolkit installed)"
-                )
+        matplotlib = require("matplotlib", 'render_mode="human"')
+        import matplotlib.pyplot as plt
+
+        backend = matplotlib.get_backend().lower()
+        if backend in {"agg", "pdf", "ps", "svg", "cairo", "template", "pgf"}:
+            why = (
+                f"matplotlib's backend is {backend!r}, which cannot open windows (set MPLBACKEND to an "
+                "interactive one such as TkAgg or QtAgg, with its toolkit installed)"
+            )
     if why is not None:
         raise RuntimeError(
             f"render_mode='human' needs a window, but {why}. Use render_mode='rgb_array_list' "
@@ -144,7 +142,12 @@ class EnvRenderer:
 class RecordVideo(_GymRecordVideo):
     """Gymnasium's ``RecordVideo`` that keeps every frame of an ``rgb_array_list`` env (gymnasium
     1.4 keeps only the last of each step's list), so a half-stride episode plays at real speed
-    (the env's ``render_fps``). Same arguments as ``gymnasium.wrappers.RecordVideo``."""
+    (the env's ``render_fps``). Same arguments as ``gymnasium.wrappers.RecordVideo``, which needs
+    moviepy (the ``[render]`` extra)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        require("moviepy", "RecordVideo")
+        super().__init__(*args, **kwargs)
 
     def _capture_frame(self) -> None:
         assert self.recording, "Cannot capture a frame, recording wasn't started."
@@ -160,8 +163,8 @@ class RecordVideo(_GymRecordVideo):
 
 def write_video(frames: Sequence[Frame] | NDArray[np.uint8], path: str | os.PathLike[str], fps: float) -> Path:
     """Writes frames as a GIF (frame durations 1000/fps ms, looping) or an MP4 (by the suffix).
-    MP4 needs imageio's ffmpeg plugin (``imageio-ffmpeg``, pinned in requirements.txt)."""
-    import imageio.v3 as iio
+    MP4 needs imageio's ffmpeg plugin (``imageio-ffmpeg``); both come with the ``[render]`` extra."""
+    iio = require("imageio.v3", "writing a video")
 
     path = Path(path)
     if len(frames) == 0:
@@ -175,12 +178,7 @@ def write_video(frames: Sequence[Frame] | NDArray[np.uint8], path: str | os.Path
         # imageio's pillow plugin takes the duration in milliseconds.
         iio.imwrite(path, stack, duration=1000.0 / fps, loop=0)
         return path
-    try:
-        import imageio_ffmpeg  # noqa: F401
-    except ImportError as e:
-        raise RuntimeError(
-            f"{path}: MP4 needs the imageio-ffmpeg package (pip install imageio-ffmpeg==0.8.1), or write a .gif"
-        ) from e
+    require("imageio_ffmpeg", f"{path}: MP4 (or write a .gif)")
     # H.264 in yuv420p wants even sides: repeat the last row or column where one is odd.
     pad = ((0, 0), (0, stack.shape[1] % 2), (0, stack.shape[2] % 2), (0, 0))
     if any(p[1] for p in pad):
@@ -434,6 +432,7 @@ class MatplotlibRenderer:
     reference. ``draw(render_data)`` takes the compiled env's ``render_data``."""
 
     def __init__(self, width: int = 480, height: int = 480) -> None:
+        require("matplotlib", "the matplotlib renderer (hexrun render --bench; --no-matplotlib skips it)")
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
 
@@ -526,7 +525,7 @@ def render_command(args: Any) -> int:
         runners = [open_loop_runner(args.open_loop) if args.open_loop else Runner("paper gait", args.env, env_kwargs)]
     frames = side_by_side(runners, args.seed, args.time, args.fps, w, h)
     if str(args.out).lower().endswith(".png"):
-        import imageio.v3 as iio
+        iio = require("imageio.v3", "hexrun render --out FILE.png")
 
         picks = np.linspace(0, len(frames) - 1, max(1, args.frames)).round().astype(int)
         path = Path(args.out)

@@ -2,10 +2,13 @@
 envs). Episodes reset in the same step they end (SB3's convention): the returned observation of a
 finished member is the new episode's first, the last one is in
 ``infos[i]["terminal_observation"]`` and ``infos[i]["TimeLimit.truncated"]`` marks time-outs.
+Every step's ``infos[i]`` carries the single env's info terms (of the episode's last step where
+one ended), ``episode_step`` and ``termination_reason`` ("" unless the member fell in the step),
+so ``VecMonitor(info_keywords=...)`` and callbacks can read them.
 
 >>> from stable_baselines3 import PPO
 >>> from stable_baselines3.common.vec_env import VecMonitor
->>> venv = VecMonitor(HexRunSB3VecEnv("HexRun-v0", num_envs=8, seed=0))
+>>> venv = VecMonitor(HexRunSB3VecEnv("HexRun-v0", num_envs=8, seed=0), info_keywords=("x_velocity",))
 >>> model = PPO("MlpPolicy", venv, device="cpu")  # doctest: +SKIP
 """
 
@@ -17,10 +20,23 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
-from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
+
+from hexrun_gym.optional import missing
+
+try:
+    from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
+except ModuleNotFoundError as e:  # pragma: no cover - exercised by the light venv's test
+    if e.name is None or e.name.partition(".")[0] != "stable_baselines3":
+        raise
+    raise missing("stable_baselines3", "hexrun_gym.sb3") from e
 
 from hexrun_gym import _hexrun
 from hexrun_gym.envs.base import HexRunBaseEnv
+from hexrun_gym.vector import _CONTACTS
+
+_FAILURES: dict[int, str] = dict(_hexrun.FAILURE_REASONS)
+#: The failure code's column in the scalar rows (hexrun-env's wire table).
+_COL_FAILURE = 3 + list(_hexrun.INFO_FIELDS).index("failure_code")
 
 
 def _env_class(env_id: str) -> type[HexRunBaseEnv]:
@@ -72,6 +88,12 @@ class HexRunSB3VecEnv(VecEnv):
         self._scalars = np.zeros((num_envs, _hexrun.SCALAR_FIELDS), np.float64)
         self._actions: NDArray[np.float32] | None = None
         self._renderers: list[Any] = []
+        shown = set(_hexrun.TASK_INFO_FIELDS[config["task"]])
+        self._info_cols = [
+            (name, 3 + k)
+            for k, (name, (kind, optional)) in enumerate(_hexrun.INFO_FIELD_KINDS.items())
+            if kind != "failure" and (not optional or name in shown)
+        ] + [("episode_step", 3 + len(_hexrun.INFO_FIELDS))]
         super().__init__(int(num_envs), self._template.observation_space, self._template.action_space)
         self.metadata = self._template.metadata
         if seed is not None:
@@ -99,11 +121,33 @@ class HexRunSB3VecEnv(VecEnv):
         terminated = s[:, 1] != 0.0
         truncated = s[:, 2] != 0.0
         dones = terminated | truncated
-        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        infos = self._step_infos(s)
+        contacts = np.where(dones[:, None], self._final[:, _CONTACTS], self._obs[:, _CONTACTS]) > 0.5
+        for info, c in zip(infos, contacts):
+            info["contacts"] = c
         for i in np.flatnonzero(dones):
             infos[i]["terminal_observation"] = self._final[i].copy()
             infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
         return self._obs.copy(), s[:, 0].astype(np.float32), dones, infos
+
+    def _step_infos(self, s: NDArray[np.float64]) -> list[dict[str, Any]]:
+        """Each member's info of the step (of the episode's last step where one ended): the
+        single env's info terms as Python scalars (``contacts`` is added by the caller),
+        ``episode_step`` and ``termination_reason``
+        (the fall's reason, or "" when the member did not fall in this step: the key is always
+        there, as ``VecMonitor(info_keywords=...)`` needs)."""
+        cols = {name: s[:, c].tolist() for name, c in self._info_cols}
+        kinds = _hexrun.INFO_FIELD_KINDS
+        for name in cols:
+            kind = kinds[name][0] if name in kinds else "int"
+            if kind == "bool":
+                cols[name] = [v != 0.0 for v in cols[name]]
+            elif kind == "int":
+                cols[name] = [int(v) for v in cols[name]]
+        reasons = [_FAILURES.get(int(c), "") for c in s[:, _COL_FAILURE]]
+        names = list(cols)
+        rows = zip(*(cols[n] for n in names), reasons)
+        return [{**dict(zip(names, row[:-1])), "termination_reason": row[-1]} for row in rows]
 
     def close(self) -> None:
         self._renderers = []

@@ -47,6 +47,7 @@ def test_fixed_target_speed_is_a_valid_box() -> None:
 
 
 def test_sb3_check_env(env_id: str) -> None:
+    pytest.importorskip("stable_baselines3")
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
     sb3_check_env(gym.make(env_id).unwrapped, warn=True)

@@ -122,6 +122,7 @@ def test_steps_of_fig9_are_rejected_with_leg_damping(grid: D.Grid) -> None:
 def test_hexrun_paper_only_fig4_writes_png_and_csv(
     tmp_path: pytest.TempPathFactory, capsys: pytest.CaptureFixture[str]
 ) -> None:
+    pytest.importorskip("matplotlib")
     out = tmp_path / "figs"
     assert main(["paper", "--only", "fig4", "--out", str(out), "--no-progress"]) == 0
     png = (out / "fig4.png").read_bytes()

@@ -179,7 +179,8 @@ def test_stance_swing_ground_and_scan_points_are_drawn() -> None:
 
 
 def test_record_video_plays_a_half_stride_episode_at_real_speed(tmp_path: Path) -> None:
-    import imageio_ffmpeg
+    pytest.importorskip("moviepy")
+    imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")
 
     def frames_and_fps(path: Path) -> tuple[int, float]:
         gen = imageio_ffmpeg.read_frames(str(path))
@@ -210,7 +211,8 @@ def test_record_video_plays_a_half_stride_episode_at_real_speed(tmp_path: Path) 
 
 
 def test_gif_frame_durations(tmp_path: Path) -> None:
-    from PIL import Image
+    pytest.importorskip("imageio")
+    Image = pytest.importorskip("PIL.Image")
 
     frames = [np.full((20, 30, 3), k * 20, np.uint8) for k in range(5)]
     path = R.write_video(frames, tmp_path / "a.gif", fps=25)
@@ -273,6 +275,7 @@ def test_side_by_side_on_the_same_terrain(tmp_path: Path) -> None:
 
 
 def test_render_command_writes_a_gif(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    pytest.importorskip("imageio")
     from hexrun_gym.cli import main
 
     out = tmp_path / "x.gif"
@@ -287,6 +290,7 @@ def test_human_mode_says_why_not_without_a_display(monkeypatch: pytest.MonkeyPat
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     with pytest.raises(RuntimeError, match="DISPLAY nor WAYLAND_DISPLAY"):
         gym.make("HexRun-v0", render_mode="human")
+    pytest.importorskip("matplotlib")
     monkeypatch.setenv("DISPLAY", ":99")
     with pytest.raises(RuntimeError, match="backend is 'agg'"):  # MPLBACKEND=Agg in the tests
         gym.make("HexRun-v0", render_mode="human")
@@ -316,6 +320,7 @@ def test_gymnasium_render_checker(mode: str) -> None:
 
 
 def test_sb3_adapter_images() -> None:
+    pytest.importorskip("stable_baselines3")
     from hexrun_gym.sb3 import HexRunSB3VecEnv
 
     venv = HexRunSB3VecEnv("HexRun-v0", num_envs=2, seed=0)
@@ -328,6 +333,7 @@ def test_sb3_adapter_images() -> None:
 @pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="needs xvfb-run for a virtual display")
 def test_human_mode_opens_a_window_on_a_display() -> None:
     pytest.importorskip("tkinter")
+    pytest.importorskip("matplotlib")
     script = (
         "import gymnasium as gym, numpy as np, matplotlib.pyplot as plt, hexrun_gym\n"
         "env = gym.make('HexRun-v0', decision='half_stride', render_mode='human', render_fps=10, width=64, height=48)\n"

@@ -6,8 +6,11 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 
 def test_stubtest() -> None:
+    pytest.importorskip("mypy")
     root = Path(__file__).resolve().parents[1]
     r = subprocess.run(
         [sys.executable, "-m", "mypy.stubtest", "hexrun_gym._hexrun"],
@@ -19,6 +22,7 @@ def test_stubtest() -> None:
 
 
 def test_mypy_whole_package() -> None:
+    pytest.importorskip("mypy")
     # The files of pyproject.toml's [tool.mypy]: the whole hexrun_gym package.
     root = Path(__file__).resolve().parents[1]
     r = subprocess.run(

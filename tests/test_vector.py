@@ -1,4 +1,5 @@
-"""The native vector env and the SB3 adapter: equal to single envs bit for bit."""
+"""The native vector env: equal to Gymnasium's SyncVectorEnv over single envs, bit for bit, in each
+autoreset mode."""
 
 from __future__ import annotations
 
@@ -7,7 +8,6 @@ import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
 
-from hexrun_gym.sb3 import HexRunSB3VecEnv
 from hexrun_gym.vector import HexRunVectorEnv
 
 
@@ -83,39 +83,98 @@ def test_vector_partial_reset_and_errors() -> None:
     assert imgs is not None and len(imgs) == 2 and imgs[0].shape == (48, 64, 3)
 
 
-def test_sb3_adapter_matches_single_envs_and_trains() -> None:
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.vec_env import VecMonitor
+def _assert_infos_equal(a: dict, b: dict, where: str) -> None:
+    # Every key of the native info is in the sync one and equal where its mask says so
+    # (episode_step is the native env's own).
+    for key, value in a.items():
+        if key.startswith("_") or key == "episode_step":
+            continue
+        assert key in b, f"{where}: {key}"
+        if isinstance(value, dict):
+            _assert_infos_equal(value, b[key], f"{where}/{key}")
+            continue
+        mask = a[f"_{key}"]
+        np.testing.assert_array_equal(mask, b[f"_{key}"], err_msg=f"{where}: _{key}")
+        if key == "final_obs":
+            for i in np.flatnonzero(mask):
+                np.testing.assert_array_equal(value[i], b[key][i], err_msg=f"{where}: final_obs[{i}]")
+        else:
+            np.testing.assert_array_equal(value[mask], b[key][mask], err_msg=f"{where}: {key}")
 
-    n, max_steps = 3, 40
-    venv = HexRunSB3VecEnv("HexRun-v0", num_envs=n, seed=5, max_episode_steps=max_steps)
-    singles = [gym.make("HexRun-v0", max_episode_steps=max_steps) for _ in range(n)]
-    obs = venv.reset()
-    for i, e in enumerate(singles):
-        o, _ = e.reset(seed=5 + i)
-        np.testing.assert_array_equal(obs[i], o)
-    rng = np.random.default_rng(0)
-    for _ in range(100):
-        a = rng.uniform(-1, 1, (n, 8)).astype(np.float32)
-        obs, rew, dones, infos = venv.step(a)
-        for i, e in enumerate(singles):
-            o, r, te, tr, _ = e.step(a[i])
-            assert np.float32(r) == rew[i]
-            assert dones[i] == (te or tr)
-            if te or tr:
-                np.testing.assert_array_equal(infos[i]["terminal_observation"], o)
-                assert infos[i]["TimeLimit.truncated"] == (tr and not te)
-                o, _ = e.reset()
-            np.testing.assert_array_equal(obs[i], o)
-    model = PPO(
-        "MlpPolicy",
-        VecMonitor(HexRunSB3VecEnv("HexRun-v0", num_envs=4, seed=0)),
-        n_steps=32,
-        batch_size=64,
-        n_epochs=1,
-        device="cpu",
-        seed=0,
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP, AutoresetMode.DISABLED])
+def test_autoreset_modes_equal_sync_vector_env(mode: AutoresetMode) -> None:
+    n, max_steps = 4, 30
+    kw = {"max_episode_steps": max_steps, "max_pitch": 0.2}  # pitch ≈ −0.12 at the apex: some falls
+    native = gym.make_vec("HexRunTerrain-v0", num_envs=n, autoreset_mode=mode, **kw)
+    sync = gym.make_vec(
+        "HexRunTerrain-v0",
+        num_envs=n,
+        vectorization_mode="sync",
+        vector_kwargs={"autoreset_mode": mode},
+        **kw,
     )
-    model.learn(256)
-    assert venv.get_attr("dt") == [0.05] * n
-    assert len(venv.env_method("get_state")) == n
+    assert native.autoreset_mode == mode and native.metadata["autoreset_mode"] == mode
+    assert sync.metadata["autoreset_mode"] == mode
+    o1, i1 = native.reset(seed=7)
+    o2, i2 = sync.reset(seed=7)
+    np.testing.assert_array_equal(o1, o2)
+    _assert_infos_equal(i1, i2, "reset")
+    rng = np.random.default_rng(1)
+    ends = falls = 0
+    for k in range(150):
+        a = rng.uniform(-1.5, 1.5, (n, 8)).astype(np.float32)
+        o1, r1, te1, tr1, i1 = native.step(a)
+        o2, r2, te2, tr2, i2 = sync.step(a)
+        where = f"{mode.name} step {k}"
+        np.testing.assert_array_equal(o1, o2, err_msg=where)
+        np.testing.assert_array_equal(r1, r2, err_msg=where)
+        np.testing.assert_array_equal(te1, te2, err_msg=where)
+        np.testing.assert_array_equal(tr1, tr2, err_msg=where)
+        _assert_infos_equal(i1, i2, where)
+        if mode == AutoresetMode.SAME_STEP:
+            assert ("final_obs" in i1) == bool((te1 | tr1).any())
+        done = te1 | tr1
+        ends += int(done.sum())
+        falls += int(te1.sum())
+        if mode == AutoresetMode.DISABLED and done.any():
+            with pytest.raises(ValueError, match="autoreset disabled"):
+                native.step(a)
+            o1, i1 = native.reset(options={"reset_mask": done})
+            o2, i2 = sync.reset(options={"reset_mask": done})
+            np.testing.assert_array_equal(o1, o2, err_msg=where)
+            _assert_infos_equal(i1, i2, f"{where} reset")
+    assert ends >= n and falls >= 1  # autoreset and a fall's termination_reason were exercised
+    native.close()
+    sync.close()
+
+
+def test_autoreset_mode_argument() -> None:
+    v = gym.make_vec("HexRun-v0", num_envs=2, autoreset_mode="SameStep")
+    assert v.autoreset_mode is AutoresetMode.SAME_STEP
+    assert HexRunVectorEnv(num_envs=2).autoreset_mode is AutoresetMode.NEXT_STEP
+    with pytest.raises(ValueError, match=r"autoreset_mode = 'same_step': allowed AutoresetMode\.NEXT_STEP"):
+        HexRunVectorEnv(num_envs=2, autoreset_mode="same_step")
+    # Gymnasium passes no vector_kwargs to a vector entry point (the README says to use the
+    # keyword): if a Gymnasium version starts to, this fails and the README should say so.
+    with pytest.raises(gym.error.Error, match="vector_kwargs"):
+        gym.make_vec(
+            "HexRun-v0",
+            num_envs=2,
+            vectorization_mode="vector_entry_point",
+            vector_kwargs={"autoreset_mode": AutoresetMode.SAME_STEP},
+        )
+
+
+def test_vector_info_events_opt_in() -> None:
+    plain = gym.make_vec("HexRun-v0", num_envs=2)
+    with_events = gym.make_vec("HexRun-v0", num_envs=2, info_events=True)
+    plain.reset(seed=0)
+    with_events.reset(seed=0)
+    for _ in range(20):
+        *_, info = plain.step(np.zeros((2, 8), np.float32))
+        *_, info_e = with_events.step(np.zeros((2, 8), np.float32))
+        assert "events" not in info
+        assert all(v.dtype != object for k, v in info.items() if k != "termination_reason")
+        assert [len(e) for e in info_e["events"]] == list(info_e["num_events"])
+        assert info_e["events"][1] == with_events.unwrapped.events(1)

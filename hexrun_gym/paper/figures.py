@@ -47,7 +47,9 @@ def _cell(v: Any) -> Any:
 
 
 def _plt() -> Any:
-    import matplotlib
+    from hexrun_gym.optional import require
+
+    matplotlib = require("matplotlib", "hexrun paper")
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -1,0 +1,142 @@
+"""hexrun with the RL libraries people bring: the README's "Using hexrun with …" snippets run as
+written (smoke size), and the conventions each library relies on (torchrl's specs, skrl's
+transitions). Each test skips, saying which, where its library is not installed."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+from readme_snippets import readme_snippet
+
+import hexrun_gym  # noqa: F401  (registers the ids)
+
+#: The snippets of this file's libraries and the modules each needs.
+SNIPPETS = {
+    "sb3": ["stable_baselines3"],
+    "torchrl": ["torchrl"],
+    "skrl": ["skrl"],
+    "cleanrl": [],
+}
+
+
+def run_snippet(name: str, tmp_path: Path) -> str:
+    """Runs the README's snippet as a script of its own (AsyncVectorEnv and torchrl's workers
+    start processes that import the script) and returns its output."""
+    script = tmp_path / f"snippet_{name}.py"
+    script.write_text(readme_snippet(name), encoding="utf-8")
+    env = {**os.environ, "MPLBACKEND": "Agg", "PYTHONWARNINGS": "ignore"}
+    r = subprocess.run(
+        [sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=900, env=env
+    )
+    assert r.returncode == 0, f"snippet {name}:\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}"
+    return r.stdout
+
+
+@pytest.mark.parametrize("name", sorted(SNIPPETS))
+def test_readme_snippet_runs(name: str, tmp_path: Path) -> None:
+    for module in SNIPPETS[name]:
+        pytest.importorskip(module)
+    out = run_snippet(name, tmp_path)
+    if name == "sb3":
+        assert "'termination_reason'" in out and "'x_velocity'" in out  # VecMonitor's info_keywords
+    if name == "torchrl":
+        assert out.startswith("torch.Size([8, 100, 1])")
+    if name == "cleanrl":
+        lines = out.splitlines()
+        assert [line.split()[0] for line in lines] == ["SyncVectorEnv", "AsyncVectorEnv", "RecordEpisodeStatistics"]
+        assert all("[]" not in line for line in lines)  # episodes ended and were recorded
+
+
+def test_torchrl_specs_and_final_observations() -> None:
+    pytest.importorskip("torchrl")
+    from torchrl.envs import GymWrapper
+    from torchrl.envs.utils import check_env_specs
+
+    # torchrl refuses a NEXT_STEP vector env and takes SAME_STEP and DISABLED.
+    with pytest.raises(RuntimeError, match="SAME_STEP or DISABLED"):
+        GymWrapper(gym.make_vec("HexRun-v0", num_envs=2))
+    check_env_specs(GymWrapper(gym.make_vec("HexRun-v0", num_envs=2, autoreset_mode=AutoresetMode.DISABLED)))
+    kw = {"max_episode_steps": 30, "max_pitch": 0.2}  # pitch ≈ −0.12 at the apex: some falls
+    env = GymWrapper(gym.make_vec("HexRunTerrain-v0", num_envs=4, autoreset_mode=AutoresetMode.SAME_STEP, **kw))
+    check_env_specs(env)
+    env.set_seed(0)
+    td = env.rollout(150, break_when_any_done=False)
+    done = td["next", "done"].squeeze(-1).numpy()
+    assert done.sum() >= 4 and td["next", "terminated"].sum() >= 1  # time-outs and falls
+    # The info terms are read (fixed shapes), and the next observation of an episode's last step
+    # is its final observation, not the new episode's first; elsewhere it is the next step's.
+    assert td["next", "x_velocity"].shape == (4, 150) and td["next", "contacts"].shape == (4, 150, 6)
+    nxt, cur = td["next", "observation"].numpy(), td["observation"].numpy()
+    same = np.all(nxt[:, :-1] == cur[:, 1:], axis=-1)
+    np.testing.assert_array_equal(same, ~done[:, :-1])
+
+
+def _skrl_rewards(mode: AutoresetMode) -> tuple[np.ndarray, np.ndarray]:
+    """A skrl PPO run on the native batch: the rewards skrl stored and the episode ends it saw."""
+    import torch
+    from skrl.agents.torch.ppo import PPO, PPO_CFG
+    from skrl.envs.wrappers.torch import wrap_env
+    from skrl.memories.torch import RandomMemory
+    from skrl.models.torch import DeterministicMixin, GaussianMixin, Model
+    from skrl.trainers.torch import SequentialTrainer
+
+    class Policy(GaussianMixin, Model):
+        def __init__(self, obs_space: gym.Space, act_space: gym.Space) -> None:
+            Model.__init__(self, observation_space=obs_space, action_space=act_space, device="cpu")
+            GaussianMixin.__init__(self, clip_actions=True, role="policy")
+            self.net = torch.nn.Linear(self.num_observations, self.num_actions)
+            self.log_std = torch.nn.Parameter(torch.zeros(self.num_actions))
+
+        def compute(self, inputs: dict, role: str = "") -> tuple:
+            return self.net(inputs["observations"]), {"log_std": self.log_std}
+
+    class Value(DeterministicMixin, Model):
+        def __init__(self, obs_space: gym.Space, act_space: gym.Space) -> None:
+            Model.__init__(self, observation_space=obs_space, action_space=act_space, device="cpu")
+            DeterministicMixin.__init__(self, role="value")
+            self.net = torch.nn.Linear(self.num_observations, 1)
+
+        def compute(self, inputs: dict, role: str = "") -> tuple:
+            return self.net(inputs["observations"]), {}
+
+    steps, n = 64, 4
+    env = wrap_env(
+        gym.make_vec("HexRun-v0", num_envs=n, max_episode_steps=10, autoreset_mode=mode), wrapper="gymnasium"
+    )
+    memory = RandomMemory(memory_size=steps, num_envs=n, device="cpu")
+    agent = PPO(
+        models={
+            "policy": Policy(env.observation_space, env.action_space),
+            "value": Value(env.observation_space, env.action_space),
+        },
+        memory=memory,
+        observation_space=env.observation_space,
+        action_space=env.action_space,
+        device="cpu",
+        cfg=PPO_CFG(rollouts=steps, learning_epochs=1, mini_batches=1),
+    )
+    cfg = {"timesteps": steps, "headless": True, "disable_progressbar": True, "close_environment_at_exit": False}
+    SequentialTrainer(env=env, agents=agent, cfg=cfg).train()
+    rewards = memory.get_tensor_by_name("rewards").squeeze(-1).numpy()
+    ends = (memory.get_tensor_by_name("terminated") | memory.get_tensor_by_name("truncated")).squeeze(-1).numpy()
+    env.close()
+    return rewards, ends
+
+
+def test_skrl_stores_no_junk_transitions_in_same_step_mode() -> None:
+    pytest.importorskip("skrl")
+    # Every real step earns the healthy reward (1) and so is never exactly 0; the NEXT_STEP reset
+    # step returns reward 0: skrl stores it as a transition from the last state to the new start.
+    rewards, ends = _skrl_rewards(AutoresetMode.NEXT_STEP)
+    junk = rewards == 0.0
+    assert ends.sum() >= 4
+    np.testing.assert_array_equal(junk[1:], ends[:-1])  # one junk transition right after each end
+    rewards, ends = _skrl_rewards(AutoresetMode.SAME_STEP)
+    assert ends.sum() >= 4 and not (rewards == 0.0).any()
