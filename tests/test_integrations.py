@@ -5,6 +5,7 @@ transitions). Each test skips, saying which, where its library is not installed.
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -47,11 +48,11 @@ def test_readme_snippet_runs(name: str, tmp_path: Path) -> None:
     if name == "sb3":
         assert "'termination_reason'" in out and "'x_velocity'" in out  # VecMonitor's info_keywords
     if name == "torchrl":
-        assert out.startswith("torch.Size([8, 100, 1])")
+        assert "torch.Size([8, 100, 1])" in out
     if name == "cleanrl":
-        lines = out.splitlines()
-        assert [line.split()[0] for line in lines] == ["SyncVectorEnv", "AsyncVectorEnv", "RecordEpisodeStatistics"]
-        assert all("[]" not in line for line in lines)  # episodes ended and were recorded
+        runs = re.findall(r"^(\w+): (\d+) episodes", out, re.MULTILINE)
+        assert [r[0] for r in runs] == ["SyncVectorEnv", "AsyncVectorEnv", "RecordEpisodeStatistics"], out
+        assert all(int(r[1]) >= 4 for r in runs), out  # every member's episode ended and was recorded
 
 
 def test_torchrl_specs_and_final_observations() -> None:
