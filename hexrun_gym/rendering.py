@@ -145,9 +145,9 @@ class RecordVideo(_GymRecordVideo):
     (the env's ``render_fps``). Same arguments as ``gymnasium.wrappers.RecordVideo``, which needs
     moviepy (the ``[render]`` extra)."""
 
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
-        require("moviepy", "RecordVideo")
-        super().__init__(*args, **kwargs)
+    def __new__(cls, *args: Any, **kwargs: Any) -> RecordVideo:
+        require("moviepy", "RecordVideo")  # before the object exists (its __del__ needs __init__'s fields)
+        return super().__new__(cls)
 
     def _capture_frame(self) -> None:
         assert self.recording, "Cannot capture a frame, recording wasn't started."

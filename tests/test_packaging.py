@@ -105,8 +105,12 @@ def test_missing_optional_dependencies_name_the_extra(
 ) -> None:
     from hexrun_gym import rendering
 
+    def hide(top: str) -> None:  # as if not installed (its submodules too: they may be imported)
+        for name in [m for m in sys.modules if m == top or m.startswith(top + ".")] + [top]:
+            monkeypatch.setitem(sys.modules, name, None)
+
     for module in ("imageio", "moviepy", "matplotlib"):
-        monkeypatch.setitem(sys.modules, module, None)  # as if not installed
+        hide(module)
     frames = [np.zeros((8, 8, 3), np.uint8)] * 2
     with pytest.raises(DependencyNotInstalled, match=r'needs imageio, .*pip install "hexrun\[render\]"'):
         rendering.write_video(frames, tmp_path / "x.gif", 10.0)
@@ -117,7 +121,7 @@ def test_missing_optional_dependencies_name_the_extra(
     assert main(["render", "--out", str(tmp_path / "y.gif"), "--time", "0.2", "--size", "16x16"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("hexrun render: error:") and 'pip install "hexrun[render]"' in err and "\n" not in err
-    monkeypatch.setitem(sys.modules, "stable_baselines3", None)
+    hide("stable_baselines3")
     monkeypatch.delitem(sys.modules, "hexrun_gym.sb3", raising=False)
     with pytest.raises(DependencyNotInstalled, match=r'pip install "hexrun\[sb3\]"'):
         import hexrun_gym.sb3  # noqa: F401
