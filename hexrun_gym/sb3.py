@@ -88,12 +88,17 @@ class HexRunSB3VecEnv(VecEnv):
         self._scalars = np.zeros((num_envs, _hexrun.SCALAR_FIELDS), np.float64)
         self._actions: NDArray[np.float32] | None = None
         self._renderers: list[Any] = []
+        # The scalar rows' info columns (hexrun-env's wire table) by kind: floats as they are,
+        # bools and counts converted; then episode_step and termination_reason.
         shown = set(_hexrun.TASK_INFO_FIELDS[config["task"]])
-        self._info_cols = [
-            (name, 3 + k)
+        cols = [
+            (name, kind, 3 + k)
             for k, (name, (kind, optional)) in enumerate(_hexrun.INFO_FIELD_KINDS.items())
             if kind != "failure" and (not optional or name in shown)
-        ] + [("episode_step", 3 + len(_hexrun.INFO_FIELDS))]
+        ] + [("episode_step", "int", 3 + len(_hexrun.INFO_FIELDS))]
+        by_kind = [[c for c in cols if c[1] == kind] for kind in ("float", "bool", "int")]
+        self._info_cols = tuple([c[2] for c in group] for group in by_kind)
+        self._info_names = [c[0] for group in by_kind for c in group] + ["termination_reason"]
         super().__init__(int(num_envs), self._template.observation_space, self._template.action_space)
         self.metadata = self._template.metadata
         if seed is not None:
@@ -133,21 +138,18 @@ class HexRunSB3VecEnv(VecEnv):
     def _step_infos(self, s: NDArray[np.float64]) -> list[dict[str, Any]]:
         """Each member's info of the step (of the episode's last step where one ended): the
         single env's info terms as Python scalars (``contacts`` is added by the caller),
-        ``episode_step`` and ``termination_reason``
-        (the fall's reason, or "" when the member did not fall in this step: the key is always
-        there, as ``VecMonitor(info_keywords=...)`` needs)."""
-        cols = {name: s[:, c].tolist() for name, c in self._info_cols}
-        kinds = _hexrun.INFO_FIELD_KINDS
-        for name in cols:
-            kind = kinds[name][0] if name in kinds else "int"
-            if kind == "bool":
-                cols[name] = [v != 0.0 for v in cols[name]]
-            elif kind == "int":
-                cols[name] = [int(v) for v in cols[name]]
-        reasons = [_FAILURES.get(int(c), "") for c in s[:, _COL_FAILURE]]
-        names = list(cols)
-        rows = zip(*(cols[n] for n in names), reasons)
-        return [{**dict(zip(names, row[:-1])), "termination_reason": row[-1]} for row in rows]
+        ``episode_step`` and ``termination_reason`` (the fall's reason, or "" when the member
+        did not fall in this step: the key is always there, as ``VecMonitor(info_keywords=...)``
+        needs)."""
+        f, b, i = self._info_cols
+        cols: list[list[Any]] = [
+            *s[:, f].T.tolist(),
+            *(s[:, b].T != 0.0).tolist(),
+            *s[:, i].T.astype(np.int64).tolist(),
+        ]
+        cols.append([_FAILURES.get(c, "") for c in s[:, _COL_FAILURE].astype(np.int64).tolist()])
+        names = self._info_names
+        return [dict(zip(names, row)) for row in zip(*cols)]
 
     def close(self) -> None:
         self._renderers = []
