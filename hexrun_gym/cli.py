@@ -48,7 +48,7 @@ COMMANDS: dict[str, Command] = {}
 
 #: Modules imported before parsing so that they can register subcommands (missing ones are
 #: skipped).
-PLUGIN_MODULES: list[str] = ["hexrun_gym.paper", "hexrun_gym.baseline", "training.cli"]
+PLUGIN_MODULES: list[str] = ["hexrun_gym.paper", "hexrun_gym.baseline", "training.cli", "hexrun_gym.sweep"]
 
 #: Subcommands of the repository's ``training/`` package (``training.cli``), which the wheel does
 #: not ship: without it they are still listed, and say so in one line when run.
