@@ -28,6 +28,7 @@ RUNS: dict[str, list[str]] = {
     "paper": ["--only", "fig4", "--quick", "--no-progress", "--out", "figs"],
     "baseline": ["--env", "flat", "--episodes", "1", "--no-plot", "--out", "baseline"],
     "evaluate": ["--pretrained", "terrain", "--episodes", "1"],
+    "sweep": ["--grid", "frequency=0.45:0.55:2", "--max-strides", "5", "--no-progress", "--out", "sweep"],
 }
 _EXTRA_HINT = re.compile(r'pip install "hexrun\[(\w+)\]"')
 
