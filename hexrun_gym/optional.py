@@ -22,6 +22,7 @@ EXTRAS: dict[str, tuple[str, str]] = {
     "moviepy": ("moviepy", "render"),
     "stable_baselines3": ("stable-baselines3", "sb3"),
     "cma": ("cma", "optimize"),
+    "ray": ("ray", "ray"),
 }
 
 
