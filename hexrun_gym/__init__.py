@@ -11,7 +11,11 @@ versions with one decision per half stride (``hexrun_gym.envs.ENV_IDS`` is the t
     env = gym.make("HexRun-v0")
     obs, info = env.reset(seed=0)
 
-``gym.make("hexrun_gym:HexRun-v0")`` works without the import.
+``gym.make("hexrun_gym:HexRun-v0")`` works without the import. :func:`register_envs` registers
+the ids again where nothing imported ``hexrun_gym`` (an idempotent no-op otherwise): RLlib's env
+runners, via Ray's worker set-up hook, so that ``env="HexRun-v0"`` works in them::
+
+    ray.init(runtime_env={"worker_process_setup_hook": "hexrun_gym.register_envs"})
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ __all__ = [
     "Simulator",
     "__version__",
     "find_fixed_point",
+    "register_envs",
 ]
 
 from hexrun_gym.envs import ENV_IDS, register_envs

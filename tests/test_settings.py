@@ -33,7 +33,8 @@ def test_signature_defaults_are_the_tables(task: str) -> None:
     sig = inspect.signature(cls)
     table = settings(task)
     names = [s["name"] for s in table] + [r[0] for r in RENDER_ARGS]
-    assert list(sig.parameters) == names
+    assert list(sig.parameters) == ["env_config", *names]
+    assert sig.parameters["env_config"].kind is inspect.Parameter.POSITIONAL_ONLY
     for s in table:
         p = sig.parameters[s["name"]]
         assert p.kind is inspect.Parameter.KEYWORD_ONLY

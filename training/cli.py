@@ -1,4 +1,4 @@
-"""``hexrun train`` and ``hexrun evaluate``: the training scripts as subcommands of the ``hexrun``
+"""``hexrun train``, ``hexrun evaluate`` and ``hexrun tune``: the training scripts as subcommands of the ``hexrun``
 command (``hexrun_gym.cli`` imports this module when it is importable)."""
 
 from __future__ import annotations
@@ -31,6 +31,22 @@ def _evaluate(p: argparse.ArgumentParser) -> Callable[[argparse.Namespace], int]
     def run(args: argparse.Namespace) -> int:
         evaluate.run(args)
         return 0
+
+    return run
+
+
+@command("tune", help="seeds × config overrides of a training task as trials on Ray Tune (the [ray] extra)")
+def _tune(p: argparse.ArgumentParser) -> Callable[[argparse.Namespace], int]:
+    from training import tune
+
+    tune.add_arguments(p)
+
+    def run(args: argparse.Namespace) -> int:
+        try:
+            rows = tune.run(args)
+        except ValueError as e:
+            p.error(str(e))
+        return 1 if any(r.get("error") for r in rows) else 0
 
     return run
 

@@ -107,8 +107,29 @@ def arguments_table(task: str, *, task_only: bool) -> str:
     return "\n    ".join(out)
 
 
+def env_config_kwargs(sig: inspect.Signature, env_config: Any, kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The keyword arguments of a constructor called with one positional mapping, as RLlib calls
+    env classes (``cls(env_config)``, an ``EnvContext``): its entries join ``kwargs``. A key that
+    is not a keyword argument, or one given both ways, raises ValueError naming it."""
+    if env_config is None:
+        return kwargs
+    if not isinstance(env_config, Mapping):
+        raise TypeError(f"env_config must be a mapping of keyword arguments, not {type(env_config).__name__}")
+    names = [n for n, p in sig.parameters.items() if p.kind is inspect.Parameter.KEYWORD_ONLY]
+    unknown = [k for k in env_config if k not in names]
+    if unknown:
+        raise ValueError(f"env_config: unknown keys {unknown}; allowed: {names}")
+    both = [k for k in env_config if k in kwargs]
+    if both:
+        raise ValueError(f"env_config: {both} also given as keyword arguments")
+    return {**dict(env_config), **kwargs}
+
+
 def _signature(task: str) -> inspect.Signature:
-    params = [inspect.Parameter("self", inspect.Parameter.POSITIONAL_OR_KEYWORD)]
+    params = [
+        inspect.Parameter("self", inspect.Parameter.POSITIONAL_ONLY),
+        inspect.Parameter("env_config", inspect.Parameter.POSITIONAL_ONLY, default=None, annotation="Mapping | None"),
+    ]
     for s in settings(task):
         params.append(
             inspect.Parameter(
@@ -179,12 +200,16 @@ class HexRunBaseEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
         super().__init_subclass__(**kwargs)
         sig = _signature(cls.task)
 
-        def __init__(self: HexRunBaseEnv, **kw: Any) -> None:
+        def __init__(self: HexRunBaseEnv, env_config: Mapping[str, Any] | None = None, /, **kw: Any) -> None:
+            kw = env_config_kwargs(sig, env_config, kw)
             sig.bind(self, **kw)  # TypeError for unknown names, as a plain signature would raise
             self._setup(kw)
 
         __init__.__signature__ = sig  # type: ignore[attr-defined]
-        __init__.__doc__ = f"Keyword arguments: see the {cls.__name__} docstring (Arguments)."
+        __init__.__doc__ = (
+            f"Keyword arguments: see the {cls.__name__} docstring (Arguments). ``env_config``: the same "
+            "as one mapping (RLlib's ``cls(env_config)``); its keys must be keyword arguments (ValueError)."
+        )
         cls.__init__ = __init__  # type: ignore[method-assign]
         if cls.__doc__:
             doc = cls.__doc__.replace("{arguments}", arguments_table(cls.task, task_only=cls.task != "flat"))
@@ -192,8 +217,10 @@ class HexRunBaseEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
                 doc = doc.replace("{" + key + "}", value)
             cls.__doc__ = doc
 
-    def __init__(self, **kwargs: Any) -> None:
-        _signature(self.task).bind(self, **kwargs)
+    def __init__(self, env_config: Mapping[str, Any] | None = None, /, **kwargs: Any) -> None:
+        sig = _signature(self.task)
+        kwargs = env_config_kwargs(sig, env_config, kwargs)
+        sig.bind(self, **kwargs)
         self._setup(kwargs)
 
     @classmethod
@@ -206,6 +233,7 @@ class HexRunBaseEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
         bound.apply_defaults()
         args = dict(bound.arguments)
         args.pop("self")
+        args.pop("env_config", None)
         render = {k: args.pop(k) for k in _RENDER_KWARGS if k in args}
         args["params"] = as_params(args.get("params"))
         args["task"] = cls.task
