@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import shlex
+import signal
 from pathlib import Path
 
 import pytest
@@ -65,7 +66,9 @@ def test_readme_tune_grid_on_a_local_ray(ray_local: object, tmp_path: Path) -> N
     words = shlex.split(readme_snippet("tune").replace("\\\n", " "))
     assert words[:2] == ["hexrun", "tune"]
     out = tmp_path / "exp"
+    handler = signal.getsignal(signal.SIGINT)
     assert tune.main([*words[2:], "--out", str(out)]) == 0
+    assert signal.getsignal(signal.SIGINT) is handler  # Ctrl+C raises KeyboardInterrupt again
 
     summary = json.loads((out / "summary.json").read_text())
     trials = summary["trials"]

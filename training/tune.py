@@ -25,7 +25,9 @@ import datetime as _dt
 import itertools
 import json
 import os
+import signal
 import sys
+import threading
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -283,7 +285,16 @@ def tune_trials(
         ),
         run_config=tune.RunConfig(name="ray", storage_path=str(out.resolve()), verbose=1),
     )
-    grid = tuner.fit()
+    # Tune leaves its own SIGINT/SIGUSR1 handlers installed after the run (Ctrl+C would then no
+    # longer raise KeyboardInterrupt in this process): put the caller's back.
+    signals = [sig for sig in (signal.SIGINT, getattr(signal, "SIGUSR1", None)) if sig is not None]
+    main_thread = threading.current_thread() is threading.main_thread()
+    saved = {sig: signal.getsignal(sig) for sig in signals} if main_thread else {}
+    try:
+        grid = tuner.fit()
+    finally:
+        for sig, handler in saved.items():
+            signal.signal(sig, handler)
     by_name = {}
     for r in grid:
         name = r.config["trial"]
