@@ -9,7 +9,7 @@ GVENV  := .venv-gym14
 GPY    := $(GVENV)/bin/python
 GSTAMP := $(GVENV)/.installed
 WHEEL_DIR   := target/wheel
-GYM14_TESTS := tests/test_envs.py tests/test_vector.py tests/test_reliability.py
+GYM14_TESTS := tests/test_envs.py tests/test_vector.py tests/test_reliability.py $(wildcard tests/test_packaging.py)
 
 .PHONY: venv venv-gym14 develop wheel test test-gym14 lint run clean
 
