@@ -92,3 +92,20 @@ def test_readme_tune_grid_on_a_local_ray(ray_local: object, tmp_path: Path) -> N
     zero = [t["results"]["open-loop gait (zero action)"] for t in trials]
     assert zero[0] == zero[1] and table.count("zero action (paper gait)") == 1
     assert (out / "ray").is_dir()  # Tune's experiment state
+
+
+def test_a_fast_trainer_trial_writes_its_run_directory_and_held_out_comparison(tmp_path: Path) -> None:
+    sets = ["total_timesteps=128", "num_envs=8", "n_steps=16", "eval.freq=0", "eval.episodes=2"]
+    cfg = tune.base_config("fast", "efficient", None, sets)
+    (spec,) = tune.trial_specs("fast", cfg, [3], [{}], tmp_path, 3)
+    out = tune.run_trial(spec)  # what each Tune trial runs, here without Ray
+    run = Path(out["run_dir"])
+    assert run == tmp_path / "seed3"
+    for f in ("config.json", "policy.npz", "progress.csv", "comparison.json", "comparison.md"):
+        assert (run / f).is_file(), f
+    assert json.loads((run / "config.json").read_text())["config"]["seed"] == 3
+    comp = json.loads((run / "comparison.json").read_text())
+    assert comp["seeds"] == "1000000 + k, k < 3" and comp["env_id"] == "HexRunSpeed-v1"
+    assert set(out["results"]) == {"open-loop gait (zero action)", "trained fast PPO"}
+    assert out["results"]["trained fast PPO"]["return"]["n"] == 3
+    assert "| trial |" in tune.summary_table([{**spec, "results": out["results"], "error": None}])
