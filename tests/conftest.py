@@ -35,10 +35,11 @@ def readme_snippet(name: str) -> str:
     return after.split("\n", 1)[1].split("\n```", 1)[0] + "\n"
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def ray_local():  # type: ignore[no-untyped-def]
-    """A real local Ray for the session (2 CPUs, no dashboard), never a cluster that something
-    else started on this machine; skips where the [ray] extra is not installed."""
+    """A real local Ray for the test module (2 CPUs, no dashboard), never a cluster that something
+    else started on this machine, shut down after it (other modules start their own); skips where
+    the [ray] extra is not installed."""
     ray = pytest.importorskip("ray", reason='the [ray] extra is not installed (pip install "hexrun[ray]")')
     ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
     yield ray
