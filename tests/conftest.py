@@ -21,20 +21,6 @@ def env_id(request: pytest.FixtureRequest) -> str:
     return str(request.param)
 
 
-def readme_snippet(name: str) -> str:
-    """The code block that follows ``<!-- snippet: NAME -->`` in README.md, as written."""
-    from pathlib import Path
-
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    marker = f"<!-- snippet: {name} -->"
-    if marker not in text:
-        raise LookupError(f"README.md has no {marker}")
-    after = text.split(marker, 1)[1].lstrip()
-    if not after.startswith("```"):
-        raise LookupError(f"README.md: no code block right after {marker}")
-    return after.split("\n", 1)[1].split("\n```", 1)[0] + "\n"
-
-
 @pytest.fixture(scope="module")
 def ray_local():  # type: ignore[no-untyped-def]
     """A real local Ray for the test module (2 CPUs, no dashboard), never a cluster that something

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import readme_snippet
+from readme_snippets import readme_snippet
 
 pytest.importorskip("stable_baselines3", reason="training needs the [sb3] extra")
 

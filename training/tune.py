@@ -382,12 +382,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> list[dict[str, Any]]:
     """Builds the trials, runs them on Tune and writes ``summary.md``/``summary.json``."""
-    try:
-        import ray
-    except ImportError as e:
-        from gymnasium.error import DependencyNotInstalled
+    from hexrun_gym.optional import require
 
-        raise DependencyNotInstalled('hexrun tune needs Ray Tune: pip install "hexrun[ray]"') from e
+    ray = require("ray", "hexrun tune")
 
     from training import evaluate
 
