@@ -64,7 +64,7 @@ def test_torchrl_specs_and_final_observations() -> None:
     with pytest.raises(RuntimeError, match="SAME_STEP or DISABLED"):
         GymWrapper(gym.make_vec("HexRun-v0", num_envs=2))
     check_env_specs(GymWrapper(gym.make_vec("HexRun-v0", num_envs=2, autoreset_mode=AutoresetMode.DISABLED)))
-    kw = {"max_episode_steps": 30, "max_pitch": 0.2}  # pitch ≈ −0.12 at the apex: some falls
+    kw = {"max_episode_steps": 30, "max_pitch": 0.15}  # pitch ≈ −0.12 at the apex: some falls
     env = GymWrapper(gym.make_vec("HexRunTerrain-v0", num_envs=4, autoreset_mode=AutoresetMode.SAME_STEP, **kw))
     check_env_specs(env)
     env.set_seed(0)
