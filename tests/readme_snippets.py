@@ -1,6 +1,7 @@
 """The README's code snippets, by name, so the tests run what the README shows (one home).
 
-A snippet is a fenced ``python`` block right below a line ``<!-- snippet: NAME -->``.
+A snippet is a fenced ``python`` (or ``sh``: a command line) block right below a line
+``<!-- snippet: NAME -->``.
 """
 
 from __future__ import annotations
@@ -9,7 +10,7 @@ import re
 from pathlib import Path
 
 README = Path(__file__).resolve().parents[1] / "README.md"
-_SNIPPET = re.compile(r"^<!-- snippet: ([\w-]+) -->\n```python\n(.*?)^```$", re.MULTILINE | re.DOTALL)
+_SNIPPET = re.compile(r"^<!-- snippet: ([\w-]+) -->\n```(?:python|sh)\n(.*?)^```$", re.MULTILINE | re.DOTALL)
 
 
 def readme_snippets() -> dict[str, str]:
