@@ -19,3 +19,14 @@ ENV_IDS = ["HexRun-v0", "HexRunTerrain-v0", "HexRunSpeed-v0"]
 @pytest.fixture(params=ENV_IDS)
 def env_id(request: pytest.FixtureRequest) -> str:
     return str(request.param)
+
+
+@pytest.fixture(scope="module")
+def ray_local():  # type: ignore[no-untyped-def]
+    """A real local Ray for the test module (2 CPUs, no dashboard), never a cluster that something
+    else started on this machine, shut down after it (other modules start their own); skips where
+    the [ray] extra is not installed."""
+    ray = pytest.importorskip("ray", reason='the [ray] extra is not installed (pip install "hexrun[ray]")')
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield ray
+    ray.shutdown()
