@@ -82,6 +82,8 @@ def test_states_with_unusable_times_are_rejected(t: float) -> None:
 def test_long_runs_stop_on_ctrl_c() -> None:
     sim = Simulator()
     sim.set_state(find_fixed_point())
+    # Python's own Ctrl+C handler, whatever an earlier test (or a library it used) left installed.
+    old_int = signal.signal(signal.SIGINT, signal.default_int_handler)
     old = signal.signal(signal.SIGALRM, lambda *_: signal.raise_signal(signal.SIGINT))
     signal.setitimer(signal.ITIMER_REAL, 0.3)
     try:
@@ -90,6 +92,7 @@ def test_long_runs_stop_on_ctrl_c() -> None:
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, old)
+        signal.signal(signal.SIGINT, old_int)
     # Stopped early: the run did not go on to its end (nor to a silent cut-off).
     assert sim.time < 2e4
 
