@@ -90,7 +90,7 @@ pub struct SimConfig {
 
 /// How the engine locates an event inside an RK4 step. Both start from the earliest root of the
 /// crossing guards on the step's dense output (the cubic Hermite through the step's ends and
-/// slopes, found by regula falsi to 1e-8 in time).
+/// slopes), found by regula falsi (Illinois).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum EventLocation {
     /// The root is refined on the RK4 map τ ↦ RK4(y0, τ) to [`EVENT_TOL`], so that the event
@@ -99,10 +99,11 @@ pub enum EventLocation {
     /// is a step of its own). The research default.
     #[default]
     Rk4Map,
-    /// The root gets one Newton step on the dense output and the event state is the dense output
-    /// there (its error O(h⁴), the order of the integrator's own), and the next step is a full
-    /// step of h from the event: no probe, and about half a step less per event. The RL envs'
-    /// choice.
+    /// The root is bracketed on the dense output to 1e-6 in time and taken at the bracket's chord
+    /// (within ~1e-12 of the root, and smooth in the step's start); the event state is the dense
+    /// output there (its error O(h⁴), the order of the integrator's own), and the next step is a
+    /// full step of h from the event: no probe, and about half a step less per event. The RL
+    /// envs' choice.
     DenseOutput,
 }
 
