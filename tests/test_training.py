@@ -88,3 +88,12 @@ def test_sac_and_cli_flags(tmp_path):
     run = tr.train(cfg, tmp_path / "sac")
     _model, _vecnorm, meta = tr.load_run(run)
     assert meta["config"]["algo"] == "sac" and (run / "model.zip").exists()
+
+
+def test_set_reads_exponent_numbers_as_floats() -> None:
+    # PyYAML (YAML 1.1) reads 1e-4 as a string; every --set (training.train, training.fast,
+    # hexrun tune and the trial commands it writes) goes through one parser that reads it as a float.
+    cfg: dict = {}
+    tr.set_dotted(cfg, "ppo.learning_rate=1e-4")
+    tr.set_dotted(cfg, "env_kwargs.decision=half_stride")
+    assert cfg == {"ppo": {"learning_rate": 1e-4}, "env_kwargs": {"decision": "half_stride"}}

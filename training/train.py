@@ -104,8 +104,27 @@ def deep_update(base: dict[str, Any], new: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
+def yaml_value(raw: str) -> Any:
+    """A command-line value parsed as YAML, with YAML 1.1's strings that are numbers in YAML 1.2
+    and Python (``1e-4``, ``3E5``) read as floats, in lists and mappings too."""
+
+    def fix(v: Any) -> Any:
+        if isinstance(v, str):
+            try:
+                return float(v) if v.strip().lower() not in ("nan", "inf", "-inf", "+inf", "infinity") else v
+            except ValueError:
+                return v
+        if isinstance(v, list):
+            return [fix(x) for x in v]
+        if isinstance(v, dict):
+            return {k: fix(x) for k, x in v.items()}
+        return v
+
+    return fix(yaml.safe_load(raw))
+
+
 def set_dotted(cfg: dict[str, Any], assignment: str) -> None:
-    """Applies ``a.b=value`` (the value parsed as YAML) to ``cfg`` in place."""
+    """Applies ``a.b=value`` (the value parsed by :func:`yaml_value`) to ``cfg`` in place."""
     if "=" not in assignment:
         raise ValueError(f"--set expects key=value, got {assignment!r}")
     key, raw = assignment.split("=", 1)
@@ -113,7 +132,7 @@ def set_dotted(cfg: dict[str, Any], assignment: str) -> None:
     parts = key.strip().split(".")
     for p in parts[:-1]:
         node = node.setdefault(p, {})
-    node[parts[-1]] = yaml.safe_load(raw)
+    node[parts[-1]] = yaml_value(raw)
 
 
 def load_config(task: str | None = None, path: str | os.PathLike[str] | None = None) -> dict[str, Any]:

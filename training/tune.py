@@ -32,34 +32,13 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import yaml
-
-from training.train import TEST_SEED_BASE, set_dotted
+from training.train import TEST_SEED_BASE, set_dotted, yaml_value
 
 #: The trainers a trial can run: name → module of ``training``.
 TRAINERS = {"sb3": "training.train", "fast": "training.fast"}
 
 
 # ---- the trials ---------------------------------------------------------------------------------
-
-
-def yaml_value(raw: str) -> Any:
-    """A command-line value parsed as YAML, with YAML 1.1's strings that are numbers in YAML 1.2
-    and Python (``1e-4``, ``3E5``) read as floats, in lists and mappings too."""
-
-    def fix(v: Any) -> Any:
-        if isinstance(v, str):
-            try:
-                return float(v) if v.strip().lower() not in ("nan", "inf", "-inf", "+inf", "infinity") else v
-            except ValueError:
-                return v
-        if isinstance(v, list):
-            return [fix(x) for x in v]
-        if isinstance(v, dict):
-            return {k: fix(x) for k, x in v.items()}
-        return v
-
-    return fix(yaml.safe_load(raw))
 
 
 def assignment(item: str, flag: str) -> tuple[str, Any]:
@@ -113,8 +92,8 @@ def base_config(trainer: str, task: str | None, config: str | None, sets: Sequen
         cfg = fast.load_config(task)
     else:
         raise ValueError(f"trainer {trainer!r}: allowed {sorted(TRAINERS)}")
-    for key, v in (assignment(s, "--set") for s in sets):
-        set_dotted(cfg, f"{key}={json.dumps(v)}")
+    for s in sets:
+        set_dotted(cfg, s)
     return cfg
 
 
