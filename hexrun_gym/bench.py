@@ -50,11 +50,16 @@ def _single(env_id: str, steps: int, zero: bool = False, **kwargs: Any) -> float
     return steps / dt
 
 
+def _batch_actions(num_envs: int, zero: bool) -> list[np.ndarray]:
+    """Eight batches of random actions drawn beforehand (seed 0), all zero with ``zero``."""
+    rng = np.random.default_rng(0)
+    return [rng.uniform(-1.0, 1.0, (num_envs, 8)).astype(np.float32) * (not zero) for _ in range(8)]
+
+
 def _vector(env_id: str, num_envs: int, env_steps: int, zero: bool = False) -> float:
     venv = gym.make_vec(env_id, num_envs=num_envs)
     venv.reset(seed=0)
-    rng = np.random.default_rng(0)
-    acts = [rng.uniform(-1.0, 1.0, (num_envs, 8)).astype(np.float32) * (not zero) for _ in range(8)]
+    acts = _batch_actions(num_envs, zero)
     for k in range(5):
         venv.step(acts[k % 8])
     k_steps = max(10, env_steps // num_envs)
@@ -96,8 +101,7 @@ def _decisions_single(env_id: str, decisions: int, zero: bool, **kwargs: Any) ->
 def _decisions_vector(env_id: str, num_envs: int, decisions: int, zero: bool) -> dict[str, float]:
     venv = gym.make_vec(env_id, num_envs=num_envs, decision="half_stride")
     venv.reset(seed=0)
-    rng = np.random.default_rng(0)
-    acts = [rng.uniform(-1.0, 1.0, (num_envs, 8)).astype(np.float32) * (not zero) for _ in range(8)]
+    acts = _batch_actions(num_envs, zero)
     for k in range(3):
         venv.step(acts[k % 8])
     k_steps = max(5, decisions // num_envs)
