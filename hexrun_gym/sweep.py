@@ -45,6 +45,7 @@ import numpy as np
 
 from hexrun_gym import _hexrun
 from hexrun_gym._hexrun import ModelParams
+from hexrun_gym.optional import require
 
 #: Version of the output directory's layout (part of the fingerprint).
 FORMAT = "hexrun-sweep/1"
@@ -503,10 +504,7 @@ def _run_ray(
     threads: int,
     on_result: OnResult,
 ) -> None:
-    try:
-        import ray
-    except ImportError:
-        raise ValueError("the Ray backend needs Ray: pip install 'hexrun[ray]'") from None
+    ray = require("ray", "hexrun sweep's Ray backend")
     started = False
     if not ray.is_initialized():
         if address:
@@ -627,12 +625,9 @@ def run_sweep(
 
 
 def _progress_bar(total: int, todo: int, enabled: bool) -> Callable[[int | None], None]:
-    try:
-        from tqdm import tqdm
-    except ImportError:  # tqdm is not a dependency of the wheel: no bar then
-        enabled = False
     if not enabled:
         return lambda n: None
+    from tqdm import tqdm  # here, not at the CLI's start-up (this module is a subcommand's)
 
     bar = tqdm(total=total, initial=total - todo, unit="pt", desc="sweep", file=sys.stderr)
 
