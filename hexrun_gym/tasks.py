@@ -44,7 +44,7 @@ TASKS: dict[str, Task] = {
     ),
     "speed": Task(
         "speed",
-        "HexRunSpeed-v1",
+        "HexRunSpeed-v2",
         {},
         "speed_error",
         False,

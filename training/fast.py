@@ -65,6 +65,8 @@ DEFAULTS: dict[str, Any] = {
     "threads": 1,  # torch threads while collecting rollouts
     "update_threads": 1,  # torch threads in the update (the env is idle then)
     "pipeline_parts": 2,  # the batch in parts: one part's env step overlaps the policy on another
+    "overlap_update": False,  # the update runs while the next rollout is collected (one-rollout policy lag)
+    "fused_adam": False,  # torch's fused Adam step
     "eval": {"freq": 250_000, "episodes": 128},
     "runs_dir": "runs",
     "progress_bar": True,
@@ -252,7 +254,8 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
     base = open_loop.OpenLoopPolicy(base_doc) if base_doc is not None else None
 
     agent = _agent(obs_dim, act_dim, cfg["hidden"], cfg["log_std_init"])
-    opt = torch.optim.Adam(agent.parameters(), lr=float(cfg["lr"]), eps=1e-5)
+    fused = {"fused": True} if cfg.get("fused_adam") else {}
+    opt = torch.optim.Adam(agent.parameters(), lr=float(cfg["lr"]), eps=1e-5, **fused)
     obs_rms = RunningMeanStd((obs_dim,)) if cfg["norm_obs"] else None
     ret_rms = RunningMeanStd(()) if cfg["norm_reward"] else None
     disc_ret = np.zeros(n)
@@ -264,12 +267,20 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
             return o.astype(np.float32)
         return np.clip((o - obs_rms.mean) / np.sqrt(obs_rms.var + 1e-8), -10, 10).astype(np.float32)
 
-    buf_obs = torch.zeros((t_steps, n, obs_dim))
-    buf_act = torch.zeros((t_steps, n, act_dim))
-    buf_logp = torch.zeros((t_steps, n))
-    buf_rew = torch.zeros((t_steps, n))
-    buf_done = torch.zeros((t_steps, n))
-    buf_val = torch.zeros((t_steps, n))
+    def buffers() -> dict[str, Any]:
+        return {
+            "obs": torch.zeros((t_steps, n, obs_dim)),
+            "act": torch.zeros((t_steps, n, act_dim)),
+            "logp": torch.zeros((t_steps, n)),
+            "rew": torch.zeros((t_steps, n)),
+            "done": torch.zeros((t_steps, n)),
+            "val": torch.zeros((t_steps, n)),
+            "next_val": torch.zeros(n),
+        }
+
+    overlap = bool(cfg.get("overlap_update"))
+    # With the update overlapping the next rollout, that rollout fills the other buffer set.
+    bufs = [buffers(), buffers()] if overlap else [buffers()]
 
     updates = max(1, int(cfg["total_timesteps"]) // (n * t_steps))
     batch = n * t_steps
@@ -319,7 +330,8 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
     (run_dir / "config.json").write_text(json.dumps(meta, indent=1, default=str) + "\n")
     print(
         f"fast PPO on {env_id} {env_kwargs or ''} for {updates * batch:,} steps ({n} envs × {t_steps}, "
-        f"residual on {'the best open-loop gait' if base else 'the zero action'}); run dir {run_dir}",
+        f"residual on {'the best open-loop gait' if base else 'the zero action'}"
+        f"{'; each update overlapping the next rollout' if overlap else ''}); run dir {run_dir}",
         flush=True,
     )
 
@@ -340,29 +352,31 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
     # One worker: the parts' env steps run one after another, each overlapping the policy's work on
     # the other parts (the step releases the GIL; the batch inside it runs on rayon's threads).
     pool = ThreadPoolExecutor(max_workers=1)
+    # With overlap_update, a second worker runs the next rollout while the update runs here.
+    rollout_pool = ThreadPoolExecutor(max_workers=1) if overlap else None
     pending: list[Future[None] | None] = [None] * parts
-    t_wait = t_update = 0.0
+    t_wait = t_update = t_rollout_wait = 0.0
 
-    def act(p: int, t: int) -> None:
-        """Samples part p's actions at rollout step t and starts its env step."""
+    def act(net: Any, buf: Mapping[str, Any], p: int, t: int) -> None:
+        """Samples part p's actions at rollout step t with ``net`` and starts its env step."""
         sl = env.slices[p]
         ot = torch.from_numpy(norm(env.obs[p]))
         with torch.no_grad():
-            mean = agent.actor(ot)
-            val = agent.critic(ot).squeeze(-1)
-            a = mean + agent.log_std.exp() * torch.randn_like(mean)
-            logp = (-0.5 * ((a - mean) / agent.log_std.exp()) ** 2 - agent.log_std - log_2pi).sum(-1)
+            mean = net.actor(ot)
+            val = net.critic(ot).squeeze(-1)
+            a = mean + net.log_std.exp() * torch.randn_like(mean)
+            logp = (-0.5 * ((a - mean) / net.log_std.exp()) ** 2 - net.log_std - log_2pi).sum(-1)
         act_np = a.numpy().astype(np.float64)
         if base is not None:
             act_np = act_np + base.act(env.obs[p])
-        buf_obs[t, sl] = ot
-        buf_act[t, sl] = a
-        buf_logp[t, sl] = logp
-        buf_val[t, sl] = val
+        buf["obs"][t, sl] = ot
+        buf["act"][t, sl] = a
+        buf["logp"][t, sl] = logp
+        buf["val"][t, sl] = val
         actions = np.ascontiguousarray(np.clip(act_np, -1.0, 1.0), dtype=np.float32)
         pending[p] = pool.submit(env.step, p, actions)
 
-    def collect(p: int, t: int) -> None:
+    def collect(net: Any, buf: Mapping[str, Any], p: int, t: int) -> None:
         """Waits for part p's env step of rollout step t and books its rewards and ends."""
         nonlocal disc_ret, t_wait
         fut = pending[p]
@@ -392,7 +406,7 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
                 # A time-out is not a fall: bootstrap from the final observation's value (the
                 # critic is in normalised-return units, hence the scale).
                 with torch.no_grad():
-                    v_final = agent.critic(torch.from_numpy(norm(env.final[p][timeouts]))).squeeze(-1).numpy()
+                    v_final = net.critic(torch.from_numpy(norm(env.final[p][timeouts]))).squeeze(-1).numpy()
                 scale = np.sqrt(ret_rms.var + 1e-8) if ret_rms is not None else 1.0
                 r[timeouts] += gamma * v_final * scale
         if ret_rms is not None:
@@ -401,39 +415,57 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
             d[dones] = 0.0
             disc_ret[sl] = d
             r = np.clip(r / np.sqrt(ret_rms.var + 1e-8), -10, 10)
-        buf_rew[t, sl] = torch.from_numpy(r.astype(np.float32))
-        buf_done[t, sl] = torch.from_numpy(dones.astype(np.float32))
+        buf["rew"][t, sl] = torch.from_numpy(r.astype(np.float32))
+        buf["done"][t, sl] = torch.from_numpy(dones.astype(np.float32))
         if obs_rms is not None:
             obs_rms.update(env.obs[p])
 
-    for upd in range(updates):
-        if cfg["anneal_lr"]:
-            opt.param_groups[0]["lr"] = float(cfg["lr"]) * (1.0 - upd / updates)
+    def rollout(net: Any, buf: dict[str, Any]) -> None:
+        """One rollout of ``t_steps`` decisions with the behaviour policy ``net`` into ``buf``."""
         for t in range(t_steps):
             for p in range(parts):
                 if pending[p] is not None:
-                    collect(p, t - 1)
-                act(p, t)
+                    collect(net, buf, p, t - 1)
+                act(net, buf, p, t)
         for p in range(parts):
-            collect(p, t_steps - 1)
-        step += batch
-        tu = time.perf_counter()
-        # GAE(λ); buf_done[t] marks that the episode ended at step t (the next obs is a new episode's).
+            collect(net, buf, p, t_steps - 1)
         with torch.no_grad():
-            next_val = agent.critic(torch.from_numpy(norm(np.concatenate(env.obs)))).squeeze(-1)
+            buf["next_val"] = net.critic(torch.from_numpy(norm(np.concatenate(env.obs)))).squeeze(-1)
+
+    def behaviour() -> Any:
+        """The policy the next rollout samples with: the agent itself, or (overlapping the update)
+        a frozen copy of it; PPO's ratio is then taken against the copy's log-probabilities."""
+        if not overlap:
+            return agent
+        frozen = copy.deepcopy(agent)
+        frozen.requires_grad_(False)
+        return frozen
+
+    rollout(agent, bufs[0])
+    for upd in range(updates):
+        buf = bufs[upd % len(bufs)]
+        step += batch
+        next_rollout: Future[None] | None = None
+        if rollout_pool is not None and upd + 1 < updates:
+            next_rollout = rollout_pool.submit(rollout, behaviour(), bufs[(upd + 1) % len(bufs)])
+        if cfg["anneal_lr"]:
+            opt.param_groups[0]["lr"] = float(cfg["lr"]) * (1.0 - upd / updates)
+        tu = time.perf_counter()
+        # GAE(λ); done[t] marks that the episode ended at step t (the next obs is a new episode's).
+        with torch.no_grad():
             adv = torch.zeros((t_steps, n))
             last = torch.zeros(n)
             for t in reversed(range(t_steps)):
-                nv = next_val if t == t_steps - 1 else buf_val[t + 1]
-                nonterm = 1.0 - buf_done[t]
-                delta = buf_rew[t] + gamma * nv * nonterm - buf_val[t]
+                nv = buf["next_val"] if t == t_steps - 1 else buf["val"][t + 1]
+                nonterm = 1.0 - buf["done"][t]
+                delta = buf["rew"][t] + gamma * nv * nonterm - buf["val"][t]
                 last = delta + gamma * lam * nonterm * last
                 adv[t] = last
-            ret = adv + buf_val
-        b_obs, b_act = buf_obs.reshape(batch, obs_dim), buf_act.reshape(batch, act_dim)
-        b_logp, b_adv, b_ret = buf_logp.reshape(batch), adv.reshape(batch), ret.reshape(batch)
+            ret = adv + buf["val"]
+        b_obs, b_act = buf["obs"].reshape(batch, obs_dim), buf["act"].reshape(batch, act_dim)
+        b_logp, b_adv, b_ret = buf["logp"].reshape(batch), adv.reshape(batch), ret.reshape(batch)
         clipfracs = []
-        if update_threads != rollout_threads:
+        if update_threads != rollout_threads and not overlap:
             torch.set_num_threads(update_threads)
         for _ in range(int(cfg["epochs"])):
             perm = torch.from_numpy(rng.permutation(batch))
@@ -455,9 +487,13 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
                 torch.nn.utils.clip_grad_norm_(agent.parameters(), cfg["max_grad_norm"])
                 opt.step()
                 clipfracs.append(float(((ratio - 1).abs() > cfg["clip"]).float().mean()))
-        if update_threads != rollout_threads:
+        if update_threads != rollout_threads and not overlap:
             torch.set_num_threads(rollout_threads)
         t_update += time.perf_counter() - tu
+        if next_rollout is not None:
+            tw = time.perf_counter()
+            next_rollout.result()
+            t_rollout_wait += time.perf_counter() - tw
         recent = done_returns[-200:]
         progress.append(
             {
@@ -465,6 +501,7 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
                 "wall_time": time.time() - t0,
                 "env_wait_time": t_wait,
                 "update_time": t_update,
+                "rollout_wait_time": t_rollout_wait,
                 "episode_return": float(np.mean(recent)) if recent else float("nan"),
                 "episode_length": float(np.mean(done_lengths[-200:])) if done_lengths else float("nan"),
                 "fall_rate": float(np.mean(done_falls[-200:])) if done_falls else float("nan"),
@@ -479,8 +516,12 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
         if eval_freq > 0 and step >= next_eval:
             next_eval += eval_freq
             evaluate_now(step)
+        if not overlap and upd + 1 < updates:
+            rollout(agent, buf)
     wall = time.time() - t0
     pool.shutdown()
+    if rollout_pool is not None:
+        rollout_pool.shutdown()
     if bar is not None:
         bar.close()
     _write_csv(run_dir / "progress.csv", progress)
@@ -494,6 +535,7 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
             "steps_per_s": round(step / wall, 1),
             "env_wait_time_s": round(t_wait, 1),
             "update_time_s": round(t_update, 1),
+            "rollout_wait_time_s": round(t_rollout_wait, 1),
         }
     )
     (run_dir / "config.json").write_text(json.dumps(meta, indent=1, default=str) + "\n")

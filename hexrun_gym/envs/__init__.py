@@ -25,6 +25,7 @@ ENV_IDS: dict[str, tuple[str, str, int, dict[str, Any]]] = {
     "HexRun-v1": ("HexRunEnv", "HexRunVectorEnv", 50, {**_HALF_STRIDE}),
     "HexRunTerrain-v1": ("HexRunTerrainEnv", "HexRunTerrainVectorEnv", 50, {**_HALF_STRIDE, "healthy_reward": 3.0}),
     "HexRunSpeed-v1": ("HexRunSpeedEnv", "HexRunSpeedVectorEnv", 50, {**_HALF_STRIDE}),
+    "HexRunSpeed-v2": ("HexRunSpeedEnv", "HexRunSpeedVectorEnv", 50, {**_HALF_STRIDE, "tracking": "distance"}),
 }
 
 #: The v1 ids of :data:`ENV_IDS`.

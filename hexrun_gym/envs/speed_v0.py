@@ -23,13 +23,16 @@ class HexRunSpeedEnv(HexRunBaseEnv):
     | Num  | Observation          | Min | Max | Unit       |
     |------|----------------------|-----|-----|------------|
     | {base_obs} | as HexRun-v0         |     |     |            |
-    | {task_obs}   | target speed v*      | 0   | 50  | sqrt(g h0) |
+    | {task_obs}   | target speed v*; with `tracking="distance"` also the distance lag v*·t − (x − x_start) | 0; −10 | 50; 10 | sqrt(g h0); h0 |
 
     (The bounds are those of any speed, not of `target_speed_range`: a fixed target, low = high,
     is a valid task but not a valid Box.)
 
     ## Rewards
-    - *tracking_reward* = `tracking_reward_weight · exp(−((ẋ̄ − v*) / tracking_sigma)²)`
+    - *tracking_reward* = `tracking_reward_weight · exp(−((ẋ̄ − v*) / tracking_sigma)²)`, or with
+      `tracking="distance"` `tracking_reward_weight · exp(−|v*·t − (x − x_start)| / lag_scale)`: the
+      distance lag behind a point moving at v* since the reset, whose value at the episode's end
+      divided by t is the episode's mean speed error
     - *forward_reward* = `forward_reward_weight · ẋ̄` (weight 0 by default)
     - *ctrl_cost* = `ctrl_cost_weight · P⁺`
     - *healthy_reward* = `healthy_reward` per step not fallen
@@ -52,6 +55,9 @@ class HexRunSpeedEnv(HexRunBaseEnv):
     * v0: Initial release (hexrun 0.1).
     * v1 (`HexRunSpeed-v1`, hexrun 0.1): one decision per half stride (`decision="half_stride"`),
       50 decisions per episode: the setting of the README's speed and efficiency results.
+    * v2 (`HexRunSpeed-v2`, unreleased): v1 with `tracking="distance"`: the observation adds the
+      distance lag behind v*·t (23 components) and the tracking term follows it, so the reward
+      matches the episode's mean speed error (the README's speed metric) instead of each step's.
     """
 
     task = "speed"

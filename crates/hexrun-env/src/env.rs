@@ -630,7 +630,7 @@ impl HexEnv {
         let failure = self.sim.failure();
         let w = &cfg.reward;
         let reward_forward = w.forward * v;
-        let reward_tracking = cfg.task.reward(&self.task, v);
+        let reward_tracking = cfg.task.reward(&self.task, &self.sim, v);
         let reward_ctrl = -w.ctrl_cost * power;
         let reward_healthy = if failure.is_none() { w.healthy } else { 0.0 };
         let distance = b1.x - self.x_start;

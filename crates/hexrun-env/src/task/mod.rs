@@ -10,7 +10,7 @@ pub mod speed;
 pub mod terrain;
 
 pub use flat::FlatTask;
-pub use speed::{SpeedState, SpeedTask};
+pub use speed::{SpeedState, SpeedTask, Tracking};
 pub use terrain::{TerrainState, TerrainTask};
 
 use crate::env::EnvError;
@@ -62,8 +62,9 @@ pub trait TaskLogic {
     ) -> Result<(), EnvError> {
         Ok(())
     }
-    /// The task's reward term (`reward_tracking`) for a mean forward speed `v` over the step.
-    fn reward(&self, _state: &Self::State, _v: f64) -> f64 {
+    /// The task's reward term (`reward_tracking`) for a mean forward speed `v` over the step just
+    /// integrated (`sim` is the state at its end).
+    fn reward(&self, _state: &Self::State, _sim: &Simulator, _v: f64) -> f64 {
         0.0
     }
     /// The target speed of the episode (`target_speed` of the info), 0 if the task has none.
@@ -261,8 +262,8 @@ impl Task {
         dispatch!(self, state, |t, s, T| t.before_step(s, rng, sim), Err(mismatch()))
     }
     /// See [`TaskLogic::reward`].
-    pub fn reward(&self, state: &TaskState, v: f64) -> f64 {
-        dispatch!(self, state, |t, s, T| t.reward(s, v), 0.0)
+    pub fn reward(&self, state: &TaskState, sim: &Simulator, v: f64) -> f64 {
+        dispatch!(self, state, |t, s, T| t.reward(s, sim, v), 0.0)
     }
     /// See [`TaskLogic::target_speed`].
     pub fn target_speed(&self, state: &TaskState) -> f64 {
