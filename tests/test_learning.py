@@ -138,6 +138,37 @@ def test_an_interrupted_search_resumes(tmp_path, monkeypatch) -> None:
             open_loop.optimize("terrain", budget=2, seeds=1, subset=bad, out=tmp_path / "t.json", progress=False)
 
 
+def test_speed_v2_observes_and_tracks_the_distance_lag() -> None:
+    v1, v2 = gym.make("HexRunSpeed-v1"), gym.make("HexRunSpeed-v2")
+    assert v2.observation_space.shape == (v1.observation_space.shape[0] + 1,)
+    assert list(v2.unwrapped.observation_names[-2:]) == ["target_speed", "distance_lag"]  # type: ignore[attr-defined]
+    o2, info = v2.reset(seed=5)
+    o1, _ = v1.reset(seed=5)
+    assert o2[-1] == 0.0 and np.array_equal(o2[:-1], o1)
+    x0, v_star = info["x_position"], info["target_speed"]
+    rng = np.random.default_rng(1)
+    for _ in range(10):
+        a = rng.uniform(-0.1, 0.1, 8).astype(np.float32)
+        o2, r2, *_, i2 = v2.step(a)
+        o1, r1, *_, i1 = v1.step(a)
+        assert i2["x_position"] == i1["x_position"] and np.array_equal(o2[:-1], o1)  # v1's physics
+        lag = v_star * i2["time"] - (i2["x_position"] - x0)
+        assert abs(lag) < 10  # within the observation's bounds
+        assert o2[-1] == pytest.approx(lag, abs=1e-12)
+        assert i2["reward_tracking"] == pytest.approx(np.exp(-abs(lag) / 0.2), abs=1e-12)
+        assert r2 - i2["reward_tracking"] == pytest.approx(r1 - i1["reward_tracking"], abs=1e-12)
+    # The lag over the time at the end is the evaluator's speed error.
+    assert abs(o2[-1]) / i2["time"] == pytest.approx(abs((i2["x_position"] - x0) / i2["time"] - v_star), abs=1e-12)
+    venv = gym.make_vec("HexRunSpeed-v2", num_envs=3)
+    vo, _ = venv.reset(seed=4)
+    for i in range(3):
+        so, _ = v2.reset(seed=4 + i)
+        assert np.array_equal(vo[i], so)
+    venv.close()
+    v1.close()
+    v2.close()
+
+
 @pytest.mark.parametrize("task", TASK_NAMES)
 def test_shipped_policies_load_and_act(task: str) -> None:
     pol = pretrained.load(task)
@@ -193,6 +224,27 @@ def test_fast_trainer_saves_a_policy_the_loader_runs(tmp_path) -> None:
         x = torch.tanh(x) if k < 2 else x
     want = np.clip(x.numpy() + pol.open_loop.act(obs), -1, 1)
     assert np.allclose(pol.act(obs), want, atol=1e-5)
+
+
+def test_fast_trainer_overlapping_its_update_is_deterministic(tmp_path) -> None:
+    pytest.importorskip("torch")
+    from training import fast
+
+    def run(name: str, overlap: bool) -> dict[str, np.ndarray]:
+        cfg = fast.load_config("terrain")
+        cfg.update(total_timesteps=4 * 256, num_envs=16, n_steps=16, epochs=2, minibatches=2, progress_bar=False)
+        cfg.update(overlap_update=overlap, hidden=[16, 16])
+        cfg["eval"] = {"freq": 0, "episodes": 1}
+        out = fast.train(cfg, tmp_path / name)
+        meta = json.loads((out / "config.json").read_text())
+        assert meta["timesteps"] == 4 * 256 and meta["config"]["overlap_update"] is overlap
+        with np.load(out / "policy.npz") as z:
+            return {k: z[k] for k in z.files if k != "meta"}
+
+    a, b, sync = run("a", True), run("b", True), run("sync", False)
+    assert all(np.array_equal(a[k], b[k]) for k in a)  # the same run, bit for bit
+    # The rollouts after the first were sampled by a policy one update behind: another run.
+    assert not all(np.array_equal(a[k], sync[k]) for k in a)
 
 
 def test_bench_train_json(capsys) -> None:

@@ -1,7 +1,7 @@
 """``hexrun bench --train``: training throughput, in env steps per second of wall time, of the
 stable-baselines3 path (PPO with ``configs/terrain.yaml``: 32 envs, 128 steps × 32 per update,
-10 epochs) and of the fast trainer (``training.fast``, ``configs/fast.yaml``) on the terrain task,
-one after the other in the same run. Both train from scratch; periodic evaluations, checkpoints
+10 epochs) and of the fast trainer (``training.fast``, ``configs/fast.yaml``: each update
+overlapping the next rollout) on the terrain task, one after the other in the same run. Both train from scratch; periodic evaluations, checkpoints
 and progress bars are off, so the figure is rollouts plus updates.
 """
 
@@ -47,9 +47,22 @@ def run_train_bench(sb3_steps: int = 200_000, fast_steps: int = 1_000_000, as_js
         "fast_timesteps": int(fmeta["timesteps"]),
         "fast_env_wait_fraction": round(float(fmeta["env_wait_time_s"]) / float(fmeta["wall_time_s"]), 3),
         "fast_update_fraction": round(float(fmeta["update_time_s"]) / float(fmeta["wall_time_s"]), 3),
+        # With overlap_update the update and the env run at once: the fractions then add up to more
+        # than 1, and this one is the time the update waited for the next rollout.
+        "fast_rollout_wait_fraction": round(float(fmeta["rollout_wait_time_s"]) / float(fmeta["wall_time_s"]), 3),
         "sb3_config": {k: cfg[k] for k in ("num_envs", "ppo")},
         "fast_config": {
-            k: fcfg[k] for k in ("num_envs", "n_steps", "epochs", "minibatches", "hidden", "pipeline_parts")
+            k: fcfg[k]
+            for k in (
+                "num_envs",
+                "n_steps",
+                "epochs",
+                "minibatches",
+                "hidden",
+                "pipeline_parts",
+                "overlap_update",
+                "fused_adam",
+            )
         },
         "env_id": fmeta["env_id"],
         "wall_s": round(sb3_wall + fast_wall, 1),
@@ -62,6 +75,7 @@ def run_train_bench(sb3_steps: int = 200_000, fast_steps: int = 1_000_000, as_js
         print(
             f"  fast trainer ({fcfg['num_envs']} envs × {fcfg['n_steps']}):          {fast_rate:>10,.0f}"
             f"  ({out['speedup']:.1f}×; of its wall time waiting for the env {100 * out['fast_env_wait_fraction']:.0f} %, "
-            f"update {100 * out['fast_update_fraction']:.0f} %)"
+            f"update {100 * out['fast_update_fraction']:.0f} %, the update waiting for the next rollout "
+            f"{100 * out['fast_rollout_wait_fraction']:.0f} %)"
         )
     return out

@@ -12,6 +12,10 @@ common:
   gae_lambda: 0.95
   hidden: [64, 64]
   log_std_init: -1.6
+  # The update runs while the next rollout is collected (its policy one update behind, PPO's ratio
+  # taken against the log-probabilities it sampled with), with torch's fused Adam step.
+  overlap_update: true
+  fused_adam: true
 terrain:
   total_timesteps: 2000000
 speed:
