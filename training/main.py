@@ -18,7 +18,7 @@ from typing import Any
 
 #: The embedded default.
 DEFAULT_TASK = "terrain"
-DEFAULT_TIMESTEPS = 2_000_000
+DEFAULT_TIMESTEPS = 3_000_000
 DEFAULT_EPISODES = 500
 
 

@@ -17,7 +17,7 @@ common:
   overlap_update: true
   fused_adam: true
 terrain:
-  total_timesteps: 2000000
+  total_timesteps: 3000000
 speed:
   total_timesteps: 2000000
 efficient:
