@@ -5,7 +5,7 @@ best open-loop gait, and score it on the same held-out seeds with the evaluator 
 separate. Nothing else needs to be started.
 
     python -m training.main                      # the embedded default
-    python -m training.main --timesteps 3000000  # longer
+    python -m training.main --timesteps 5000000  # longer
 """
 
 from __future__ import annotations
