@@ -229,7 +229,8 @@ impl TaskLogic for TerrainTask {
         Ok(())
     }
     fn observations(&self) -> Vec<(String, f64, f64)> {
-        let m = 2.0 * self.max_level;
+        // Flat ground (max_level = 0) scans only zeros; a Box needs high > low all the same.
+        let m = if self.max_level > 0.0 { 2.0 * self.max_level } else { 1.0 };
         self.terrain_scan.iter().map(|d| (format!("terrain_{d:.2}"), -m, m)).collect()
     }
     fn write_obs(&self, _state: &TerrainState, sim: &Simulator, out: &mut [f64]) {
@@ -324,6 +325,21 @@ impl TaskLogic for TerrainTask {
             g.impulse = Some(i);
         } else {
             g.impulse = None;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_scan_bounds_are_a_valid_box_on_flat_ground_too() {
+        for max_level in [0.0, 0.25] {
+            let t = TerrainTask { max_level, ..TerrainTask::default() };
+            let obs = t.observations();
+            assert_eq!(obs.len(), t.terrain_scan.len());
+            assert!(obs.iter().all(|(_, lo, hi)| lo < hi), "{max_level}: {obs:?}");
         }
     }
 }
