@@ -441,6 +441,9 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
         frozen.requires_grad_(False)
         return frozen
 
+    params = list(agent.parameters())
+    epochs, clip, vf_coef = int(cfg["epochs"]), float(cfg["clip"]), float(cfg["vf_coef"])
+    ent_coef, max_grad_norm = float(cfg["ent_coef"]), float(cfg["max_grad_norm"])
     rollout(agent, bufs[0])
     for upd in range(updates):
         buf = bufs[upd % len(bufs)]
@@ -464,29 +467,35 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
             ret = adv + buf["val"]
         b_obs, b_act = buf["obs"].reshape(batch, obs_dim), buf["act"].reshape(batch, act_dim)
         b_logp, b_adv, b_ret = buf["logp"].reshape(batch), adv.reshape(batch), ret.reshape(batch)
-        clipfracs = []
         if update_threads != rollout_threads and not overlap:
             torch.set_num_threads(update_threads)
-        for _ in range(int(cfg["epochs"])):
+        n_clipped = torch.zeros(())
+        for _ in range(epochs):
             perm = torch.from_numpy(rng.permutation(batch))
+            # One gather per epoch; the minibatches are slices (views) of it.
+            e_obs, e_act, e_logp, e_adv, e_ret = b_obs[perm], b_act[perm], b_logp[perm], b_adv[perm], b_ret[perm]
             for s in range(0, batch, mb):
-                idx = perm[s : s + mb]
-                mean = agent.actor(b_obs[idx])
+                sl = slice(s, s + mb)
+                o = e_obs[sl]
+                mean = agent.actor(o)
                 logstd = agent.log_std
-                newlogp = (-0.5 * ((b_act[idx] - mean) / logstd.exp()) ** 2 - logstd - log_2pi).sum(-1)
-                ratio = (newlogp - b_logp[idx]).exp()
-                a_mb = b_adv[idx]
+                newlogp = (-0.5 * ((e_act[sl] - mean) / logstd.exp()) ** 2 - logstd - log_2pi).sum(-1)
+                ratio = (newlogp - e_logp[sl]).exp()
+                a_mb = e_adv[sl]
                 a_mb = (a_mb - a_mb.mean()) / (a_mb.std() + 1e-8)
-                pg = torch.max(-a_mb * ratio, -a_mb * ratio.clamp(1 - cfg["clip"], 1 + cfg["clip"])).mean()
-                v = agent.critic(b_obs[idx]).squeeze(-1)
-                vloss = 0.5 * ((v - b_ret[idx]) ** 2).mean()
-                ent = (logstd + 0.5 * np.log(2 * np.pi * np.e)).sum()
-                loss = pg + cfg["vf_coef"] * vloss - cfg["ent_coef"] * ent
+                pg = torch.max(-a_mb * ratio, -a_mb * ratio.clamp(1 - clip, 1 + clip)).mean()
+                v = agent.critic(o).squeeze(-1)
+                vloss = 0.5 * ((v - e_ret[sl]) ** 2).mean()
+                loss = pg + vf_coef * vloss
+                if ent_coef:
+                    loss = loss - ent_coef * (logstd + 0.5 * np.log(2 * np.pi * np.e)).sum()
                 opt.zero_grad()
                 loss.backward()
-                torch.nn.utils.clip_grad_norm_(agent.parameters(), cfg["max_grad_norm"])
+                torch.nn.utils.clip_grad_norm_(params, max_grad_norm, foreach=True)
                 opt.step()
-                clipfracs.append(float(((ratio - 1).abs() > cfg["clip"]).float().mean()))
+                with torch.no_grad():
+                    n_clipped += ((ratio - 1).abs() > clip).sum()
+        clipfrac = float(n_clipped) / (epochs * batch)
         if update_threads != rollout_threads and not overlap:
             torch.set_num_threads(rollout_threads)
         t_update += time.perf_counter() - tu
@@ -506,7 +515,7 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
                 "episode_length": float(np.mean(done_lengths[-200:])) if done_lengths else float("nan"),
                 "fall_rate": float(np.mean(done_falls[-200:])) if done_falls else float("nan"),
                 "std": float(agent.log_std.detach().exp().mean()),
-                "clipfrac": float(np.mean(clipfracs)),
+                "clipfrac": clipfrac,
                 "value_loss": float(vloss.detach()),
             }
         )
