@@ -2,12 +2,14 @@
 //! their roots inside an RK4 step (dense output, then the RK4 map itself), and the reset maps
 //! that change the contact mode at an event.
 
+use crate::isa::dispatched;
 use crate::model::{
-    derivative_and_forces, idx, rest_config, rest_foot, rest_foot_at, Contact, Leg, LegForce, Mode, StateVec,
-    Trig, NUM_LEGS,
+    eval_lanes, head, idx, rest_config, rest_foot, rest_foot_at, rest_lanes, Contact, Leg, LegForce, Mode,
+    StateVec, Trig, LANES, NUM_LEGS,
 };
 use crate::sim::{hermite, EventLocation, Simulator};
 use crate::terrain::RiserContact;
+use crate::trig;
 use nalgebra::Vector2;
 
 /// The kinds of events the engine locates.
@@ -142,38 +144,72 @@ impl Simulator {
     }
 
     /// Guard g at y (root finding).
+    #[inline(always)]
     pub(crate) fn guard(&self, y: &StateVec, g: Guard) -> f64 {
         if g == Guard::Apex {
             return y[idx::ZD];
         }
-        let (st, ct) = y[idx::TH].sin_cos();
-        let (sp, cp) = y[idx::PHI].sin_cos();
-        self.guard_value(g, y, &Trig { st, ct, sp, cp }, None)
+        self.guard_value(g, y, &Trig::of(y[idx::TH], y[idx::PHI]), None)
     }
 
-    /// f(y) and every guard at y in one pass (the stance legs' forces are computed once), with
-    /// sin φ, cos φ at y given; also returns the trig at y.
+    /// f(y) and every guard at y in one pass over the legs as lanes, with sin φ, cos φ at y
+    /// given; also returns the trig at y. One lane call gives sin and cos of θ_b (a spare lane)
+    /// and of every leg's rest angle θ0 + θ_b (the swing feet's positions).
+    #[inline(always)]
     pub(crate) fn eval_with_guards_phase(
         &self,
         y: &StateVec,
         ext: Vector2<f64>,
-        phase: (f64, f64),
+        (sp, cp): (f64, f64),
     ) -> (StateVec, Guards, Trig) {
-        let mode = Mode { contact: &self.state.contact, foot_z: &self.state.foot_z, ext_force: ext };
-        let mut grf = [Vector2::zeros(); NUM_LEGS];
-        let (dy, trig) = derivative_and_forces(&self.rhs, &mode, y, Some(&mut grf), phase);
-        let mut g = [f64::INFINITY; NUM_GUARDS];
-        for guard in Guard::ALL {
-            let f = guard.leg().map(|l| grf[l.index()]);
-            g[guard.index()] = self.guard_value(guard, y, &trig, f);
+        let rest = rest_lanes(&self.rhs, sp, cp);
+        let th = y[idx::TH];
+        let mut a = [th; LANES];
+        for i in 0..NUM_LEGS {
+            a[i] = rest.th0[i] + th;
         }
-        (dy, g, trig)
+        let (sa, ca) = trig::sin_cos(a);
+        let tr = Trig { st: sa[NUM_LEGS], ct: ca[NUM_LEGS], sp, cp };
+        let mode = Mode::new(&self.state.contact, &self.state.foot_z, ext);
+        let (dy, legs) = eval_lanes(&self.rhs, &mode, head(y), &tr, &rest);
+        // Where the rest legs put the feet (read for the swing legs).
+        let (mut rx, mut rz) = ([0.0; LANES], [0.0; LANES]);
+        for i in 0..LANES {
+            rx[i] = legs.hx[i] + rest.l0[i] * ca[i];
+            rz[i] = legs.hz[i] + rest.l0[i] * -sa[i];
+        }
+        let mut g = [f64::INFINITY; NUM_GUARDS];
+        let slip = self.params.slip;
+        for i in 0..NUM_LEGS {
+            match self.state.contact[i] {
+                Contact::Swing => g[i] = rz[i] - self.terrain_height(rx[i]),
+                Contact::Stick => {
+                    g[i] = legs.fz[i];
+                    if slip.enabled {
+                        g[NUM_LEGS + i] = slip.mu_static * legs.fz[i] - legs.fx[i].abs() + SLIP_MARGIN;
+                    }
+                }
+                Contact::Slip { dir } => {
+                    g[i] = legs.fz[i];
+                    g[NUM_LEGS + i] = f64::from(dir) * y[idx::FOOT_VX + i];
+                }
+            }
+        }
+        g[Guard::Apex.index()] = y[idx::ZD];
+        (dy, g, tr)
     }
 
-    /// [`Simulator::eval_with_guards_phase`] at y.
-    pub(crate) fn eval_with_guards(&self, y: &StateVec, ext: Vector2<f64>) -> (StateVec, Guards) {
-        let (dy, g, _) = self.eval_with_guards_phase(y, ext, y[idx::PHI].sin_cos());
+    #[inline(always)]
+    fn eval_with_guards_impl(&self, y: &StateVec, ext: Vector2<f64>) -> (StateVec, Guards) {
+        let (sp, cp) = trig::sin_cos1(y[idx::PHI]);
+        let (dy, g, _) = self.eval_with_guards_phase(y, ext, (sp, cp));
         (dy, g)
+    }
+
+    dispatched! {
+        /// f(y) and every guard at y ([`Simulator::eval_with_guards_phase`]).
+        pub(crate) fn eval_with_guards(&self, y: &StateVec, ext: Vector2<f64>) -> (StateVec, Guards)
+            => eval_with_guards_impl
     }
 
     /// Whether guard g crossed zero from above over a step from values g0 to g1.
@@ -199,7 +235,8 @@ impl Simulator {
     /// then ([`EventLocation::Rk4Map`]) refined on the RK4 map itself so that the event state is
     /// the integrator's own, or ([`EventLocation::DenseOutput`]) taken on the dense output.
     #[allow(clippy::too_many_arguments)]
-    pub(crate) fn locate(
+    #[inline(always)]
+    fn locate_impl(
         &self,
         y0: &StateVec,
         k1: &StateVec,
@@ -258,12 +295,29 @@ impl Simulator {
         Located { guard, tau, y, probes }
     }
 
+    dispatched! {
+        /// [`Simulator::locate_impl`], compiled for the CPU.
+        #[allow(clippy::too_many_arguments)]
+        pub(crate) fn locate(
+            &self,
+            y0: &StateVec,
+            k1: &StateVec,
+            y1: &StateVec,
+            f1: &StateVec,
+            s: f64,
+            ext: Vector2<f64>,
+            g0: &Guards,
+            g1: &Guards,
+        ) -> Located => locate_impl
+    }
+
     /// Locates the root of guard g on the RK4 map τ ↦ RK4(y0, τ). It starts at the dense-output
     /// root; once a Newton correction δ (with the dense-output slope, then secants of the probes)
     /// is below `CORRECTION_MAX`, the event state is the RK4 state at τ moved by δ along ẏ. Usually
     /// one probe does it. The map from state to event stays smooth (the analysis differentiates
     /// it). Guards that jump (a foot meeting a riser) fall back to bisection of the bracket.
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     fn refine(
         &self,
         y0: &StateVec,
@@ -332,7 +386,7 @@ impl Simulator {
             return false;
         }
         let y = self.state.y;
-        let (sp, cp) = y[idx::PHI].sin_cos();
+        let (sp, cp) = trig::sin_cos1(y[idx::PHI]);
         let foot = rest_foot(&y, &self.rhs.legs[j], &self.rest_of(j, sp, cp));
         if !self.terrain().on_riser(foot.x, foot.y) {
             return false;
@@ -351,15 +405,13 @@ impl Simulator {
             Guard::Contact(leg) | Guard::Slip(leg) => leg.index(),
         };
         let y = self.state.y;
-        let (st, ct) = y[idx::TH].sin_cos();
-        let (sp, cp) = y[idx::PHI].sin_cos();
-        let trig = Trig { st, ct, sp, cp };
+        let trig = Trig::of(y[idx::TH], y[idx::PHI]);
         let contact = self.state.contact[i];
         let slide_dir = |f: Vector2<f64>| if f.x > 0.0 { -1 } else { 1 };
         match (g, contact) {
             (Guard::Contact(_), Contact::Swing) => {
                 // Touchdown: the foot is fixed where the rest leg puts it (Δl = Δθ = 0).
-                let foot = rest_foot(&y, &self.rhs.legs[i], &self.rest_of(i, sp, cp));
+                let foot = rest_foot(&y, &self.rhs.legs[i], &self.rest_of(i, trig.sp, trig.cp));
                 self.state.y[idx::FOOT_X + i] = foot.x;
                 self.state.y[idx::FOOT_VX + i] = 0.0;
                 self.state.foot_z[i] = foot.y;
@@ -425,6 +477,7 @@ impl Bracket {
 
 /// Regula falsi with the Illinois modification on a bracket with f(a) > 0 ≥ f(b); returns the
 /// last bracket: b is on the f ≤ 0 side within `tol` of the root.
+#[inline(always)]
 pub(crate) fn illinois(
     mut f: impl FnMut(f64) -> f64,
     mut a: f64,

@@ -16,6 +16,7 @@
 pub mod analysis;
 pub mod continuation;
 pub mod events;
+pub mod isa;
 pub mod model;
 pub mod params;
 pub mod record;
@@ -23,6 +24,7 @@ pub mod sim;
 pub mod study;
 pub mod sweep;
 pub mod terrain;
+mod trig;
 
 pub use analysis::{find_fixed_point, Apex, FixedPointOptions, PeriodicOrbit};
 pub use model::{Contact, Leg, LegForce, NUM_LEGS};

@@ -1,6 +1,7 @@
 //! The continuous dynamics (SPEC §1–4, §6): leg forces and the right-hand side of the ODE.
 
 use crate::params::{Feedforward, LegPosition, ModelParams};
+use crate::trig;
 use nalgebra::{SVector, Vector2};
 use std::f64::consts::PI;
 
@@ -150,6 +151,8 @@ pub(crate) struct LegConst {
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Rhs {
     pub legs: [LegConst; NUM_LEGS],
+    /// `legs` as lanes.
+    pub lanes: LegLanes,
     pub omega: f64,
     pub j: f64,
     pub foot_mass: f64,
@@ -178,6 +181,7 @@ impl Rhs {
         }
         Rhs {
             legs,
+            lanes: LegLanes::new(&legs),
             omega: 2.0 * PI * p.frequency,
             j: p.j,
             foot_mass: p.slip.foot_mass,
@@ -201,6 +205,7 @@ impl Rhs {
                 c.cos_dphi = co;
             }
         }
+        self.lanes = LegLanes::new(&self.legs);
     }
 }
 
@@ -243,7 +248,7 @@ pub(crate) fn hip(y: &StateVec, r_h: f64, s: f64, c: f64) -> (Vector2<f64>, Vect
 /// Where the rest configuration puts a swing foot.
 #[inline]
 pub(crate) fn rest_foot(y: &StateVec, c: &LegConst, rest: &RestConfig) -> Vector2<f64> {
-    let (s, co) = y[idx::TH].sin_cos();
+    let (s, co) = trig::sin_cos1(y[idx::TH]);
     rest_foot_at(y, c, rest, s, co)
 }
 
@@ -257,7 +262,7 @@ pub(crate) fn rest_foot_at(
     cos_th: f64,
 ) -> Vector2<f64> {
     let (hp, _) = hip(y, c.r_h, sin_th, cos_th);
-    let (sa, ca) = (rest.th0 + y[idx::TH]).sin_cos();
+    let (sa, ca) = trig::sin_cos1(rest.th0 + y[idx::TH]);
     hp + rest.l0 * Vector2::new(ca, -sa)
 }
 
@@ -307,7 +312,7 @@ pub(crate) fn leg_force(
     let vrel = hv - Vector2::new(y[idx::FOOT_VX + i], 0.0);
     let l_dot = er.dot(&vrel);
     // hip → foot = l (cos α, −sin α) with α = θ + θ_b, so α = atan2(d_z, −d_x).
-    let alpha = d.y.atan2(-d.x);
+    let alpha = trig::atan2_1(d.y, -d.x);
     let alpha_dot = et.dot(&vrel) * inv_l;
     let theta = alpha - y[idx::TH];
     let theta_dot = alpha_dot - y[idx::THD];
@@ -332,18 +337,105 @@ pub(crate) fn leg_force(
     }
 }
 
-/// The modes and foot heights that fix the vector field between events.
+/// The legs as lanes: leg i in lane i of an 8-wide array, lanes 6 and 7 spare (they compute a
+/// harmless dummy leg that every reduction leaves out). Each ISA clone of a step vectorises the
+/// per-lane loops to its own width (see [`crate::isa`]).
+pub(crate) const LANES: usize = 8;
+/// One f64 per lane.
+pub(crate) type Lanes = [f64; LANES];
+
+/// The per-leg constants of [`LegConst`] as lanes.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct LegLanes {
+    pub r_h: Lanes,
+    pub l0: Lanes,
+    pub dl0: Lanes,
+    pub th0: Lanes,
+    pub dth0: Lanes,
+    pub k_l: Lanes,
+    pub d_l: Lanes,
+    pub k_h: Lanes,
+    pub d_h: Lanes,
+    pub sin_dphi: Lanes,
+    pub cos_dphi: Lanes,
+}
+
+impl LegLanes {
+    pub fn new(legs: &[LegConst; NUM_LEGS]) -> Self {
+        // The spare lanes: a unit leg at the COM, at rest.
+        let mut l = LegLanes {
+            r_h: [0.0; LANES],
+            l0: [1.0; LANES],
+            dl0: [0.0; LANES],
+            th0: [0.0; LANES],
+            dth0: [0.0; LANES],
+            k_l: [0.0; LANES],
+            d_l: [0.0; LANES],
+            k_h: [0.0; LANES],
+            d_h: [0.0; LANES],
+            sin_dphi: [0.0; LANES],
+            cos_dphi: [1.0; LANES],
+        };
+        for (i, c) in legs.iter().enumerate() {
+            l.r_h[i] = c.r_h;
+            l.l0[i] = c.l0;
+            l.dl0[i] = c.dl0;
+            l.th0[i] = c.th0;
+            l.dth0[i] = c.dth0;
+            l.k_l[i] = c.k_l;
+            l.d_l[i] = c.d_l;
+            l.k_h[i] = c.k_h;
+            l.d_h[i] = c.d_h;
+            l.sin_dphi[i] = c.sin_dphi;
+            l.cos_dphi[i] = c.cos_dphi;
+        }
+        l
+    }
+}
+
+/// The modes and foot heights that fix the vector field between events, as lanes.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct Mode<'a> {
-    pub contact: &'a [Contact; NUM_LEGS],
-    pub foot_z: &'a [f64; NUM_LEGS],
+pub(crate) struct Mode {
+    /// Leg in stance (stick or slip).
+    pub stance: [bool; LANES],
+    /// Leg slipping.
+    pub slip: [bool; LANES],
+    /// The slip direction (±1) of a slipping leg, else 0.
+    pub dir: Lanes,
+    /// Height of each stance foot.
+    pub foot_z: Lanes,
     pub ext_force: Vector2<f64>,
 }
 
-/// ẏ = f(y) in the current mode.
-#[inline]
-pub(crate) fn derivative(rhs: &Rhs, mode: &Mode, y: &StateVec) -> StateVec {
-    derivative_and_forces(rhs, mode, y, None, y[idx::PHI].sin_cos()).0
+impl Mode {
+    #[inline(always)]
+    pub fn new(contact: &[Contact; NUM_LEGS], foot_z: &[f64; NUM_LEGS], ext_force: Vector2<f64>) -> Self {
+        let mut m = Mode {
+            stance: [false; LANES],
+            slip: [false; LANES],
+            dir: [0.0; LANES],
+            foot_z: [0.0; LANES],
+            ext_force,
+        };
+        for i in 0..NUM_LEGS {
+            m.stance[i] = contact[i].in_stance();
+            if let Contact::Slip { dir } = contact[i] {
+                m.slip[i] = true;
+                m.dir[i] = f64::from(dir);
+            }
+            m.foot_z[i] = foot_z[i];
+        }
+        m
+    }
+}
+
+/// The states ẏ depends on: body, phase, feet (the work integrals feed nothing back).
+pub(crate) type Head = [f64; idx::W_LEG];
+
+/// The [`Head`] of a state.
+#[inline(always)]
+pub(crate) fn head(y: &StateVec) -> &Head {
+    y.as_slice()[..idx::W_LEG].try_into().expect("W_LEG < N")
 }
 
 /// sin and cos of θ_b and of φ at one state.
@@ -355,64 +447,169 @@ pub(crate) struct Trig {
     pub cp: f64,
 }
 
-/// ẏ = f(y), also writing each stance leg's ground reaction force into `grf` (for the guards,
-/// so that the last stage of a step and its guards share one evaluation). `phase_trig` is
-/// sin φ, cos φ at y (the caller may have it: RK4's two midpoint stages share φ).
+impl Trig {
+    /// The trig of a state, from one lane call.
+    #[inline(always)]
+    pub fn of(th: f64, phi: f64) -> Trig {
+        let mut x = [0.0; LANES];
+        x[0] = th;
+        x[1] = phi;
+        let (s, c) = trig::sin_cos(x);
+        Trig { st: s[0], ct: c[0], sp: s[1], cp: c[1] }
+    }
+}
+
+/// Every leg's rest configuration ([`rest_config`]) as lanes.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct RestLanes {
+    pub l0: Lanes,
+    pub l0_dot: Lanes,
+    pub th0: Lanes,
+    pub th0_dot: Lanes,
+}
+
+/// [`rest_config`] of every lane at sin φ, cos φ.
 #[inline(always)]
-pub(crate) fn derivative_and_forces(
+pub(crate) fn rest_lanes(rhs: &Rhs, sin_phi: f64, cos_phi: f64) -> RestLanes {
+    let c = &rhs.lanes;
+    let omega = rhs.omega;
+    let mut r =
+        RestLanes { l0: [0.0; LANES], l0_dot: [0.0; LANES], th0: [0.0; LANES], th0_dot: [0.0; LANES] };
+    for i in 0..LANES {
+        let sa = sin_phi * c.cos_dphi[i] + cos_phi * c.sin_dphi[i];
+        let ca = cos_phi * c.cos_dphi[i] - sin_phi * c.sin_dphi[i];
+        r.l0[i] = c.l0[i] + c.dl0[i] * sa;
+        r.l0_dot[i] = c.dl0[i] * omega * ca;
+        r.th0[i] = c.th0[i] + 0.5 * c.dth0[i] * (1.0 - ca);
+        r.th0_dot[i] = 0.5 * c.dth0[i] * omega * sa;
+    }
+    r
+}
+
+/// Per leg lane, what an evaluation computes besides ẏ: the ground reaction force (zero in
+/// swing) and the hip position.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct LegLaneOut {
+    pub fx: Lanes,
+    pub fz: Lanes,
+    pub hx: Lanes,
+    pub hz: Lanes,
+}
+
+/// ẏ = f(y) in the current mode, every leg a lane, with each leg's ground reaction force and
+/// hip. The same operations as [`rest_config`], [`hip`] and [`leg_force`], lane by lane, and
+/// the sums across legs in leg order, so the bits do not depend on the vector width.
+#[inline(always)]
+pub(crate) fn eval_lanes(
     rhs: &Rhs,
     mode: &Mode,
-    y: &StateVec,
-    mut grf: Option<&mut [Vector2<f64>; NUM_LEGS]>,
-    phase_trig: (f64, f64),
-) -> (StateVec, Trig) {
+    y: &Head,
+    tr: &Trig,
+    rest: &RestLanes,
+) -> (StateVec, LegLaneOut) {
+    let c = &rhs.lanes;
+    let (st, ct) = (tr.st, tr.ct);
+    let (x, z, th, xd, zd, thd) = (y[idx::X], y[idx::Z], y[idx::TH], y[idx::XD], y[idx::ZD], y[idx::THD]);
+    let mut foot_x = [x; LANES];
+    let mut foot_z = [z - 1.0; LANES];
+    let mut foot_vx = [0.0; LANES];
+    foot_x[..NUM_LEGS].copy_from_slice(&y[idx::FOOT_X..idx::FOOT_X + NUM_LEGS]);
+    foot_z[..NUM_LEGS].copy_from_slice(&mode.foot_z[..NUM_LEGS]);
+    foot_vx[..NUM_LEGS].copy_from_slice(&y[idx::FOOT_VX..idx::FOOT_VX + NUM_LEGS]);
+    let mut out = LegLaneOut { fx: [0.0; LANES], fz: [0.0; LANES], hx: [0.0; LANES], hz: [0.0; LANES] };
+    let mut dz = [0.0; LANES];
+    let mut mdx = [0.0; LANES];
+    for i in 0..LANES {
+        out.hx[i] = x + c.r_h[i] * ct;
+        out.hz[i] = z - c.r_h[i] * st;
+        let dxi = out.hx[i] - foot_x[i];
+        let dzi = out.hz[i] - foot_z[i];
+        // A swing leg's foot may sit at its hip: give the lane a unit leg (its results are
+        // dropped) so that nothing divides by zero.
+        let stance = mode.stance[i];
+        dz[i] = if stance { dzi } else { -1.0 };
+        mdx[i] = if stance { -dxi } else { 0.0 };
+    }
+    // hip → foot = l (cos α, −sin α) with α = θ + θ_b, so α = atan2(d_z, −d_x).
+    let alpha = trig::atan2(dz, mdx);
+    let (mut p_leg, mut p_hip, mut tau, mut damp) = ([0.0; LANES], [0.0; LANES], [0.0; LANES], [0.0; LANES]);
+    for i in 0..LANES {
+        let (dx, dzi) = (-mdx[i], dz[i]);
+        let hvx = xd - c.r_h[i] * st * thd;
+        let hvz = zd - c.r_h[i] * ct * thd;
+        let l = (dx * dx + dzi * dzi).sqrt();
+        let inv_l = 1.0 / l;
+        let (erx, erz) = (dx * inv_l, dzi * inv_l);
+        let (etx, etz) = (erz, -erx);
+        let (vrx, vrz) = (hvx - foot_vx[i], hvz - 0.0);
+        let l_dot = erx * vrx + erz * vrz;
+        let alpha_dot = (etx * vrx + etz * vrz) * inv_l;
+        let theta = alpha[i] - th;
+        let theta_dot = alpha_dot - thd;
+        let dl = l - rest.l0[i];
+        let dl_dot = l_dot - rest.l0_dot[i];
+        let dth = theta - rest.th0[i];
+        let dth_dot = theta_dot - rest.th0_dot[i];
+        let f_r = -(c.k_l[i] * dl + c.d_l[i] * dl_dot);
+        let t = -(c.k_h[i] * dth + c.d_h[i] * dth_dot);
+        let tl = t * inv_l;
+        let stance = mode.stance[i];
+        out.fx[i] = if stance { f_r * erx + tl * etx } else { 0.0 };
+        out.fz[i] = if stance { f_r * erz + tl * etz } else { 0.0 };
+        tau[i] = if stance { t } else { 0.0 };
+        p_leg[i] = if stance { f_r * rest.l0_dot[i] } else { 0.0 };
+        p_hip[i] = if stance { t * rest.th0_dot[i] } else { 0.0 };
+        damp[i] = if stance { c.d_l[i] * dl_dot * dl_dot + c.d_h[i] * dth_dot * dth_dot } else { 0.0 };
+    }
     let mut dy = StateVec::zeros();
-    let (sp, cp) = phase_trig;
-    let (st, ct) = y[idx::TH].sin_cos();
     let mut fx = mode.ext_force.x;
     let mut fz = mode.ext_force.y - 1.0;
     let mut moment = 0.0;
-    let mut damp = 0.0;
+    let mut damp_sum = 0.0;
     let mut fric = 0.0;
+    // The sums across legs in leg order, as the scalar loop over stance legs (a swing leg adds
+    // zeros, which change no sum).
     for i in 0..NUM_LEGS {
-        let contact = mode.contact[i];
-        if !contact.in_stance() {
+        if !mode.stance[i] {
             continue;
         }
-        let c = &rhs.legs[i];
-        let rest = rest_config(c, rhs.omega, sp, cp);
-        let foot = Vector2::new(y[idx::FOOT_X + i], mode.foot_z[i]);
-        let lf = leg_force(y, i, c, &rest, foot, st, ct);
-        if let Some(g) = grf.as_deref_mut() {
-            g[i] = lf.f;
-        }
-        fx += lf.f.x;
-        fz += lf.f.y;
-        moment += -lf.tau - c.r_h * st * lf.f.x - c.r_h * ct * lf.f.y;
-        dy[idx::W_LEG + i] = lf.p_leg;
-        dy[idx::W_HIP + i] = lf.p_hip;
-        dy[idx::W_LEG_POS + i] = lf.p_leg.max(0.0);
-        dy[idx::W_HIP_POS + i] = lf.p_hip.max(0.0);
-        damp += c.d_l * lf.dl_dot * lf.dl_dot + c.d_h * lf.dth_dot * lf.dth_dot;
-        if let Contact::Slip { dir } = contact {
-            let v = y[idx::FOOT_VX + i];
-            let friction = -rhs.mu_kinetic * lf.f.y * f64::from(dir);
+        let (fxi, fzi) = (out.fx[i], out.fz[i]);
+        fx += fxi;
+        fz += fzi;
+        moment += -tau[i] - c.r_h[i] * st * fxi - c.r_h[i] * ct * fzi;
+        damp_sum += damp[i];
+        if mode.slip[i] {
+            let v = foot_vx[i];
+            let friction = -rhs.mu_kinetic * fzi * mode.dir[i];
             dy[idx::FOOT_X + i] = v;
-            dy[idx::FOOT_VX + i] = (-lf.f.x + friction) / rhs.foot_mass;
+            dy[idx::FOOT_VX + i] = (-fxi + friction) / rhs.foot_mass;
             fric += -friction * v;
         }
     }
-    dy[idx::X] = y[idx::XD];
-    dy[idx::Z] = y[idx::ZD];
-    dy[idx::TH] = y[idx::THD];
+    for i in 0..NUM_LEGS {
+        dy[idx::W_LEG + i] = p_leg[i];
+        dy[idx::W_HIP + i] = p_hip[i];
+        dy[idx::W_LEG_POS + i] = p_leg[i].max(0.0);
+        dy[idx::W_HIP_POS + i] = p_hip[i].max(0.0);
+    }
+    dy[idx::X] = xd;
+    dy[idx::Z] = zd;
+    dy[idx::TH] = thd;
     dy[idx::XD] = fx;
     dy[idx::ZD] = fz;
     dy[idx::THD] = moment / rhs.j;
     dy[idx::PHI] = rhs.omega;
-    dy[idx::DAMP] = damp;
+    dy[idx::DAMP] = damp_sum;
     dy[idx::FRICTION] = fric;
-    dy[idx::EXT_WORK] = mode.ext_force.x * y[idx::XD] + mode.ext_force.y * y[idx::ZD];
-    (dy, Trig { st, ct, sp, cp })
+    dy[idx::EXT_WORK] = mode.ext_force.x * xd + mode.ext_force.y * zd;
+    (dy, out)
+}
+
+/// ẏ = f(y) in the current mode.
+#[inline(always)]
+pub(crate) fn derivative(rhs: &Rhs, mode: &Mode, y: &Head) -> StateVec {
+    let tr = Trig::of(y[idx::TH], y[idx::PHI]);
+    eval_lanes(rhs, mode, y, &tr, &rest_lanes(rhs, tr.sp, tr.cp)).0
 }
 
 #[cfg(test)]

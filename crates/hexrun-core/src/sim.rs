@@ -3,12 +3,14 @@
 
 pub use crate::events::{Event, EventKind, EVENT_TOL};
 use crate::events::{Guard, Guards};
+use crate::isa::dispatched;
 use crate::model::{
-    derivative, derivative_and_forces, hip, idx, leg_force, rest_config, rest_foot, Contact, Leg, LegForce,
-    Mode, RestConfig, Rhs, StateVec, Trig, NUM_LEGS,
+    derivative, eval_lanes, head, hip, idx, leg_force, rest_config, rest_foot, rest_lanes, Contact, Head,
+    Leg, LegForce, Mode, RestConfig, Rhs, StateVec, Trig, NUM_LEGS,
 };
 use crate::params::{check, Feedforward, ModelParams, ParamError};
 use crate::terrain::{RiserContact, Terrain, TerrainHint};
+use crate::trig;
 use nalgebra::Vector2;
 use std::f64::consts::TAU;
 
@@ -225,6 +227,14 @@ pub struct WorkCounters {
     pub events: u64,
 }
 
+/// An RK4 step's end: the state, ẏ and the guards there, sin/cos of θ_b and φ there.
+pub(crate) struct Stepped {
+    y1: StateVec,
+    f1: StateVec,
+    g1: Guards,
+    trig1: Trig,
+}
+
 /// The hexapod simulator.
 #[derive(Clone, Debug)]
 pub struct Simulator {
@@ -371,7 +381,7 @@ impl Simulator {
         for i in 0..NUM_LEGS {
             if !self.plant_if_below_ground(i) {
                 let s = &mut self.state;
-                let (sp, cp) = s.y[idx::PHI].sin_cos();
+                let (sp, cp) = trig::sin_cos1(s.y[idx::PHI]);
                 let foot = rest_foot(
                     &s.y,
                     &self.rhs.legs[i],
@@ -392,7 +402,7 @@ impl Simulator {
     /// Height of leg i's rest foot above the terrain under it.
     fn rest_foot_clearance(&self, i: usize) -> f64 {
         let y = &self.state.y;
-        let (sp, cp) = y[idx::PHI].sin_cos();
+        let (sp, cp) = trig::sin_cos1(y[idx::PHI]);
         let foot = rest_foot(y, &self.rhs.legs[i], &self.rest_of(i, sp, cp));
         foot.y - self.terrain_height(foot.x)
     }
@@ -405,12 +415,12 @@ impl Simulator {
         }
         let s = &mut self.state;
         let c = &self.rhs.legs[i];
-        let (sp, cp) = s.y[idx::PHI].sin_cos();
+        let (sp, cp) = trig::sin_cos1(s.y[idx::PHI]);
         let rest = rest_config(c, self.rhs.omega, sp, cp);
-        let (st, ct) = s.y[idx::TH].sin_cos();
+        let (st, ct) = trig::sin_cos1(s.y[idx::TH]);
         let (hp, _) = hip(&s.y, c.r_h, st, ct);
         let a = rest.th0 + s.y[idx::TH];
-        let (down, along) = (a.sin(), a.cos());
+        let (down, along) = trig::sin_cos1(a);
         // Along the rest leg from the hip to the terrain; on uneven ground, a few fixed-point
         // passes for the height under the moving foot.
         let mut p = hp + rest.l0 * Vector2::new(along, -down);
@@ -632,19 +642,20 @@ impl Simulator {
         b
     }
 
-    #[inline]
+    #[inline(always)]
     pub(crate) fn f(&self, y: &StateVec, ext: Vector2<f64>) -> StateVec {
-        let mode = Mode { contact: &self.state.contact, foot_z: &self.state.foot_z, ext_force: ext };
-        derivative(&self.rhs, &mode, y)
+        let mode = Mode::new(&self.state.contact, &self.state.foot_z, ext);
+        derivative(&self.rhs, &mode, head(y))
     }
 
-    #[inline]
+    #[inline(always)]
     pub(crate) fn rk4(&self, y: &StateVec, k1: &StateVec, s: f64, ext: Vector2<f64>) -> StateVec {
         self.rk4_with_phase(y, k1, s, ext).0
     }
 
-    /// One RK4 step; also returns sin φ, cos φ at its end (shared with the last stage).
-    #[inline]
+    /// One RK4 step; also returns sin φ, cos φ at its end (shared with the last stage). The
+    /// stages are built from the states ẏ reads ([`Head`]); the work integrals only sum up.
+    #[inline(always)]
     fn rk4_with_phase(
         &self,
         y: &StateVec,
@@ -652,19 +663,49 @@ impl Simulator {
         s: f64,
         ext: Vector2<f64>,
     ) -> (StateVec, (f64, f64)) {
-        let mode = Mode { contact: &self.state.contact, foot_z: &self.state.foot_z, ext_force: ext };
+        let mode = Mode::new(&self.state.contact, &self.state.foot_z, ext);
+        let rhs = &self.rhs;
+        let y0 = head(y);
+        let stage = |k: &StateVec, c: f64| -> Head {
+            let mut o = [0.0; idx::W_LEG];
+            for i in 0..idx::W_LEG {
+                o[i] = y0[i] + k[i] * c;
+            }
+            o
+        };
         // φ̇ = ω is constant, so the two midpoint stages have the same φ, bit for bit, and so do
         // the last stage and the step's end, where φ is set to its exact value φ + ω s.
-        let y2 = y + k1 * (0.5 * s);
-        let mid = y2[idx::PHI].sin_cos();
-        let (k2, _) = derivative_and_forces(&self.rhs, &mode, &y2, None, mid);
-        let (k3, _) = derivative_and_forces(&self.rhs, &mode, &(y + k2 * (0.5 * s)), None, mid);
-        let y4 = y + k3 * s;
-        let end = y4[idx::PHI].sin_cos();
-        let (k4, _) = derivative_and_forces(&self.rhs, &mode, &y4, None, end);
-        let mut y1 = y + (k1 + (k2 + k3) * 2.0 + k4) * (s / 6.0);
+        let y2 = stage(k1, 0.5 * s);
+        let tr2 = Trig::of(y2[idx::TH], y2[idx::PHI]);
+        let rest_mid = rest_lanes(rhs, tr2.sp, tr2.cp);
+        let (k2, _) = eval_lanes(rhs, &mode, &y2, &tr2, &rest_mid);
+        let y3 = stage(&k2, 0.5 * s);
+        let (st3, ct3) = trig::sin_cos1(y3[idx::TH]);
+        let (k3, _) = eval_lanes(rhs, &mode, &y3, &Trig { st: st3, ct: ct3, ..tr2 }, &rest_mid);
+        let y4 = stage(&k3, s);
+        let tr4 = Trig::of(y4[idx::TH], y4[idx::PHI]);
+        let (k4, _) = eval_lanes(rhs, &mode, &y4, &tr4, &rest_lanes(rhs, tr4.sp, tr4.cp));
+        let mut y1 = StateVec::zeros();
+        let w = s / 6.0;
+        for i in 0..idx::N {
+            y1[i] = y[i] + (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * w;
+        }
         y1[idx::PHI] = y4[idx::PHI];
-        (y1, end)
+        (y1, (tr4.sp, tr4.cp))
+    }
+
+    /// An RK4 step of s from (y0, k1), its last stage and the guards at its end.
+    #[inline(always)]
+    fn step_and_guards_impl(&self, y0: &StateVec, k1: &StateVec, s: f64, ext: Vector2<f64>) -> Stepped {
+        let (y1, end_phase) = self.rk4_with_phase(y0, k1, s, ext);
+        let (f1, g1, trig1) = self.eval_with_guards_phase(&y1, ext, end_phase);
+        Stepped { y1, f1, g1, trig1 }
+    }
+
+    dispatched! {
+        /// [`Simulator::step_and_guards_impl`], compiled for the CPU.
+        fn step_and_guards(&self, y0: &StateVec, k1: &StateVec, s: f64, ext: Vector2<f64>) -> Stepped
+            => step_and_guards_impl
     }
 
     /// The stance force of leg i at y.
@@ -732,9 +773,8 @@ impl Simulator {
                 }
                 continue;
             }
-            let (y1, end_phase) = self.rk4_with_phase(&y0, &k1, s, ext);
+            let Stepped { y1, f1, g1, trig1 } = self.step_and_guards(&y0, &k1, s, ext);
             self.counters.rk4_steps += 1;
-            let (f1, g1, trig1) = self.eval_with_guards_phase(&y1, ext, end_phase);
             if !Guard::ALL.iter().any(|&g| Self::crossed(&g0, &g1, g)) {
                 self.sample_frames(t, s, [&y0, &k1, &y1, &f1], t_next, ext);
                 self.accept(y1, f1, t_next, g1, tb);
@@ -849,7 +889,7 @@ impl Simulator {
         if matches!(self.terrain, Terrain::Flat) && y[idx::Z] > self.max_hip_offset * y[idx::TH].abs() {
             return;
         }
-        let (st, ct) = pitch_trig.unwrap_or_else(|| y[idx::TH].sin_cos());
+        let (st, ct) = pitch_trig.unwrap_or_else(|| trig::sin_cos1(y[idx::TH]));
         // Every hip is within max |r_h| of x and no lower than z − max |r_h| |sin θ_b|: above the
         // highest ground there, none is below it.
         let r = self.max_hip_offset;
@@ -871,8 +911,8 @@ impl Simulator {
     /// The force of every leg on the body (zero in swing), with its spring and power terms.
     pub fn leg_forces(&self) -> [LegForce; NUM_LEGS] {
         let y = &self.state.y;
-        let (st, ct) = y[idx::TH].sin_cos();
-        let (sp, cp) = y[idx::PHI].sin_cos();
+        let (st, ct) = trig::sin_cos1(y[idx::TH]);
+        let (sp, cp) = trig::sin_cos1(y[idx::PHI]);
         let mut out = [LegForce::default(); NUM_LEGS];
         for (i, o) in out.iter_mut().enumerate() {
             if self.state.contact[i].in_stance() {
@@ -885,7 +925,7 @@ impl Simulator {
     /// Foot positions (stance: the contact point; swing: the rest-configuration foot).
     pub fn foot_positions(&self) -> [Vector2<f64>; NUM_LEGS] {
         let y = &self.state.y;
-        let (sp, cp) = y[idx::PHI].sin_cos();
+        let (sp, cp) = trig::sin_cos1(y[idx::PHI]);
         let mut out = [Vector2::zeros(); NUM_LEGS];
         for (i, o) in out.iter_mut().enumerate() {
             *o = if self.state.contact[i].in_stance() {
@@ -900,7 +940,7 @@ impl Simulator {
     /// Hip positions.
     pub fn hip_positions(&self) -> [Vector2<f64>; NUM_LEGS] {
         let y = &self.state.y;
-        let (st, ct) = y[idx::TH].sin_cos();
+        let (st, ct) = trig::sin_cos1(y[idx::TH]);
         let mut out = [Vector2::zeros(); NUM_LEGS];
         for (i, o) in out.iter_mut().enumerate() {
             *o = hip(y, self.rhs.legs[i].r_h, st, ct).0;
