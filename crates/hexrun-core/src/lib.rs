@@ -16,6 +16,7 @@
 pub mod analysis;
 pub mod continuation;
 pub mod events;
+pub mod lanes;
 pub mod model;
 pub mod params;
 pub mod record;
