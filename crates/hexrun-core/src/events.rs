@@ -3,13 +3,13 @@
 //! that change the contact mode at an event.
 
 use crate::isa::dispatched;
+use crate::lanes;
 use crate::model::{
-    eval_lanes, head, idx, rest_config, rest_foot, rest_foot_at, rest_lanes, Contact, Leg, LegForce, Mode,
-    StateVec, Trig, LANES, NUM_LEGS,
+    eval_lanes, head, idx, rest_config, rest_foot, rest_foot_at, rest_lanes, sin_cos1, Contact, Leg,
+    LegForce, Mode, StateVec, Trig, LANES, NUM_LEGS,
 };
 use crate::sim::{hermite, EventLocation, Simulator};
 use crate::terrain::RiserContact;
-use crate::trig;
 use nalgebra::Vector2;
 
 /// The kinds of events the engine locates.
@@ -168,7 +168,7 @@ impl Simulator {
         for i in 0..NUM_LEGS {
             a[i] = rest.th0[i] + th;
         }
-        let (sa, ca) = trig::sin_cos(a);
+        let (sa, ca) = lanes::sin_cos(a);
         let tr = Trig { st: sa[NUM_LEGS], ct: ca[NUM_LEGS], sp, cp };
         let mode = Mode::new(&self.state.contact, &self.state.foot_z, ext);
         let (dy, legs) = eval_lanes(&self.rhs, &mode, head(y), &tr, &rest);
@@ -201,7 +201,7 @@ impl Simulator {
 
     #[inline(always)]
     fn eval_with_guards_impl(&self, y: &StateVec, ext: Vector2<f64>) -> (StateVec, Guards) {
-        let (sp, cp) = trig::sin_cos1(y[idx::PHI]);
+        let (sp, cp) = sin_cos1(y[idx::PHI]);
         let (dy, g, _) = self.eval_with_guards_phase(y, ext, (sp, cp));
         (dy, g)
     }
@@ -271,7 +271,15 @@ impl Simulator {
         let mut first: Option<(Guard, Bracket)> = None;
         for g in Guard::ALL.into_iter().filter(|&g| Self::crossed(g0, g1, g)) {
             let (a, b) = (g0[g.index()], g1[g.index()]);
-            let br = illinois(|tau| self.guard(&herm(tau), g), 0.0, s, a, b, tol);
+            let br = illinois(
+                #[inline(always)]
+                |tau| self.guard(&herm(tau), g),
+                0.0,
+                s,
+                a,
+                b,
+                tol,
+            );
             if first.is_none_or(|(_, f)| br.b < f.b) {
                 first = Some((g, br));
             }
@@ -386,7 +394,7 @@ impl Simulator {
             return false;
         }
         let y = self.state.y;
-        let (sp, cp) = trig::sin_cos1(y[idx::PHI]);
+        let (sp, cp) = sin_cos1(y[idx::PHI]);
         let foot = rest_foot(&y, &self.rhs.legs[j], &self.rest_of(j, sp, cp));
         if !self.terrain().on_riser(foot.x, foot.y) {
             return false;

@@ -1,7 +1,7 @@
 //! The continuous dynamics (SPEC §1–4, §6): leg forces and the right-hand side of the ODE.
 
+use crate::lanes;
 use crate::params::{Feedforward, LegPosition, ModelParams};
-use crate::trig;
 use nalgebra::{SVector, Vector2};
 use std::f64::consts::PI;
 
@@ -162,9 +162,10 @@ pub(crate) struct Rhs {
 impl Rhs {
     pub fn new(p: &ModelParams) -> Self {
         let mut legs = [LegConst::default(); NUM_LEGS];
+        let (sin_dphis, cos_dphis) = phase_offset_trig(p.phi0);
         for leg in Leg::ALL {
             let lp = &p.legs[leg.position() as usize];
-            let (sin_dphi, cos_dphi) = leg.phase_offset(p.phi0).sin_cos();
+            let (sin_dphi, cos_dphi) = (sin_dphis[leg.index()], cos_dphis[leg.index()]);
             legs[leg.index()] = LegConst {
                 r_h: lp.r_h,
                 l0: lp.l0(),
@@ -194,19 +195,28 @@ impl Rhs {
     /// alone (a controller changes it every step).
     pub fn set_feedforward(&mut self, ff: &Feedforward, old_phi0: f64) {
         self.omega = 2.0 * PI * ff.frequency;
+        let offsets = (ff.phi0 != old_phi0).then(|| phase_offset_trig(ff.phi0));
         for leg in Leg::ALL {
             let c = &mut self.legs[leg.index()];
             let k = leg.position() as usize;
             c.dl0 = ff.delta_l0[k];
             c.dth0 = ff.delta_theta0[k];
-            if ff.phi0 != old_phi0 {
-                let (s, co) = leg.phase_offset(ff.phi0).sin_cos();
-                c.sin_dphi = s;
-                c.cos_dphi = co;
+            if let Some((s, co)) = offsets {
+                c.sin_dphi = s[leg.index()];
+                c.cos_dphi = co[leg.index()];
             }
         }
         self.lanes = LegLanes::new(&self.legs);
     }
+}
+
+/// sin and cos of every leg's phase offset Δφ_i at φ0, from one lane call.
+fn phase_offset_trig(phi0: f64) -> ([f64; NUM_LEGS], [f64; NUM_LEGS]) {
+    let mut x = [0.0; NUM_LEGS];
+    for leg in Leg::ALL {
+        x[leg.index()] = leg.phase_offset(phi0);
+    }
+    lanes::sin_cos(x)
 }
 
 /// The feedforward rest configuration of one leg at a phase: l0(t), its rate, θ0(t), its rate.
@@ -248,7 +258,7 @@ pub(crate) fn hip(y: &StateVec, r_h: f64, s: f64, c: f64) -> (Vector2<f64>, Vect
 /// Where the rest configuration puts a swing foot.
 #[inline]
 pub(crate) fn rest_foot(y: &StateVec, c: &LegConst, rest: &RestConfig) -> Vector2<f64> {
-    let (s, co) = trig::sin_cos1(y[idx::TH]);
+    let (s, co) = sin_cos1(y[idx::TH]);
     rest_foot_at(y, c, rest, s, co)
 }
 
@@ -262,7 +272,7 @@ pub(crate) fn rest_foot_at(
     cos_th: f64,
 ) -> Vector2<f64> {
     let (hp, _) = hip(y, c.r_h, sin_th, cos_th);
-    let (sa, ca) = trig::sin_cos1(rest.th0 + y[idx::TH]);
+    let (sa, ca) = sin_cos1(rest.th0 + y[idx::TH]);
     hp + rest.l0 * Vector2::new(ca, -sa)
 }
 
@@ -312,7 +322,7 @@ pub(crate) fn leg_force(
     let vrel = hv - Vector2::new(y[idx::FOOT_VX + i], 0.0);
     let l_dot = er.dot(&vrel);
     // hip → foot = l (cos α, −sin α) with α = θ + θ_b, so α = atan2(d_z, −d_x).
-    let alpha = trig::atan2_1(d.y, -d.x);
+    let alpha = atan2_1(d.y, -d.x);
     let alpha_dot = et.dot(&vrel) * inv_l;
     let theta = alpha - y[idx::TH];
     let theta_dot = alpha_dot - y[idx::THD];
@@ -337,12 +347,23 @@ pub(crate) fn leg_force(
     }
 }
 
-/// The legs as lanes: leg i in lane i of an 8-wide array, lanes 6 and 7 spare (they compute a
-/// harmless dummy leg that every reduction leaves out). Each ISA clone of a step vectorises the
-/// per-lane loops to its own width (see [`crate::isa`]).
-pub(crate) const LANES: usize = 8;
-/// One f64 per lane.
-pub(crate) type Lanes = [f64; LANES];
+// The legs as lanes: leg i in lane i of an 8-wide array, lanes 6 and 7 spare (they compute a
+// harmless dummy leg that every reduction leaves out). Each ISA clone of a step vectorises the
+// per-lane loops to its own width (see `crate::isa`).
+pub(crate) use crate::lanes::{Lanes, LANES};
+
+/// sin and cos of one value: bit for bit a lane of [`lanes::sin_cos`].
+#[inline(always)]
+pub(crate) fn sin_cos1(x: f64) -> (f64, f64) {
+    let (s, c) = lanes::sin_cos([x]);
+    (s[0], c[0])
+}
+
+/// atan2 of one pair: bit for bit a lane of [`lanes::atan2`].
+#[inline(always)]
+pub(crate) fn atan2_1(y: f64, x: f64) -> f64 {
+    lanes::atan2([y], [x])[0]
+}
 
 /// The per-leg constants of [`LegConst`] as lanes.
 #[derive(Clone, Copy, Debug)]
@@ -454,7 +475,7 @@ impl Trig {
         let mut x = [0.0; LANES];
         x[0] = th;
         x[1] = phi;
-        let (s, c) = trig::sin_cos(x);
+        let (s, c) = lanes::sin_cos(x);
         Trig { st: s[0], ct: c[0], sp: s[1], cp: c[1] }
     }
 }
@@ -531,7 +552,7 @@ pub(crate) fn eval_lanes(
         mdx[i] = if stance { -dxi } else { 0.0 };
     }
     // hip → foot = l (cos α, −sin α) with α = θ + θ_b, so α = atan2(d_z, −d_x).
-    let alpha = trig::atan2(dz, mdx);
+    let alpha = lanes::atan2(dz, mdx);
     let (mut p_leg, mut p_hip, mut tau, mut damp) = ([0.0; LANES], [0.0; LANES], [0.0; LANES], [0.0; LANES]);
     for i in 0..LANES {
         let (dx, dzi) = (-mdx[i], dz[i]);
