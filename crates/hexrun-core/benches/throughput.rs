@@ -3,10 +3,14 @@
 //! φ0 = 0.175π, d_l = 0), one core: half strides per second and RK4 steps per second, at the
 //! default step, at the largest step (halving from the default) whose apex fixed point is within
 //! 1e-8 of the h → 0 limit, and with the RL envs' numerics (h = 0.05, events on the dense
-//! output). Prints figures; asserts nothing (`-- candidates`: the candidates only).
+//! output), and at the RL envs' numerics once per instruction-set level the engine is compiled
+//! for (the runs interleaved, so that a shared machine's drift falls on every level alike).
+//! Prints figures; asserts nothing (`-- candidates`: the candidates only; `-- isa`: the levels
+//! only).
 //!
 //! Run: `cargo bench -p hexrun-core --bench throughput`
 use hexrun_core::analysis::{find_fixed_point, FixedPointOptions, PeriodicOrbit};
+use hexrun_core::isa::{self, Isa};
 use hexrun_core::{EventLocation, ModelParams, SimConfig, Simulator, Terrain};
 use std::f64::consts::PI;
 use std::hint::black_box;
@@ -52,7 +56,57 @@ fn step_candidates() {
     }
 }
 
+/// Seconds for `half_strides` half strides of the paper gait from its fixed point, in steps of 0.1.
+fn run(sim: &mut Simulator, o: &PeriodicOrbit, half_strides: f64) -> (f64, usize) {
+    sim.restore(&o.state);
+    let t0 = Instant::now();
+    let mut n_events = 0;
+    for _ in 0..(half_strides * o.half_period / 0.1).round() as usize {
+        sim.step(0.1);
+        n_events += sim.events().len();
+    }
+    black_box(sim.body());
+    assert!(sim.failure().is_none());
+    (t0.elapsed().as_secs_f64(), n_events)
+}
+
+/// The RL envs' numerics on the paper gait at every instruction-set level this CPU has: the
+/// median of 7 interleaved runs each.
+fn isa_levels() {
+    let params = ModelParams::with(0.5, 0.175 * PI, 0.0);
+    let rl = SimConfig { h: 0.05, events: EventLocation::DenseOutput, ..Default::default() };
+    let o = orbit(&params, rl);
+    let mut sim = Simulator::with_config(params, Terrain::Flat, rl).unwrap();
+    let levels: Vec<Isa> = Isa::ALL.into_iter().filter(|&l| isa::force(Some(l)) == l).collect();
+    let half_strides = 2000.0;
+    let mut times = vec![Vec::new(); levels.len()];
+    for _ in 0..7 {
+        for (k, &l) in levels.iter().enumerate() {
+            isa::force(Some(l));
+            times[k].push(run(&mut sim, &o, half_strides).0);
+        }
+    }
+    isa::force(None);
+    println!("instruction-set levels (h = 0.05, dense output; detected: {}):", Isa::detected().name());
+    for (k, l) in levels.iter().enumerate() {
+        let t = &mut times[k];
+        t.sort_by(f64::total_cmp);
+        let med = t[t.len() / 2];
+        let steps = half_strides * o.half_period / 0.05;
+        println!(
+            "  {:<9} {:>7.0} half strides/s, {:.0} ns per RK4 step (median of 7)",
+            l.name(),
+            half_strides / med,
+            med / steps * 1e9
+        );
+    }
+}
+
 fn main() {
+    if std::env::args().any(|a| a == "isa") {
+        isa_levels();
+        return;
+    }
     step_candidates();
     if std::env::args().any(|a| a == "candidates") {
         return;
@@ -79,17 +133,9 @@ fn main() {
         let mut best = f64::INFINITY;
         let mut events = 0;
         for _ in 0..5 {
-            sim.restore(&o.state);
-            let t0 = Instant::now();
-            let mut n_events = 0;
-            for _ in 0..(t_end / 0.1).round() as usize {
-                sim.step(0.1);
-                n_events += sim.events().len();
-            }
-            black_box(sim.body());
-            best = best.min(t0.elapsed().as_secs_f64());
-            events = n_events;
-            assert!(sim.failure().is_none());
+            let (t, n) = run(&mut sim, &o, half_strides);
+            best = best.min(t);
+            events = n;
         }
         let steps = t_end / h;
         println!(
@@ -102,4 +148,5 @@ fn main() {
             events as f64 / half_strides
         );
     }
+    isa_levels();
 }

@@ -472,10 +472,8 @@ impl Trig {
     /// The trig of a state, from one lane call.
     #[inline(always)]
     pub fn of(th: f64, phi: f64) -> Trig {
-        let mut x = [0.0; LANES];
-        x[0] = th;
-        x[1] = phi;
-        let (s, c) = lanes::sin_cos(x);
+        // Four lanes: one vector on AVX2 and AVX-512 (the results do not depend on the width).
+        let (s, c) = lanes::sin_cos([th, phi, 0.0, 0.0]);
         Trig { st: s[0], ct: c[0], sp: s[1], cp: c[1] }
     }
 }
