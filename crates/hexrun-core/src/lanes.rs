@@ -12,6 +12,12 @@
 //! reduction by π/2 in three parts), `k_sin.c`, `k_cos.c`, `s_atan.c` and `e_atan2.c`. Errors
 //! against the C library are about one ulp (the tests print the measured maxima).
 
+// The coefficients are fdlibm's decimal literals digit for digit (21 significant digits, each the
+// exact value of the intended double), so that they can be checked against its sources.
+#![allow(clippy::excessive_precision)]
+
+use std::f64::consts::{FRAC_2_PI, FRAC_PI_2, FRAC_PI_4, PI};
+
 /// The number of lanes the engine uses: six legs and two spare lanes (the body pitch and the
 /// phase can ride in them).
 pub const LANES: usize = 8;
@@ -22,7 +28,7 @@ pub type Lanes = [f64; LANES];
 /// The largest |x| that [`sin_cos`] reduces itself: 2^19·π/2 ≈ 8.2e5, fdlibm's "medium" range
 /// (the quadrant count n then has at most 20 bits, so n times the 33-bit first part of π/2 is
 /// exact). Lanes beyond it, ±inf and NaN are computed by `f64::sin_cos` instead.
-pub const SIN_COS_RANGE: f64 = 524_288.0 * std::f64::consts::FRAC_PI_2;
+pub const SIN_COS_RANGE: f64 = 524_288.0 * FRAC_PI_2;
 
 /// 1.5·2^52: adding it to |v| < 2^51 rounds v to the nearest integer (ties to even) and leaves
 /// that integer in the low bits of the sum's mantissa.
@@ -30,7 +36,7 @@ const ROUND: f64 = 6_755_399_441_055_744.0;
 
 // e_rem_pio2.c: 2/π and π/2 in three 33-bit parts plus a tail (pio2_k + pio2_kt = the rest of
 // π/2 after the first k − 1 parts).
-const INV_PIO2: f64 = 6.366_197_723_675_813_824_33e-1; // 0x3FE45F30_6DC9C883
+const INV_PIO2: f64 = FRAC_2_PI; // 6.36619772367581382433e-01, 0x3FE45F30_6DC9C883
 const PIO2_1: f64 = 1.570_796_326_734_125_614_17; // 0x3FF921FB_54400000
 const PIO2_2: f64 = 6.077_100_506_303_965_976_60e-11; // 0x3DD0B461_1A600000
 const PIO2_3: f64 = 2.022_266_248_711_166_455_80e-21; // 0x3BA3198A_2E000000
@@ -56,9 +62,9 @@ const C6: f64 = -1.135_964_755_778_819_482_65e-11;
 // polynomial atan(x) ≈ x − x·(aT0·x² + aT1·x⁴ + … + aT10·x²²) on |x| ≤ 7/16.
 const ATAN_HI: [f64; 4] = [
     4.636_476_090_008_060_935_15e-1,
-    7.853_981_633_974_482_789_99e-1,
+    FRAC_PI_4, // 7.85398163397448278999e-01
     9.827_937_232_473_290_540_82e-1,
-    1.570_796_326_794_896_558_00,
+    FRAC_PI_2, // 1.57079632679489655800e+00
 ];
 const ATAN_LO: [f64; 4] = [
     2.269_877_745_296_168_709_24e-17,
@@ -80,8 +86,7 @@ const AT: [f64; 11] = [
     1.628_582_011_536_578_236_23e-2,
 ];
 
-// e_atan2.c: π and the low part of π (π − PI as a double).
-const PI: f64 = std::f64::consts::PI;
+// e_atan2.c: the low part of π (π − PI as a double).
 const PI_LO: f64 = 1.224_646_799_147_353_177_2e-16;
 
 /// Above this |y/x| the quotient's 1/|y/x| is below a quarter ulp of π/2, so atan2 is ±π/2 (the
@@ -145,8 +150,9 @@ pub fn sin_cos<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
     let mut outside = false;
     for k in 0..N {
         (s[k], c[k]) = sin_cos_lane(x[k]);
-        // `!(a <= b)` so that NaN counts as outside.
-        outside |= !(x[k].abs() <= SIN_COS_RANGE);
+        // Inside is `|x| <= range`, false for NaN.
+        let inside = x[k].abs() <= SIN_COS_RANGE;
+        outside |= !inside;
     }
     if outside {
         sin_cos_outside(&x, &mut s, &mut c);
@@ -159,28 +165,42 @@ pub fn sin_cos<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
 #[inline(never)]
 fn sin_cos_outside<const N: usize>(x: &[f64; N], s: &mut [f64; N], c: &mut [f64; N]) {
     for k in 0..N {
-        if !(x[k].abs() <= SIN_COS_RANGE) {
+        let inside = x[k].abs() <= SIN_COS_RANGE;
+        if !inside {
             (s[k], c[k]) = x[k].sin_cos();
         }
     }
+}
+
+/// `a` where `m`, else `b`, for four values at once.
+#[inline(always)]
+fn blend4(m: bool, a: (f64, f64, f64, f64), b: (f64, f64, f64, f64)) -> (f64, f64, f64, f64) {
+    (blend(m, a.0, b.0), blend(m, a.1, b.1), blend(m, a.2, b.2), blend(m, a.3, b.3))
+}
+
+/// `a` where `m`, else `b`: a bit-mask blend, so that no pass of the compiler turns it into a
+/// branch.
+#[inline(always)]
+fn blend(m: bool, a: f64, b: f64) -> f64 {
+    let mask = (m as u64).wrapping_neg();
+    f64::from_bits((a.to_bits() & mask) | (b.to_bits() & !mask))
 }
 
 /// atan(t) for t ≥ 0 (s_atan.c's five intervals as blends; one division).
 #[inline(always)]
 fn atan_pos(t: f64) -> f64 {
     // Break points 7/16, 11/16, 19/16, 39/16: t itself, or the reduced argument around
-    // 0.5, 1, 1.5 or ∞ with atan of that point in (hi, lo).
-    let (num, den, hi, lo) = if t < 0.4375 {
-        (t, 1.0, 0.0, 0.0)
-    } else if t < 0.6875 {
-        (2.0 * t - 1.0, 2.0 + t, ATAN_HI[0], ATAN_LO[0])
-    } else if t < 1.1875 {
-        (t - 1.0, t + 1.0, ATAN_HI[1], ATAN_LO[1])
-    } else if t < 2.4375 {
-        (t - 1.5, 1.0 + 1.5 * t, ATAN_HI[2], ATAN_LO[2])
-    } else {
-        (-1.0, t, ATAN_HI[3], ATAN_LO[3])
-    };
+    // 0.5, 1, 1.5 or ∞ with atan of that point in (hi, lo). Sequential blends, not an if-chain,
+    // so that every lane runs the same code.
+    let (mut num, mut den, mut hi, mut lo) = (t, 1.0, 0.0, 0.0);
+    let m = t >= 0.4375;
+    (num, den, hi, lo) = blend4(m, (2.0 * t - 1.0, 2.0 + t, ATAN_HI[0], ATAN_LO[0]), (num, den, hi, lo));
+    let m = t >= 0.6875;
+    (num, den, hi, lo) = blend4(m, (t - 1.0, t + 1.0, ATAN_HI[1], ATAN_LO[1]), (num, den, hi, lo));
+    let m = t >= 1.1875;
+    (num, den, hi, lo) = blend4(m, (t - 1.5, 1.0 + 1.5 * t, ATAN_HI[2], ATAN_LO[2]), (num, den, hi, lo));
+    let m = t >= 2.4375;
+    (num, den, hi, lo) = blend4(m, (-1.0, t, ATAN_HI[3], ATAN_LO[3]), (num, den, hi, lo));
     let x = num / den;
     let z = x * x;
     let w = z * z;
@@ -198,37 +218,18 @@ fn atan2_lane(y: f64, x: f64) -> f64 {
     let z = atan_pos(q);
     // x's sign bit, as fdlibm's quadrant m: −0 counts as negative.
     let x_neg = x.to_bits() & SIGN != 0;
-    let mut w = if x_neg { PI - (z - PI_LO) } else { z };
+    let mut w = blend(x_neg, PI - (z - PI_LO), z);
     // |y/x| huge, y = ±inf with x finite, or x = ±0 with y ≠ 0: π/2.
-    w = if q > ATAN2_BIG { std::f64::consts::FRAC_PI_2 } else { w };
+    w = blend(q > ATAN2_BIG, FRAC_PI_2, w);
     // Both infinite: π/4 or 3π/4 (the quotient was NaN).
-    let both_inf = ay == f64::INFINITY && ax == f64::INFINITY;
-    w = if both_inf {
-        if x_neg {
-            3.0 * std::f64::consts::FRAC_PI_4
-        } else {
-            std::f64::consts::FRAC_PI_4
-        }
-    } else {
-        w
-    };
+    let both_inf = (ay == f64::INFINITY) & (ax == f64::INFINITY);
+    let quarter = blend(x_neg, 3.0 * FRAC_PI_4, FRAC_PI_4);
+    w = blend(both_inf, quarter, w);
     // y = ±0 (also with x = ±0): 0 or π.
-    w = if ay == 0.0 {
-        if x_neg {
-            PI
-        } else {
-            0.0
-        }
-    } else {
-        w
-    };
+    w = blend(ay == 0.0, blend(x_neg, PI, 0.0), w);
     // w ≥ +0 here; the result takes y's sign.
     let r = f64::from_bits(w.to_bits() | (y.to_bits() & SIGN));
-    if x.is_nan() || y.is_nan() {
-        x + y
-    } else {
-        r
-    }
+    blend(x.is_nan() | y.is_nan(), x + y, r)
 }
 
 /// Lane-wise `atan2(y, x)` (the angle of the point (x, y) in (−π, π]), within about one ulp of
@@ -315,29 +316,49 @@ mod tests {
 
     const CALLS: usize = 1 << 17; // 8 lanes each: ~1.05e6 arguments per range
 
-    /// Max ulp error of sin and cos against std over `CALLS` calls of `draw`.
-    fn sin_cos_error(name: &str, mut draw: impl FnMut() -> f64) -> u64 {
-        let (mut es, mut ec, mut worst) = (0, 0, 0.0);
+    /// The largest share of results that may differ from std's bits in a range (measured at most
+    /// 3.3 % for sin_cos, 17.8 % for atan2: it rounds y/x before its atan, as fdlibm does, where
+    /// the C library's atan2 is correctly rounded).
+    const DIFFER_SIN_COS: f64 = 0.05;
+    const DIFFER_ATAN2: f64 = 0.25;
+
+    /// The error of a kernel against std over a range: the largest (in ulps) and the share of
+    /// results that are not std's bits (fdlibm and the C library round differently now and then).
+    struct Error {
+        max: u64,
+        differ: f64,
+    }
+
+    /// sin and cos against std over `CALLS` calls of `draw`.
+    fn sin_cos_error(name: &str, mut draw: impl FnMut() -> f64) -> Error {
+        let (mut max, mut differ, mut worst) = ([0; 2], 0, 0.0);
         for _ in 0..CALLS {
             let x: Lanes = std::array::from_fn(|_| draw());
             let (s, c) = sin_cos(x);
             for k in 0..LANES {
                 let (s0, c0) = x[k].sin_cos();
-                let (ds, dc) = (ulps(s[k], s0), ulps(c[k], c0));
-                if ds.max(dc) > es.max(ec) {
+                let d = [ulps(s[k], s0), ulps(c[k], c0)];
+                if d[0].max(d[1]) > max[0].max(max[1]) {
                     worst = x[k];
                 }
-                (es, ec) = (es.max(ds), ec.max(dc));
+                differ += (d[0] != 0) as usize + (d[1] != 0) as usize;
+                max = [max[0].max(d[0]), max[1].max(d[1])];
             }
         }
-        println!("sin_cos {name}: max {es} ulp (sin), {ec} ulp (cos), worst at x = {worst:e}");
-        es.max(ec)
+        let differ = differ as f64 / (2 * CALLS * LANES) as f64;
+        println!(
+            "sin_cos {name}: max {} ulp (sin), {} ulp (cos), worst at x = {worst:e}; {:.3} % not std's bits",
+            max[0],
+            max[1],
+            100.0 * differ
+        );
+        Error { max: max[0].max(max[1]), differ }
     }
 
     #[test]
     fn sin_cos_within_two_ulp() {
         let mut r = Rng(1);
-        let half_pi = std::f64::consts::FRAC_PI_2;
+        let half_pi = FRAC_PI_2;
         let tau = std::f64::consts::TAU;
         let worst = [
             sin_cos_error("|x| < pi/2 (body pitch)", || r.uniform(-half_pi, half_pi)),
@@ -354,23 +375,38 @@ mod tests {
                 f64::from_bits((base.to_bits() as i64 + steps) as u64)
             }),
         ];
-        assert!(worst.iter().all(|&u| u <= 2), "sin_cos beyond 2 ulp: {worst:?}");
+        for e in worst {
+            assert!(
+                e.max <= 2 && e.differ < DIFFER_SIN_COS,
+                "sin_cos: {} ulp, {} not std's bits",
+                e.max,
+                e.differ
+            );
+        }
     }
 
-    fn atan2_error(name: &str, mut draw: impl FnMut() -> (f64, f64)) -> u64 {
-        let (mut e, mut worst) = (0, (0.0, 0.0));
+    /// atan2 against std over `CALLS` calls of `draw`.
+    fn atan2_error(name: &str, mut draw: impl FnMut() -> (f64, f64)) -> Error {
+        let (mut max, mut differ, mut worst) = (0, 0, (0.0, 0.0));
         for _ in 0..CALLS {
             let p: [(f64, f64); LANES] = std::array::from_fn(|_| draw());
             let out = atan2(p.map(|v| v.0), p.map(|v| v.1));
             for k in 0..LANES {
                 let d = ulps(out[k], p[k].0.atan2(p[k].1));
-                if d > e {
-                    (e, worst) = (d, p[k]);
+                differ += (d != 0) as usize;
+                if d > max {
+                    (max, worst) = (d, p[k]);
                 }
             }
         }
-        println!("atan2 {name}: max {e} ulp, worst at (y, x) = ({:e}, {:e})", worst.0, worst.1);
-        e
+        let differ = differ as f64 / (CALLS * LANES) as f64;
+        println!(
+            "atan2 {name}: max {max} ulp, worst at (y, x) = ({:e}, {:e}); {:.3} % not std's bits",
+            worst.0,
+            worst.1,
+            100.0 * differ
+        );
+        Error { max, differ }
     }
 
     #[test]
@@ -388,7 +424,14 @@ mod tests {
                 (x.abs() * r.uniform(1e16, 5e16) * if r.next() & 1 == 0 { 1.0 } else { -1.0 }, x)
             }),
         ];
-        assert!(worst.iter().all(|&u| u <= 2), "atan2 beyond 2 ulp: {worst:?}");
+        for e in worst {
+            assert!(
+                e.max <= 2 && e.differ < DIFFER_ATAN2,
+                "atan2: {} ulp, {} not std's bits",
+                e.max,
+                e.differ
+            );
+        }
     }
 
     /// Values whose results std defines exactly.
@@ -403,8 +446,8 @@ mod tests {
             1.0,
             1.5,
             2.0,
-            std::f64::consts::FRAC_PI_4,
-            std::f64::consts::FRAC_PI_2,
+            FRAC_PI_4,
+            FRAC_PI_2,
             PI,
             2.4375,
             0.4375,
@@ -441,7 +484,7 @@ mod tests {
                 if !a0.is_nan() {
                     assert!(ulps(a, a0) <= 1, "atan2({y:e}, {x:e}) = {a:e}, std {a0:e}");
                 }
-                let exact = a0 == 0.0 || a0.abs() == PI || a0.abs() == std::f64::consts::FRAC_PI_2;
+                let exact = a0 == 0.0 || a0.abs() == PI || a0.abs() == FRAC_PI_2;
                 if exact || x.is_infinite() || y.is_infinite() {
                     assert_eq!(a.to_bits(), a0.to_bits(), "atan2({y:e}, {x:e}) = {a:e}, std {a0:e}");
                 }
