@@ -253,12 +253,13 @@ pub fn sqrt<const N: usize>(x: [f64; N]) -> [f64; N] {
     out
 }
 
-/// Lane-wise blend: `a[k]` where `mask[k]`, else `b[k]` (both already computed, no branch).
+/// Lane-wise blend: `a[k]` where `mask[k]`, else `b[k]` (both already computed; a bit-mask
+/// blend, never a branch).
 #[inline(always)]
 pub fn select<const N: usize>(mask: [bool; N], a: [f64; N], b: [f64; N]) -> [f64; N] {
     let mut out = [0.0; N];
     for k in 0..N {
-        out[k] = if mask[k] { a[k] } else { b[k] };
+        out[k] = blend(mask[k], a[k], b[k]);
     }
     out
 }
