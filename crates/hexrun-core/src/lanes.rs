@@ -1,16 +1,17 @@
 //! Lane-wise, branch-free `f64` math kernels (sin/cos, atan2) that LLVM auto-vectorises.
 //!
 //! A lane array (`[f64; N]`, the engine's six legs plus spare lanes in [`Lanes`]) is processed by
-//! straight-line code per lane: comparisons become masks and `if` on already computed values
-//! becomes a blend, so a caller compiled with `#[target_feature(enable = "avx2,fma")]` (or
+//! straight-line code per lane: comparisons become masks that blend already computed values
+//! (bit-mask blends, never branches), so a caller compiled with `#[target_feature(enable = "avx2,fma")]` (or
 //! `"avx512f,..."`) gets ymm/zmm code and the baseline x86_64 target gets SSE2 xmm code.
 //!
 //! Only IEEE basic operations (`+ − × ÷`, `sqrt`, comparisons, blends, bit casts) are used, and
 //! Rust never contracts `a * b + c` into an FMA, so the results are bit-identical on every ISA
 //! (the tests check SSE2 against AVX2 and AVX-512 clones). The algorithms and coefficients are
 //! fdlibm's (Sun Microsystems, 1993; as kept in FreeBSD's msun): `e_rem_pio2.c` (Cody–Waite
-//! reduction by π/2 in three parts), `k_sin.c`, `k_cos.c`, `s_atan.c` and `e_atan2.c`. Errors
-//! against the C library are about one ulp (the tests print the measured maxima).
+//! reduction by π/2 in three parts), `k_sin.c`, `k_cos.c`, `s_atan.c` and `e_atan2.c`; atan2
+//! also carries the rounding error of y/x (Dekker's exact product). Errors against the C library
+//! are at most one ulp in the tests (which print the measured maxima).
 
 // The coefficients are fdlibm's decimal literals digit for digit (21 significant digits, each the
 // exact value of the intended double), so that they can be checked against its sources.
@@ -178,6 +179,12 @@ fn blend4(m: bool, a: (f64, f64, f64, f64), b: (f64, f64, f64, f64)) -> (f64, f6
     (blend(m, a.0, b.0), blend(m, a.1, b.1), blend(m, a.2, b.2), blend(m, a.3, b.3))
 }
 
+/// `a` where `m`, else `b`, for two values at once.
+#[inline(always)]
+fn blend2(m: bool, a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
+    (blend(m, a.0, b.0), blend(m, a.1, b.1))
+}
+
 /// `a` where `m`, else `b`: a bit-mask blend, so that no pass of the compiler turns it into a
 /// branch.
 #[inline(always)]
@@ -186,50 +193,94 @@ fn blend(m: bool, a: f64, b: f64) -> f64 {
     f64::from_bits((a.to_bits() & mask) | (b.to_bits() & !mask))
 }
 
-/// atan(t) for t ≥ 0 (s_atan.c's five intervals as blends; one division).
+/// (hi, lo) of π − (hi + lo) for a break point's atan, as a double-double (const TwoSum).
+const fn pi_minus(hi: f64, lo: f64) -> (f64, f64) {
+    let s = PI - hi;
+    let bb = s - PI;
+    let err = (PI - (s - bb)) + (-hi - bb);
+    (s, err + (PI_LO - lo))
+}
+
+/// π − atan of the break points (0.5, 1, 1.5, ∞), high and low parts: the x < 0 half-plane.
+const PI_MINUS: [(f64, f64); 4] = [
+    pi_minus(ATAN_HI[0], ATAN_LO[0]),
+    pi_minus(ATAN_HI[1], ATAN_LO[1]),
+    pi_minus(ATAN_HI[2], ATAN_LO[2]),
+    pi_minus(ATAN_HI[3], ATAN_LO[3]),
+];
+
+/// Veltkamp's split of a (|a| < 2^995) into a 26-bit high part and the rest.
 #[inline(always)]
-fn atan_pos(t: f64) -> f64 {
-    // Break points 7/16, 11/16, 19/16, 39/16: t itself, or the reduced argument around
-    // 0.5, 1, 1.5 or ∞ with atan of that point in (hi, lo). Sequential blends, not an if-chain,
-    // so that every lane runs the same code.
-    let (mut num, mut den, mut hi, mut lo) = (t, 1.0, 0.0, 0.0);
-    let m = t >= 0.4375;
-    (num, den, hi, lo) = blend4(m, (2.0 * t - 1.0, 2.0 + t, ATAN_HI[0], ATAN_LO[0]), (num, den, hi, lo));
-    let m = t >= 0.6875;
-    (num, den, hi, lo) = blend4(m, (t - 1.0, t + 1.0, ATAN_HI[1], ATAN_LO[1]), (num, den, hi, lo));
-    let m = t >= 1.1875;
-    (num, den, hi, lo) = blend4(m, (t - 1.5, 1.0 + 1.5 * t, ATAN_HI[2], ATAN_LO[2]), (num, den, hi, lo));
-    let m = t >= 2.4375;
-    (num, den, hi, lo) = blend4(m, (-1.0, t, ATAN_HI[3], ATAN_LO[3]), (num, den, hi, lo));
-    let x = num / den;
-    let z = x * x;
-    let w = z * z;
-    let s1 = z * (AT[0] + w * (AT[2] + w * (AT[4] + w * (AT[6] + w * (AT[8] + w * AT[10])))));
-    let s2 = w * (AT[1] + w * (AT[3] + w * (AT[5] + w * (AT[7] + w * AT[9]))));
-    // With hi = lo = 0 this is s_atan.c's x − x·(s1 + s2) exactly (rounding is symmetric).
-    hi - ((x * (s1 + s2) - lo) - x)
+fn split(a: f64) -> (f64, f64) {
+    let c = 134_217_729.0 * a; // 2^27 + 1
+    let hi = c - (c - a);
+    (hi, a - hi)
 }
 
 /// atan2 of one lane (every input; e_atan2.c's special cases as blends).
+///
+/// Where fdlibm takes atan of the rounded |y/x| and then π − that for x < 0, this adds the
+/// quotient's rounding error to first order and folds π into the break point's (hi, lo), so that
+/// neither rounding reaches the result: that cuts the share of results off the C library's
+/// (correctly rounded) atan2 from 17.8 % to 4.2 % (leg vectors) for one more division.
 #[inline(always)]
-fn atan2_lane(y: f64, x: f64) -> f64 {
+fn atan2_lane<const CORRECT: bool>(y: f64, x: f64) -> f64 {
     let (ay, ax) = (y.abs(), x.abs());
     let q = ay / ax;
-    let z = atan_pos(q);
     // x's sign bit, as fdlibm's quadrant m: −0 counts as negative.
     let x_neg = x.to_bits() & SIGN != 0;
-    let mut w = blend(x_neg, PI - (z - PI_LO), z);
+
+    // The rounding error of q to first order, corr ≈ (|y|/|x| − q)/(1 + q²), from the exact
+    // residual |y| − q·|x| (Dekker's product, no FMA) on copies scaled by a power of two that
+    // brings |x| to [1, 4): nothing over- or underflows for 2^-30 ≤ q ≤ 2^30, and outside that
+    // range the correction is below the result's rounding anyway (it is then set to 0).
+    let mut corr = 0.0;
+    if CORRECT {
+        let e = ((ax.to_bits() >> 52) & 0x7ff).clamp(1, 2045);
+        let scale = f64::from_bits((2046 - e) << 52);
+        let (bx, by) = (ax * scale, ay * scale);
+        let ((qh, ql), (xh, xl)) = (split(q), split(bx));
+        let ph = q * bx;
+        let pl = ((qh * xh - ph) + qh * xl + ql * xh) + ql * xl;
+        let rho = (by - ph) - pl;
+        let c = rho / (bx + q * by);
+        corr = blend((9.313_225_746_154_785e-10..=1_073_741_824.0).contains(&q), c, 0.0);
+        // 2^∓30
+    }
+
+    // s_atan.c on q: the break points 7/16, 11/16, 19/16, 39/16 pick q itself or the reduced
+    // argument around 0.5, 1, 1.5 or ∞ with atan of that point in (hi, lo), or π minus it for
+    // x < 0. Sequential blends, not an if-chain, so that every lane runs the same code.
+    let point = |i: usize| blend2(x_neg, PI_MINUS[i], (ATAN_HI[i], ATAN_LO[i]));
+    let (mut num, mut den, mut hi, mut lo) = (q, 1.0, blend(x_neg, PI, 0.0), blend(x_neg, PI_LO, 0.0));
+    let m = q >= 0.4375;
+    (num, den, hi, lo) = blend4(m, (2.0 * q - 1.0, 2.0 + q, point(0).0, point(0).1), (num, den, hi, lo));
+    let m = q >= 0.6875;
+    (num, den, hi, lo) = blend4(m, (q - 1.0, q + 1.0, point(1).0, point(1).1), (num, den, hi, lo));
+    let m = q >= 1.1875;
+    (num, den, hi, lo) = blend4(m, (q - 1.5, 1.0 + 1.5 * q, point(2).0, point(2).1), (num, den, hi, lo));
+    let m = q >= 2.4375;
+    (num, den, hi, lo) = blend4(m, (-1.0, q, point(3).0, point(3).1), (num, den, hi, lo));
+    // For x < 0 the angle is (hi + lo) − atan(r) − corr = (hi + lo) + atan(−r) − corr.
+    let r = num / den;
+    let (r, corr) = (blend(x_neg, -r, r), blend(x_neg, -corr, corr));
+    let z = r * r;
+    let w = z * z;
+    let s1 = z * (AT[0] + w * (AT[2] + w * (AT[4] + w * (AT[6] + w * (AT[8] + w * AT[10])))));
+    let s2 = w * (AT[1] + w * (AT[3] + w * (AT[5] + w * (AT[7] + w * AT[9]))));
+    // With hi = lo = corr = 0 this is s_atan.c's r − r·(s1 + s2) exactly (rounding is symmetric).
+    let mut a = hi - ((r * (s1 + s2) - (lo + corr)) - r);
+
     // |y/x| huge, y = ±inf with x finite, or x = ±0 with y ≠ 0: π/2.
-    w = blend(q > ATAN2_BIG, FRAC_PI_2, w);
+    a = blend(q > ATAN2_BIG, FRAC_PI_2, a);
     // Both infinite: π/4 or 3π/4 (the quotient was NaN).
     let both_inf = (ay == f64::INFINITY) & (ax == f64::INFINITY);
-    let quarter = blend(x_neg, 3.0 * FRAC_PI_4, FRAC_PI_4);
-    w = blend(both_inf, quarter, w);
+    a = blend(both_inf, blend(x_neg, 3.0 * FRAC_PI_4, FRAC_PI_4), a);
     // y = ±0 (also with x = ±0): 0 or π.
-    w = blend(ay == 0.0, blend(x_neg, PI, 0.0), w);
-    // w ≥ +0 here; the result takes y's sign.
-    let r = f64::from_bits(w.to_bits() | (y.to_bits() & SIGN));
-    blend(x.is_nan() | y.is_nan(), x + y, r)
+    a = blend(ay == 0.0, blend(x_neg, PI, 0.0), a);
+    // a ≥ +0 here; the result takes y's sign.
+    let out = f64::from_bits(a.to_bits() | (y.to_bits() & SIGN));
+    blend(x.is_nan() | y.is_nan(), x + y, out)
 }
 
 /// Lane-wise `atan2(y, x)` (the angle of the point (x, y) in (−π, π]), within about one ulp of
@@ -238,7 +289,19 @@ fn atan2_lane(y: f64, x: f64) -> f64 {
 pub fn atan2<const N: usize>(y: [f64; N], x: [f64; N]) -> [f64; N] {
     let mut out = [0.0; N];
     for k in 0..N {
-        out[k] = atan2_lane(y[k], x[k]);
+        out[k] = atan2_lane::<true>(y[k], x[k]);
+    }
+    out
+}
+
+/// Lane-wise `atan2(y, x)` as [`atan2`] but without the first-order correction of y/x's
+/// rounding: one division and ~30 flops fewer (about 30 % faster), still within one ulp of
+/// `f64::atan2` in the tests, with 11–17 % of results off std's bits instead of 4–5 %.
+#[inline(always)]
+pub fn atan2_fast<const N: usize>(y: [f64; N], x: [f64; N]) -> [f64; N] {
+    let mut out = [0.0; N];
+    for k in 0..N {
+        out[k] = atan2_lane::<false>(y[k], x[k]);
     }
     out
 }
@@ -318,10 +381,11 @@ mod tests {
     const CALLS: usize = 1 << 17; // 8 lanes each: ~1.05e6 arguments per range
 
     /// The largest share of results that may differ from std's bits in a range (measured at most
-    /// 3.3 % for sin_cos, 17.8 % for atan2: it rounds y/x before its atan, as fdlibm does, where
-    /// the C library's atan2 is correctly rounded).
+    /// 3.3 % for sin_cos and 5.0 % for atan2; fdlibm's atan2, without the quotient's correction,
+    /// is at 17.8 %).
     const DIFFER_SIN_COS: f64 = 0.05;
-    const DIFFER_ATAN2: f64 = 0.25;
+    const DIFFER_ATAN2: f64 = 0.075;
+    const DIFFER_FAST: f64 = 0.25;
 
     /// The error of a kernel against std over a range: the largest (in ulps) and the share of
     /// results that are not std's bits (fdlibm and the C library round differently now and then).
@@ -387,11 +451,16 @@ mod tests {
     }
 
     /// atan2 against std over `CALLS` calls of `draw`.
-    fn atan2_error(name: &str, mut draw: impl FnMut() -> (f64, f64)) -> Error {
+    fn atan2_error(
+        kernel: (&str, fn(Lanes, Lanes) -> Lanes),
+        name: &str,
+        mut draw: impl FnMut() -> (f64, f64),
+    ) -> Error {
+        let (kernel, f) = kernel;
         let (mut max, mut differ, mut worst) = (0, 0, (0.0, 0.0));
         for _ in 0..CALLS {
             let p: [(f64, f64); LANES] = std::array::from_fn(|_| draw());
-            let out = atan2(p.map(|v| v.0), p.map(|v| v.1));
+            let out = f(p.map(|v| v.0), p.map(|v| v.1));
             for k in 0..LANES {
                 let d = ulps(out[k], p[k].0.atan2(p[k].1));
                 differ += (d != 0) as usize;
@@ -402,7 +471,7 @@ mod tests {
         }
         let differ = differ as f64 / (CALLS * LANES) as f64;
         println!(
-            "atan2 {name}: max {max} ulp, worst at (y, x) = ({:e}, {:e}); {:.3} % not std's bits",
+            "{kernel} {name}: max {max} ulp, worst at (y, x) = ({:e}, {:e}); {:.3} % not std's bits",
             worst.0,
             worst.1,
             100.0 * differ
@@ -410,29 +479,35 @@ mod tests {
         Error { max, differ }
     }
 
-    #[test]
-    fn atan2_within_two_ulp() {
+    /// `kernel` against std over the engine's ranges and wider ones.
+    fn atan2_check(kernel: &str, f: fn(Lanes, Lanes) -> Lanes, bound: f64) {
+        let f = (kernel, f);
         let mut r = Rng(2);
         let worst = [
-            atan2_error("|y|, |x| < 1.5 (leg vectors)", || (r.uniform(-1.5, 1.5), r.uniform(-1.5, 1.5))),
-            atan2_error("|y| < 1.5, 0 < x < 1.5 (stance legs)", || {
+            atan2_error(f, "|y|, |x| < 1.5 (leg vectors)", || (r.uniform(-1.5, 1.5), r.uniform(-1.5, 1.5))),
+            atan2_error(f, "|y| < 1.5, 0 < x < 1.5 (stance legs)", || {
                 (r.uniform(-1.5, 1.5), r.uniform(0.0, 1.5))
             }),
-            atan2_error("exponents -60..60", || (r.log_uniform(-60, 60), r.log_uniform(-60, 60))),
-            atan2_error("all exponents", || (r.log_uniform(-1074, 1023), r.log_uniform(-1074, 1023))),
-            atan2_error("|y/x| near 2^54 (the pi/2 switch)", || {
+            atan2_error(f, "exponents -60..60", || (r.log_uniform(-60, 60), r.log_uniform(-60, 60))),
+            atan2_error(f, "all exponents", || (r.log_uniform(-1074, 1023), r.log_uniform(-1074, 1023))),
+            atan2_error(f, "|y/x| near 2^54 (the pi/2 switch)", || {
                 let x = r.log_uniform(-20, 20);
                 (x.abs() * r.uniform(1e16, 5e16) * if r.next() & 1 == 0 { 1.0 } else { -1.0 }, x)
             }),
         ];
         for e in worst {
-            assert!(
-                e.max <= 2 && e.differ < DIFFER_ATAN2,
-                "atan2: {} ulp, {} not std's bits",
-                e.max,
-                e.differ
-            );
+            assert!(e.max <= 2 && e.differ < bound, "{kernel}: {} ulp, {} not std's bits", e.max, e.differ);
         }
+    }
+
+    #[test]
+    fn atan2_within_two_ulp() {
+        atan2_check("atan2", atan2, DIFFER_ATAN2);
+    }
+
+    #[test]
+    fn atan2_fast_within_two_ulp() {
+        atan2_check("atan2_fast", atan2_fast, DIFFER_FAST);
     }
 
     /// Values whose results std defines exactly.
@@ -479,8 +554,9 @@ mod tests {
                 assert_eq!(s[0].to_bits(), s0.to_bits(), "sin({x:e}) sign");
             }
             for &y in &sp {
-                let a = atan2([y; 8], [x; 8])[3];
+                let (a, af) = (atan2([y; 8], [x; 8])[3], atan2_fast([y; 4], [x; 4])[1]);
                 let a0 = y.atan2(x);
+                assert!(ulps(af, a0) <= 1, "atan2_fast({y:e}, {x:e}) = {af:e}, std {a0:e}");
                 assert_eq!(a.is_nan(), a0.is_nan(), "atan2({y:e}, {x:e}) = {a}, std {a0}");
                 if !a0.is_nan() {
                     assert!(ulps(a, a0) <= 1, "atan2({y:e}, {x:e}) = {a:e}, std {a0:e}");
@@ -488,6 +564,7 @@ mod tests {
                 let exact = a0 == 0.0 || a0.abs() == PI || a0.abs() == FRAC_PI_2;
                 if exact || x.is_infinite() || y.is_infinite() {
                     assert_eq!(a.to_bits(), a0.to_bits(), "atan2({y:e}, {x:e}) = {a:e}, std {a0:e}");
+                    assert_eq!(af.to_bits(), a0.to_bits(), "atan2_fast({y:e}, {x:e}) = {af:e}, std {a0:e}");
                 }
             }
         }
@@ -521,11 +598,11 @@ mod tests {
 
     #[inline(always)]
     fn all_bits(x: &[Lanes], y: &[Lanes]) -> Vec<u64> {
-        let mut out = Vec::with_capacity(x.len() * 3 * LANES);
+        let mut out = Vec::with_capacity(x.len() * 4 * LANES);
         for (a, b) in x.iter().zip(y) {
             let (s, c) = sin_cos(*a);
-            let t = atan2(*a, *b);
-            out.extend(s.iter().chain(&c).chain(&t).map(|v| v.to_bits()));
+            let (t, f) = (atan2(*a, *b), atan2_fast(*a, *b));
+            out.extend(s.iter().chain(&c).chain(&t).chain(&f).map(|v| v.to_bits()));
         }
         out
     }
