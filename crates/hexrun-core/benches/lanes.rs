@@ -1,5 +1,5 @@
-//! The lane kernels (`hexrun_core::lanes`) against std: ns per 8-lane call of `sin_cos` and
-//! `atan2`, compiled for the baseline target and, where the CPU has them, as AVX2 and AVX-512
+//! The lane kernels (`hexrun_core::lanes`) against std: ns per 8-lane call of `sin_cos`,
+//! `atan2` and `atan2_fast`, compiled for the baseline target and, where the CPU has them, as AVX2 and AVX-512
 //! clones (the runtime dispatch the engine uses), beside 8 scalar calls of `f64::sin_cos` and
 //! `f64::atan2`. Arguments in the engine's ranges (angles in [−1, 2π + 1], leg vectors with
 //! components in [−1.5, 1.5]). Prints figures; asserts nothing. The rows take turns within each
@@ -7,7 +7,7 @@
 //! minimum is nearer a quiet machine's figure).
 //!
 //! Run: `cargo bench -p hexrun-core --bench lanes`
-use hexrun_core::lanes::{atan2, sin_cos, Lanes, LANES};
+use hexrun_core::lanes::{atan2, atan2_fast, sin_cos, Lanes, LANES};
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -37,6 +37,17 @@ fn lanes_atan2(y: &[Lanes], x: &[Lanes]) -> f64 {
     let mut acc = 0.0;
     for (a, b) in y.iter().zip(x) {
         let t = atan2(black_box(*a), black_box(*b));
+        acc += t[0];
+        black_box(t);
+    }
+    acc
+}
+
+#[inline(always)]
+fn lanes_atan2_fast(y: &[Lanes], x: &[Lanes]) -> f64 {
+    let mut acc = 0.0;
+    for (a, b) in y.iter().zip(x) {
+        let t = atan2_fast(black_box(*a), black_box(*b));
         acc += t[0];
         black_box(t);
     }
@@ -75,6 +86,9 @@ fn baseline_sin_cos(x: &[Lanes], y: &[Lanes]) -> f64 {
 fn baseline_atan2(y: &[Lanes], x: &[Lanes]) -> f64 {
     lanes_atan2(y, x)
 }
+fn baseline_atan2_fast(y: &[Lanes], x: &[Lanes]) -> f64 {
+    lanes_atan2_fast(y, x)
+}
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
@@ -87,6 +101,11 @@ unsafe fn avx2_atan2(y: &[Lanes], x: &[Lanes]) -> f64 {
     lanes_atan2(y, x)
 }
 #[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn avx2_atan2_fast(y: &[Lanes], x: &[Lanes]) -> f64 {
+    lanes_atan2_fast(y, x)
+}
+#[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
 unsafe fn avx512_sin_cos(x: &[Lanes], y: &[Lanes]) -> f64 {
     lanes_sin_cos(x, y)
@@ -95,6 +114,11 @@ unsafe fn avx512_sin_cos(x: &[Lanes], y: &[Lanes]) -> f64 {
 #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
 unsafe fn avx512_atan2(y: &[Lanes], x: &[Lanes]) -> f64 {
     lanes_atan2(y, x)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
+unsafe fn avx512_atan2_fast(y: &[Lanes], x: &[Lanes]) -> f64 {
+    lanes_atan2_fast(y, x)
 }
 
 /// ns per 8-lane call of one pass of `f` over the sets.
@@ -127,32 +151,34 @@ fn main() {
     let ys: Vec<Lanes> = (0..SETS).map(|_| std::array::from_fn(|_| uniform(-1.5, 1.5))).collect();
     let xs: Vec<Lanes> = (0..SETS).map(|_| std::array::from_fn(|_| uniform(-1.5, 1.5))).collect();
 
-    let mut rows: Vec<(&str, Kernel, Kernel)> = vec![
-        ("std, 8 scalar calls", std_sin_cos, std_atan2),
-        ("lanes, baseline", baseline_sin_cos, baseline_atan2),
+    // Per row: sin_cos, atan2, atan2_fast (std has one atan2: it stands in both columns).
+    let mut rows: Vec<(&str, [Kernel; 3])> = vec![
+        ("std, 8 scalar calls", [std_sin_cos, std_atan2, std_atan2]),
+        ("lanes, baseline", [baseline_sin_cos, baseline_atan2, baseline_atan2_fast]),
     ];
     #[cfg(target_arch = "x86_64")]
     {
         if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
-            rows.push(("lanes, AVX2 clone", avx2_sin_cos, avx2_atan2));
+            rows.push(("lanes, AVX2 clone", [avx2_sin_cos, avx2_atan2, avx2_atan2_fast]));
         }
         if is_x86_feature_detected!("avx512f")
             && is_x86_feature_detected!("avx512dq")
             && is_x86_feature_detected!("avx512vl")
         {
-            rows.push(("lanes, AVX-512 clone", avx512_sin_cos, avx512_atan2));
+            rows.push(("lanes, AVX-512 clone", [avx512_sin_cos, avx512_atan2, avx512_atan2_fast]));
         }
     }
-    let mut ns = vec![(Vec::new(), Vec::new()); rows.len()];
+    let mut ns = vec![[Vec::new(), Vec::new(), Vec::new()]; rows.len()];
     for _ in 0..REPEATS {
-        for (row, (_, sc, at)) in ns.iter_mut().zip(&rows) {
-            row.0.push(time(*sc, &angles, &angles));
-            row.1.push(time(*at, &ys, &xs));
+        for (row, (_, kernels)) in ns.iter_mut().zip(&rows) {
+            row[0].push(time(kernels[0], &angles, &angles));
+            row[1].push(time(kernels[1], &ys, &xs));
+            row[2].push(time(kernels[2], &ys, &xs));
         }
     }
     println!("ns per call of 8 lanes, median (min) of {REPEATS} repeats, wall clock");
-    println!("  {:<24} {:>16} {:>16}", "", "sin_cos", "atan2");
-    for ((name, ..), (sc, at)) in rows.iter().zip(ns) {
-        println!("  {name:<24} {:>16} {:>16}", figure(sc), figure(at));
+    println!("  {:<24} {:>16} {:>16} {:>16}", "", "sin_cos", "atan2", "atan2_fast");
+    for ((name, _), [sc, at, af]) in rows.iter().zip(ns) {
+        println!("  {name:<24} {:>16} {:>16} {:>16}", figure(sc), figure(at), figure(af));
     }
 }
