@@ -165,8 +165,8 @@ impl Simulator {
         let rest = rest_lanes(&self.rhs, sp, cp);
         let th = y[idx::TH];
         let mut a = [th; LANES];
-        for i in 0..NUM_LEGS {
-            a[i] = rest.th0[i] + th;
+        for (a, th0) in a.iter_mut().zip(&rest.th0[..NUM_LEGS]) {
+            *a = th0 + th;
         }
         let (sa, ca) = lanes::sin_cos(a);
         let tr = Trig { st: sa[NUM_LEGS], ct: ca[NUM_LEGS], sp, cp };

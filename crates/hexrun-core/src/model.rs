@@ -362,7 +362,7 @@ pub(crate) fn sin_cos1(x: f64) -> (f64, f64) {
 /// atan2 of one pair: bit for bit a lane of [`lanes::atan2`].
 #[inline(always)]
 pub(crate) fn atan2_1(y: f64, x: f64) -> f64 {
-    lanes::atan2([y], [x])[0]
+    lanes::atan2_fast([y], [x])[0]
 }
 
 /// The per-leg constants of [`LegConst`] as lanes.
@@ -550,7 +550,7 @@ pub(crate) fn eval_lanes(
         mdx[i] = if stance { -dxi } else { 0.0 };
     }
     // hip → foot = l (cos α, −sin α) with α = θ + θ_b, so α = atan2(d_z, −d_x).
-    let alpha = lanes::atan2(dz, mdx);
+    let alpha = lanes::atan2_fast(dz, mdx);
     let (mut p_leg, mut p_hip, mut tau, mut damp) = ([0.0; LANES], [0.0; LANES], [0.0; LANES], [0.0; LANES]);
     for i in 0..LANES {
         let (dx, dzi) = (-mdx[i], dz[i]);
