@@ -9,7 +9,8 @@ The open-loop optimizer (``hexrun baseline --optimize``), the shipped policies
     TASKS["terrain"].metric        # "survival" (higher is better)
 
 The env settings themselves (half-stride decisions, 50 decisions per episode, the healthy reward of
-the terrain task) are the defaults of the v1 ids (``hexrun_gym.envs.V1_IDS``); a task adds only
+the terrain task) are the defaults of the v1 ids (``hexrun_gym.envs.V1_IDS``; the speed task runs on
+``HexRunSpeed-v2``, v1 with the distance lag behind v*·t observed and tracked); a task adds only
 what differs from its id.
 """
 

@@ -13,6 +13,11 @@ A run writes ``runs/fast-<task>-<stamp>/``: ``config.json`` (settings, seeds, ve
 :func:`hexrun_gym.pretrained.load_file`), ``best_policy.npz`` (best periodic evaluation on the
 evaluation seeds by the task's main metric), ``progress.csv``, ``evaluations.csv``.
 
+With ``overlap_update`` (on in ``configs/fast.yaml``) each update runs while a thread collects the
+next rollout with a frozen copy of the policy as it was before the update (one update of policy lag,
+as in APPO); PPO's ratio is taken against the log-probabilities that copy sampled with. The env's
+Rust threads (GIL released) and torch then work at once; the run stays bit-for-bit reproducible.
+
 Seeds as in :mod:`training.train`: training member i is seeded ``seed·10000 + i``, the periodic
 evaluation uses ``EVAL_SEED_BASE + k``; the held-out test seeds are never seen.
 """

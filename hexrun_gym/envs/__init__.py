@@ -18,6 +18,7 @@ _HALF_STRIDE: dict[str, Any] = {"decision": "half_stride"}
 
 #: Every registered id: id → (env class, vector env class, max_episode_steps, keyword arguments).
 #: The v0 ids decide every 0.05 (1000 steps = 50 time units); the v1 ids once per half stride.
+#: HexRunSpeed-v2 is v1 with the distance lag behind v*·t observed and tracked (``tracking``).
 ENV_IDS: dict[str, tuple[str, str, int, dict[str, Any]]] = {
     "HexRun-v0": ("HexRunEnv", "HexRunVectorEnv", 1000, {}),
     "HexRunTerrain-v0": ("HexRunTerrainEnv", "HexRunTerrainVectorEnv", 1000, {}),
