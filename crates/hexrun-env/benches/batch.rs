@@ -191,15 +191,27 @@ fn report(what: &str, runs: Vec<Run>) {
 
 fn main() {
     let quick = std::env::args().any(|a| a == "quick");
-    let fixed_profile = std::env::args().any(|a| a == "profile-fixed");
-    if fixed_profile || std::env::args().any(|a| a == "profile") {
+    let args: Vec<String> = std::env::args().collect();
+    if let Some(k) = args.iter().position(|a| a.starts_with("profile")) {
         // One case, short, for an instruction-count profiler (valgrind --tool=callgrind):
-        // `profile` 2,000 terrain half-stride decisions with random actions, `profile-fixed`
-        // 40,000 HexRun-v0 control_dt steps with random actions.
+        // `profile` terrain half-stride decisions with random actions (default 2,000),
+        // `profile-fixed` HexRun-v0 control_dt steps with random actions (default 40,000),
+        // `profile-batch` control_dt steps of a batch of 1,024 HexRun-v0 members with random
+        // actions (default 40 batch steps; RAYON_NUM_THREADS=1 gives counts independent of the
+        // scheduling). An optional count follows the mode: two runs of different lengths give
+        // the cost per decision without the setup's.
+        let count = args.get(k + 1).and_then(|c| c.parse::<usize>().ok());
         let mut rng = SplitMix64::new(1);
         let acts: Vec<f32> = (0..65_536 * 8).map(|_| rng.range(-1.0, 1.0) as f32).collect();
-        let case = Case { label: "", terrain: !fixed_profile, half_stride: !fixed_profile, random: true };
-        let r = single(case, if fixed_profile { 40_000 } else { 2000 }, &acts);
+        let fixed = Case { label: "", terrain: false, half_stride: false, random: true };
+        let r = match args[k].as_str() {
+            "profile-batch" => batch(fixed, 1024, 1024 * count.unwrap_or(40), &acts),
+            "profile-fixed" => single(fixed, count.unwrap_or(40_000), &acts),
+            _ => {
+                let case = Case { label: "", terrain: true, half_stride: true, random: true };
+                single(case, count.unwrap_or(2000), &acts)
+            }
+        };
         println!("{} decisions, {} RK4 steps, {} events", r.decisions, r.rk4, r.events);
         return;
     }

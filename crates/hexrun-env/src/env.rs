@@ -11,6 +11,7 @@ use crate::settings::{self, Value};
 use crate::task::TaskState;
 use crate::wire::{self, Fields};
 use hexrun_core::model::idx;
+use hexrun_core::terrain::TerrainHint;
 use hexrun_core::{
     BodyState, Contact, Event, Failure, ModelParams, ParamError, SimConfig, SimState, Simulator, Terrain,
     NUM_LEGS,
@@ -399,6 +400,8 @@ pub struct HexEnv {
     task: TaskState,
     last: StepInfo,
     events: Vec<Event>,
+    /// Where the observation's last ground look-up landed (a hint changes no value).
+    hint: TerrainHint,
 }
 
 impl HexEnv {
@@ -411,6 +414,9 @@ impl HexEnv {
     pub fn shared(cfg: Arc<EnvConfig>) -> Result<Self, EnvError> {
         cfg.validate()?;
         let (lo, hi) = cfg.obs_bounds();
+        if let Some(k) = (0..lo.len()).find(|&k| lo[k].is_nan() || hi[k].is_nan() || lo[k] > hi[k]) {
+            return Err(EnvError::Config(format!("observation {k} has bounds [{}, {}]", lo[k], hi[k])));
+        }
         let start = orbit::start_state(&cfg.params, &cfg.sim)?;
         let sim = Simulator::with_config(cfg.params, Terrain::Flat, cfg.sim)?;
         let mut env = HexEnv {
@@ -428,6 +434,7 @@ impl HexEnv {
             task: cfg.task.new_state(),
             last: StepInfo::default(),
             events: Vec::with_capacity(64),
+            hint: TerrainHint::default(),
             cfg,
         };
         env.check_start_bounds()?;
@@ -589,7 +596,9 @@ impl HexEnv {
                 f.reason()
             )));
         }
-        let cfg = Arc::clone(&self.cfg);
+        // The configuration is borrowed beside the fields it does not alias (no reference count
+        // touched per step).
+        let cfg = &*self.cfg;
         let ff = cfg.actions.apply(action)?;
         if ff != self.ff {
             self.sim.set_feedforward(action::from_vec(&ff))?;
@@ -599,10 +608,10 @@ impl HexEnv {
         let t0 = self.sim.time();
         let w0 = self.positive_work();
         cfg.task.before_step(&mut self.task, &mut self.rng, &mut self.sim)?;
+        self.events.clear();
         match cfg.decision {
             Decision::Fixed => {
                 self.sim.step(cfg.control_dt);
-                self.events.clear();
                 self.events.extend_from_slice(self.sim.events());
             }
             Decision::HalfStride => {
@@ -610,7 +619,6 @@ impl HexEnv {
                 // ż can put an apex just ahead), within one stride period, and within
                 // MAX_DECISION_PERIODS nominal periods.
                 let period = (1.0 / ff[0]).min(MAX_DECISION_PERIODS / cfg.params.frequency);
-                self.events.clear();
                 loop {
                     let reached = self.sim.run_to_apex(t0 + period);
                     self.events.extend_from_slice(self.sim.events());
@@ -663,7 +671,7 @@ impl HexEnv {
     /// non-finite values (a diverged state) replaced by 0.
     pub fn write_obs(&self, out: &mut [f64]) {
         let y = &self.sim.state().y;
-        let zg = self.sim.terrain().height(y[idx::X]);
+        let zg = self.sim.terrain().height_near(y[idx::X], &self.hint);
         let (sp, cp) = y[idx::PHI].sin_cos();
         out[0] = y[idx::Z] - zg;
         out[1] = y[idx::TH];
@@ -677,8 +685,17 @@ impl HexEnv {
         }
         self.cfg.actions.normalise(&self.ff, &mut out[7 + NUM_LEGS..BASE_OBS]);
         self.cfg.task.write_obs(&self.task, &self.sim, &mut out[BASE_OBS..]);
-        for ((o, lo), hi) in out.iter_mut().zip(self.low.iter()).zip(self.high.iter()) {
-            *o = if o.is_finite() { o.clamp(*lo, *hi) } else { 0.0 };
+        for ((o, &lo), &hi) in out.iter_mut().zip(self.low.iter()).zip(self.high.iter()) {
+            // `clamp` without its check of lo <= hi per element (the bounds are checked once).
+            *o = if !o.is_finite() {
+                0.0
+            } else if *o < lo {
+                lo
+            } else if *o > hi {
+                hi
+            } else {
+                *o
+            };
         }
     }
 

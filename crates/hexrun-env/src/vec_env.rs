@@ -153,8 +153,7 @@ impl VecEnv {
         if let Some(m) = mask {
             check_len("reset mask", m.len(), n)?;
         }
-        let results: Vec<Result<(), EnvError>> = self
-            .envs
+        self.envs
             .par_iter_mut()
             .with_min_len(self.grain)
             .zip(obs.par_chunks_mut(od))
@@ -171,8 +170,7 @@ impl VecEnv {
                 write_scalars(m, s, false, false, true);
                 Ok(())
             })
-            .collect();
-        results.into_iter().collect()
+            .reduce(|| Ok(()), first_error)
     }
 
     /// Steps every member with its row of `actions` (length n × act_dim) and writes the
@@ -226,19 +224,25 @@ impl VecEnv {
         if mode == Autoreset::SameStep && !has_final {
             return Err(EnvError::Config("same-step autoreset needs a final_obs buffer".into()));
         }
-        let act_rows: Vec<&[A]> = if ad == 0 { vec![&[]; n] } else { actions.chunks(ad).collect() };
-        let results: Vec<Result<(), EnvError>> = self
-            .envs
+        // Nothing is allocated per step: member i's action row is sliced in place (an empty row
+        // when there are no actions) and the results fold into the first error.
+        self.envs
             .par_iter_mut()
             .with_min_len(self.grain)
-            .zip(act_rows.into_par_iter())
             .zip(obs.par_chunks_mut(od))
             .zip(scalars.par_chunks_mut(SCALAR_FIELDS))
             .zip(final_obs.par_chunks_mut(od))
-            .map(|((((m, a), o), s), f)| step_member(m, a, o, s, f, mode, max_steps))
-            .collect();
-        results.into_iter().collect()
+            .enumerate()
+            .map(|(i, (((m, o), s), f))| {
+                step_member(m, &actions[i * ad..(i + 1) * ad], o, s, f, mode, max_steps)
+            })
+            .reduce(|| Ok(()), first_error)
     }
+}
+
+/// The first error of two results in batch order (rayon's `reduce` keeps the order).
+fn first_error(a: Result<(), EnvError>, b: Result<(), EnvError>) -> Result<(), EnvError> {
+    a.and(b)
 }
 
 fn check_len(what: &str, got: usize, want: usize) -> Result<(), EnvError> {

@@ -8,6 +8,7 @@ use crate::env::{EnvConfig, EnvError};
 use crate::rng::SplitMix64;
 use crate::settings::{num, pair, Init, Interval, Range, Setting, Value};
 use crate::wire::Fields;
+use hexrun_core::terrain::TerrainHint;
 use hexrun_core::{Impulse, Simulator, Terrain};
 use std::f64::consts::TAU;
 
@@ -235,9 +236,11 @@ impl TaskLogic for TerrainTask {
     fn write_obs(&self, _state: &TerrainState, sim: &Simulator, out: &mut [f64]) {
         let terrain = sim.terrain();
         let x = sim.body().x;
-        let zg = terrain.height(x);
+        // One search, then short walks from where the last look-up landed.
+        let hint = TerrainHint::default();
+        let zg = terrain.height_near(x, &hint);
         for (o, d) in out.iter_mut().zip(&self.terrain_scan) {
-            *o = terrain.height(x + d) - zg;
+            *o = terrain.height_near(x + d, &hint) - zg;
         }
     }
     fn reset(
