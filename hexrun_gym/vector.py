@@ -124,6 +124,13 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
         self._scalars = np.zeros((self.num_envs, _hexrun.SCALAR_FIELDS), np.float64)
         self._all = np.ones(self.num_envs, dtype=bool)
         self._task: str = config["task"]
+        shown = set(_hexrun.TASK_INFO_FIELDS[self._task])
+        #: The info fields of this task in the order of the table: (key, its mask key, column, kind).
+        self._info_columns = [
+            (name, f"_{name}", _INFO[name], kind)
+            for name, (kind, optional) in _hexrun.INFO_FIELD_KINDS.items()
+            if name not in _SKIPPED_INFO and not (optional and name not in shown)
+        ]
         self._seeded = False
 
     # ---- Gymnasium VectorEnv API ------------------------------------------------------------------
@@ -199,14 +206,11 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
     def _info(self, obs: NDArray[np.float64], s: NDArray[np.float64], m: NDArray[np.bool_]) -> dict[str, Any]:
         """The info of scalar rows ``s``; ``m`` masks the members it describes."""
         cols = s.T.copy()
-        shown = set(_hexrun.TASK_INFO_FIELDS[self._task])
         info: dict[str, Any] = {}
-        for name, (kind, optional) in _hexrun.INFO_FIELD_KINDS.items():
-            if name in _SKIPPED_INFO or (optional and name not in shown):
-                continue
-            col = cols[_INFO[name]]
+        for name, mask_name, k, kind in self._info_columns:
+            col = cols[k]
             info[name] = col != 0.0 if kind == "bool" else col.astype(np.int64) if kind == "int" else col
-            info[f"_{name}"] = m
+            info[mask_name] = m
         info["episode_step"] = cols[_COL_STEPS].astype(np.int64)
         info["_episode_step"] = m
         info["contacts"] = obs[:, _CONTACTS] > 0.5

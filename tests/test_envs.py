@@ -227,6 +227,53 @@ def test_info_has_every_term(env_id: str) -> None:
     assert {"touchdown", "liftoff", "apex"} <= kinds
 
 
+@pytest.mark.parametrize("env_id", ["HexRun-v0", "HexRunSpeed-v0"])
+def test_info_keys_in_order_with_their_types(env_id: str) -> None:
+    # The binding builds info from a template of the task's keys: the keys, their order and the
+    # type of every value are pinned here.
+    speed = env_id == "HexRunSpeed-v0"
+    floats = ["reward_forward", *(["reward_tracking"] if speed else []), "reward_ctrl", "reward_healthy"]
+    floats += ["x_position", "x_velocity", "actuator_power", "cost_of_transport", "duration", "time"]
+    floats += ["target_speed"] if speed else []
+    keys = [*floats, "slip", "num_events", "contacts"]
+    env = gym.make(env_id, info_events=False)
+    _, info = env.reset(seed=0)
+    for k in range(3):
+        assert list(info) == keys
+        assert all(type(info[f]) is float for f in floats)
+        assert type(info["slip"]) is bool and type(info["num_events"]) is int
+        assert type(info["contacts"]) is np.ndarray and info["contacts"].dtype == bool
+        env.unwrapped._core.info_events = k == 1
+        *_, info = env.step(np.zeros(8, np.float32))
+        if k == 1:
+            assert list(info) == [*keys, "events"] and type(info["events"]) is tuple
+            info.pop("events")
+    env.unwrapped._core.info_events = True
+    env.reset(options={"initial_state": {"z": 0.8, "theta": 0.5, "xd": 0, "zd": -1, "thd": 3, "phase": 0}})
+    te = False
+    while not te:
+        *_, te, _, info = env.step(np.zeros(8, np.float32))
+    assert list(info) == [*keys, "events", "termination_reason"] and type(info["termination_reason"]) is str
+
+
+def test_a_subclass_step_is_the_one_called() -> None:
+    # Without a Python step of its own an env steps straight into Rust; a subclass's step stays.
+    class Counting(hexrun_gym.envs.HexRunEnv):
+        calls = 0
+
+        def step(self, action: object) -> tuple[object, ...]:  # type: ignore[override]
+            type(self).calls += 1
+            return super().step(action)  # type: ignore[arg-type]
+
+    env = gym.make("HexRun-v0")
+    counting = Counting()
+    for e in (env, counting):
+        e.reset(seed=3)
+    a = np.full(8, 0.3, np.float32)
+    assert data_equivalence(env.step(a), counting.step(a), exact=True)
+    assert Counting.calls == 1
+
+
 def test_info_values_have_fixed_shapes_by_default(env_id: str) -> None:
     # Without info_events every info value is a number or a fixed-shape array, step after step
     # (what torchrl's spec readers need); termination_reason (a str) only on falls.

@@ -285,6 +285,10 @@ class HexRunBaseEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
                 fps = frames_per_unit
         self.metadata = {**type(self).metadata, "render_fps": fps}
         self._seeded = False
+        if render_mode != "human" and type(self).step is HexRunBaseEnv.step:
+            # Nothing to do in Python around a step: ``env.step`` is then the Rust call itself (the
+            # same arguments, results and errors as :meth:`step`), without a Python frame between.
+            self.step = core.step  # type: ignore[method-assign]
 
     # ---- Gymnasium API --------------------------------------------------------------------------
 

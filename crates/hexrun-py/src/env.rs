@@ -4,7 +4,7 @@ use crate::convert::{events_tuple, guarded, render_data};
 use crate::settings::{config_dict, env_config};
 use crate::sim_state::PySimState;
 use hexrun_core::{BodyState, NUM_LEGS};
-use hexrun_env::wire::{InfoKind, INFO_FIELDS};
+use hexrun_env::wire::{InfoField, InfoKind, INFO_FIELDS};
 use hexrun_env::{HexEnv, StepInfo};
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
@@ -76,43 +76,72 @@ pub fn with_action<T>(
     f(ActionRef::F64(&v))
 }
 
+/// The keys of the info fields, interned once (a new str per key and step costs as much as the
+/// rest of the dict).
+fn info_keys(py: Python<'_>) -> &'static [Py<PyString>] {
+    static KEYS: PyOnceLock<Vec<Py<PyString>>> = PyOnceLock::new();
+    KEYS.get_or_init(py, || INFO_FIELDS.iter().map(|f| PyString::intern(py, f.name).unbind()).collect())
+}
+
 /// The `info` dict of a step or reset: the info fields of the table (the optional ones when the
 /// task lists them), contacts, slip, the events when `events` is set (tuples: the one value of no
 /// fixed shape) and, on a fall, the reason.
-pub fn info_dict<'py>(
-    py: Python<'py>,
-    env: &HexEnv,
-    info: &StepInfo,
-    events: bool,
-) -> PyResult<Bound<'py, PyDict>> {
-    // The keys, interned once (a new str per key and step costs as much as the rest of the dict).
-    static KEYS: PyOnceLock<Vec<Py<PyString>>> = PyOnceLock::new();
-    let keys =
-        KEYS.get_or_init(py, || INFO_FIELDS.iter().map(|f| PyString::intern(py, f.name).unbind()).collect());
-    let d = PyDict::new(py);
-    let shown = env.config().task.kind().info_fields();
-    for (f, key) in INFO_FIELDS.iter().zip(keys) {
-        if f.optional && !shown.contains(&f.name) {
-            continue;
+///
+/// Built by copying a template that holds the fixed keys in their order (a copy of a dict's key
+/// table is one block copy) and replacing its values: no key is inserted, no table grows.
+pub struct InfoDict {
+    template: Py<PyDict>,
+    /// The fields the task shows, with their keys.
+    fields: Vec<(&'static InfoField, Py<PyString>)>,
+}
+
+impl InfoDict {
+    /// The template of `env`'s task.
+    pub fn new(py: Python<'_>, env: &HexEnv) -> PyResult<Self> {
+        let shown = env.config().task.kind().info_fields();
+        let fields: Vec<(&'static InfoField, Py<PyString>)> = INFO_FIELDS
+            .iter()
+            .zip(info_keys(py))
+            .filter(|(f, _)| f.kind != InfoKind::Failure && (!f.optional || shown.contains(&f.name)))
+            .map(|(f, k)| (f, k.clone_ref(py)))
+            .collect();
+        let template = PyDict::new(py);
+        for (_, k) in &fields {
+            template.set_item(k.bind(py), py.None())?;
         }
-        let v = (f.get)(info);
-        let key = key.bind(py);
-        match f.kind {
-            InfoKind::Float => d.set_item(key, v)?,
-            InfoKind::Bool => d.set_item(key, v != 0.0)?,
-            InfoKind::Count => d.set_item(key, v as u64)?,
-            InfoKind::Failure => {}
+        template.set_item(intern!(py, "contacts"), py.None())?;
+        Ok(InfoDict { template: template.unbind(), fields })
+    }
+
+    /// The dict of `info` (the last step or reset of `env`).
+    pub fn build<'py>(
+        &self,
+        py: Python<'py>,
+        env: &HexEnv,
+        info: &StepInfo,
+        events: bool,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let d = self.template.bind(py).copy()?;
+        for (f, key) in &self.fields {
+            let v = (f.get)(info);
+            let key = key.bind(py);
+            match f.kind {
+                InfoKind::Float => d.set_item(key, v)?,
+                InfoKind::Bool => d.set_item(key, v != 0.0)?,
+                InfoKind::Count => d.set_item(key, v as u64)?,
+                InfoKind::Failure => {}
+            }
         }
+        let contacts: [bool; NUM_LEGS] = env.sim().contacts().map(|c| c.in_stance());
+        d.set_item(intern!(py, "contacts"), PyArray1::from_slice(py, &contacts))?;
+        if events {
+            d.set_item(intern!(py, "events"), events_tuple(py, env.events())?)?;
+        }
+        if let Some(f) = info.failure {
+            d.set_item(intern!(py, "termination_reason"), f.reason())?;
+        }
+        Ok(d)
     }
-    let contacts: [bool; NUM_LEGS] = env.sim().contacts().map(|c| c.in_stance());
-    d.set_item(intern!(py, "contacts"), PyArray1::from_slice(py, &contacts))?;
-    if events {
-        d.set_item(intern!(py, "events"), events_tuple(py, env.events())?)?;
-    }
-    if let Some(f) = info.failure {
-        d.set_item(intern!(py, "termination_reason"), f.reason())?;
-    }
-    Ok(d)
 }
 
 /// One environment.
@@ -120,6 +149,7 @@ pub fn info_dict<'py>(
 pub struct PyEnv {
     pub(crate) inner: HexEnv,
     obs: Vec<f64>,
+    info: InfoDict,
     /// Whether `info` carries the step's events (opt-in: off, every info value has a fixed shape).
     #[pyo3(get, set)]
     info_events: bool,
@@ -140,7 +170,8 @@ impl PyEnv {
         let cfg = env_config(config)?;
         let inner = py.detach(|| guarded(|| HexEnv::new(cfg)))?;
         let obs = vec![0.0; inner.obs_dim()];
-        Ok(PyEnv { inner, obs, info_events: false })
+        let info = InfoDict::new(py, &inner)?;
+        Ok(PyEnv { inner, obs, info, info_events: false })
     }
 
     /// Starts an episode: returns (obs, info). `initial_state` = (x, z, theta, xd, zd, thd, phase).
@@ -154,7 +185,7 @@ impl PyEnv {
         let env = &mut self.inner;
         guarded(|| env.reset(seed, parse_init(initial_state)))?;
         let info = *self.inner.last_info();
-        let d = info_dict(py, &self.inner, &info, self.info_events)?;
+        let d = self.info.build(py, &self.inner, &info, self.info_events)?;
         Ok((self.obs_array(py), d))
     }
 
@@ -173,7 +204,7 @@ impl PyEnv {
                 ActionRef::F64(s) => env.step(s).copied(),
             })
         })?;
-        let d = info_dict(py, &self.inner, &info, self.info_events)?;
+        let d = self.info.build(py, &self.inner, &info, self.info_events)?;
         Ok((self.obs_array(py), info.reward, info.terminated, false, d))
     }
 
