@@ -686,16 +686,12 @@ impl HexEnv {
         self.cfg.actions.normalise(&self.ff, &mut out[7 + NUM_LEGS..BASE_OBS]);
         self.cfg.task.write_obs(&self.task, &self.sim, &mut out[BASE_OBS..]);
         for ((o, &lo), &hi) in out.iter_mut().zip(self.low.iter()).zip(self.high.iter()) {
-            // `clamp` without its check of lo <= hi per element (the bounds are checked once).
-            *o = if !o.is_finite() {
-                0.0
-            } else if *o < lo {
-                lo
-            } else if *o > hi {
-                hi
-            } else {
-                *o
-            };
+            // `clamp` as selects, without its check of lo <= hi per element (the bounds are
+            // checked once): the loop vectorises.
+            let v = *o;
+            let c = if v < lo { lo } else { v };
+            let c = if c > hi { hi } else { c };
+            *o = if v.is_finite() { c } else { 0.0 };
         }
     }
 
