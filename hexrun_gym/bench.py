@@ -7,7 +7,7 @@ resets counted in. The native vector env is built with ``gymnasium.make_vec``.
 Two settings: ``control_dt = 0.05`` with a new action every step (steps/s), and the setting the
 project trains in, half-stride decisions (``decision="half_stride"``: each step runs to the next
 apex) with random actions on the terrain task beside HexRun-v0's zero action (µs per decision of
-wall time and of process CPU time, all threads, and engine events per decision). On a shared
+wall time and of process CPU time, all threads, and engine events and RK4 steps per decision). On a shared
 machine wall-clock figures are noisy; CPU time per decision is less so.
 """
 
@@ -87,6 +87,8 @@ def _decisions_single(env_id: str, decisions: int, zero: bool, **kwargs: Any) ->
         if te or tr:
             reset()
     events = 0
+    core = env.unwrapped._core  # type: ignore[attr-defined]
+    rk4 = core.work_counters()["rk4_steps"]
     c0, t0 = time.process_time(), time.perf_counter()
     for k in range(decisions):
         _, _, te, tr, info = step(acts[k % n_act])
@@ -94,8 +96,14 @@ def _decisions_single(env_id: str, decisions: int, zero: bool, **kwargs: Any) ->
         if te or tr:
             reset()
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    rk4 = core.work_counters()["rk4_steps"] - rk4
     env.close()
-    return {"us_wall": wall / decisions * 1e6, "us_cpu": cpu / decisions * 1e6, "events": events / decisions}
+    return {
+        "us_wall": wall / decisions * 1e6,
+        "us_cpu": cpu / decisions * 1e6,
+        "events": events / decisions,
+        "rk4_steps": rk4 / decisions,
+    }
 
 
 def _decisions_vector(env_id: str, num_envs: int, decisions: int, zero: bool) -> dict[str, float]:
@@ -106,11 +114,14 @@ def _decisions_vector(env_id: str, num_envs: int, decisions: int, zero: bool) ->
         venv.step(acts[k % 8])
     k_steps = max(5, decisions // num_envs)
     events = 0.0
+    core = venv.unwrapped._core  # type: ignore[attr-defined]
+    rk4 = core.work_counters()["rk4_steps"]
     c0, t0 = time.process_time(), time.perf_counter()
     for k in range(k_steps):
         _, _, _, _, info = venv.step(acts[k % 8])
         events += float(np.sum(info["num_events"]))
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    rk4 = core.work_counters()["rk4_steps"] - rk4
     venv.close()
     n = num_envs * k_steps
     return {
@@ -118,6 +129,7 @@ def _decisions_vector(env_id: str, num_envs: int, decisions: int, zero: bool) ->
         "us_wall": wall / n * 1e6,
         "us_cpu": cpu / n * 1e6,
         "events": events / n,
+        "rk4_steps": rk4 / n,
     }
 
 
@@ -194,6 +206,6 @@ def run_bench(
         rate = f"{d['decisions_per_s']:>9,.0f} decisions/s, " if "decisions_per_s" in d else ""
         print(
             f"  {label:<48}: {rate}{d['us_wall']:6.1f} us wall, {d['us_cpu']:6.1f} us CPU per decision, "
-            f"{d['events']:.2f} events"
+            f"{d['events']:.2f} events, {d['rk4_steps']:.2f} RK4 steps"
         )
     return res

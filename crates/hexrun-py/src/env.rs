@@ -144,6 +144,15 @@ impl InfoDict {
     }
 }
 
+/// Work counters as a dict (rk4_steps, event_probes, events).
+pub fn counters_dict(py: Python<'_>, c: hexrun_core::WorkCounters) -> PyResult<Bound<'_, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("rk4_steps", c.rk4_steps)?;
+    d.set_item("event_probes", c.event_probes)?;
+    d.set_item("events", c.events)?;
+    Ok(d)
+}
+
 /// One environment.
 #[pyclass(module = "hexrun_gym._hexrun", name = "Env")]
 pub struct PyEnv {
@@ -211,6 +220,12 @@ impl PyEnv {
     /// The events of the last step (or reset): tuples (t, kind, leg).
     fn events<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
         events_tuple(py, self.inner.events())
+    }
+
+    /// The engine's work since the env was built (for benchmarks): RK4 steps, event probes and
+    /// events located.
+    fn work_counters<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        counters_dict(py, self.inner.sim().counters())
     }
 
     /// Length of the observation.

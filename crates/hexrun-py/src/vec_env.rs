@@ -159,6 +159,17 @@ impl PyVecEnv {
     fn act_dim(&self) -> usize {
         self.inner.act_dim()
     }
+    /// The engine's work summed over the members since the batch was built (for benchmarks):
+    /// RK4 steps, event probes and events located.
+    fn work_counters<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let mut sum = hexrun_core::WorkCounters::default();
+        for c in (0..self.inner.len()).filter_map(|i| self.inner.env(i)).map(|e| e.sim().counters()) {
+            sum.rk4_steps += c.rk4_steps;
+            sum.event_probes += c.event_probes;
+            sum.events += c.events;
+        }
+        crate::env::counters_dict(py, sum)
+    }
     /// The events of member i's last step: tuples (t, kind, leg).
     fn events<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyTuple>> {
         events_tuple(py, self.member(i)?.events())
