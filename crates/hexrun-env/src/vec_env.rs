@@ -189,9 +189,12 @@ impl VecEnv {
         check_len("actions", actions.len(), n * ad)?;
         check_len("obs", obs.len(), n * od)?;
         check_len("scalars", scalars.len(), n * SCALAR_FIELDS)?;
-        // Validate every action first so that an error leaves the batch untouched.
-        for (i, a) in actions.chunks(ad.max(1)).enumerate().take(n) {
-            if let Some(k) = a.iter().position(|v| !(*v).into().is_finite()) {
+        // Validate every action first so that an error leaves the batch untouched: one
+        // branch-free pass (it vectorises), the position only when something is wrong.
+        let all_finite = actions.iter().fold(true, |ok, v| ok & (*v).into().is_finite());
+        if !all_finite {
+            if let Some(j) = actions.iter().position(|v| !(*v).into().is_finite()) {
+                let (i, k) = (j / ad, j % ad);
                 return Err(EnvError::Action(crate::action::ActionError(format!(
                     "action of env {i}, component {k} is not finite"
                 ))));
@@ -359,6 +362,22 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn a_bad_action_names_its_member_and_changes_nothing() {
+        let cfg = EnvConfig::new(paper_params(), Task::Flat);
+        let mut v = VecEnv::new(cfg, 4, Autoreset::NextStep, None).unwrap();
+        let od = v.obs_dim();
+        let mut obs = vec![0.0; 4 * od];
+        let mut sc = vec![0.0; 4 * SCALAR_FIELDS];
+        v.reset(None, None, &mut obs, &mut sc).unwrap();
+        let before = v.env(2).unwrap().get_state_bytes();
+        let mut acts = vec![0.0f32; 4 * 8];
+        acts[2 * 8 + 5] = f32::NAN;
+        let e = v.step(&acts, &mut obs, &mut sc, None).unwrap_err();
+        assert!(e.to_string().contains("env 2, component 5"), "{e}");
+        assert_eq!(v.env(2).unwrap().get_state_bytes(), before);
     }
 
     #[test]
