@@ -98,10 +98,12 @@ impl Interrupt {
     }
     /// True if the call should stop.
     pub fn check(&mut self) -> bool {
+        // Counts up to `every`, then checks and starts again (no modulo, no overflow).
         self.count += 1;
-        if self.count % self.every != 0 {
+        if self.count < self.every {
             return false;
         }
+        self.count = 0;
         if let Err(e) = Python::attach(|py| py.check_signals()) {
             self.error = Some(e);
         }
