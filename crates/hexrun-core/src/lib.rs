@@ -16,6 +16,8 @@
 pub mod analysis;
 pub mod continuation;
 pub mod events;
+pub mod isa;
+pub mod lanes;
 pub mod model;
 pub mod params;
 pub mod record;
