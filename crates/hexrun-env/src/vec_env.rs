@@ -153,8 +153,7 @@ impl VecEnv {
         if let Some(m) = mask {
             check_len("reset mask", m.len(), n)?;
         }
-        let results: Vec<Result<(), EnvError>> = self
-            .envs
+        self.envs
             .par_iter_mut()
             .with_min_len(self.grain)
             .zip(obs.par_chunks_mut(od))
@@ -171,8 +170,7 @@ impl VecEnv {
                 write_scalars(m, s, false, false, true);
                 Ok(())
             })
-            .collect();
-        results.into_iter().collect()
+            .reduce(|| Ok(()), first_error)
     }
 
     /// Steps every member with its row of `actions` (length n × act_dim) and writes the
@@ -191,9 +189,12 @@ impl VecEnv {
         check_len("actions", actions.len(), n * ad)?;
         check_len("obs", obs.len(), n * od)?;
         check_len("scalars", scalars.len(), n * SCALAR_FIELDS)?;
-        // Validate every action first so that an error leaves the batch untouched.
-        for (i, a) in actions.chunks(ad.max(1)).enumerate().take(n) {
-            if let Some(k) = a.iter().position(|v| !(*v).into().is_finite()) {
+        // Validate every action first so that an error leaves the batch untouched: one
+        // branch-free pass (it vectorises), the position only when something is wrong.
+        let all_finite = actions.iter().fold(true, |ok, v| ok & (*v).into().is_finite());
+        if !all_finite {
+            if let Some(j) = actions.iter().position(|v| !(*v).into().is_finite()) {
+                let (i, k) = (j / ad, j % ad);
                 return Err(EnvError::Action(crate::action::ActionError(format!(
                     "action of env {i}, component {k} is not finite"
                 ))));
@@ -226,19 +227,25 @@ impl VecEnv {
         if mode == Autoreset::SameStep && !has_final {
             return Err(EnvError::Config("same-step autoreset needs a final_obs buffer".into()));
         }
-        let act_rows: Vec<&[A]> = if ad == 0 { vec![&[]; n] } else { actions.chunks(ad).collect() };
-        let results: Vec<Result<(), EnvError>> = self
-            .envs
+        // Nothing is allocated per step: member i's action row is sliced in place (an empty row
+        // when there are no actions) and the results fold into the first error.
+        self.envs
             .par_iter_mut()
             .with_min_len(self.grain)
-            .zip(act_rows.into_par_iter())
             .zip(obs.par_chunks_mut(od))
             .zip(scalars.par_chunks_mut(SCALAR_FIELDS))
             .zip(final_obs.par_chunks_mut(od))
-            .map(|((((m, a), o), s), f)| step_member(m, a, o, s, f, mode, max_steps))
-            .collect();
-        results.into_iter().collect()
+            .enumerate()
+            .map(|(i, (((m, o), s), f))| {
+                step_member(m, &actions[i * ad..(i + 1) * ad], o, s, f, mode, max_steps)
+            })
+            .reduce(|| Ok(()), first_error)
     }
+}
+
+/// The first error of two results in batch order (rayon's `reduce` keeps the order).
+fn first_error(a: Result<(), EnvError>, b: Result<(), EnvError>) -> Result<(), EnvError> {
+    a.and(b)
 }
 
 fn check_len(what: &str, got: usize, want: usize) -> Result<(), EnvError> {
@@ -355,6 +362,22 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn a_bad_action_names_its_member_and_changes_nothing() {
+        let cfg = EnvConfig::new(paper_params(), Task::Flat);
+        let mut v = VecEnv::new(cfg, 4, Autoreset::NextStep, None).unwrap();
+        let od = v.obs_dim();
+        let mut obs = vec![0.0; 4 * od];
+        let mut sc = vec![0.0; 4 * SCALAR_FIELDS];
+        v.reset(None, None, &mut obs, &mut sc).unwrap();
+        let before = v.env(2).unwrap().get_state_bytes();
+        let mut acts = vec![0.0f32; 4 * 8];
+        acts[2 * 8 + 5] = f32::NAN;
+        let e = v.step(&acts, &mut obs, &mut sc, None).unwrap_err();
+        assert!(e.to_string().contains("env 2, component 5"), "{e}");
+        assert_eq!(v.env(2).unwrap().get_state_bytes(), before);
     }
 
     #[test]
