@@ -115,22 +115,21 @@ pub(crate) struct Located {
 }
 
 impl Simulator {
-    /// The one guard evaluator. `trig` is sin/cos of θ_b and φ at y; `grf` is the leg's ground
-    /// reaction force at y if the caller has it (the step's last stage computes every stance
-    /// leg's), else it is computed here.
+    /// The formula of a leg's guard `g` (contact or slip; not the apex): `rest_foot` is where the
+    /// rest leg puts the foot (read in swing), `force` the leg's ground reaction force (read in
+    /// stance); each is called only when the formula needs it. Both guard evaluators use it.
     #[inline(always)]
-    pub(crate) fn guard_value(&self, g: Guard, y: &StateVec, trig: &Trig, grf: Option<Vector2<f64>>) -> f64 {
-        let leg = match g {
-            Guard::Apex => return y[idx::ZD],
-            Guard::Contact(leg) | Guard::Slip(leg) => leg.index(),
-        };
-        let contact = self.state.contact[leg];
-        let force = || grf.unwrap_or_else(|| self.stance_force(y, leg, trig).f);
-        match (g, contact) {
+    fn leg_guard(
+        &self,
+        g: Guard,
+        leg: usize,
+        y: &StateVec,
+        rest_foot: impl FnOnce() -> Vector2<f64>,
+        force: impl FnOnce() -> Vector2<f64>,
+    ) -> f64 {
+        match (g, self.state.contact[leg]) {
             (Guard::Contact(_), Contact::Swing) => {
-                let c = &self.rhs.legs[leg];
-                let foot =
-                    rest_foot_at(y, c, &rest_config(c, self.rhs.omega, trig.sp, trig.cp), trig.st, trig.ct);
+                let foot = rest_foot();
                 foot.y - self.terrain_height(foot.x)
             }
             (Guard::Contact(_), _) => force().y,
@@ -143,13 +142,31 @@ impl Simulator {
         }
     }
 
+    /// Guard g at y, `trig` being sin/cos of θ_b and φ at y (the root finding's evaluator; the
+    /// step's last stage evaluates every guard at once in [`Simulator::eval_with_guards_phase`]).
+    #[inline(always)]
+    pub(crate) fn guard_value(&self, g: Guard, y: &StateVec, trig: &Trig) -> f64 {
+        let leg = match g {
+            Guard::Apex => return y[idx::ZD],
+            Guard::Contact(leg) | Guard::Slip(leg) => leg.index(),
+        };
+        let c = &self.rhs.legs[leg];
+        self.leg_guard(
+            g,
+            leg,
+            y,
+            || rest_foot_at(y, c, &rest_config(c, self.rhs.omega, trig.sp, trig.cp), trig.st, trig.ct),
+            || self.stance_force(y, leg, trig).f,
+        )
+    }
+
     /// Guard g at y (root finding).
     #[inline(always)]
     pub(crate) fn guard(&self, y: &StateVec, g: Guard) -> f64 {
         if g == Guard::Apex {
             return y[idx::ZD];
         }
-        self.guard_value(g, y, &Trig::of(y[idx::TH], y[idx::PHI]), None)
+        self.guard_value(g, y, &Trig::of(y[idx::TH], y[idx::PHI]))
     }
 
     /// f(y) and every guard at y in one pass over the legs as lanes, with sin φ, cos φ at y
@@ -179,21 +196,12 @@ impl Simulator {
             rz[i] = legs.hz[i] + rest.l0[i] * -sa[i];
         }
         let mut g = [f64::INFINITY; NUM_GUARDS];
-        let slip = self.params.slip;
-        for i in 0..NUM_LEGS {
-            match self.state.contact[i] {
-                Contact::Swing => g[i] = rz[i] - self.terrain_height(rx[i]),
-                Contact::Stick => {
-                    g[i] = legs.fz[i];
-                    if slip.enabled {
-                        g[NUM_LEGS + i] = slip.mu_static * legs.fz[i] - legs.fx[i].abs() + SLIP_MARGIN;
-                    }
-                }
-                Contact::Slip { dir } => {
-                    g[i] = legs.fz[i];
-                    g[NUM_LEGS + i] = f64::from(dir) * y[idx::FOOT_VX + i];
-                }
-            }
+        for leg in Leg::ALL {
+            let i = leg.index();
+            let foot = || Vector2::new(rx[i], rz[i]);
+            let force = || Vector2::new(legs.fx[i], legs.fz[i]);
+            g[Guard::Contact(leg).index()] = self.leg_guard(Guard::Contact(leg), i, y, foot, force);
+            g[Guard::Slip(leg).index()] = self.leg_guard(Guard::Slip(leg), i, y, foot, force);
         }
         g[Guard::Apex.index()] = y[idx::ZD];
         (dy, g, tr)
