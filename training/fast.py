@@ -97,63 +97,27 @@ def load_config(task: str) -> dict[str, Any]:
 
 
 class RunningMeanStd:
-    """Running mean and variance over batches (Chan's parallel update), float64."""
+    """Running mean and variance over batches (Chan's parallel update), float64; ``std`` is
+    √(var + 1e-8), what the observations and returns are divided by."""
 
     def __init__(self, shape: tuple[int, ...]) -> None:
         self.mean = np.zeros(shape)
         self.var = np.ones(shape)
+        self.std = np.sqrt(self.var + 1e-8)
         self.count = 1e-4
 
     def update(self, x: np.ndarray) -> None:
-        bm, bv, bn = x.mean(axis=0), x.var(axis=0), x.shape[0]
+        # x.mean(0) and x.var(0) without numpy's Python-level wrappers (the same operations, so
+        # the same bits): the rollout calls this twice per env step.
+        bn = x.shape[0]
+        bm = np.add.reduce(x, axis=0) / bn
+        dx = x - bm
+        bv = np.add.reduce(dx * dx, axis=0) / bn
         delta, tot = bm - self.mean, self.count + bn
         self.mean = self.mean + delta * bn / tot
         self.var = (self.var * self.count + bv * bn + delta**2 * self.count * bn / tot) / tot
+        self.std = np.sqrt(self.var + 1e-8)
         self.count = tot
-
-
-def _agent(obs_dim: int, act_dim: int, hidden: Sequence[int], log_std_init: float) -> Any:
-    import torch
-    from torch import nn
-
-    def mlp(out: int, gain: float) -> nn.Sequential:
-        layers: list[nn.Module] = []
-        d = obs_dim
-        for h in hidden:
-            lin = nn.Linear(d, h)
-            nn.init.orthogonal_(lin.weight, np.sqrt(2))
-            nn.init.zeros_(lin.bias)
-            layers += [lin, nn.Tanh()]
-            d = h
-        last = nn.Linear(d, out)
-        nn.init.orthogonal_(last.weight, gain)
-        nn.init.zeros_(last.bias)
-        layers.append(last)
-        return nn.Sequential(*layers)
-
-    class Agent(nn.Module):
-        def __init__(self) -> None:
-            super().__init__()
-            # The residual starts at exactly zero (the open-loop gait), whatever the early
-            # observation statistics make of the inputs.
-            self.actor = mlp(act_dim, 0.0)
-            self.critic = mlp(1, 1.0)
-            self.log_std = nn.Parameter(torch.full((act_dim,), float(log_std_init)))
-
-    return Agent()
-
-
-def actor_arrays(agent: Any) -> dict[str, np.ndarray]:
-    """The actor's weights as numpy arrays (W0, b0, W1, b1, ...), what the shipped policy runs."""
-    out: dict[str, np.ndarray] = {}
-    k = 0
-    for m in agent.actor:
-        if hasattr(m, "weight"):
-            out[f"W{k}"] = m.weight.detach().cpu().numpy().astype(np.float32)
-            out[f"b{k}"] = m.bias.detach().cpu().numpy().astype(np.float32)
-            k += 1
-    out["log_std"] = agent.log_std.detach().cpu().numpy().astype(np.float32)
-    return out
 
 
 def save_policy(
@@ -176,7 +140,7 @@ def save_policy(
         "open_loop": dict(base) if base is not None else None,
         "config": dict(cfg),
     }
-    arrays = actor_arrays(agent)
+    arrays = agent.actor_arrays()
     if obs_rms is not None:
         arrays["obs_mean"] = obs_rms.mean.astype(np.float64)
         arrays["obs_var"] = obs_rms.var.astype(np.float64)
@@ -235,6 +199,7 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
 
     from hexrun_gym import open_loop, pretrained
     from hexrun_gym.tasks import get
+    from training.actor_critic import LOG_SQRT_2PI, ActorCritic, Minibatch, ppo_loss_grad
 
     cfg = copy.deepcopy(cfg)
     task = get(cfg["task"])
@@ -258,30 +223,36 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
     base_doc = open_loop.load(task.name).doc if cfg["residual"] else None
     base = open_loop.OpenLoopPolicy(base_doc) if base_doc is not None else None
 
-    agent = _agent(obs_dim, act_dim, cfg["hidden"], cfg["log_std_init"])
-    fused = {"fused": True} if cfg.get("fused_adam") else {}
-    opt = torch.optim.Adam(agent.parameters(), lr=float(cfg["lr"]), eps=1e-5, **fused)
+    agent = ActorCritic(obs_dim, act_dim, cfg["hidden"], cfg["log_std_init"])
+    # One tensor: the actor's and the critic's weights side by side (training.actor_critic).
+    opt = torch.optim.Adam([agent.flat], lr=float(cfg["lr"]), eps=1e-5, fused=bool(cfg.get("fused_adam")))
     obs_rms = RunningMeanStd((obs_dim,)) if cfg["norm_obs"] else None
     ret_rms = RunningMeanStd(()) if cfg["norm_reward"] else None
     disc_ret = np.zeros(n)
     gamma, lam = float(cfg["gamma"]), float(cfg["gae_lambda"])
-    log_2pi = 0.5 * np.log(2 * np.pi)
 
     def norm(o: np.ndarray) -> np.ndarray:
         if obs_rms is None:
             return o.astype(np.float32)
-        return np.clip((o - obs_rms.mean) / np.sqrt(obs_rms.var + 1e-8), -10, 10).astype(np.float32)
+        return np.clip((o - obs_rms.mean) / obs_rms.std, -10, 10).astype(np.float32)
+
+    # A rollout's samples in one tensor, a row per (step, member): the normalised observation, the
+    # action, its log-probability, then (filled by the update) the advantage and the return target;
+    # an epoch's shuffle is then one gather, and its minibatches are views.
+    c_act, c_logp, c_adv, c_ret = obs_dim, obs_dim + act_dim, obs_dim + act_dim + 1, obs_dim + act_dim + 2
+    width = obs_dim + act_dim + 3
 
     def buffers() -> dict[str, Any]:
-        return {
-            "obs": torch.zeros((t_steps, n, obs_dim)),
-            "act": torch.zeros((t_steps, n, act_dim)),
-            "logp": torch.zeros((t_steps, n)),
+        buf: dict[str, Any] = {
+            "sample": torch.zeros((t_steps, n, width)),
             "rew": torch.zeros((t_steps, n)),
             "done": torch.zeros((t_steps, n)),
             "val": torch.zeros((t_steps, n)),
             "next_val": torch.zeros(n),
         }
+        # numpy views of the same memory, for the rollout's writes
+        buf.update({f"{k}_np": buf[k].numpy() for k in ("sample", "rew", "done")})
+        return buf
 
     overlap = bool(cfg.get("overlap_update"))
     # With the update overlapping the next rollout, that rollout fills the other buffer set.
@@ -303,7 +274,7 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
 
         pol = pretrained.Policy(
             _meta_dict(cfg, env_id, env_kwargs, base_doc),
-            actor_arrays(agent),
+            agent.actor_arrays(),
             None if obs_rms is None else (obs_rms.mean.copy(), obs_rms.var.copy()),
         )
         r = batch_rollout(pol.act, env_id, eval_seeds, env_kwargs)
@@ -355,31 +326,45 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
     done_lengths: list[float] = []
     step = 0
     # One worker: the parts' env steps run one after another, each overlapping the policy's work on
-    # the other parts (the step releases the GIL; the batch inside it runs on rayon's threads).
-    pool = ThreadPoolExecutor(max_workers=1)
+    # the other parts (the step releases the GIL; the batch inside it runs on rayon's threads). With
+    # one part the rollout's thread steps the batch itself: there is nothing to overlap it with.
+    pool = ThreadPoolExecutor(max_workers=1) if parts > 1 else None
     # With overlap_update, a second worker runs the next rollout while the update runs here.
     rollout_pool = ThreadPoolExecutor(max_workers=1) if overlap else None
     pending: list[Future[None] | None] = [None] * parts
+    # Each part's actions, read by its env step until collect() has waited for it.
+    actions = [np.zeros((sl.stop - sl.start, act_dim), np.float32) for sl in env.slices]
     t_wait = t_update = t_rollout_wait = 0.0
+    stepped: Future[None] = Future()
+    stepped.set_result(None)
 
-    def act(net: Any, buf: Mapping[str, Any], p: int, t: int) -> None:
-        """Samples part p's actions at rollout step t with ``net`` and starts its env step."""
+    def act(net: ActorCritic, std: torch.Tensor, logp0: torch.Tensor, buf: Mapping[str, Any], p: int, t: int) -> None:
+        """Samples part p's actions at rollout step t with ``net`` (``std`` = exp(log σ), ``logp0`` =
+        Σ log σ + A·log √(2π)) and starts its env step."""
+        nonlocal t_wait
         sl = env.slices[p]
-        ot = torch.from_numpy(norm(env.obs[p]))
-        with torch.no_grad():
-            mean = net.actor(ot)
-            val = net.critic(ot).squeeze(-1)
-            a = mean + net.log_std.exp() * torch.randn_like(mean)
-            logp = (-0.5 * ((a - mean) / net.log_std.exp()) ** 2 - net.log_std - log_2pi).sum(-1)
-        act_np = a.numpy().astype(np.float64)
-        if base is not None:
-            act_np = act_np + base.act(env.obs[p])
-        buf["obs"][t, sl] = ot
-        buf["act"][t, sl] = a
-        buf["logp"][t, sl] = logp
+        buf["sample_np"][t, sl, :obs_dim] = norm(env.obs[p])
+        row = buf["sample"][t, sl]
+        mean, val, _ = net.forward(row[:, :obs_dim])
+        noise = torch.randn(mean.shape)
+        a = row[:, c_act:c_logp]
+        torch.addcmul(mean, std, noise, out=a)
+        # log N(a; μ, σ) with (a − μ)/σ = the noise
+        row[:, c_logp] = noise.square_().sum(-1).mul_(-0.5).sub_(logp0)
         buf["val"][t, sl] = val
-        actions = np.ascontiguousarray(np.clip(act_np, -1.0, 1.0), dtype=np.float32)
-        pending[p] = pool.submit(env.step, p, actions)
+        out = actions[p]
+        if base is not None:
+            np.add(buf["sample_np"][t, sl, c_act:c_logp], base.act(env.obs[p]), out=out)
+        else:
+            out[...] = buf["sample_np"][t, sl, c_act:c_logp]
+        np.clip(out, -1.0, 1.0, out=out)
+        if pool is not None:
+            pending[p] = pool.submit(env.step, p, out)
+        else:
+            tw = time.perf_counter()
+            env.step(p, out)
+            t_wait += time.perf_counter() - tw
+            pending[p] = stepped
 
     def collect(net: Any, buf: Mapping[str, Any], p: int, t: int) -> None:
         """Waits for part p's env step of rollout step t and books its rewards and ends."""
@@ -410,43 +395,38 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
             if timeouts.size:
                 # A time-out is not a fall: bootstrap from the final observation's value (the
                 # critic is in normalised-return units, hence the scale).
-                with torch.no_grad():
-                    v_final = net.critic(torch.from_numpy(norm(env.final[p][timeouts]))).squeeze(-1).numpy()
-                scale = np.sqrt(ret_rms.var + 1e-8) if ret_rms is not None else 1.0
+                v_final = net.forward(torch.from_numpy(norm(env.final[p][timeouts])))[1].numpy()
+                scale = ret_rms.std if ret_rms is not None else 1.0
                 r[timeouts] += gamma * v_final * scale
         if ret_rms is not None:
             d = disc_ret[sl] * gamma + rew
             ret_rms.update(d)
             d[dones] = 0.0
             disc_ret[sl] = d
-            r = np.clip(r / np.sqrt(ret_rms.var + 1e-8), -10, 10)
-        buf["rew"][t, sl] = torch.from_numpy(r.astype(np.float32))
-        buf["done"][t, sl] = torch.from_numpy(dones.astype(np.float32))
+            r = np.clip(r / ret_rms.std, -10, 10)
+        buf["rew_np"][t, sl] = r
+        buf["done_np"][t, sl] = dones
         if obs_rms is not None:
             obs_rms.update(env.obs[p])
 
-    def rollout(net: Any, buf: dict[str, Any]) -> None:
+    def rollout(net: ActorCritic, buf: dict[str, Any]) -> None:
         """One rollout of ``t_steps`` decisions with the behaviour policy ``net`` into ``buf``."""
+        std = net.log_std.exp()
+        logp0 = net.log_std.sum() + act_dim * LOG_SQRT_2PI
         for t in range(t_steps):
             for p in range(parts):
                 if pending[p] is not None:
                     collect(net, buf, p, t - 1)
-                act(net, buf, p, t)
+                act(net, std, logp0, buf, p, t)
         for p in range(parts):
             collect(net, buf, p, t_steps - 1)
-        with torch.no_grad():
-            buf["next_val"] = net.critic(torch.from_numpy(norm(np.concatenate(env.obs)))).squeeze(-1)
+        buf["next_val"] = net.forward(torch.from_numpy(norm(np.concatenate(env.obs))))[1]
 
-    def behaviour() -> Any:
+    def behaviour() -> ActorCritic:
         """The policy the next rollout samples with: the agent itself, or (overlapping the update)
         a frozen copy of it; PPO's ratio is then taken against the copy's log-probabilities."""
-        if not overlap:
-            return agent
-        frozen = copy.deepcopy(agent)
-        frozen.requires_grad_(False)
-        return frozen
+        return agent.frozen() if overlap else agent
 
-    params = list(agent.parameters())
     epochs, clip, vf_coef = int(cfg["epochs"]), float(cfg["clip"]), float(cfg["vf_coef"])
     ent_coef, max_grad_norm = float(cfg["ent_coef"]), float(cfg["max_grad_norm"])
     rollout(agent, bufs[0])
@@ -470,36 +450,22 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
                 last = delta + gamma * lam * nonterm * last
                 adv[t] = last
             ret = adv + buf["val"]
-        b_obs, b_act = buf["obs"].reshape(batch, obs_dim), buf["act"].reshape(batch, act_dim)
-        b_logp, b_adv, b_ret = buf["logp"].reshape(batch), adv.reshape(batch), ret.reshape(batch)
+        samples = buf["sample"].view(batch, width)
+        samples[:, c_adv] = adv.reshape(batch)
+        samples[:, c_ret] = ret.reshape(batch)
         if update_threads != rollout_threads and not overlap:
             torch.set_num_threads(update_threads)
-        n_clipped = torch.zeros(())
+        n_clipped = torch.zeros((), dtype=torch.int64)
         for _ in range(epochs):
-            perm = torch.from_numpy(rng.permutation(batch))
             # One gather per epoch; the minibatches are slices (views) of it.
-            e_obs, e_act, e_logp, e_adv, e_ret = b_obs[perm], b_act[perm], b_logp[perm], b_adv[perm], b_ret[perm]
+            e = samples.index_select(0, torch.from_numpy(rng.permutation(batch)))
             for s in range(0, batch, mb):
-                sl = slice(s, s + mb)
-                o = e_obs[sl]
-                mean = agent.actor(o)
-                logstd = agent.log_std
-                newlogp = (-0.5 * ((e_act[sl] - mean) / logstd.exp()) ** 2 - logstd - log_2pi).sum(-1)
-                ratio = (newlogp - e_logp[sl]).exp()
-                a_mb = e_adv[sl]
-                a_mb = (a_mb - a_mb.mean()) / (a_mb.std() + 1e-8)
-                pg = torch.max(-a_mb * ratio, -a_mb * ratio.clamp(1 - clip, 1 + clip)).mean()
-                v = agent.critic(o).squeeze(-1)
-                vloss = 0.5 * ((v - e_ret[sl]) ** 2).mean()
-                loss = pg + vf_coef * vloss
-                if ent_coef:
-                    loss = loss - ent_coef * (logstd + 0.5 * np.log(2 * np.pi * np.e)).sum()
-                opt.zero_grad()
-                loss.backward()
-                torch.nn.utils.clip_grad_norm_(params, max_grad_norm, foreach=True)
+                m = e[s : s + mb]
+                part = Minibatch(m[:, :obs_dim], m[:, c_act:c_logp], m[:, c_logp], m[:, c_adv], m[:, c_ret])
+                _, vloss, clipped = ppo_loss_grad(agent, part, clip, vf_coef, ent_coef)
+                agent.clip_grad_norm_(max_grad_norm)
                 opt.step()
-                with torch.no_grad():
-                    n_clipped += ((ratio - 1).abs() > clip).sum()
+                n_clipped += clipped
         clipfrac = float(n_clipped) / (epochs * batch)
         if update_threads != rollout_threads and not overlap:
             torch.set_num_threads(rollout_threads)
@@ -519,9 +485,9 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
                 "episode_return": float(np.mean(recent)) if recent else float("nan"),
                 "episode_length": float(np.mean(done_lengths[-200:])) if done_lengths else float("nan"),
                 "fall_rate": float(np.mean(done_falls[-200:])) if done_falls else float("nan"),
-                "std": float(agent.log_std.detach().exp().mean()),
+                "std": float(agent.log_std.exp().mean()),
                 "clipfrac": clipfrac,
-                "value_loss": float(vloss.detach()),
+                "value_loss": float(vloss),
             }
         )
         if bar is not None:
@@ -533,7 +499,8 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
         if not overlap and upd + 1 < updates:
             rollout(agent, buf)
     wall = time.time() - t0
-    pool.shutdown()
+    if pool is not None:
+        pool.shutdown()
     if rollout_pool is not None:
         rollout_pool.shutdown()
     if bar is not None:
