@@ -64,6 +64,7 @@ def test_the_actor_starts_at_zero_and_its_arrays_are_the_forward() -> None:
     mean, value, _ = net.forward(obs)
     assert torch.equal(mean, torch.zeros(9, 4))  # the residual starts at the open-loop gait
     assert float(value.abs().max()) > 0
+    assert torch.allclose(net.value(obs), value, atol=1e-6)  # the critic alone (time-out bootstraps)
     net.p["Wa"].normal_()
     arrays = net.actor_arrays()
     x = obs.double()

@@ -111,6 +111,13 @@ class ActorCritic:
         value = torch.addmm(self.p["bc"], h[1], self.p["Wc"]).squeeze(-1)
         return mean, value, hs
 
+    def value(self, x: torch.Tensor) -> torch.Tensor:
+        """The critic alone: the value ``[B]`` of observations ``x`` ``[B, obs_dim]``."""
+        h = x
+        for k in range(len(self.hidden)):
+            h = torch.addmm(self.p[f"b{k}"][1], h, self.p[f"W{k}"][1]).tanh_()
+        return torch.addmm(self.p["bc"], h, self.p["Wc"]).squeeze(-1)
+
     def backward(self, hs: list[torch.Tensor], g_mean: torch.Tensor, g_value: torch.Tensor) -> None:
         """Writes the gradient of a loss with d loss/d mean = ``g_mean`` and d loss/d value =
         ``g_value`` into the weights' gradient buffer (all but ``log_std``'s, which the caller writes)."""

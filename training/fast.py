@@ -378,25 +378,26 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
         sl = env.slices[p]
         sc = env.scalars[p]
         rew = sc[:, 0].copy()
-        term, trunc = sc[:, 1] != 0.0, sc[:, 2] != 0.0
-        dones = term | trunc
+        term, dones = sc[:, 1] != 0.0, sc[:, 1:3].any(axis=1)
         ep_ret[sl] += rew
         ep_len[sl] += 1
-        r = rew.copy()
+        r = rew
         ended = np.flatnonzero(dones)
         if ended.size:
             g = ended + sl.start
             done_returns.extend(ep_ret[g].tolist())
             done_lengths.extend(ep_len[g].tolist())
-            done_falls.extend(term[ended].astype(float).tolist())
+            fell = term[ended]
+            done_falls.extend(fell.astype(float).tolist())
             ep_ret[g] = 0.0
             ep_len[g] = 0
-            timeouts = ended[trunc[ended] & ~term[ended]]
+            timeouts = ended[~fell]
             if timeouts.size:
                 # A time-out is not a fall: bootstrap from the final observation's value (the
                 # critic is in normalised-return units, hence the scale).
-                v_final = net.forward(torch.from_numpy(norm(env.final[p][timeouts])))[1].numpy()
+                v_final = net.value(torch.from_numpy(norm(env.final[p][timeouts]))).numpy()
                 scale = ret_rms.std if ret_rms is not None else 1.0
+                r = rew.copy()
                 r[timeouts] += gamma * v_final * scale
         if ret_rms is not None:
             d = disc_ret[sl] * gamma + rew
