@@ -87,3 +87,24 @@ def test_the_frozen_copy_does_not_follow_the_update() -> None:
     assert torch.equal(frozen.flat, before)
     with pytest.raises(ValueError, match="hidden"):
         ActorCritic(5, 2, [], -1.0)
+
+
+def test_the_switch_interval_holds_while_training_only(monkeypatch, tmp_path) -> None:
+    import sys
+
+    from training import fast
+
+    seen: list[float] = []
+
+    def fake(cfg: object, out: object) -> None:
+        seen.append(sys.getswitchinterval())
+        raise RuntimeError("stop")
+
+    monkeypatch.setattr(fast, "_train", fake)
+    before = sys.getswitchinterval()
+    cfg = fast.load_config("terrain")
+    assert cfg["switch_interval"] == pytest.approx(0.0002)  # configs/fast.yaml
+    cfg["switch_interval"] = 0.003
+    with pytest.raises(RuntimeError, match="stop"):
+        fast.train(cfg, tmp_path)
+    assert seen == [pytest.approx(0.003)] and sys.getswitchinterval() == before

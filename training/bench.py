@@ -66,6 +66,7 @@ def run_train_bench(sb3_steps: int = 200_000, fast_steps: int = 1_000_000, as_js
                 "pipeline_parts",
                 "overlap_update",
                 "fused_adam",
+                "switch_interval",
             )
         },
         "env_id": fmeta["env_id"],

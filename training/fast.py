@@ -72,6 +72,7 @@ DEFAULTS: dict[str, Any] = {
     "pipeline_parts": 2,  # the batch in parts: one part's env step overlaps the policy on another
     "overlap_update": False,  # the update runs while the next rollout is collected (one-rollout policy lag)
     "fused_adam": False,  # torch's fused Adam step
+    "switch_interval": None,  # sys.setswitchinterval while training, in s (None: Python's, 0.005)
     "eval": {"freq": 250_000, "episodes": 128},
     "runs_dir": "runs",
     "progress_bar": True,
@@ -193,6 +194,19 @@ class NativeBatch:
 
 def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
     """Trains with ``cfg`` (see :data:`DEFAULTS`); returns the run directory."""
+    # The rollout's thread, the env step's and the update's take turns at the GIL (the env step
+    # and torch's ops release it); a shorter switch interval hands it on sooner to the one waiting.
+    switch = cfg.get("switch_interval")
+    before = sys.getswitchinterval()
+    if switch:
+        sys.setswitchinterval(float(switch))
+    try:
+        return _train(cfg, out)
+    finally:
+        sys.setswitchinterval(before)
+
+
+def _train(cfg: dict[str, Any], out: str | Path | None) -> Path:
     from concurrent.futures import Future, ThreadPoolExecutor
 
     import torch
