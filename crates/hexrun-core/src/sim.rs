@@ -457,11 +457,15 @@ impl Simulator {
     }
 
     /// Changes the feedforward pattern between steps. The phase is a state, so it stays
-    /// continuous; the rest configurations follow the new pattern at once. A swing foot that the
-    /// change carries from above the terrain to or below it has crossed the ground from above:
-    /// it touches down now, where its new rest leg meets the terrain (as at the start), and the
-    /// touchdown is reported among the next step's events. A swing foot that was already below
-    /// the ground (after a lift-off) stays in swing, as in SPEC §5.
+    /// continuous; the rest configurations follow the new pattern at once, and so do the legs'
+    /// forces. The change can carry a contact guard across zero from above (SPEC §5), which is
+    /// then an event now, reported among the next step's events:
+    /// - a swing foot carried from above the terrain to or below it touches down, where its new
+    ///   rest leg meets the terrain (as at the start); one that was already below the ground
+    ///   (after a lift-off) stays in swing, as in SPEC §5;
+    /// - a stance leg whose vertical force the change carries from pushing (f_z > 0) to zero or
+    ///   pulling (f_z ≤ 0) lifts off: the ground cannot pull a foot. A leg already at f_z ≤ 0
+    ///   before the change (a damped leg just after its touchdown) stays, as without a change.
     pub fn set_feedforward(&mut self, ff: Feedforward) -> Result<(), ParamError> {
         ff.validate()?;
         if ff == self.state.feedforward {
@@ -475,10 +479,29 @@ impl Simulator {
             Some(g) => g,
             None => self.eval_with_guards(&y, ext).1,
         };
+        // The stance legs' lengths and angles, which the change leaves alone: it moves the
+        // springs' rest points under them.
+        let trig = Trig::of(y[idx::TH], y[idx::PHI]);
+        let mut stance: [Option<LegForce>; NUM_LEGS] = [None; NUM_LEGS];
+        for (i, lf) in stance.iter_mut().enumerate() {
+            if self.state.contact[i].in_stance() {
+                *lf = Some(self.stance_force(&y, i, &trig));
+            }
+        }
         let old_phi0 = self.params.phi0;
         self.params.set_feedforward(&ff);
         self.state.feedforward = ff;
         self.rhs.set_feedforward(&ff, old_phi0);
+        // The actuators move the rest points at once: the work they do is the springs' change of
+        // energy (SPEC §7's balance keeps closing, and the COT counts it).
+        for (i, lf) in stance.iter().enumerate() {
+            let Some(lf) = lf else { continue };
+            let c = &self.rhs.legs[i];
+            let rest = rest_config(c, self.rhs.omega, trig.sp, trig.cp);
+            let leg = rest_jump_work(c.k_l, lf.dl, lf.l - rest.l0);
+            let hip = rest_jump_work(c.k_h, lf.dth, lf.theta - rest.th0);
+            self.book_rest_jump(i, leg, hip);
+        }
         let (k1, now) = self.eval_with_guards(&y, ext);
         self.k1 = Some(k1);
         self.g0 = Some(now);
@@ -486,18 +509,40 @@ impl Simulator {
             self.events.clear();
             self.keep_events = true;
         }
-        for i in 0..NUM_LEGS {
-            let swing = !self.state.contact[i].in_stance();
-            if swing && before[i] > 0.0 && now[i] <= 0.0 && self.plant_if_below_ground(i) {
-                self.invalidate();
-                self.events.push(Event {
-                    t: self.state.t,
-                    kind: EventKind::Touchdown,
-                    leg: Some(Leg::from_index(i)),
-                });
+        // Each leg's contact guard depends on the body state and that leg alone, so `now` stays
+        // valid for the others while one leg changes its contact.
+        for leg in Leg::ALL {
+            let g = Guard::Contact(leg);
+            if !Self::crossed(&before, &now, g) {
+                continue;
             }
+            let i = leg.index();
+            let kind = if self.state.contact[i].in_stance() {
+                self.apply_event(g)
+            } else if self.plant_if_below_ground(i) {
+                // The rest leg reached the ground during the change, and the rest of the change
+                // compressed the spring: that is actuator work too.
+                let lf = self.stance_force(&self.state.y, i, &trig);
+                let c = &self.rhs.legs[i];
+                self.book_rest_jump(i, rest_jump_work(c.k_l, 0.0, lf.dl), rest_jump_work(c.k_h, 0.0, lf.dth));
+                EventKind::Touchdown
+            } else {
+                continue;
+            };
+            self.invalidate();
+            self.events.push(Event { t: self.state.t, kind, leg: Some(leg) });
         }
         Ok(())
+    }
+
+    /// Adds leg i's actuator work of a change of the rest configuration: (work, positive part)
+    /// of its leg and of its hip.
+    fn book_rest_jump(&mut self, i: usize, (w_leg, pos_leg): (f64, f64), (w_hip, pos_hip): (f64, f64)) {
+        let y = &mut self.state.y;
+        y[idx::W_LEG + i] += w_leg;
+        y[idx::W_LEG_POS + i] += pos_leg;
+        y[idx::W_HIP + i] += w_hip;
+        y[idx::W_HIP_POS + i] += pos_hip;
     }
 
     /// Replaces the terrain.
@@ -1030,6 +1075,15 @@ impl EnergyAccount {
             + self.liftoff_loss
             - self.external_work
     }
+}
+
+/// The work of an actuator that moves a linear spring's rest point at once, its deflection going
+/// from `from` to `to` (stiffness k): (work, its positive part). The deflection moves linearly,
+/// so the power is positive where |deflection| grows: from 0, or from `from` if it keeps its sign.
+fn rest_jump_work(k: f64, from: f64, to: f64) -> (f64, f64) {
+    let work = 0.5 * k * (to * to - from * from);
+    let positive = if from * to < 0.0 { 0.5 * k * to * to } else { work.max(0.0) };
+    (work, positive)
 }
 
 /// The dense output of a step of length s: the cubic Hermite through (y0, k1) and (y1, f1), at τ

@@ -327,6 +327,76 @@ fn a_feedforward_jump_that_puts_a_swing_foot_into_the_ground_touches_it_down() {
     assert!(planted.iter().all(|l| l.tripod() == 1), "{planted:?}");
 }
 
+#[test]
+fn a_feedforward_change_lifts_off_the_legs_it_makes_pull_and_books_its_work() {
+    // Random feedforward changes every 0.05 (an RL env's control interval), slip and damping on.
+    // No stance leg that pushed before a change pulls on the ground after it: each that would
+    // lifts off at the change, reported with the next step's events (without the rule a third of
+    // the stance legs pulled after such changes, most of them through the whole next step). And
+    // the change's actuator work (the springs' energy change under the moved rest points, and
+    // the compression of a foot planted by it) is booked: the energy account (SPEC §7) is the
+    // same just before and just after each change.
+    let p = ModelParams::with(0.5, PHI0_SLIP, 0.05);
+    let o = find_fixed_point(&p, &FixedPointOptions::default()).unwrap();
+    let mut p = p;
+    p.slip.enabled = true;
+    let mut sim = Simulator::with_config(p, Terrain::Flat, dense(0.05)).unwrap();
+    sim.restore(&o.state);
+    let base = p.feedforward();
+    let mut s: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut uniform = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    let (mut lifted, mut pushing, mut planted, mut falls) = (0, 0, 0, 0);
+    let mut worst_jump = 0.0_f64;
+    for _ in 0..2000 {
+        let mut ff = base;
+        ff.frequency = base.frequency * (1.0 + 0.2 * uniform());
+        ff.phi0 = base.phi0 + 0.2 * uniform();
+        for k in 0..3 {
+            ff.delta_l0[k] = base.delta_l0[k] * (1.0 + 0.5 * uniform());
+            ff.delta_theta0[k] = base.delta_theta0[k] * (1.0 + 0.5 * uniform());
+        }
+        let (contacts0, forces0, e0) = (sim.contacts(), sim.leg_forces(), sim.energy().total());
+        sim.set_feedforward(ff).unwrap();
+        let (contacts, forces, e1) = (sim.contacts(), sim.leg_forces(), sim.energy().total());
+        worst_jump = worst_jump.max((e1 - e0).abs());
+        for i in 0..6 {
+            planted += usize::from(!contacts0[i].in_stance() && contacts[i].in_stance());
+            if !(contacts0[i].in_stance() && forces0[i].f.y > 0.0) {
+                continue;
+            }
+            pushing += 1;
+            if contacts[i].in_stance() {
+                assert!(forces[i].f.y > 0.0, "leg {i} pulls after the change: {}", forces[i].f.y);
+            } else {
+                lifted += 1;
+                let t = sim.time();
+                let reported = sim
+                    .events()
+                    .iter()
+                    .any(|e| e.kind == EventKind::Liftoff && e.leg.map(|l| l.index()) == Some(i) && e.t == t);
+                assert!(reported, "leg {i}'s lift-off is reported");
+            }
+        }
+        sim.step(0.05);
+        if sim.failure().is_some() {
+            // Random gaits fall now and then: start again.
+            falls += 1;
+            sim.restore(&o.state);
+        }
+    }
+    assert!(falls < 100, "{falls} falls");
+    assert!(
+        lifted > pushing / 50 && planted > 10,
+        "the rules fired: {lifted} of {pushing} lifted, {planted} planted"
+    );
+    assert!(worst_jump < 1e-12, "the energy account jumps by {worst_jump:e} at a change");
+}
+
 /// The RL envs' event location ([`EventLocation::DenseOutput`]) at step h.
 fn dense(h: f64) -> SimConfig {
     SimConfig { h, events: EventLocation::DenseOutput, ..Default::default() }

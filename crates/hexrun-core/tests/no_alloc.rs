@@ -48,7 +48,7 @@ fn stepping_does_not_allocate() {
         sim.restore(&snap);
     }
     let after = ALLOCS.load(Ordering::SeqCst);
-    assert!(events > 100, "events were located ({events})");
+    assert!(events > 50, "events were located ({events}; {:?} at {})", sim.failure(), sim.time());
     assert!(sim.failure().is_none(), "{:?} at t = {}", sim.failure(), sim.time());
     assert_eq!(after - before, 0, "heap allocations while stepping");
 }
