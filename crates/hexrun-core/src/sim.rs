@@ -850,10 +850,12 @@ impl Simulator {
             }
             let kind = self.apply_event(ev.guard);
             if kind == EventKind::Apex {
-                // ż sits at the root, a rounding error from either side: it may not fire again
-                // before it has been positive.
-                let (f, mut g) = self.eval_with_guards(&self.state.y, self.ext_force(self.state.t));
-                g[Guard::Apex.index()] = g[Guard::Apex.index()].min(0.0);
+                // ż sits at the root, a rounding error from either side: the state takes ż ≤ 0,
+                // so the guard cannot fire again before ż has been positive, whatever the state
+                // is used for next (a feedforward change, a restored copy, a wrapped phase).
+                let zd = &mut self.state.y[idx::ZD];
+                *zd = zd.min(0.0);
+                let (f, g) = self.eval_with_guards(&self.state.y, self.ext_force(self.state.t));
                 self.k1 = Some(f);
                 self.g0 = Some(g);
             }

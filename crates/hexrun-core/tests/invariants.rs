@@ -397,6 +397,47 @@ fn a_feedforward_change_lifts_off_the_legs_it_makes_pull_and_books_its_work() {
     assert!(worst_jump < 1e-12, "the energy account jumps by {worst_jump:e} at a change");
 }
 
+#[test]
+fn an_apex_does_not_fire_again_after_a_pattern_change() {
+    // Half-stride decisions: run to the apex, change the pattern, run to the next apex. At a
+    // located apex ż is a rounding from 0; if it were left above 0, anything that recomputes the
+    // guards there (the change, a contact event it causes, the phase's wrap) would fire the apex
+    // again at once: a decision of ~1e-13 (24 of 20,000 before the state took ż ≤ 0).
+    let p = ModelParams::with(0.5, PHI0_SLIP, 0.0);
+    let o = find_fixed_point(&p, &FixedPointOptions::default()).unwrap();
+    let mut sim = Simulator::with_config(p, Terrain::Flat, dense(0.05)).unwrap();
+    sim.restore(&o.state);
+    let base = p.feedforward();
+    let mut s: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut uniform = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    let (mut shortest, mut decisions) = (f64::INFINITY, 0);
+    for _ in 0..20_000 {
+        let mut ff = base;
+        ff.frequency = base.frequency * (1.0 + 0.2 * uniform());
+        ff.phi0 = base.phi0 + 0.2 * uniform();
+        for k in 0..3 {
+            ff.delta_l0[k] = base.delta_l0[k] * (1.0 + 0.5 * uniform());
+            ff.delta_theta0[k] = base.delta_theta0[k] * (1.0 + 0.5 * uniform());
+        }
+        sim.set_feedforward(ff).unwrap();
+        let t0 = sim.time();
+        if !sim.run_to_apex(t0 + 5.0) || sim.failure().is_some() {
+            sim.restore(&o.state);
+            continue;
+        }
+        assert!(sim.body().zd <= 0.0, "ż = {} at an apex", sim.body().zd);
+        shortest = shortest.min(sim.time() - t0);
+        decisions += 1;
+    }
+    assert!(decisions > 15_000, "{decisions} decisions");
+    assert!(shortest > 1e-3, "a decision of {shortest:e}");
+}
+
 /// The RL envs' event location ([`EventLocation::DenseOutput`]) at step h.
 fn dense(h: f64) -> SimConfig {
     SimConfig { h, events: EventLocation::DenseOutput, ..Default::default() }
