@@ -481,7 +481,7 @@ def _train(cfg: dict[str, Any], out: str | Path | None) -> Path:
                 agent.clip_grad_norm_(max_grad_norm)
                 opt.step()
                 n_clipped += clipped
-        clipfrac = float(n_clipped) / (epochs * batch)
+        clipfrac = float(n_clipped) / max(1, epochs * batch)
         if update_threads != rollout_threads and not overlap:
             torch.set_num_threads(rollout_threads)
         t_update += time.perf_counter() - tu
@@ -502,7 +502,7 @@ def _train(cfg: dict[str, Any], out: str | Path | None) -> Path:
                 "fall_rate": float(np.mean(done_falls[-200:])) if done_falls else float("nan"),
                 "std": float(agent.log_std.exp().mean()),
                 "clipfrac": clipfrac,
-                "value_loss": float(vloss),
+                "value_loss": float(vloss) if epochs else float("nan"),
             }
         )
         if bar is not None:
