@@ -13,6 +13,9 @@ A run writes ``runs/fast-<task>-<stamp>/``: ``config.json`` (settings, seeds, ve
 :func:`hexrun_gym.pretrained.load_file`), ``best_policy.npz`` (best periodic evaluation on the
 evaluation seeds by the task's main metric), ``progress.csv``, ``evaluations.csv``.
 
+The network is :class:`training.actor_critic.ActorCritic`: actor and critic in one flat buffer, one
+batched matmul per layer, PPO's loss gradient written out by hand (no autograd graph).
+
 With ``overlap_update`` (on in ``configs/fast.yaml``) each update runs while a thread collects the
 next rollout with a frozen copy of the policy as it was before the update (one update of policy lag,
 as in APPO); PPO's ratio is taken against the log-probabilities that copy sampled with. The env's
