@@ -102,11 +102,12 @@ class HexRunEnv(HexRunBaseEnv):
       (`decision="half_stride"`, to the next apex) and 50 decisions per episode (as long as v0's
       1000 steps of 0.05). The v0 default, a new pattern every 0.05, is the setting that does not
       learn (README, Training); v1 is the one the README trains in. The dynamics are unchanged.
-    * All versions (unreleased, a physics fix): a change of the pattern that turns a stance leg from
-      pushing on the ground to pulling lifts it off at the change (it stayed in stance, pulling), and
-      the change's actuator work is booked as (positive) work. Rollouts under changing actions, and
-      the COT of such policies, differ from hexrun 0.1 (the zero action's do not; a constant
-      action changes the pattern once, at the first step). See CHANGELOG (Fixed).
+    * All versions (unreleased, physics fixes): a change of the pattern that turns a stance leg
+      from pushing on the ground to pulling lifts it off at the change (it stayed in stance,
+      pulling), and the change's actuator work is booked as (positive) work; an apex state takes
+      ż ≤ 0 (an apex could fire again at once). Rollouts differ from hexrun 0.1: under changing
+      actions, and the COT of such policies, by the first two; every rollout at rounding level by
+      the third. See CHANGELOG (Fixed).
     """
 
     task = "flat"

@@ -58,11 +58,12 @@ class HexRunSpeedEnv(HexRunBaseEnv):
     * v2 (`HexRunSpeed-v2`, unreleased): v1 with `tracking="distance"`: the observation adds the
       distance lag behind v*·t (23 components) and the tracking term follows it, so the reward
       matches the episode's mean speed error (the README's speed metric) instead of each step's.
-    * All versions (unreleased, a physics fix): a change of the pattern that turns a stance leg from
-      pushing on the ground to pulling lifts it off at the change (it stayed in stance, pulling), and
-      the change's actuator work is booked as (positive) work. Rollouts under changing actions, and
-      the COT of such policies, differ from hexrun 0.1 (the zero action's do not; a constant
-      action changes the pattern once, at the first step). See CHANGELOG (Fixed).
+    * All versions (unreleased, physics fixes): a change of the pattern that turns a stance leg
+      from pushing on the ground to pulling lifts it off at the change (it stayed in stance,
+      pulling), and the change's actuator work is booked as (positive) work; an apex state takes
+      ż ≤ 0 (an apex could fire again at once). Rollouts differ from hexrun 0.1: under changing
+      actions, and the COT of such policies, by the first two; every rollout at rounding level by
+      the third. See CHANGELOG (Fixed).
     """
 
     task = "speed"

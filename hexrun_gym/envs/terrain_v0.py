@@ -52,11 +52,12 @@ class HexRunTerrainEnv(HexRunBaseEnv):
     * v1 (`HexRunTerrain-v1`, hexrun 0.1): one decision per half stride (`decision="half_stride"`),
       50 decisions per episode, `healthy_reward = 3` (with 1, PPO trades survival for speed). The
       setting of the README's terrain results and of the shipped policy; the dynamics are unchanged.
-    * All versions (unreleased, a physics fix): a change of the pattern that turns a stance leg from
-      pushing on the ground to pulling lifts it off at the change (it stayed in stance, pulling), and
-      the change's actuator work is booked as (positive) work. Rollouts under changing actions, and
-      the COT of such policies, differ from hexrun 0.1 (the zero action's do not; a constant
-      action changes the pattern once, at the first step). See CHANGELOG (Fixed).
+    * All versions (unreleased, physics fixes): a change of the pattern that turns a stance leg
+      from pushing on the ground to pulling lifts it off at the change (it stayed in stance,
+      pulling), and the change's actuator work is booked as (positive) work; an apex state takes
+      ż ≤ 0 (an apex could fire again at once). Rollouts differ from hexrun 0.1: under changing
+      actions, and the COT of such policies, by the first two; every rollout at rounding level by
+      the third. See CHANGELOG (Fixed).
     """
 
     task = "terrain"
