@@ -3,7 +3,8 @@
 
 use hexrun_core::analysis::{find_fixed_point, settle, Apex, FixedPointOptions, PeriodicOrbit};
 use hexrun_core::{
-    BodyState, EventKind, EventLocation, Impulse, ModelParams, SimConfig, SimState, Simulator, Terrain,
+    BodyState, EventKind, EventLocation, Feedforward, Impulse, ModelParams, SimConfig, SimState, Simulator,
+    Terrain,
 };
 use std::f64::consts::PI;
 
@@ -327,6 +328,40 @@ fn a_feedforward_jump_that_puts_a_swing_foot_into_the_ground_touches_it_down() {
     assert!(planted.iter().all(|l| l.tripod() == 1), "{planted:?}");
 }
 
+/// Random feedforward patterns around `base` (a controller's actions): frequency ±20 %, φ0 ±0.2,
+/// each Δl0 and Δθ0 ±50 %, from a fixed xorshift sequence.
+struct RandomPatterns {
+    base: Feedforward,
+    state: u64,
+}
+
+impl RandomPatterns {
+    fn new(base: Feedforward) -> Self {
+        RandomPatterns { base, state: 0x9e37_79b9_7f4a_7c15 }
+    }
+
+    /// Uniform in [−1, 1).
+    fn uniform(&mut self) -> f64 {
+        let s = &mut self.state;
+        *s ^= *s << 13;
+        *s ^= *s >> 7;
+        *s ^= *s << 17;
+        (*s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    }
+
+    fn next(&mut self) -> Feedforward {
+        let base = self.base;
+        let mut ff = base;
+        ff.frequency = base.frequency * (1.0 + 0.2 * self.uniform());
+        ff.phi0 = base.phi0 + 0.2 * self.uniform();
+        for k in 0..3 {
+            ff.delta_l0[k] = base.delta_l0[k] * (1.0 + 0.5 * self.uniform());
+            ff.delta_theta0[k] = base.delta_theta0[k] * (1.0 + 0.5 * self.uniform());
+        }
+        ff
+    }
+}
+
 #[test]
 fn a_feedforward_change_lifts_off_the_legs_it_makes_pull_and_books_its_work() {
     // Random feedforward changes every 0.05 (an RL env's control interval), slip and damping on.
@@ -342,24 +377,11 @@ fn a_feedforward_change_lifts_off_the_legs_it_makes_pull_and_books_its_work() {
     p.slip.enabled = true;
     let mut sim = Simulator::with_config(p, Terrain::Flat, dense(0.05)).unwrap();
     sim.restore(&o.state);
-    let base = p.feedforward();
-    let mut s: u64 = 0x9e37_79b9_7f4a_7c15;
-    let mut uniform = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    };
+    let mut patterns = RandomPatterns::new(p.feedforward());
     let (mut lifted, mut pushing, mut planted, mut falls) = (0, 0, 0, 0);
     let mut worst_jump = 0.0_f64;
     for _ in 0..2000 {
-        let mut ff = base;
-        ff.frequency = base.frequency * (1.0 + 0.2 * uniform());
-        ff.phi0 = base.phi0 + 0.2 * uniform();
-        for k in 0..3 {
-            ff.delta_l0[k] = base.delta_l0[k] * (1.0 + 0.5 * uniform());
-            ff.delta_theta0[k] = base.delta_theta0[k] * (1.0 + 0.5 * uniform());
-        }
+        let ff = patterns.next();
         let (contacts0, forces0, e0) = (sim.contacts(), sim.leg_forces(), sim.energy().total());
         sim.set_feedforward(ff).unwrap();
         let (contacts, forces, e1) = (sim.contacts(), sim.leg_forces(), sim.energy().total());
@@ -407,23 +429,10 @@ fn an_apex_does_not_fire_again_after_a_pattern_change() {
     let o = find_fixed_point(&p, &FixedPointOptions::default()).unwrap();
     let mut sim = Simulator::with_config(p, Terrain::Flat, dense(0.05)).unwrap();
     sim.restore(&o.state);
-    let base = p.feedforward();
-    let mut s: u64 = 0x9e37_79b9_7f4a_7c15;
-    let mut uniform = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    };
+    let mut patterns = RandomPatterns::new(p.feedforward());
     let (mut shortest, mut decisions) = (f64::INFINITY, 0);
     for _ in 0..20_000 {
-        let mut ff = base;
-        ff.frequency = base.frequency * (1.0 + 0.2 * uniform());
-        ff.phi0 = base.phi0 + 0.2 * uniform();
-        for k in 0..3 {
-            ff.delta_l0[k] = base.delta_l0[k] * (1.0 + 0.5 * uniform());
-            ff.delta_theta0[k] = base.delta_theta0[k] * (1.0 + 0.5 * uniform());
-        }
+        let ff = patterns.next();
         sim.set_feedforward(ff).unwrap();
         let t0 = sim.time();
         if !sim.run_to_apex(t0 + 5.0) || sim.failure().is_some() {
