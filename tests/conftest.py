@@ -30,3 +30,27 @@ def ray_local():  # type: ignore[no-untyped-def]
     ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
     yield ray
     ray.shutdown()
+
+
+@pytest.fixture
+def tiny_fast_run(tmp_path):  # type: ignore[no-untyped-def]
+    """Trains ``training.fast`` on the terrain task for 4 × 256 steps (16 envs × 16, 2 epochs of 2
+    minibatches, a 16-16 net, no evaluation) with ``overrides``; returns the run's ``config.json``
+    and the policy file's arrays (its metadata left out)."""
+    import json
+
+    import numpy as np
+
+    from training import fast
+
+    def run(name: str, **overrides):  # type: ignore[no-untyped-def]
+        cfg = fast.load_config("terrain")
+        cfg.update(total_timesteps=4 * 256, num_envs=16, n_steps=16, epochs=2, minibatches=2, progress_bar=False)
+        cfg.update(hidden=[16, 16], **overrides)
+        cfg["eval"] = {"freq": 0, "episodes": 1}
+        out = fast.train(cfg, tmp_path / name)
+        meta = json.loads((out / "config.json").read_text())
+        with np.load(out / "policy.npz") as z:
+            return meta, {k: z[k] for k in z.files if k != "meta"}
+
+    return run

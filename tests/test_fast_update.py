@@ -110,21 +110,11 @@ def test_the_switch_interval_holds_while_training_only(monkeypatch, tmp_path) ->
     assert seen == [pytest.approx(0.003)] and sys.getswitchinterval() == before
 
 
-def test_one_part_steps_on_the_rollouts_thread_and_is_deterministic(tmp_path) -> None:
-    import json
-
-    from training import fast
-
+def test_one_part_steps_on_the_rollouts_thread_and_is_deterministic(tiny_fast_run) -> None:
     def run(name: str, parts: int) -> dict[str, np.ndarray]:
-        cfg = fast.load_config("terrain")
-        cfg.update(total_timesteps=4 * 256, num_envs=16, n_steps=16, epochs=2, minibatches=2, progress_bar=False)
-        cfg.update(pipeline_parts=parts, hidden=[16, 16])
-        cfg["eval"] = {"freq": 0, "episodes": 1}
-        out = fast.train(cfg, tmp_path / name)
-        meta = json.loads((out / "config.json").read_text())
+        meta, arrays = tiny_fast_run(name, pipeline_parts=parts)
         assert meta["timesteps"] == 4 * 256 and meta["env_wait_time_s"] >= 0
-        with np.load(out / "policy.npz") as z:
-            return {k: z[k] for k in z.files if k != "meta"}
+        return arrays
 
     a, b, two = run("a", 1), run("b", 1), run("two", 2)
     assert all(np.array_equal(a[k], b[k]) for k in a)

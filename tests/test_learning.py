@@ -226,20 +226,13 @@ def test_fast_trainer_saves_a_policy_the_loader_runs(tmp_path) -> None:
     assert np.allclose(pol.act(obs), want, atol=1e-5)
 
 
-def test_fast_trainer_overlapping_its_update_is_deterministic(tmp_path) -> None:
+def test_fast_trainer_overlapping_its_update_is_deterministic(tiny_fast_run) -> None:
     pytest.importorskip("torch")
-    from training import fast
 
     def run(name: str, overlap: bool) -> dict[str, np.ndarray]:
-        cfg = fast.load_config("terrain")
-        cfg.update(total_timesteps=4 * 256, num_envs=16, n_steps=16, epochs=2, minibatches=2, progress_bar=False)
-        cfg.update(overlap_update=overlap, hidden=[16, 16])
-        cfg["eval"] = {"freq": 0, "episodes": 1}
-        out = fast.train(cfg, tmp_path / name)
-        meta = json.loads((out / "config.json").read_text())
+        meta, arrays = tiny_fast_run(name, overlap_update=overlap)
         assert meta["timesteps"] == 4 * 256 and meta["config"]["overlap_update"] is overlap
-        with np.load(out / "policy.npz") as z:
-            return {k: z[k] for k in z.files if k != "meta"}
+        return arrays
 
     a, b, sync = run("a", True), run("b", True), run("sync", False)
     assert all(np.array_equal(a[k], b[k]) for k in a)  # the same run, bit for bit
