@@ -5,7 +5,7 @@
 use crate::isa::dispatched;
 use crate::lanes;
 use crate::model::{
-    eval_lanes, head, idx, rest_config, rest_foot, rest_foot_at, rest_lanes, sin_cos1, Contact, Leg,
+    eval_lanes, head, idx, rest_config, rest_foot, rest_foot_at, rest_lanes, sin_cos1, Contact, Lanes, Leg,
     LegForce, Mode, StateVec, Trig, LANES, NUM_LEGS,
 };
 use crate::sim::{hermite, EventLocation, Simulator};
@@ -105,6 +105,17 @@ const DENSE_BRACKET: f64 = 1e-6;
 /// O(δ²) in the state and (slope error) · δ ≲ 1e-10 in time, stays below `EVENT_TOL`.
 const CORRECTION_MAX: f64 = 1e-6;
 
+/// Each leg lane's length l and angle θ at an evaluated state (a stance leg's; a swing lane holds
+/// a dummy leg's) and its rest length and angle l0, θ0 there: the spring deflections l − l0 and
+/// θ − θ0, bit for bit those of [`crate::model::leg_force`].
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct LegShape {
+    pub l: Lanes,
+    pub theta: Lanes,
+    pub l0: Lanes,
+    pub th0: Lanes,
+}
+
 /// The located first event of a step: its guard, its time after the step's start, its state,
 /// and the RK4 probes spent.
 pub(crate) struct Located {
@@ -170,15 +181,15 @@ impl Simulator {
     }
 
     /// f(y) and every guard at y in one pass over the legs as lanes, with sin φ, cos φ at y
-    /// given; also returns the trig at y. One lane call gives sin and cos of θ_b (a spare lane)
-    /// and of every leg's rest angle θ0 + θ_b (the swing feet's positions).
+    /// given; also returns the trig at y and the legs' shape. One lane call gives sin and cos of
+    /// θ_b (a spare lane) and of every leg's rest angle θ0 + θ_b (the swing feet's positions).
     #[inline(always)]
     pub(crate) fn eval_with_guards_phase(
         &self,
         y: &StateVec,
         ext: Vector2<f64>,
         (sp, cp): (f64, f64),
-    ) -> (StateVec, Guards, Trig) {
+    ) -> (StateVec, Guards, Trig, LegShape) {
         let rest = rest_lanes(&self.rhs, sp, cp);
         let th = y[idx::TH];
         let mut a = [th; LANES];
@@ -204,19 +215,20 @@ impl Simulator {
             g[Guard::Slip(leg).index()] = self.leg_guard(Guard::Slip(leg), i, y, foot, force);
         }
         g[Guard::Apex.index()] = y[idx::ZD];
-        (dy, g, tr)
+        let shape = LegShape { l: legs.l, theta: legs.theta, l0: rest.l0, th0: rest.th0 };
+        (dy, g, tr, shape)
     }
 
     #[inline(always)]
-    fn eval_with_guards_impl(&self, y: &StateVec, ext: Vector2<f64>) -> (StateVec, Guards) {
+    fn eval_with_guards_impl(&self, y: &StateVec, ext: Vector2<f64>) -> (StateVec, Guards, LegShape) {
         let (sp, cp) = sin_cos1(y[idx::PHI]);
-        let (dy, g, _) = self.eval_with_guards_phase(y, ext, (sp, cp));
-        (dy, g)
+        let (dy, g, _, shape) = self.eval_with_guards_phase(y, ext, (sp, cp));
+        (dy, g, shape)
     }
 
     dispatched! {
-        /// f(y) and every guard at y ([`Simulator::eval_with_guards_phase`]).
-        pub(crate) fn eval_with_guards(&self, y: &StateVec, ext: Vector2<f64>) -> (StateVec, Guards)
+        /// f(y), every guard and the legs' shape at y ([`Simulator::eval_with_guards_phase`]).
+        pub(crate) fn eval_with_guards(&self, y: &StateVec, ext: Vector2<f64>) -> (StateVec, Guards, LegShape)
             => eval_with_guards_impl
     }
 
@@ -407,7 +419,7 @@ impl Simulator {
         if !self.terrain().on_riser(foot.x, foot.y) {
             return false;
         }
-        let (f, mut g) = self.eval_with_guards(&y, self.ext_force(self.state.t));
+        let (f, mut g, _) = self.eval_with_guards(&y, self.ext_force(self.state.t));
         g[j] = g[j].min(0.0);
         self.k1 = Some(f);
         self.g0 = Some(g);

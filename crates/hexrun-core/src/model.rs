@@ -506,13 +506,16 @@ pub(crate) fn rest_lanes(rhs: &Rhs, sin_phi: f64, cos_phi: f64) -> RestLanes {
 }
 
 /// Per leg lane, what an evaluation computes besides ẏ: the ground reaction force (zero in
-/// swing) and the hip position.
+/// swing), the hip position, and the leg's length and angle (a stance leg's; a swing lane's are
+/// a dummy leg's).
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct LegLaneOut {
     pub fx: Lanes,
     pub fz: Lanes,
     pub hx: Lanes,
     pub hz: Lanes,
+    pub l: Lanes,
+    pub theta: Lanes,
 }
 
 /// ẏ = f(y) in the current mode, every leg a lane, with each leg's ground reaction force and
@@ -535,7 +538,14 @@ pub(crate) fn eval_lanes(
     foot_x[..NUM_LEGS].copy_from_slice(&y[idx::FOOT_X..idx::FOOT_X + NUM_LEGS]);
     foot_z[..NUM_LEGS].copy_from_slice(&mode.foot_z[..NUM_LEGS]);
     foot_vx[..NUM_LEGS].copy_from_slice(&y[idx::FOOT_VX..idx::FOOT_VX + NUM_LEGS]);
-    let mut out = LegLaneOut { fx: [0.0; LANES], fz: [0.0; LANES], hx: [0.0; LANES], hz: [0.0; LANES] };
+    let mut out = LegLaneOut {
+        fx: [0.0; LANES],
+        fz: [0.0; LANES],
+        hx: [0.0; LANES],
+        hz: [0.0; LANES],
+        l: [0.0; LANES],
+        theta: [0.0; LANES],
+    };
     let mut dz = [0.0; LANES];
     let mut mdx = [0.0; LANES];
     for i in 0..LANES {
@@ -573,6 +583,8 @@ pub(crate) fn eval_lanes(
         let t = -(c.k_h[i] * dth + c.d_h[i] * dth_dot);
         let tl = t * inv_l;
         let stance = mode.stance[i];
+        out.l[i] = l;
+        out.theta[i] = theta;
         out.fx[i] = if stance { f_r * erx + tl * etx } else { 0.0 };
         out.fz[i] = if stance { f_r * erz + tl * etz } else { 0.0 };
         tau[i] = if stance { t } else { 0.0 };

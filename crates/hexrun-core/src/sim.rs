@@ -479,30 +479,27 @@ impl Simulator {
             Some(g) => g,
             None => self.eval_with_guards(&y, ext).1,
         };
-        // The stance legs' lengths and angles, which the change leaves alone: it moves the
-        // springs' rest points under them.
-        let trig = Trig::of(y[idx::TH], y[idx::PHI]);
-        let mut stance: [Option<LegForce>; NUM_LEGS] = [None; NUM_LEGS];
-        for (i, lf) in stance.iter_mut().enumerate() {
-            if self.state.contact[i].in_stance() {
-                *lf = Some(self.stance_force(&y, i, &trig));
-            }
-        }
+        // The stance legs' rest configurations before the change.
+        let (sp, cp) = sin_cos1(y[idx::PHI]);
+        let old_rest = rest_lanes(&self.rhs, sp, cp);
         let old_phi0 = self.params.phi0;
         self.params.set_feedforward(&ff);
         self.state.feedforward = ff;
         self.rhs.set_feedforward(&ff, old_phi0);
-        // The actuators move the rest points at once: the work they do is the springs' change of
-        // energy (SPEC §7's balance keeps closing, and the COT counts it).
-        for (i, lf) in stance.iter().enumerate() {
-            let Some(lf) = lf else { continue };
+        let (k1, now, shape) = self.eval_with_guards(&y, ext);
+        // The actuators move the rest points at once under the stance legs, whose lengths and
+        // angles the change leaves alone: the work they do is the springs' change of energy
+        // (SPEC §7's balance keeps closing, and the COT counts it).
+        for i in 0..NUM_LEGS {
+            if !self.state.contact[i].in_stance() {
+                continue;
+            }
             let c = &self.rhs.legs[i];
-            let rest = rest_config(c, self.rhs.omega, trig.sp, trig.cp);
-            let leg = rest_jump_work(c.k_l, lf.dl, lf.l - rest.l0);
-            let hip = rest_jump_work(c.k_h, lf.dth, lf.theta - rest.th0);
+            let (l, th) = (shape.l[i], shape.theta[i]);
+            let leg = rest_jump_work(c.k_l, l - old_rest.l0[i], l - shape.l0[i]);
+            let hip = rest_jump_work(c.k_h, th - old_rest.th0[i], th - shape.th0[i]);
             self.book_rest_jump(i, leg, hip);
         }
-        let (k1, now) = self.eval_with_guards(&y, ext);
         self.k1 = Some(k1);
         self.g0 = Some(now);
         if !self.keep_events {
@@ -522,6 +519,7 @@ impl Simulator {
             } else if self.plant_if_below_ground(i) {
                 // The rest leg reached the ground during the change, and the rest of the change
                 // compressed the spring: that is actuator work too.
+                let trig = Trig::of(y[idx::TH], y[idx::PHI]);
                 let lf = self.stance_force(&self.state.y, i, &trig);
                 let c = &self.rhs.legs[i];
                 self.book_rest_jump(i, rest_jump_work(c.k_l, 0.0, lf.dl), rest_jump_work(c.k_h, 0.0, lf.dth));
@@ -736,7 +734,7 @@ impl Simulator {
     #[inline(always)]
     fn step_and_guards_impl(&self, y0: &StateVec, k1: &StateVec, s: f64, ext: Vector2<f64>) -> Stepped {
         let (y1, end_phase) = self.rk4_with_phase(y0, k1, s, ext);
-        let (f1, g1, trig1) = self.eval_with_guards_phase(&y1, ext, end_phase);
+        let (f1, g1, trig1, _) = self.eval_with_guards_phase(&y1, ext, end_phase);
         Stepped { y1, f1, g1, trig1 }
     }
 
@@ -802,7 +800,7 @@ impl Simulator {
             let (k1, g0) = match (self.k1, self.g0) {
                 (Some(_), Some(g)) => (None, g),
                 _ => {
-                    let (k, g) = self.eval_with_guards(&self.state.y, ext);
+                    let (k, g, _) = self.eval_with_guards(&self.state.y, ext);
                     (Some(k), g)
                 }
             };
@@ -855,7 +853,7 @@ impl Simulator {
                 // is used for next (a feedforward change, a restored copy, a wrapped phase).
                 let zd = &mut self.state.y[idx::ZD];
                 *zd = zd.min(0.0);
-                let (f, g) = self.eval_with_guards(&self.state.y, self.ext_force(self.state.t));
+                let (f, g, _) = self.eval_with_guards(&self.state.y, self.ext_force(self.state.t));
                 self.k1 = Some(f);
                 self.g0 = Some(g);
             }
