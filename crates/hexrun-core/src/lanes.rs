@@ -185,12 +185,11 @@ fn blend2(m: bool, a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
     (blend(m, a.0, b.0), blend(m, a.1, b.1))
 }
 
-/// `a` where `m`, else `b`: a bit-mask blend, so that no pass of the compiler turns it into a
-/// branch.
+/// `a` where `m`, else `b`, without a branch: a blend instruction in the lane loops (a masked
+/// move on AVX-512), a conditional move in scalar code.
 #[inline(always)]
 fn blend(m: bool, a: f64, b: f64) -> f64 {
-    let mask = (m as u64).wrapping_neg();
-    f64::from_bits((a.to_bits() & mask) | (b.to_bits() & !mask))
+    std::hint::select_unpredictable(m, a, b)
 }
 
 /// (hi, lo) of π − (hi + lo) for a break point's atan, as a double-double (const TwoSum).

@@ -198,19 +198,19 @@ fn main() {
         // `profile-fixed` HexRun-v0 control_dt steps with random actions (default 40,000),
         // `profile-batch` control_dt steps of a batch of 1,024 HexRun-v0 members with random
         // actions (default 40 batch steps; RAYON_NUM_THREADS=1 gives counts independent of the
-        // scheduling). An optional count follows the mode: two runs of different lengths give
-        // the cost per decision without the setup's.
+        // scheduling), `profile-batch-terrain` terrain half-stride decisions of a batch of 1,024
+        // (default 10 batch steps). An optional count follows the mode: two runs of different
+        // lengths give the cost per decision without the setup's.
         let count = args.get(k + 1).and_then(|c| c.parse::<usize>().ok());
         let mut rng = SplitMix64::new(1);
         let acts: Vec<f32> = (0..65_536 * 8).map(|_| rng.range(-1.0, 1.0) as f32).collect();
         let fixed = Case { label: "", terrain: false, half_stride: false, random: true };
+        let terrain = Case { label: "", terrain: true, half_stride: true, random: true };
         let r = match args[k].as_str() {
             "profile-batch" => batch(fixed, 1024, 1024 * count.unwrap_or(40), &acts),
+            "profile-batch-terrain" => batch(terrain, 1024, 1024 * count.unwrap_or(10), &acts),
             "profile-fixed" => single(fixed, count.unwrap_or(40_000), &acts),
-            _ => {
-                let case = Case { label: "", terrain: true, half_stride: true, random: true };
-                single(case, count.unwrap_or(2000), &acts)
-            }
+            _ => single(terrain, count.unwrap_or(2000), &acts),
         };
         println!("{} decisions, {} RK4 steps, {} events", r.decisions, r.rk4, r.events);
         return;
