@@ -192,10 +192,10 @@ impl Rhs {
 
     /// Follows a new feedforward pattern: bit for bit `Rhs::new` of the parameters with `ff`
     /// written in (a restored state must continue exactly), without recomputing what `ff` leaves
-    /// alone (a controller changes it every step).
-    pub fn set_feedforward(&mut self, ff: &Feedforward, old_phi0: f64) {
+    /// alone (a controller changes it every step). `offsets` is [`phase_offset_trig`] of
+    /// `ff.phi0` if φ0 changed, else `None`.
+    pub fn set_feedforward(&mut self, ff: &Feedforward, offsets: Option<([f64; NUM_LEGS], [f64; NUM_LEGS])>) {
         self.omega = 2.0 * PI * ff.frequency;
-        let offsets = (ff.phi0 != old_phi0).then(|| phase_offset_trig(ff.phi0));
         for leg in Leg::ALL {
             let c = &mut self.legs[leg.index()];
             let k = leg.position() as usize;
@@ -211,7 +211,8 @@ impl Rhs {
 }
 
 /// sin and cos of every leg's phase offset Δφ_i at φ0, from one lane call.
-fn phase_offset_trig(phi0: f64) -> ([f64; NUM_LEGS], [f64; NUM_LEGS]) {
+#[inline(always)]
+pub(crate) fn phase_offset_trig(phi0: f64) -> ([f64; NUM_LEGS], [f64; NUM_LEGS]) {
     let mut x = [0.0; NUM_LEGS];
     for leg in Leg::ALL {
         x[leg.index()] = leg.phase_offset(phi0);
@@ -658,7 +659,7 @@ mod tests {
             delta_l0: [0.2, 0.3, 0.1],
             delta_theta0: [0.5, 0.6, 0.7],
         };
-        rhs.set_feedforward(&ff, old);
+        rhs.set_feedforward(&ff, (ff.phi0 != old).then(|| phase_offset_trig(ff.phi0)));
         p.set_feedforward(&ff);
         let fresh = Rhs::new(&p);
         assert_eq!(format!("{rhs:?}"), format!("{fresh:?}"));

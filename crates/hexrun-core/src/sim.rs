@@ -6,8 +6,8 @@ use crate::events::{Guard, Guards};
 use crate::isa::dispatched;
 use crate::model::sin_cos1;
 use crate::model::{
-    derivative, eval_lanes, head, hip, idx, leg_force, rest_config, rest_foot, rest_lanes, Contact, Head,
-    Leg, LegForce, Mode, RestConfig, Rhs, StateVec, Trig, NUM_LEGS,
+    derivative, eval_lanes, head, hip, idx, leg_force, phase_offset_trig, rest_config, rest_foot, rest_lanes,
+    Contact, Head, Leg, LegForce, Mode, RestConfig, Rhs, StateVec, Trig, NUM_LEGS,
 };
 use crate::params::{check, Feedforward, ModelParams, ParamError};
 use crate::terrain::{RiserContact, Terrain, TerrainHint};
@@ -473,20 +473,20 @@ impl Simulator {
         }
         // The touchdown guards of swing legs are their rest feet's clearances: before the change
         // (cached from the last step, as a rule) and after it (cached for the next step).
-        let y = self.state.y;
         let ext = self.ext_force(self.state.t);
         let before = match self.g0 {
             Some(g) => g,
-            None => self.eval_with_guards(&y, ext).1,
+            None => self.eval_with_guards(&self.state.y, ext).1,
         };
         // The stance legs' rest configurations before the change.
-        let (sp, cp) = sin_cos1(y[idx::PHI]);
+        let (sp, cp) = sin_cos1(self.state.y[idx::PHI]);
         let old_rest = rest_lanes(&self.rhs, sp, cp);
         let old_phi0 = self.params.phi0;
         self.params.set_feedforward(&ff);
         self.state.feedforward = ff;
-        self.rhs.set_feedforward(&ff, old_phi0);
-        let (k1, now, shape) = self.eval_with_guards(&y, ext);
+        let offsets = (ff.phi0 != old_phi0).then(|| self.phase_offsets(ff.phi0));
+        self.rhs.set_feedforward(&ff, offsets);
+        let (k1, now, shape) = self.eval_with_guards(&self.state.y, ext);
         // The actuators move the rest points at once under the stance legs, whose lengths and
         // angles the change leaves alone: the work they do is the springs' change of energy
         // (SPEC §7's balance keeps closing, and the COT counts it).
@@ -519,7 +519,7 @@ impl Simulator {
             } else if self.plant_if_below_ground(i) {
                 // The rest leg reached the ground during the change, and the rest of the change
                 // compressed the spring: that is actuator work too.
-                let trig = Trig::of(y[idx::TH], y[idx::PHI]);
+                let trig = Trig::of(self.state.y[idx::TH], self.state.y[idx::PHI]);
                 let lf = self.stance_force(&self.state.y, i, &trig);
                 let c = &self.rhs.legs[i];
                 self.book_rest_jump(i, rest_jump_work(c.k_l, 0.0, lf.dl), rest_jump_work(c.k_h, 0.0, lf.dth));
@@ -736,6 +736,17 @@ impl Simulator {
         let (y1, end_phase) = self.rk4_with_phase(y0, k1, s, ext);
         let (f1, g1, trig1, _) = self.eval_with_guards_phase(&y1, ext, end_phase);
         Stepped { y1, f1, g1, trig1 }
+    }
+
+    #[inline(always)]
+    fn phase_offsets_impl(&self, phi0: f64) -> ([f64; NUM_LEGS], [f64; NUM_LEGS]) {
+        phase_offset_trig(phi0)
+    }
+
+    dispatched! {
+        /// sin and cos of every leg's phase offset at φ0 ([`phase_offset_trig`]), compiled for
+        /// the CPU (a controller that moves φ0 needs them at every change).
+        fn phase_offsets(&self, phi0: f64) -> ([f64; NUM_LEGS], [f64; NUM_LEGS]) => phase_offsets_impl
     }
 
     dispatched! {
