@@ -126,13 +126,12 @@ def seed_int(text: str) -> int:
 
 def rk4_step(text: str) -> float:
     """The RK4 step h, in the range of the env setting ``h``."""
-    from hexrun_gym.envs.base import settings
+    from hexrun_gym.envs.base import h_range
 
     v = finite_float(text)
-    entry = next(s for s in settings("flat") if s["name"] == "h")
-    lo, hi = (float(x) for x in entry["range"].strip("[]").split(","))
+    lo, hi, allowed = h_range()
     if not lo <= v <= hi:
-        raise argparse.ArgumentTypeError(f"h = {v}: allowed {entry['range']}")
+        raise argparse.ArgumentTypeError(f"h = {v}: allowed {allowed}")
     return v
 
 

@@ -45,6 +45,7 @@ import numpy as np
 
 from hexrun_gym import _hexrun
 from hexrun_gym._hexrun import ModelParams
+from hexrun_gym.envs.base import h_range
 from hexrun_gym.optional import require
 
 #: Version of the output directory's layout (part of the fingerprint).
@@ -290,8 +291,9 @@ class SweepSpec:
         clash = sorted({b for b in bases if b in names and bases.count(b) > 1})
         if clash:
             raise ValueError(f"{', '.join(clash)}: given both for all positions and for one position")
-        if not (math.isfinite(self.h) and 1e-4 <= self.h <= 0.1):
-            raise ValueError(f"h = {self.h}: allowed [0.0001, 0.1]")
+        h_lo, h_hi, h_allowed = h_range()
+        if not (math.isfinite(self.h) and h_lo <= self.h <= h_hi):
+            raise ValueError(f"h = {self.h}: allowed {h_allowed}")
         if not (math.isfinite(self.tol) and self.tol > 0):
             raise ValueError(f"tol = {self.tol}: allowed (0, inf)")
         if not 1 <= self.max_strides <= 10_000:

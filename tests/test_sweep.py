@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 import pytest
@@ -11,6 +12,7 @@ import pytest
 from hexrun_gym import ModelParams, _hexrun, find_fixed_point
 from hexrun_gym import sweep as S
 from hexrun_gym.cli import main
+from hexrun_gym.envs.base import h_range
 
 PI = math.pi
 
@@ -150,6 +152,16 @@ def test_bad_grids_raise_value_error_naming_the_parameter_and_its_range(
 ) -> None:
     with pytest.raises(ValueError, match=message):
         S.SweepSpec.from_args(grid, sets)
+
+
+def test_the_rk4_step_is_checked_against_the_range_the_engine_takes() -> None:
+    # The env setting h's range (one home): a step the binding would refuse is refused before
+    # the sweep writes anything.
+    lo, hi, allowed = h_range()
+    for h in (0.5 * lo, 2 * hi, float("nan")):
+        with pytest.raises(ValueError, match=re.escape(f"h = {h}: allowed {allowed}")):
+            S.SweepSpec.from_args(["frequency=0.5,0.6"], [], h=h)
+    assert S.SweepSpec.from_args(["frequency=0.5,0.6"], [], h=lo).h == lo
 
 
 def test_the_command_runs_and_reports_bad_grids_in_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -275,8 +275,9 @@ def tune_trials(
         for sig, handler in saved.items():
             signal.signal(sig, handler)
     by_name = {}
-    for r in grid:
-        name = r.config["trial"]
+    # A ResultGrid is a sequence (len and indexing; it declares no __iter__).
+    for r in (grid[i] for i in range(len(grid))):
+        name = (r.config or {}).get("trial")
         by_name[name] = {"error": repr(r.error)} if r.error else dict(r.metrics or {})
     rows = []
     for s in specs:

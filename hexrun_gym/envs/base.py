@@ -58,6 +58,14 @@ def settings(task: str) -> list[dict[str, Any]]:
     return [dict(s) for s in _hexrun.env_settings(task)]
 
 
+def h_range() -> tuple[float, float, str]:
+    """The RK4 steps the Python API takes (the env setting ``h``'s closed range, which the
+    binding's ``Simulator``, fixed-point search and sweeps check too): (low, high, its text)."""
+    entry = next(s for s in settings("flat") if s["name"] == "h")
+    lo, hi = (float(x) for x in entry["range"].strip("[]").split(","))
+    return lo, hi, entry["range"]
+
+
 def python_default(s: Mapping[str, Any]) -> Any:
     """A setting's default as the Python constructor shows it (the paper's params as None)."""
     if s["name"] == "params":
