@@ -16,6 +16,13 @@ import hexrun_gym  # noqa: F401  (registers the ids)
 ENV_IDS = ["HexRun-v0", "HexRunTerrain-v0", "HexRunSpeed-v0"]
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _sb3_log_dir(tmp_path_factory: pytest.TempPathFactory) -> None:
+    """Stable-Baselines3 makes a log folder (``SB3-<time>`` in the system's temp folder) for every
+    ``learn`` without a logger of its own: keep the tests' in pytest's temporary folders."""
+    os.environ.setdefault("SB3_LOGDIR", str(tmp_path_factory.mktemp("sb3-logs")))
+
+
 @pytest.fixture(params=ENV_IDS)
 def env_id(request: pytest.FixtureRequest) -> str:
     return str(request.param)
