@@ -34,8 +34,8 @@ pub struct VecEnv {
     /// Where final observations go when the caller does not want them (kept: a fresh buffer of
     /// this size per step is an mmap and a page-zeroing per step).
     final_scratch: Vec<f64>,
-    /// Members per rayon task (see [`members_per_task`]).
-    grain: usize,
+    /// How a batch step runs (see [`split`]).
+    split: Split,
 }
 
 #[derive(Clone, Debug)]
@@ -50,15 +50,34 @@ struct Member {
 /// step about half of one, so smaller tasks spend more on scheduling than they save.
 const MIN_STEPS_PER_TASK: f64 = 32.0;
 
-/// Members per rayon task: split by work, not by a fixed member count. A member's step is
-/// `dt / h` RK4 steps (a control interval, or a half stride of the nominal gait); tasks hold at
+/// RK4 steps of a whole batch step below which the batch runs on the calling thread: handing a
+/// batch to rayon's threads and waiting for them to finish costs tens of microseconds (about
+/// 80 µs on the 2-core machine), more than splitting a batch that small saves.
+const SERIAL_BELOW_STEPS: f64 = 96.0;
+
+/// How a batch step runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Split {
+    /// Member by member on the calling thread.
+    Serial,
+    /// Split into rayon tasks of at least this many members.
+    Tasks(usize),
+}
+
+/// How a batch of `n` runs: split by work, not by a fixed member count. A member's step is
+/// `dt / h` RK4 steps (a control interval, or a half stride of the nominal gait). Below
+/// [`SERIAL_BELOW_STEPS`] for the whole batch it runs on the calling thread; else tasks hold at
 /// least [`MIN_STEPS_PER_TASK`] of them, and the batch still splits into at least two tasks per
 /// thread, so that 32 half-stride members use both cores.
-fn members_per_task(cfg: &EnvConfig, n: usize) -> usize {
+fn split(cfg: &EnvConfig, n: usize) -> Split {
     let steps_per_member = (cfg.dt() / cfg.sim.h).ceil().max(1.0);
+    let threads = rayon::current_num_threads();
+    if threads <= 1 || n as f64 * steps_per_member < SERIAL_BELOW_STEPS {
+        return Split::Serial;
+    }
     let by_work = (MIN_STEPS_PER_TASK / steps_per_member).ceil() as usize;
-    let by_threads = n / (2 * rayon::current_num_threads()).max(1);
-    by_work.min(by_threads).max(1)
+    let by_threads = n / (2 * threads);
+    Split::Tasks(by_work.min(by_threads).max(1))
 }
 
 impl VecEnv {
@@ -77,11 +96,11 @@ impl VecEnv {
         if max_episode_steps == Some(0) {
             return Err(EnvError::Config("max_episode_steps must be >= 1".into()));
         }
-        let grain = members_per_task(&cfg, n);
+        let split = split(&cfg, n);
         let cfg = Arc::new(cfg);
         let env = HexEnv::shared(Arc::clone(&cfg))?;
         let envs = (0..n).map(|_| Member { env: env.with_own_config(), steps: 0, done: false }).collect();
-        Ok(VecEnv { envs, cfg, autoreset, max_episode_steps, final_scratch: Vec::new(), grain })
+        Ok(VecEnv { envs, cfg, autoreset, max_episode_steps, final_scratch: Vec::new(), split })
     }
 
     /// Number of members.
@@ -153,24 +172,36 @@ impl VecEnv {
         if let Some(m) = mask {
             check_len("reset mask", m.len(), n)?;
         }
-        self.envs
-            .par_iter_mut()
-            .with_min_len(self.grain)
-            .zip(obs.par_chunks_mut(od))
-            .zip(scalars.par_chunks_mut(SCALAR_FIELDS))
-            .enumerate()
-            .map(|(i, ((m, o), s))| {
-                if mask.is_some_and(|m| !m[i]) {
-                    return Ok(());
-                }
-                m.env.reset(seeds.and_then(|s| s[i]), None)?;
-                m.steps = 0;
-                m.done = false;
-                m.env.write_obs(o);
-                write_scalars(m, s, false, false, true);
-                Ok(())
-            })
-            .reduce(|| Ok(()), first_error)
+        let reset = |i: usize, m: &mut Member, o: &mut [f64], s: &mut [f64]| {
+            if mask.is_some_and(|m| !m[i]) {
+                return Ok(());
+            }
+            m.env.reset(seeds.and_then(|s| s[i]), None)?;
+            m.steps = 0;
+            m.done = false;
+            m.env.write_obs(o);
+            write_scalars(m, s, false, false, true);
+            Ok(())
+        };
+        match self.split {
+            Split::Serial => self
+                .envs
+                .iter_mut()
+                .zip(obs.chunks_mut(od))
+                .zip(scalars.chunks_mut(SCALAR_FIELDS))
+                .enumerate()
+                .map(|(i, ((m, o), s))| reset(i, m, o, s))
+                .fold(Ok(()), first_error),
+            Split::Tasks(grain) => self
+                .envs
+                .par_iter_mut()
+                .with_min_len(grain)
+                .zip(obs.par_chunks_mut(od))
+                .zip(scalars.par_chunks_mut(SCALAR_FIELDS))
+                .enumerate()
+                .map(|(i, ((m, o), s))| reset(i, m, o, s))
+                .reduce(|| Ok(()), first_error),
+        }
     }
 
     /// Steps every member with its row of `actions` (length n × act_dim) and writes the
@@ -229,17 +260,30 @@ impl VecEnv {
         }
         // Nothing is allocated per step: member i's action row is sliced in place (an empty row
         // when there are no actions) and the results fold into the first error.
-        self.envs
-            .par_iter_mut()
-            .with_min_len(self.grain)
-            .zip(obs.par_chunks_mut(od))
-            .zip(scalars.par_chunks_mut(SCALAR_FIELDS))
-            .zip(final_obs.par_chunks_mut(od))
-            .enumerate()
-            .map(|(i, (((m, o), s), f))| {
-                step_member(m, &actions[i * ad..(i + 1) * ad], o, s, f, mode, max_steps)
-            })
-            .reduce(|| Ok(()), first_error)
+        let step = |i: usize, m: &mut Member, o: &mut [f64], s: &mut [f64], f: &mut [f64]| {
+            step_member(m, &actions[i * ad..(i + 1) * ad], o, s, f, mode, max_steps)
+        };
+        match self.split {
+            Split::Serial => self
+                .envs
+                .iter_mut()
+                .zip(obs.chunks_mut(od))
+                .zip(scalars.chunks_mut(SCALAR_FIELDS))
+                .zip(final_obs.chunks_mut(od))
+                .enumerate()
+                .map(|(i, (((m, o), s), f))| step(i, m, o, s, f))
+                .fold(Ok(()), first_error),
+            Split::Tasks(grain) => self
+                .envs
+                .par_iter_mut()
+                .with_min_len(grain)
+                .zip(obs.par_chunks_mut(od))
+                .zip(scalars.par_chunks_mut(SCALAR_FIELDS))
+                .zip(final_obs.par_chunks_mut(od))
+                .enumerate()
+                .map(|(i, (((m, o), s), f))| step(i, m, o, s, f))
+                .reduce(|| Ok(()), first_error),
+        }
     }
 }
 
@@ -383,15 +427,20 @@ mod tests {
     #[test]
     fn batches_split_by_work() {
         let threads = rayon::current_num_threads();
+        let tasks = |g: usize| if threads > 1 { Split::Tasks(g) } else { Split::Serial };
         let mut cfg = EnvConfig::new(paper_params(), Task::Flat);
-        // One RK4 step per member: 32 steps a task, but never one task for the whole batch.
-        assert_eq!(members_per_task(&cfg, 4096), 32);
-        assert_eq!(members_per_task(&cfg, 32), (32 / (2 * threads)).clamp(1, 32));
+        // One RK4 step per member: 32 steps a task, but never one task for the whole batch; a
+        // batch of fewer than 96 steps on the calling thread.
+        assert_eq!(split(&cfg, 4096), tasks(32));
+        assert_eq!(split(&cfg, 128), tasks((128 / (2 * threads)).clamp(1, 32)));
+        assert_eq!(split(&cfg, 95), Split::Serial);
+        assert_eq!(split(&cfg, 32), Split::Serial);
         cfg.decision = crate::env::Decision::HalfStride;
         // 20 RK4 steps per half stride: two members a task.
-        assert_eq!(members_per_task(&cfg, 4096), 2);
-        assert_eq!(members_per_task(&cfg, 32), 2.min(32 / (2 * threads)).max(1));
-        assert_eq!(members_per_task(&cfg, 1), 1);
+        assert_eq!(split(&cfg, 4096), tasks(2));
+        assert_eq!(split(&cfg, 32), tasks(2.min(32 / (2 * threads)).max(1)));
+        assert_eq!(split(&cfg, 4), Split::Serial);
+        assert_eq!(split(&cfg, 1), Split::Serial);
     }
 
     #[test]
