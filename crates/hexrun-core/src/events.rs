@@ -220,7 +220,11 @@ impl Simulator {
     }
 
     #[inline(always)]
-    fn eval_with_guards_impl(&self, y: &StateVec, ext: Vector2<f64>) -> (StateVec, Guards, LegShape) {
+    pub(crate) fn eval_with_guards_impl(
+        &self,
+        y: &StateVec,
+        ext: Vector2<f64>,
+    ) -> (StateVec, Guards, LegShape) {
         let (sp, cp) = sin_cos1(y[idx::PHI]);
         let (dy, g, _, shape) = self.eval_with_guards_phase(y, ext, (sp, cp));
         (dy, g, shape)

@@ -118,5 +118,30 @@ macro_rules! dispatched {
             self.$imp($($arg),*)
         }
     };
+    // The same for a `&mut self` method.
+    ($(#[$m:meta])* $vis:vis fn $name:ident(&mut self $(, $arg:ident: $ty:ty)* $(,)?) -> $ret:ty => $imp:ident) => {
+        $(#[$m])*
+        $vis fn $name(&mut self $(, $arg: $ty)*) -> $ret {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2,fma")]
+                unsafe fn avx512(s: &mut Simulator $(, $arg: $ty)*) -> $ret {
+                    s.$imp($($arg),*)
+                }
+                #[target_feature(enable = "avx2,fma")]
+                unsafe fn avx2(s: &mut Simulator $(, $arg: $ty)*) -> $ret {
+                    s.$imp($($arg),*)
+                }
+                match crate::isa::current() {
+                    // SAFETY: `current` never returns a level the CPU lacks.
+                    crate::isa::Isa::Avx512 => return unsafe { avx512(self $(, $arg)*) },
+                    // SAFETY: as above.
+                    crate::isa::Isa::Avx2 => return unsafe { avx2(self $(, $arg)*) },
+                    crate::isa::Isa::Baseline => {}
+                }
+            }
+            self.$imp($($arg),*)
+        }
+    };
 }
 pub(crate) use dispatched;

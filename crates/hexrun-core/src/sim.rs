@@ -468,15 +468,27 @@ impl Simulator {
     ///   before the change (a damped leg just after its touchdown) stays, as without a change.
     pub fn set_feedforward(&mut self, ff: Feedforward) -> Result<(), ParamError> {
         ff.validate()?;
-        if ff == self.state.feedforward {
-            return Ok(());
+        if ff != self.state.feedforward {
+            self.change_feedforward(ff);
         }
+        Ok(())
+    }
+
+    dispatched! {
+        /// [`Simulator::change_feedforward_impl`], compiled for the CPU (a controller changes the
+        /// pattern at every step).
+        fn change_feedforward(&mut self, ff: Feedforward) -> () => change_feedforward_impl
+    }
+
+    /// Changes the feedforward pattern to `ff` (valid, and not the one in force).
+    #[inline(always)]
+    fn change_feedforward_impl(&mut self, ff: Feedforward) {
         // The touchdown guards of swing legs are their rest feet's clearances: before the change
         // (cached from the last step, as a rule) and after it (cached for the next step).
         let ext = self.ext_force(self.state.t);
         let before = match self.g0 {
             Some(g) => g,
-            None => self.eval_with_guards(&self.state.y, ext).1,
+            None => self.eval_with_guards_impl(&self.state.y, ext).1,
         };
         // The stance legs' rest configurations before the change.
         let (sp, cp) = sin_cos1(self.state.y[idx::PHI]);
@@ -484,9 +496,9 @@ impl Simulator {
         let old_phi0 = self.params.phi0;
         self.params.set_feedforward(&ff);
         self.state.feedforward = ff;
-        let offsets = (ff.phi0 != old_phi0).then(|| self.phase_offsets(ff.phi0));
+        let offsets = (ff.phi0 != old_phi0).then(|| phase_offset_trig(ff.phi0));
         self.rhs.set_feedforward(&ff, offsets);
-        let (k1, now, shape) = self.eval_with_guards(&self.state.y, ext);
+        let (k1, now, shape) = self.eval_with_guards_impl(&self.state.y, ext);
         // The actuators move the rest points at once under the stance legs, whose lengths and
         // angles the change leaves alone: the work they do is the springs' change of energy
         // (SPEC §7's balance keeps closing, and the COT counts it).
@@ -530,7 +542,6 @@ impl Simulator {
             self.invalidate();
             self.events.push(Event { t: self.state.t, kind, leg: Some(leg) });
         }
-        Ok(())
     }
 
     /// Adds leg i's actuator work of a change of the rest configuration: (work, positive part)
@@ -736,17 +747,6 @@ impl Simulator {
         let (y1, end_phase) = self.rk4_with_phase(y0, k1, s, ext);
         let (f1, g1, trig1, _) = self.eval_with_guards_phase(&y1, ext, end_phase);
         Stepped { y1, f1, g1, trig1 }
-    }
-
-    #[inline(always)]
-    fn phase_offsets_impl(&self, phi0: f64) -> ([f64; NUM_LEGS], [f64; NUM_LEGS]) {
-        phase_offset_trig(phi0)
-    }
-
-    dispatched! {
-        /// sin and cos of every leg's phase offset at φ0 ([`phase_offset_trig`]), compiled for
-        /// the CPU (a controller that moves φ0 needs them at every change).
-        fn phase_offsets(&self, phi0: f64) -> ([f64; NUM_LEGS], [f64; NUM_LEGS]) => phase_offsets_impl
     }
 
     dispatched! {
