@@ -774,8 +774,14 @@ impl Simulator {
         rest_config(&self.rhs.legs[i], self.rhs.omega, sp, cp)
     }
 
-    /// Integrates to `t_end`. With `stop_at_apex`, stops at the first apex and returns true.
-    fn advance(&mut self, t_end: f64, stop_at_apex: bool) -> bool {
+    dispatched! {
+        /// Integrates to `t_end`. With `stop_at_apex`, stops at the first apex and returns true.
+        /// Compiled for the CPU: the loop's own checks (crossings, failure bounds) vectorise too.
+        fn advance(&mut self, t_end: f64, stop_at_apex: bool) -> bool => advance_impl
+    }
+
+    #[inline(always)]
+    fn advance_impl(&mut self, t_end: f64, stop_at_apex: bool) -> bool {
         let h = self.config.h;
         // Step boundaries stay on the grid t0 + k h of this call, also after events (with
         // EventLocation::DenseOutput, the grid restarts at each event).
@@ -926,6 +932,7 @@ impl Simulator {
     }
 
     /// [`Simulator::check_failure`], with sin θ_b and cos θ_b at the state if the caller has them.
+    #[inline(always)]
     fn check_failure_with(&mut self, pitch_trig: Option<(f64, f64)>) {
         let y = &self.state.y;
         // The body, phase and feet: every other state is an integral of these.
