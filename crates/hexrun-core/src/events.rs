@@ -219,8 +219,9 @@ impl Simulator {
         (dy, g, tr, shape)
     }
 
+    /// f(y), every guard and the legs' shape at y (a feedforward change reads the shape).
     #[inline(always)]
-    pub(crate) fn eval_with_guards_impl(
+    pub(crate) fn eval_with_guards_and_shape(
         &self,
         y: &StateVec,
         ext: Vector2<f64>,
@@ -230,9 +231,15 @@ impl Simulator {
         (dy, g, shape)
     }
 
+    #[inline(always)]
+    pub(crate) fn eval_with_guards_impl(&self, y: &StateVec, ext: Vector2<f64>) -> (StateVec, Guards) {
+        let (dy, g, _) = self.eval_with_guards_and_shape(y, ext);
+        (dy, g)
+    }
+
     dispatched! {
-        /// f(y), every guard and the legs' shape at y ([`Simulator::eval_with_guards_phase`]).
-        pub(crate) fn eval_with_guards(&self, y: &StateVec, ext: Vector2<f64>) -> (StateVec, Guards, LegShape)
+        /// f(y) and every guard at y ([`Simulator::eval_with_guards_phase`]).
+        pub(crate) fn eval_with_guards(&self, y: &StateVec, ext: Vector2<f64>) -> (StateVec, Guards)
             => eval_with_guards_impl
     }
 
@@ -423,7 +430,7 @@ impl Simulator {
         if !self.terrain().on_riser(foot.x, foot.y) {
             return false;
         }
-        let (f, mut g, _) = self.eval_with_guards(&y, self.ext_force(self.state.t));
+        let (f, mut g) = self.eval_with_guards(&y, self.ext_force(self.state.t));
         g[j] = g[j].min(0.0);
         self.k1 = Some(f);
         self.g0 = Some(g);

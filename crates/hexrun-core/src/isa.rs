@@ -90,46 +90,28 @@ pub fn force(isa: Option<Isa>) -> Isa {
     want
 }
 
-/// Defines `$vis fn $name(&self, args) -> ret` on `Simulator` that runs `$imp` (an
-/// `#[inline(always)]` method with the same arguments) compiled for the thread's [`current`]
+/// Defines `$vis fn $name(&self, args) -> ret` (or `&mut self`) on `Simulator` that runs `$imp`
+/// (an `#[inline(always)]` method with the same arguments) compiled for the thread's [`current`]
 /// level: every `#[inline(always)]` callee is compiled into each clone.
 macro_rules! dispatched {
     ($(#[$m:meta])* $vis:vis fn $name:ident(&self $(, $arg:ident: $ty:ty)* $(,)?) -> $ret:ty => $imp:ident) => {
-        $(#[$m])*
-        $vis fn $name(&self $(, $arg: $ty)*) -> $ret {
-            #[cfg(target_arch = "x86_64")]
-            {
-                #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2,fma")]
-                unsafe fn avx512(s: &Simulator $(, $arg: $ty)*) -> $ret {
-                    s.$imp($($arg),*)
-                }
-                #[target_feature(enable = "avx2,fma")]
-                unsafe fn avx2(s: &Simulator $(, $arg: $ty)*) -> $ret {
-                    s.$imp($($arg),*)
-                }
-                match crate::isa::current() {
-                    // SAFETY: `current` never returns a level the CPU lacks.
-                    crate::isa::Isa::Avx512 => return unsafe { avx512(self $(, $arg)*) },
-                    // SAFETY: as above.
-                    crate::isa::Isa::Avx2 => return unsafe { avx2(self $(, $arg)*) },
-                    crate::isa::Isa::Baseline => {}
-                }
-            }
-            self.$imp($($arg),*)
-        }
+        $crate::isa::dispatched! { @clones [$(#[$m])*] $vis $name [&] ($($arg: $ty),*) -> $ret => $imp }
     };
-    // The same for a `&mut self` method.
     ($(#[$m:meta])* $vis:vis fn $name:ident(&mut self $(, $arg:ident: $ty:ty)* $(,)?) -> $ret:ty => $imp:ident) => {
-        $(#[$m])*
-        $vis fn $name(&mut self $(, $arg: $ty)*) -> $ret {
+        $crate::isa::dispatched! { @clones [$(#[$m])*] $vis $name [&mut] ($($arg: $ty),*) -> $ret => $imp }
+    };
+    // The method and its clones, the receiver being `$($recv)* self`.
+    (@clones [$($attr:tt)*] $vis:vis $name:ident [$($recv:tt)*] ($($arg:ident: $ty:ty),*) -> $ret:ty => $imp:ident) => {
+        $($attr)*
+        $vis fn $name($($recv)* self $(, $arg: $ty)*) -> $ret {
             #[cfg(target_arch = "x86_64")]
             {
                 #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2,fma")]
-                unsafe fn avx512(s: &mut Simulator $(, $arg: $ty)*) -> $ret {
+                unsafe fn avx512(s: $($recv)* Simulator $(, $arg: $ty)*) -> $ret {
                     s.$imp($($arg),*)
                 }
                 #[target_feature(enable = "avx2,fma")]
-                unsafe fn avx2(s: &mut Simulator $(, $arg: $ty)*) -> $ret {
+                unsafe fn avx2(s: $($recv)* Simulator $(, $arg: $ty)*) -> $ret {
                     s.$imp($($arg),*)
                 }
                 match crate::isa::current() {

@@ -509,7 +509,7 @@ pub(crate) fn rest_lanes(rhs: &Rhs, sin_phi: f64, cos_phi: f64) -> RestLanes {
 /// Per leg lane, what an evaluation computes besides ẏ: the ground reaction force (zero in
 /// swing), the hip position, and the leg's length and angle (a stance leg's; a swing lane's are
 /// a dummy leg's).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct LegLaneOut {
     pub fx: Lanes,
     pub fz: Lanes,
@@ -539,14 +539,7 @@ pub(crate) fn eval_lanes(
     foot_x[..NUM_LEGS].copy_from_slice(&y[idx::FOOT_X..idx::FOOT_X + NUM_LEGS]);
     foot_z[..NUM_LEGS].copy_from_slice(&mode.foot_z[..NUM_LEGS]);
     foot_vx[..NUM_LEGS].copy_from_slice(&y[idx::FOOT_VX..idx::FOOT_VX + NUM_LEGS]);
-    let mut out = LegLaneOut {
-        fx: [0.0; LANES],
-        fz: [0.0; LANES],
-        hx: [0.0; LANES],
-        hz: [0.0; LANES],
-        l: [0.0; LANES],
-        theta: [0.0; LANES],
-    };
+    let mut out = LegLaneOut::default();
     let mut dz = [0.0; LANES];
     let mut mdx = [0.0; LANES];
     for i in 0..LANES {

@@ -498,7 +498,7 @@ impl Simulator {
         self.state.feedforward = ff;
         let offsets = (ff.phi0 != old_phi0).then(|| phase_offset_trig(ff.phi0));
         self.rhs.set_feedforward(&ff, offsets);
-        let (k1, now, shape) = self.eval_with_guards_impl(&self.state.y, ext);
+        let (k1, now, shape) = self.eval_with_guards_and_shape(&self.state.y, ext);
         // The actuators move the rest points at once under the stance legs, whose lengths and
         // angles the change leaves alone: the work they do is the springs' change of energy
         // (SPEC §7's balance keeps closing, and the COT counts it).
@@ -817,7 +817,7 @@ impl Simulator {
             let (k1, g0) = match (self.k1, self.g0) {
                 (Some(_), Some(g)) => (None, g),
                 _ => {
-                    let (k, g, _) = self.eval_with_guards(&self.state.y, ext);
+                    let (k, g) = self.eval_with_guards(&self.state.y, ext);
                     (Some(k), g)
                 }
             };
@@ -870,7 +870,7 @@ impl Simulator {
                 // is used for next (a feedforward change, a restored copy, a wrapped phase).
                 let zd = &mut self.state.y[idx::ZD];
                 *zd = zd.min(0.0);
-                let (f, g, _) = self.eval_with_guards(&self.state.y, self.ext_force(self.state.t));
+                let (f, g) = self.eval_with_guards(&self.state.y, self.ext_force(self.state.t));
                 self.k1 = Some(f);
                 self.g0 = Some(g);
             }

@@ -64,6 +64,29 @@ enum Split {
     Tasks(usize),
 }
 
+/// Runs `$body` for every member (`$pat` binds its index and its zipped rows of the buffers, each
+/// `$buf` cut in rows of `$len`) as `$split` says, on the calling thread or in rayon tasks, and
+/// folds the results into the first error in member order.
+macro_rules! for_members {
+    ($split:expr, $envs:expr, [$($buf:expr => $len:expr),*], |$pat:pat_param| $body:expr) => {
+        match $split {
+            Split::Serial => $envs
+                .iter_mut()
+                $(.zip($buf.chunks_mut($len)))*
+                .enumerate()
+                .map(|$pat| $body)
+                .fold(Ok(()), first_error),
+            Split::Tasks(grain) => $envs
+                .par_iter_mut()
+                .with_min_len(grain)
+                $(.zip($buf.par_chunks_mut($len)))*
+                .enumerate()
+                .map(|$pat| $body)
+                .reduce(|| Ok(()), first_error),
+        }
+    };
+}
+
 /// How a batch of `n` runs: split by work, not by a fixed member count. A member's step is
 /// `dt / h` RK4 steps (a control interval, or a half stride of the nominal gait). Below
 /// [`SERIAL_BELOW_STEPS`] for the whole batch it runs on the calling thread; else tasks hold at
@@ -183,25 +206,9 @@ impl VecEnv {
             write_scalars(m, s, false, false, true);
             Ok(())
         };
-        match self.split {
-            Split::Serial => self
-                .envs
-                .iter_mut()
-                .zip(obs.chunks_mut(od))
-                .zip(scalars.chunks_mut(SCALAR_FIELDS))
-                .enumerate()
-                .map(|(i, ((m, o), s))| reset(i, m, o, s))
-                .fold(Ok(()), first_error),
-            Split::Tasks(grain) => self
-                .envs
-                .par_iter_mut()
-                .with_min_len(grain)
-                .zip(obs.par_chunks_mut(od))
-                .zip(scalars.par_chunks_mut(SCALAR_FIELDS))
-                .enumerate()
-                .map(|(i, ((m, o), s))| reset(i, m, o, s))
-                .reduce(|| Ok(()), first_error),
-        }
+        for_members!(self.split, self.envs, [obs => od, scalars => SCALAR_FIELDS], |(i, ((m, o), s))| {
+            reset(i, m, o, s)
+        })
     }
 
     /// Steps every member with its row of `actions` (length n × act_dim) and writes the
@@ -260,30 +267,12 @@ impl VecEnv {
         }
         // Nothing is allocated per step: member i's action row is sliced in place (an empty row
         // when there are no actions) and the results fold into the first error.
-        let step = |i: usize, m: &mut Member, o: &mut [f64], s: &mut [f64], f: &mut [f64]| {
-            step_member(m, &actions[i * ad..(i + 1) * ad], o, s, f, mode, max_steps)
-        };
-        match self.split {
-            Split::Serial => self
-                .envs
-                .iter_mut()
-                .zip(obs.chunks_mut(od))
-                .zip(scalars.chunks_mut(SCALAR_FIELDS))
-                .zip(final_obs.chunks_mut(od))
-                .enumerate()
-                .map(|(i, (((m, o), s), f))| step(i, m, o, s, f))
-                .fold(Ok(()), first_error),
-            Split::Tasks(grain) => self
-                .envs
-                .par_iter_mut()
-                .with_min_len(grain)
-                .zip(obs.par_chunks_mut(od))
-                .zip(scalars.par_chunks_mut(SCALAR_FIELDS))
-                .zip(final_obs.par_chunks_mut(od))
-                .enumerate()
-                .map(|(i, (((m, o), s), f))| step(i, m, o, s, f))
-                .reduce(|| Ok(()), first_error),
-        }
+        for_members!(
+            self.split,
+            self.envs,
+            [obs => od, scalars => SCALAR_FIELDS, final_obs => od],
+            |(i, (((m, o), s), f))| step_member(m, &actions[i * ad..(i + 1) * ad], o, s, f, mode, max_steps)
+        )
     }
 }
 
