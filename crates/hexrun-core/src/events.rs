@@ -187,7 +187,7 @@ impl Simulator {
     pub(crate) fn eval_with_guards_phase(
         &self,
         y: &StateVec,
-        ext: Vector2<f64>,
+        mode: &Mode,
         (sp, cp): (f64, f64),
     ) -> (StateVec, Guards, Trig, LegShape) {
         let rest = rest_lanes(&self.rhs, sp, cp);
@@ -198,8 +198,7 @@ impl Simulator {
         }
         let (sa, ca) = lanes::sin_cos(a);
         let tr = Trig { st: sa[NUM_LEGS], ct: ca[NUM_LEGS], sp, cp };
-        let mode = Mode::new(&self.state.contact, &self.state.foot_z, ext);
-        let (dy, legs) = eval_lanes(&self.rhs, &mode, head(y), &tr, &rest);
+        let (dy, legs) = eval_lanes(&self.rhs, mode, head(y), &tr, &rest);
         // Where the rest legs put the feet (read for the swing legs).
         let (mut rx, mut rz) = ([0.0; LANES], [0.0; LANES]);
         for i in 0..LANES {
@@ -227,7 +226,7 @@ impl Simulator {
         ext: Vector2<f64>,
     ) -> (StateVec, Guards, LegShape) {
         let (sp, cp) = sin_cos1(y[idx::PHI]);
-        let (dy, g, _, shape) = self.eval_with_guards_phase(y, ext, (sp, cp));
+        let (dy, g, _, shape) = self.eval_with_guards_phase(y, &self.mode(ext), (sp, cp));
         (dy, g, shape)
     }
 
@@ -247,6 +246,17 @@ impl Simulator {
     #[inline]
     pub(crate) fn crossed(g0: &Guards, g1: &Guards, g: Guard) -> bool {
         g0[g.index()] > 0.0 && g1[g.index()] <= 0.0
+    }
+
+    /// Whether any guard crossed zero from above over a step ([`Simulator::crossed`] of every
+    /// guard, in one branch-free pass).
+    #[inline(always)]
+    pub(crate) fn any_crossed(g0: &Guards, g1: &Guards) -> bool {
+        let mut any = false;
+        for (a, b) in g0.iter().zip(g1) {
+            any |= (*a > 0.0) & (*b <= 0.0);
+        }
+        any
     }
 
     /// A sticking foot whose force is already outside the friction cone at the start of a step

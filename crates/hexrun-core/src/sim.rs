@@ -422,12 +422,17 @@ impl Simulator {
         let a = rest.th0 + s.y[idx::TH];
         let (down, along) = sin_cos1(a);
         // Along the rest leg from the hip to the terrain; on uneven ground, a few fixed-point
-        // passes for the height under the moving foot.
+        // passes for the height under the moving foot (a pass that leaves the foot where it was
+        // is a fixed point: the passes left would not move it either).
         let mut p = hp + rest.l0 * Vector2::new(along, -down);
         for _ in 0..8 {
             let zg = self.terrain.height(p.x);
             let l = if down > 1e-9 { ((hp.y - zg) / down).clamp(0.0, rest.l0) } else { rest.l0 };
-            p = hp + l * Vector2::new(along, -down);
+            let next = hp + l * Vector2::new(along, -down);
+            if next == p {
+                break;
+            }
+            p = next;
         }
         s.contact[i] = Contact::Stick;
         s.y[idx::FOOT_X + i] = p.x;
@@ -691,13 +696,18 @@ impl Simulator {
 
     #[inline(always)]
     pub(crate) fn f(&self, y: &StateVec, ext: Vector2<f64>) -> StateVec {
-        let mode = Mode::new(&self.state.contact, &self.state.foot_z, ext);
-        derivative(&self.rhs, &mode, head(y))
+        derivative(&self.rhs, &self.mode(ext), head(y))
+    }
+
+    /// The contact modes and stance feet in force, as lanes, with the external force `ext`.
+    #[inline(always)]
+    pub(crate) fn mode(&self, ext: Vector2<f64>) -> Mode {
+        Mode::new(&self.state.contact, &self.state.foot_z, ext)
     }
 
     #[inline(always)]
     pub(crate) fn rk4(&self, y: &StateVec, k1: &StateVec, s: f64, ext: Vector2<f64>) -> StateVec {
-        self.rk4_with_phase(y, k1, s, ext).0
+        self.rk4_with_phase(y, k1, s, &self.mode(ext)).0
     }
 
     /// One RK4 step; also returns sin φ, cos φ at its end (shared with the last stage). The
@@ -708,9 +718,8 @@ impl Simulator {
         y: &StateVec,
         k1: &StateVec,
         s: f64,
-        ext: Vector2<f64>,
+        mode: &Mode,
     ) -> (StateVec, (f64, f64)) {
-        let mode = Mode::new(&self.state.contact, &self.state.foot_z, ext);
         let rhs = &self.rhs;
         let y0 = head(y);
         let stage = |k: &StateVec, c: f64| -> Head {
@@ -725,13 +734,13 @@ impl Simulator {
         let y2 = stage(k1, 0.5 * s);
         let tr2 = Trig::of(y2[idx::TH], y2[idx::PHI]);
         let rest_mid = rest_lanes(rhs, tr2.sp, tr2.cp);
-        let (k2, _) = eval_lanes(rhs, &mode, &y2, &tr2, &rest_mid);
+        let (k2, _) = eval_lanes(rhs, mode, &y2, &tr2, &rest_mid);
         let y3 = stage(&k2, 0.5 * s);
         let (st3, ct3) = sin_cos1(y3[idx::TH]);
-        let (k3, _) = eval_lanes(rhs, &mode, &y3, &Trig { st: st3, ct: ct3, ..tr2 }, &rest_mid);
+        let (k3, _) = eval_lanes(rhs, mode, &y3, &Trig { st: st3, ct: ct3, ..tr2 }, &rest_mid);
         let y4 = stage(&k3, s);
         let tr4 = Trig::of(y4[idx::TH], y4[idx::PHI]);
-        let (k4, _) = eval_lanes(rhs, &mode, &y4, &tr4, &rest_lanes(rhs, tr4.sp, tr4.cp));
+        let (k4, _) = eval_lanes(rhs, mode, &y4, &tr4, &rest_lanes(rhs, tr4.sp, tr4.cp));
         let mut y1 = StateVec::zeros();
         let w = s / 6.0;
         for i in 0..idx::N {
@@ -741,17 +750,18 @@ impl Simulator {
         (y1, (tr4.sp, tr4.cp))
     }
 
-    /// An RK4 step of s from (y0, k1), its last stage and the guards at its end.
+    /// An RK4 step of s from (y0, k1) in `mode` (the modes in force: [`Simulator::mode`]), its
+    /// last stage and the guards at its end.
     #[inline(always)]
-    fn step_and_guards_impl(&self, y0: &StateVec, k1: &StateVec, s: f64, ext: Vector2<f64>) -> Stepped {
-        let (y1, end_phase) = self.rk4_with_phase(y0, k1, s, ext);
-        let (f1, g1, trig1, _) = self.eval_with_guards_phase(&y1, ext, end_phase);
+    fn step_and_guards_impl(&self, y0: &StateVec, k1: &StateVec, s: f64, mode: &Mode) -> Stepped {
+        let (y1, end_phase) = self.rk4_with_phase(y0, k1, s, mode);
+        let (f1, g1, trig1, _) = self.eval_with_guards_phase(&y1, mode, end_phase);
         Stepped { y1, f1, g1, trig1 }
     }
 
     dispatched! {
         /// [`Simulator::step_and_guards_impl`], compiled for the CPU.
-        fn step_and_guards(&self, y0: &StateVec, k1: &StateVec, s: f64, ext: Vector2<f64>) -> Stepped
+        fn step_and_guards(&self, y0: &StateVec, k1: &StateVec, s: f64, mode: &Mode) -> Stepped
             => step_and_guards_impl
     }
 
@@ -835,9 +845,9 @@ impl Simulator {
                 continue;
             }
             let Some(k1) = self.k1.as_ref() else { unreachable!("the first stage is set above") };
-            let st = self.step_and_guards(&self.state.y, k1, s, ext);
+            let st = self.step_and_guards(&self.state.y, k1, s, &self.mode(ext));
             self.counters.rk4_steps += 1;
-            if !Guard::ALL.iter().any(|&g| Self::crossed(&g0, &st.g1, g)) {
+            if !Self::any_crossed(&g0, &st.g1) {
                 self.sample_frames(t, s, &st, t_next, ext);
                 self.accept(&st, t_next, tb);
                 if t_next >= grid_next {
