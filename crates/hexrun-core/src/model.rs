@@ -194,19 +194,26 @@ impl Rhs {
     /// written in (a restored state must continue exactly), without recomputing what `ff` leaves
     /// alone (a controller changes it every step). `offsets` is [`phase_offset_trig`] of
     /// `ff.phi0` if φ0 changed, else `None`.
+    /// The lanes take the same values as the legs (as [`LegLanes::new`] would), written in place.
+    #[inline(always)]
     pub fn set_feedforward(&mut self, ff: &Feedforward, offsets: Option<([f64; NUM_LEGS], [f64; NUM_LEGS])>) {
         self.omega = 2.0 * PI * ff.frequency;
+        let lanes = &mut self.lanes;
         for leg in Leg::ALL {
-            let c = &mut self.legs[leg.index()];
+            let i = leg.index();
+            let c = &mut self.legs[i];
             let k = leg.position() as usize;
             c.dl0 = ff.delta_l0[k];
             c.dth0 = ff.delta_theta0[k];
             if let Some((s, co)) = offsets {
-                c.sin_dphi = s[leg.index()];
-                c.cos_dphi = co[leg.index()];
+                c.sin_dphi = s[i];
+                c.cos_dphi = co[i];
             }
+            lanes.dl0[i] = c.dl0;
+            lanes.dth0[i] = c.dth0;
+            lanes.sin_dphi[i] = c.sin_dphi;
+            lanes.cos_dphi[i] = c.cos_dphi;
         }
-        self.lanes = LegLanes::new(&self.legs);
     }
 }
 
