@@ -713,13 +713,7 @@ impl Simulator {
     /// One RK4 step; also returns sin φ, cos φ at its end (shared with the last stage). The
     /// stages are built from the states ẏ reads ([`Head`]); the work integrals only sum up.
     #[inline(always)]
-    fn rk4_with_phase(
-        &self,
-        y: &StateVec,
-        k1: &StateVec,
-        s: f64,
-        mode: &Mode,
-    ) -> (StateVec, (f64, f64)) {
+    fn rk4_with_phase(&self, y: &StateVec, k1: &StateVec, s: f64, mode: &Mode) -> (StateVec, (f64, f64)) {
         let rhs = &self.rhs;
         let y0 = head(y);
         let stage = |k: &StateVec, c: f64| -> Head {
