@@ -6,7 +6,7 @@ use crate::isa::dispatched;
 use crate::lanes;
 use crate::model::{
     eval_lanes, head, idx, rest_config, rest_foot, rest_foot_at, rest_lanes, sin_cos1, Contact, Lanes, Leg,
-    LegForce, Mode, StateVec, Trig, LANES, NUM_LEGS,
+    LegForce, Mode, RestLanes, StateVec, Trig, LANES, NUM_LEGS,
 };
 use crate::sim::{hermite, EventLocation, Simulator};
 use crate::terrain::RiserContact;
@@ -189,8 +189,8 @@ impl Simulator {
         y: &StateVec,
         mode: &Mode,
         (sp, cp): (f64, f64),
+        rest: &RestLanes,
     ) -> (StateVec, Guards, Trig, LegShape) {
-        let rest = rest_lanes(&self.rhs, sp, cp);
         let th = y[idx::TH];
         let mut a = [th; LANES];
         for (a, th0) in a.iter_mut().zip(&rest.th0[..NUM_LEGS]) {
@@ -198,7 +198,7 @@ impl Simulator {
         }
         let (sa, ca) = lanes::sin_cos(a);
         let tr = Trig { st: sa[NUM_LEGS], ct: ca[NUM_LEGS], sp, cp };
-        let (dy, legs) = eval_lanes(&self.rhs, mode, head(y), &tr, &rest);
+        let (dy, legs) = eval_lanes(&self.rhs, mode, head(y), &tr, rest);
         // Where the rest legs put the feet (read for the swing legs).
         let (mut rx, mut rz) = ([0.0; LANES], [0.0; LANES]);
         for i in 0..LANES {
@@ -226,7 +226,8 @@ impl Simulator {
         ext: Vector2<f64>,
     ) -> (StateVec, Guards, LegShape) {
         let (sp, cp) = sin_cos1(y[idx::PHI]);
-        let (dy, g, _, shape) = self.eval_with_guards_phase(y, &self.mode(ext), (sp, cp));
+        let rest = rest_lanes(&self.rhs, sp, cp);
+        let (dy, g, _, shape) = self.eval_with_guards_phase(y, &self.mode(ext), (sp, cp), &rest);
         (dy, g, shape)
     }
 

@@ -7,7 +7,7 @@ use crate::isa::dispatched;
 use crate::model::sin_cos1;
 use crate::model::{
     derivative, eval_lanes, head, hip, idx, leg_force, phase_offset_trig, rest_config, rest_foot, rest_lanes,
-    Contact, Head, Leg, LegForce, Mode, RestConfig, Rhs, StateVec, Trig, NUM_LEGS,
+    Contact, Head, Leg, LegForce, Mode, RestConfig, RestLanes, Rhs, StateVec, Trig, NUM_LEGS,
 };
 use crate::params::{check, Feedforward, ModelParams, ParamError};
 use crate::terrain::{RiserContact, Terrain, TerrainHint};
@@ -710,10 +710,17 @@ impl Simulator {
         self.rk4_with_phase(y, k1, s, &self.mode(ext)).0
     }
 
-    /// One RK4 step; also returns sin φ, cos φ at its end (shared with the last stage). The
+    /// One RK4 step; also returns sin φ, cos φ and the rest configurations at its end (shared with
+    /// the last stage). The
     /// stages are built from the states ẏ reads ([`Head`]); the work integrals only sum up.
     #[inline(always)]
-    fn rk4_with_phase(&self, y: &StateVec, k1: &StateVec, s: f64, mode: &Mode) -> (StateVec, (f64, f64)) {
+    fn rk4_with_phase(
+        &self,
+        y: &StateVec,
+        k1: &StateVec,
+        s: f64,
+        mode: &Mode,
+    ) -> (StateVec, (f64, f64), RestLanes) {
         let rhs = &self.rhs;
         let y0 = head(y);
         let stage = |k: &StateVec, c: f64| -> Head {
@@ -734,22 +741,23 @@ impl Simulator {
         let (k3, _) = eval_lanes(rhs, mode, &y3, &Trig { st: st3, ct: ct3, ..tr2 }, &rest_mid);
         let y4 = stage(&k3, s);
         let tr4 = Trig::of(y4[idx::TH], y4[idx::PHI]);
-        let (k4, _) = eval_lanes(rhs, mode, &y4, &tr4, &rest_lanes(rhs, tr4.sp, tr4.cp));
+        let rest_end = rest_lanes(rhs, tr4.sp, tr4.cp);
+        let (k4, _) = eval_lanes(rhs, mode, &y4, &tr4, &rest_end);
         let mut y1 = StateVec::zeros();
         let w = s / 6.0;
         for i in 0..idx::N {
             y1[i] = y[i] + (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * w;
         }
         y1[idx::PHI] = y4[idx::PHI];
-        (y1, (tr4.sp, tr4.cp))
+        (y1, (tr4.sp, tr4.cp), rest_end)
     }
 
     /// An RK4 step of s from (y0, k1) in `mode` (the modes in force: [`Simulator::mode`]), its
     /// last stage and the guards at its end.
     #[inline(always)]
     fn step_and_guards_impl(&self, y0: &StateVec, k1: &StateVec, s: f64, mode: &Mode) -> Stepped {
-        let (y1, end_phase) = self.rk4_with_phase(y0, k1, s, mode);
-        let (f1, g1, trig1, _) = self.eval_with_guards_phase(&y1, mode, end_phase);
+        let (y1, end_phase, rest_end) = self.rk4_with_phase(y0, k1, s, mode);
+        let (f1, g1, trig1, _) = self.eval_with_guards_phase(&y1, mode, end_phase, &rest_end);
         Stepped { y1, f1, g1, trig1 }
     }
 
