@@ -3,8 +3,8 @@
 //! gives exactly the rollout of a single env seeded with s.
 
 use crate::env::{EnvConfig, EnvError, HexEnv, INFO_FIELDS};
-use rayon::prelude::*;
-use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, PoisonError};
 
 /// How the batch resets a finished member (Gymnasium's `AutoresetMode`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -46,13 +46,13 @@ struct Member {
     done: bool,
 }
 
-/// RK4 steps of work per rayon task at the least: a task costs rayon about a microsecond, an RK4
-/// step about half of one, so smaller tasks spend more on scheduling than they save.
-const MIN_STEPS_PER_TASK: f64 = 32.0;
+/// RK4 steps of work a thread takes from a shared batch step at a time, at the least (members of
+/// fewer RK4 steps are taken several at once): a take costs a lock, about a tenth of an RK4 step.
+const CLAIM_STEPS: usize = 8;
 
-/// RK4 steps of a whole batch step below which the batch runs on the calling thread: handing a
-/// batch to rayon's threads and waiting for them to finish costs tens of microseconds (about
-/// 80 µs on the 2-core machine), more than splitting a batch that small saves.
+/// RK4 steps of a whole batch step below which the batch runs on the calling thread: waking
+/// rayon's threads costs tens of microseconds (about 70 µs on the 2-core machine), more than
+/// sharing a batch that small saves.
 const SERIAL_BELOW_STEPS: f64 = 96.0;
 
 /// How a batch step runs.
@@ -60,13 +60,79 @@ const SERIAL_BELOW_STEPS: f64 = 96.0;
 enum Split {
     /// Member by member on the calling thread.
     Serial,
-    /// Split into rayon tasks of at least this many members.
+    /// Shared among the calling thread and rayon's threads, which take this many members at a
+    /// time (at most [`CLAIM_STEPS`]; see [`run_shared`]).
     Tasks(usize),
 }
 
+/// Runs `body` on every item of `items` (a batch's members, with their index, in batch order)
+/// on the calling thread and on the other threads of rayon's pool, each thread taking the next
+/// `claim` items not taken yet, until none is left; returns the error of the lowest index.
+///
+/// The calling thread works from the start instead of waiting for the pool: on a virtual
+/// machine an idle core takes tens of microseconds to wake (about 70 µs on the 2-core machine,
+/// after a policy's forward pass has let rayon's threads fall asleep), as long as a whole small
+/// batch step. A late thread takes what is left. At the end the calling thread waits for the
+/// others' last members by spinning (a sleeping thread would take as long to wake again).
+fn run_shared<T: Send>(
+    items: impl Iterator<Item = (usize, T)> + Send,
+    claim: usize,
+    body: impl Fn(usize, T) -> Result<(), EnvError> + Sync,
+) -> Result<(), EnvError> {
+    let claim = claim.clamp(1, CLAIM_STEPS);
+    let source = Mutex::new(items.fuse());
+    // Claims being worked on: counted while the source is locked, so that "nothing left and
+    // nothing in flight" means the batch step is done.
+    let in_flight = AtomicUsize::new(0);
+    let first_error: Mutex<Option<(usize, EnvError)>> = Mutex::new(None);
+    struct Claimed<'a>(&'a AtomicUsize);
+    impl Drop for Claimed<'_> {
+        fn drop(&mut self) {
+            // Also when `body` unwinds: the calling thread's wait ends, and the scope re-raises.
+            self.0.fetch_sub(1, Ordering::Release);
+        }
+    }
+    let work = || loop {
+        let mut taken: [Option<(usize, T)>; CLAIM_STEPS] = std::array::from_fn(|_| None);
+        let claimed = {
+            let mut src = source.lock().unwrap_or_else(PoisonError::into_inner);
+            for slot in &mut taken[..claim] {
+                *slot = src.next();
+            }
+            in_flight.fetch_add(1, Ordering::Relaxed);
+            Claimed(&in_flight)
+        };
+        if taken[0].is_none() {
+            return;
+        }
+        for (i, item) in taken.into_iter().flatten() {
+            if let Err(e) = body(i, item) {
+                let mut first = first_error.lock().unwrap_or_else(PoisonError::into_inner);
+                if first.as_ref().is_none_or(|(j, _)| i < *j) {
+                    *first = Some((i, e));
+                }
+            }
+        }
+        drop(claimed);
+    };
+    rayon::in_place_scope(|s| {
+        for _ in 1..rayon::current_num_threads() {
+            s.spawn(|_| work());
+        }
+        work();
+        while in_flight.load(Ordering::Acquire) != 0 {
+            std::hint::spin_loop();
+        }
+    });
+    match first_error.into_inner().unwrap_or_else(PoisonError::into_inner) {
+        Some((_, e)) => Err(e),
+        None => Ok(()),
+    }
+}
+
 /// Runs `$body` for every member (`$pat` binds its index and its zipped rows of the buffers, each
-/// `$buf` cut in rows of `$len`) as `$split` says, on the calling thread or in rayon tasks, and
-/// folds the results into the first error in member order.
+/// `$buf` cut in rows of `$len`) as `$split` says, on the calling thread or shared with rayon's
+/// threads ([`run_shared`]), and folds the results into the first error in member order.
 macro_rules! for_members {
     ($split:expr, $envs:expr, [$($buf:expr => $len:expr),*], |$pat:pat_param| $body:expr) => {
         match $split {
@@ -76,29 +142,30 @@ macro_rules! for_members {
                 .enumerate()
                 .map(|$pat| $body)
                 .fold(Ok(()), first_error),
-            Split::Tasks(grain) => $envs
-                .par_iter_mut()
-                .with_min_len(grain)
-                $(.zip($buf.par_chunks_mut($len)))*
-                .enumerate()
-                .map(|$pat| $body)
-                .reduce(|| Ok(()), first_error),
+            Split::Tasks(claim) => run_shared(
+                $envs.iter_mut()$(.zip($buf.chunks_mut($len)))*.enumerate(),
+                claim,
+                |i, item| {
+                    let $pat = (i, item);
+                    $body
+                },
+            ),
         }
     };
 }
 
 /// How a batch of `n` runs: split by work, not by a fixed member count. A member's step is
 /// `dt / h` RK4 steps (a control interval, or a half stride of the nominal gait). Below
-/// [`SERIAL_BELOW_STEPS`] for the whole batch it runs on the calling thread; else tasks hold at
-/// least [`MIN_STEPS_PER_TASK`] of them, and the batch still splits into at least two tasks per
-/// thread, so that 32 half-stride members use both cores.
+/// [`SERIAL_BELOW_STEPS`] for the whole batch it runs on the calling thread; else the threads
+/// share it, taking members worth at least [`CLAIM_STEPS`] RK4 steps at a time (one half-stride
+/// member, eight `control_dt` members), and at least two takes per thread.
 fn split(cfg: &EnvConfig, n: usize) -> Split {
     let steps_per_member = (cfg.dt() / cfg.sim.h).ceil().max(1.0);
     let threads = rayon::current_num_threads();
     if threads <= 1 || n as f64 * steps_per_member < SERIAL_BELOW_STEPS {
         return Split::Serial;
     }
-    let by_work = (MIN_STEPS_PER_TASK / steps_per_member).ceil() as usize;
+    let by_work = (CLAIM_STEPS as f64 / steps_per_member).ceil() as usize;
     let by_threads = n / (2 * threads);
     Split::Tasks(by_work.min(by_threads).max(1))
 }
@@ -276,7 +343,7 @@ impl VecEnv {
     }
 }
 
-/// The first error of two results in batch order (rayon's `reduce` keeps the order).
+/// The first error of two results in batch order.
 fn first_error(a: Result<(), EnvError>, b: Result<(), EnvError>) -> Result<(), EnvError> {
     a.and(b)
 }
@@ -413,21 +480,64 @@ mod tests {
         assert_eq!(v.env(2).unwrap().get_state_bytes(), before);
     }
 
+    /// A member's worth of work, so that the pool's threads join the shared run.
+    fn busy(i: usize) -> f64 {
+        (0..2_000).fold(i as f64, |a, k| std::hint::black_box(a * 0.999 + k as f64))
+    }
+
+    #[test]
+    fn a_shared_run_takes_every_member_once_and_keeps_the_first_error() {
+        for claim in [1, 3, CLAIM_STEPS, 100] {
+            let mut hits = vec![0u32; 1001];
+            let r = run_shared(hits.iter_mut().enumerate(), claim, |i, h| {
+                *h += 1;
+                busy(i);
+                if i % 7 == 5 {
+                    Err(EnvError::State(format!("member {i}")))
+                } else {
+                    Ok(())
+                }
+            });
+            assert!(hits.iter().all(|&h| h == 1), "claim {claim}");
+            assert_eq!(r.unwrap_err().to_string(), "member 5");
+        }
+        assert!(run_shared((0..64).map(|i| (i, ())), 4, |i, ()| {
+            busy(i);
+            Ok(())
+        })
+        .is_ok());
+    }
+
+    #[test]
+    fn a_panic_in_a_shared_run_reaches_the_caller() {
+        // On any thread: the run ends (nothing waits for the lost member) and the panic surfaces.
+        for at in [0, 37, 63] {
+            let r = std::panic::catch_unwind(|| {
+                run_shared((0..64).map(|i| (i, ())), 2, |i, ()| {
+                    busy(i);
+                    assert!(i != at, "member {i} fails");
+                    Ok(())
+                })
+            });
+            assert!(r.is_err(), "panic at {at}");
+        }
+    }
+
     #[test]
     fn batches_split_by_work() {
         let threads = rayon::current_num_threads();
         let tasks = |g: usize| if threads > 1 { Split::Tasks(g) } else { Split::Serial };
         let mut cfg = EnvConfig::new(paper_params(), Task::Flat);
-        // One RK4 step per member: 32 steps a task, but never one task for the whole batch; a
+        // One RK4 step per member: eight members a take, and at least two takes per thread; a
         // batch of fewer than 96 steps on the calling thread.
-        assert_eq!(split(&cfg, 4096), tasks(32));
-        assert_eq!(split(&cfg, 128), tasks((128 / (2 * threads)).clamp(1, 32)));
+        assert_eq!(split(&cfg, 4096), tasks(8));
+        assert_eq!(split(&cfg, 128), tasks((128 / (2 * threads)).clamp(1, 8)));
         assert_eq!(split(&cfg, 95), Split::Serial);
         assert_eq!(split(&cfg, 32), Split::Serial);
         cfg.decision = crate::env::Decision::HalfStride;
-        // 20 RK4 steps per half stride: two members a task.
-        assert_eq!(split(&cfg, 4096), tasks(2));
-        assert_eq!(split(&cfg, 32), tasks(2.min(32 / (2 * threads)).max(1)));
+        // 20 RK4 steps per half stride: one member a take.
+        assert_eq!(split(&cfg, 4096), tasks(1));
+        assert_eq!(split(&cfg, 32), tasks(1));
         assert_eq!(split(&cfg, 4), Split::Serial);
         assert_eq!(split(&cfg, 1), Split::Serial);
     }
