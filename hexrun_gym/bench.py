@@ -7,8 +7,9 @@ resets counted in. The native vector env is built with ``gymnasium.make_vec``.
 Two settings: ``control_dt = 0.05`` with a new action every step (steps/s), and the setting the
 project trains in, half-stride decisions (``decision="half_stride"``: each step runs to the next
 apex) with random actions on the terrain task beside HexRun-v0's zero action (µs per decision of
-wall time and of process CPU time, all threads, and engine events and RK4 steps per decision). On a shared
-machine wall-clock figures are noisy; CPU time per decision is less so.
+wall time and of process CPU time, all threads, and engine events and RK4 steps per decision), and
+once with a busy pause before each vector step, as a policy's forward pass makes in training. On a
+shared machine wall-clock figures are noisy; CPU time per decision is less so.
 """
 
 from __future__ import annotations
@@ -23,6 +24,9 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+
+#: The policy's time between vector steps in the paused case (a forward pass on a batch).
+PAUSE_US = 500.0
 
 
 def _single(env_id: str, steps: int, zero: bool = False, **kwargs: Any) -> float:
@@ -106,7 +110,12 @@ def _decisions_single(env_id: str, decisions: int, zero: bool, **kwargs: Any) ->
     }
 
 
-def _decisions_vector(env_id: str, num_envs: int, decisions: int, zero: bool) -> dict[str, float]:
+def _decisions_vector(
+    env_id: str, num_envs: int, decisions: int, zero: bool, pause_us: float = 0.0
+) -> dict[str, float | None]:
+    """With ``pause_us``, the loop keeps the calling thread busy that long before each step, as a
+    policy's forward pass does in training (the batch's other threads fall asleep meanwhile), and
+    times the steps alone (wall time; the CPU time would count the pauses)."""
     venv = gym.make_vec(env_id, num_envs=num_envs, decision="half_stride")
     venv.reset(seed=0)
     acts = _batch_actions(num_envs, zero)
@@ -116,18 +125,26 @@ def _decisions_vector(env_id: str, num_envs: int, decisions: int, zero: bool) ->
     events = 0.0
     core = venv.unwrapped._core  # type: ignore[attr-defined]
     rk4 = core.work_counters()["rk4_steps"]
-    c0, t0 = time.process_time(), time.perf_counter()
+    wall, c0, t0 = 0.0, time.process_time(), time.perf_counter()
     for k in range(k_steps):
+        if pause_us:
+            t = time.perf_counter()
+            while time.perf_counter() - t < pause_us * 1e-6:
+                pass
+        t = time.perf_counter()
         _, _, _, _, info = venv.step(acts[k % 8])
+        wall += time.perf_counter() - t
         events += float(np.sum(info["num_events"]))
-    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    cpu = time.process_time() - c0
+    if not pause_us:
+        wall = time.perf_counter() - t0
     rk4 = core.work_counters()["rk4_steps"] - rk4
     venv.close()
     n = num_envs * k_steps
     return {
         "decisions_per_s": n / wall,
         "us_wall": wall / n * 1e6,
-        "us_cpu": cpu / n * 1e6,
+        "us_cpu": None if pause_us else cpu / n * 1e6,
         "events": events / n,
         "rk4_steps": rk4 / n,
     }
@@ -175,6 +192,10 @@ def run_bench(
         half[f"HexRunTerrain-v0, random actions, vector env N={n}"] = _decisions_vector(
             "HexRunTerrain-v0", n, 2 * decisions, zero=False
         )
+    n_small = min(decision_batches)
+    half[f"HexRunTerrain-v0, random actions, vector env N={n_small}, {PAUSE_US:.0f} us pauses"] = _decisions_vector(
+        "HexRunTerrain-v0", n_small, decisions, zero=False, pause_us=PAUSE_US
+    )
     n_big = max(decision_batches)
     half[f"HexRun-v0, zero action, vector env N={n_big}"] = _decisions_vector(
         "HexRun-v0", n_big, 2 * decisions, zero=True
@@ -204,8 +225,9 @@ def run_bench(
     print("half-stride decisions (decision='half_stride'); CPU = process time, all threads")
     for label, d in half.items():
         rate = f"{d['decisions_per_s']:>9,.0f} decisions/s, " if "decisions_per_s" in d else ""
+        cpu = "     - us CPU" if d["us_cpu"] is None else f"{d['us_cpu']:6.1f} us CPU"
         print(
-            f"  {label:<48}: {rate}{d['us_wall']:6.1f} us wall, {d['us_cpu']:6.1f} us CPU per decision, "
+            f"  {label:<48}: {rate}{d['us_wall']:6.1f} us wall, {cpu} per decision, "
             f"{d['events']:.2f} events, {d['rk4_steps']:.2f} RK4 steps"
         )
     return res

@@ -15,9 +15,12 @@ use hexrun_env::{
     orbit::paper_params, Autoreset, Decision, EnvConfig, HexEnv, SplitMix64, Task, TerrainTask, VecEnv,
     SCALAR_FIELDS,
 };
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 const REPEATS: usize = 5;
+/// The calling thread's busy time between batch steps in the paused cases (a policy's forward
+/// pass on a batch).
+const PAUSE_US: u64 = 500;
 /// Episodes are truncated as the registered envs do.
 const MAX_EPISODE_STEPS: u64 = 1000;
 
@@ -129,7 +132,10 @@ fn single(case: Case, decisions: usize, acts: &[f32]) -> Run {
     }
 }
 
-fn batch(case: Case, n: usize, decisions: usize, acts: &[f32]) -> Run {
+/// With `pause`, the calling thread spins that long before each batch step, as a policy's forward
+/// pass keeps it busy while the batch's other threads idle, and only the steps are timed (wall
+/// time; the CPU time would count the pauses).
+fn batch(case: Case, n: usize, decisions: usize, acts: &[f32], pause: Option<Duration>) -> Run {
     let mut v = VecEnv::new(config(case), n, Autoreset::NextStep, Some(MAX_EPISODE_STEPS)).unwrap();
     let (od, ad) = (v.obs_dim(), v.act_dim());
     let mut obs = vec![0.0; n * od];
@@ -150,16 +156,23 @@ fn batch(case: Case, n: usize, decisions: usize, acts: &[f32]) -> Run {
     let mut events = 0.0;
     let threads0 = thread_cpu();
     let cpu0 = cpu_seconds();
-    let t0 = Instant::now();
+    let mut wall = 0.0;
     for s in 0..k {
+        if let Some(p) = pause {
+            let t = Instant::now();
+            while t.elapsed() < p {
+                std::hint::spin_loop();
+            }
+        }
         let b = s % n_batches;
         let a = if case.random { &acts[b * n * ad..(b + 1) * n * ad] } else { &zero[..] };
+        let t0 = Instant::now();
         v.step(a, &mut obs, &mut sc, None).unwrap();
+        wall += t0.elapsed().as_secs_f64();
         events += sc.chunks(SCALAR_FIELDS).map(|r| r[num_events]).sum::<f64>();
     }
-    let wall = t0.elapsed().as_secs_f64();
-    let cpu = cpu_seconds().zip(cpu0).map(|(a, b)| a - b);
-    let shares = thread_shares(&threads0, &thread_cpu());
+    let cpu = cpu_seconds().zip(cpu0).map(|(a, b)| a - b).filter(|_| pause.is_none());
+    let shares = if pause.is_none() { thread_shares(&threads0, &thread_cpu()) } else { Vec::new() };
     let (r1, p1) = counters(&v);
     Run { wall, cpu, shares, decisions: (n * k) as u64, events: events as u64, rk4: r1 - r0, probes: p1 - p0 }
 }
@@ -207,8 +220,8 @@ fn main() {
         let fixed = Case { label: "", terrain: false, half_stride: false, random: true };
         let terrain = Case { label: "", terrain: true, half_stride: true, random: true };
         let r = match args[k].as_str() {
-            "profile-batch" => batch(fixed, 1024, 1024 * count.unwrap_or(40), &acts),
-            "profile-batch-terrain" => batch(terrain, 1024, 1024 * count.unwrap_or(10), &acts),
+            "profile-batch" => batch(fixed, 1024, 1024 * count.unwrap_or(40), &acts, None),
+            "profile-batch-terrain" => batch(terrain, 1024, 1024 * count.unwrap_or(10), &acts, None),
             "profile-fixed" => single(fixed, count.unwrap_or(40_000), &acts),
             _ => single(terrain, count.unwrap_or(2000), &acts),
         };
@@ -275,14 +288,23 @@ fn main() {
     }
     let terrain_random = half[3];
     for n in [32usize, 256, 1024] {
-        let runs =
-            (0..REPEATS).map(|_| batch(terrain_random, n, (40_000.0 * scale) as usize, &acts)).collect();
+        let runs = (0..REPEATS)
+            .map(|_| batch(terrain_random, n, (40_000.0 * scale) as usize, &acts, None))
+            .collect();
         report(&format!("batch N={n}, {}", terrain_random.label), runs);
     }
-    let runs = (0..REPEATS).map(|_| batch(half[0], 1024, (40_000.0 * scale) as usize, &acts)).collect();
+    let runs = (0..REPEATS).map(|_| batch(half[0], 1024, (40_000.0 * scale) as usize, &acts, None)).collect();
     report(&format!("batch N=1024, {}", half[0].label), runs);
     for n in [32usize, 1024, 4096] {
-        let runs = (0..REPEATS).map(|_| batch(fixed, n, (800_000.0 * scale) as usize, &acts)).collect();
+        let runs = (0..REPEATS).map(|_| batch(fixed, n, (800_000.0 * scale) as usize, &acts, None)).collect();
         report(&format!("batch N={n}, {}", fixed.label), runs);
     }
+    // As in training: the policy's forward pass between batch steps lets the batch's other
+    // threads fall asleep, and waking them is part of each step.
+    let pause = Some(Duration::from_micros(PAUSE_US));
+    let runs =
+        (0..REPEATS).map(|_| batch(terrain_random, 32, (8_000.0 * scale) as usize, &acts, pause)).collect();
+    report(&format!("batch N=32, {}, {PAUSE_US} us pauses", terrain_random.label), runs);
+    let runs = (0..REPEATS).map(|_| batch(fixed, 256, (200_000.0 * scale) as usize, &acts, pause)).collect();
+    report(&format!("batch N=256, {}, {PAUSE_US} us pauses", fixed.label), runs);
 }

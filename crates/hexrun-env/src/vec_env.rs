@@ -65,6 +65,20 @@ enum Split {
     Tasks(usize),
 }
 
+/// The threads that share batch steps with the calling thread: one fewer than rayon's global
+/// pool has (`RAYON_NUM_THREADS` or the cores), so that the batch runs on as many threads as
+/// there are cores, the caller one of them.
+fn helpers() -> &'static rayon::ThreadPool {
+    static HELPERS: std::sync::OnceLock<rayon::ThreadPool> = std::sync::OnceLock::new();
+    HELPERS.get_or_init(|| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads((rayon::current_num_threads() - 1).max(1))
+            .thread_name(|i| format!("hexrun-batch-{i}"))
+            .build()
+            .expect("a thread pool")
+    })
+}
+
 /// Runs `body` on every item of `items` (a batch's members, with their index, in batch order)
 /// on the calling thread and on the other threads of rayon's pool, each thread taking the next
 /// `claim` items not taken yet, until none is left; returns the error of the lowest index.
@@ -115,8 +129,9 @@ fn run_shared<T: Send>(
         }
         drop(claimed);
     };
-    rayon::in_place_scope(|s| {
-        for _ in 1..rayon::current_num_threads() {
+    let pool = helpers();
+    pool.in_place_scope(|s| {
+        for _ in 0..pool.current_num_threads() {
             s.spawn(|_| work());
         }
         work();
