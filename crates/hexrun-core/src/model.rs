@@ -192,9 +192,9 @@ impl Rhs {
 
     /// Follows a new feedforward pattern: bit for bit `Rhs::new` of the parameters with `ff`
     /// written in (a restored state must continue exactly), without recomputing what `ff` leaves
-    /// alone (a controller changes it every step). `offsets` is [`phase_offset_trig`] of
+    /// alone (a controller changes it every step): the legs' lanes take the legs' new values in
+    /// place (those [`LegLanes::new`] would give). `offsets` is [`phase_offset_trig`] of
     /// `ff.phi0` if φ0 changed, else `None`.
-    /// The lanes take the same values as the legs (as [`LegLanes::new`] would), written in place.
     #[inline(always)]
     pub fn set_feedforward(&mut self, ff: &Feedforward, offsets: Option<([f64; NUM_LEGS], [f64; NUM_LEGS])>) {
         self.omega = 2.0 * PI * ff.frequency;

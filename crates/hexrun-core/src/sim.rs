@@ -711,8 +711,8 @@ impl Simulator {
     }
 
     /// One RK4 step; also returns sin φ, cos φ and the rest configurations at its end (shared with
-    /// the last stage). The
-    /// stages are built from the states ẏ reads ([`Head`]); the work integrals only sum up.
+    /// the last stage). The stages are built from the states ẏ reads ([`Head`]); the work
+    /// integrals only sum up.
     #[inline(always)]
     fn rk4_with_phase(
         &self,

@@ -6,6 +6,8 @@
 //!   process CPU), events, RK4 steps and event probes per decision, single env and native batch.
 //! - Fixed steps: control_dt 0.05 with a new random action every step (HexRun-v0), single env
 //!   and batch.
+//! - Pauses: two batch cases with the calling thread busy for `PAUSE_US` before each batch step,
+//!   as a policy's forward pass keeps it in training (the batch's other threads fall asleep).
 //!
 //! Each figure is the median of `REPEATS` runs (the machine may be shared; CPU time per decision
 //! is less sensitive to that than wall time).

@@ -62,7 +62,7 @@ enum Split {
     Serial,
     /// Shared among the calling thread and rayon's threads, which take this many members at a
     /// time (at most [`CLAIM_STEPS`]; see [`run_shared`]).
-    Tasks(usize),
+    Shared(usize),
 }
 
 /// The threads that share batch steps with the calling thread: one fewer than rayon's global
@@ -80,8 +80,8 @@ fn helpers() -> &'static rayon::ThreadPool {
 }
 
 /// Runs `body` on every item of `items` (a batch's members, with their index, in batch order)
-/// on the calling thread and on the other threads of rayon's pool, each thread taking the next
-/// `claim` items not taken yet, until none is left; returns the error of the lowest index.
+/// on the calling thread and on the [`helpers`], each thread taking the next `claim` items not
+/// taken yet, until none is left; returns the error of the lowest index.
 ///
 /// The calling thread works from the start instead of waiting for the pool: on a virtual
 /// machine an idle core takes tens of microseconds to wake (about 70 µs on the 2-core machine,
@@ -157,7 +157,7 @@ macro_rules! for_members {
                 .enumerate()
                 .map(|$pat| $body)
                 .fold(Ok(()), first_error),
-            Split::Tasks(claim) => run_shared(
+            Split::Shared(claim) => run_shared(
                 $envs.iter_mut()$(.zip($buf.chunks_mut($len)))*.enumerate(),
                 claim,
                 |i, item| {
@@ -182,7 +182,7 @@ fn split(cfg: &EnvConfig, n: usize) -> Split {
     }
     let by_work = (CLAIM_STEPS as f64 / steps_per_member).ceil() as usize;
     let by_threads = n / (2 * threads);
-    Split::Tasks(by_work.min(by_threads).max(1))
+    Split::Shared(by_work.min(by_threads).max(1))
 }
 
 impl VecEnv {
@@ -541,18 +541,18 @@ mod tests {
     #[test]
     fn batches_split_by_work() {
         let threads = rayon::current_num_threads();
-        let tasks = |g: usize| if threads > 1 { Split::Tasks(g) } else { Split::Serial };
+        let shared = |g: usize| if threads > 1 { Split::Shared(g) } else { Split::Serial };
         let mut cfg = EnvConfig::new(paper_params(), Task::Flat);
         // One RK4 step per member: eight members a take, and at least two takes per thread; a
         // batch of fewer than 96 steps on the calling thread.
-        assert_eq!(split(&cfg, 4096), tasks(8));
-        assert_eq!(split(&cfg, 128), tasks((128 / (2 * threads)).clamp(1, 8)));
+        assert_eq!(split(&cfg, 4096), shared(8));
+        assert_eq!(split(&cfg, 128), shared((128 / (2 * threads)).clamp(1, 8)));
         assert_eq!(split(&cfg, 95), Split::Serial);
         assert_eq!(split(&cfg, 32), Split::Serial);
         cfg.decision = crate::env::Decision::HalfStride;
         // 20 RK4 steps per half stride: one member a take.
-        assert_eq!(split(&cfg, 4096), tasks(1));
-        assert_eq!(split(&cfg, 32), tasks(1));
+        assert_eq!(split(&cfg, 4096), shared(1));
+        assert_eq!(split(&cfg, 32), shared(1));
         assert_eq!(split(&cfg, 4), Split::Serial);
         assert_eq!(split(&cfg, 1), Split::Serial);
     }
