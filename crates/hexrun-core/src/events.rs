@@ -106,14 +106,12 @@ const DENSE_BRACKET: f64 = 1e-6;
 const CORRECTION_MAX: f64 = 1e-6;
 
 /// Each leg lane's length l and angle θ at an evaluated state (a stance leg's; a swing lane holds
-/// a dummy leg's) and its rest length and angle l0, θ0 there: the spring deflections l − l0 and
-/// θ − θ0, bit for bit those of [`crate::model::leg_force`].
+/// a dummy leg's): less the rest configuration's l0 and θ0 there, the spring deflections, bit for
+/// bit those of [`crate::model::leg_force`].
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct LegShape {
     pub l: Lanes,
     pub theta: Lanes,
-    pub l0: Lanes,
-    pub th0: Lanes,
 }
 
 /// The located first event of a step: its guard, its time after the step's start, its state,
@@ -180,9 +178,10 @@ impl Simulator {
         self.guard_value(g, y, &Trig::of(y[idx::TH], y[idx::PHI]))
     }
 
-    /// f(y) and every guard at y in one pass over the legs as lanes, with sin φ, cos φ at y
-    /// given; also returns the trig at y and the legs' shape. One lane call gives sin and cos of
-    /// θ_b (a spare lane) and of every leg's rest angle θ0 + θ_b (the swing feet's positions).
+    /// f(y) and every guard at y in one pass over the legs as lanes, with sin φ, cos φ at y and
+    /// the rest configurations there (`rest_lanes` at them) given; also returns the trig at y and
+    /// the legs' shape. One lane call gives sin and cos of θ_b (a spare lane) and of every leg's
+    /// rest angle θ0 + θ_b (the swing feet's positions).
     #[inline(always)]
     pub(crate) fn eval_with_guards_phase(
         &self,
@@ -214,26 +213,14 @@ impl Simulator {
             g[Guard::Slip(leg).index()] = self.leg_guard(Guard::Slip(leg), i, y, foot, force);
         }
         g[Guard::Apex.index()] = y[idx::ZD];
-        let shape = LegShape { l: legs.l, theta: legs.theta, l0: rest.l0, th0: rest.th0 };
-        (dy, g, tr, shape)
-    }
-
-    /// f(y), every guard and the legs' shape at y (a feedforward change reads the shape).
-    #[inline(always)]
-    pub(crate) fn eval_with_guards_and_shape(
-        &self,
-        y: &StateVec,
-        ext: Vector2<f64>,
-    ) -> (StateVec, Guards, LegShape) {
-        let (sp, cp) = sin_cos1(y[idx::PHI]);
-        let rest = rest_lanes(&self.rhs, sp, cp);
-        let (dy, g, _, shape) = self.eval_with_guards_phase(y, &self.mode(ext), (sp, cp), &rest);
-        (dy, g, shape)
+        (dy, g, tr, LegShape { l: legs.l, theta: legs.theta })
     }
 
     #[inline(always)]
     pub(crate) fn eval_with_guards_impl(&self, y: &StateVec, ext: Vector2<f64>) -> (StateVec, Guards) {
-        let (dy, g, _) = self.eval_with_guards_and_shape(y, ext);
+        let (sp, cp) = sin_cos1(y[idx::PHI]);
+        let rest = rest_lanes(&self.rhs, sp, cp);
+        let (dy, g, _, _) = self.eval_with_guards_phase(y, &self.mode(ext), (sp, cp), &rest);
         (dy, g)
     }
 

@@ -495,7 +495,7 @@ impl Simulator {
             Some(g) => g,
             None => self.eval_with_guards_impl(&self.state.y, ext).1,
         };
-        // The stance legs' rest configurations before the change.
+        // The stance legs' rest configurations before the change (and, at the same phase, after it).
         let (sp, cp) = sin_cos1(self.state.y[idx::PHI]);
         let old_rest = rest_lanes(&self.rhs, sp, cp);
         let old_phi0 = self.params.phi0;
@@ -503,7 +503,9 @@ impl Simulator {
         self.state.feedforward = ff;
         let offsets = (ff.phi0 != old_phi0).then(|| phase_offset_trig(ff.phi0));
         self.rhs.set_feedforward(&ff, offsets);
-        let (k1, now, shape) = self.eval_with_guards_and_shape(&self.state.y, ext);
+        let new_rest = rest_lanes(&self.rhs, sp, cp);
+        let (k1, now, _, shape) =
+            self.eval_with_guards_phase(&self.state.y, &self.mode(ext), (sp, cp), &new_rest);
         // The actuators move the rest points at once under the stance legs, whose lengths and
         // angles the change leaves alone: the work they do is the springs' change of energy
         // (SPEC §7's balance keeps closing, and the COT counts it).
@@ -513,8 +515,8 @@ impl Simulator {
             }
             let c = &self.rhs.legs[i];
             let (l, th) = (shape.l[i], shape.theta[i]);
-            let leg = rest_jump_work(c.k_l, l - old_rest.l0[i], l - shape.l0[i]);
-            let hip = rest_jump_work(c.k_h, th - old_rest.th0[i], th - shape.th0[i]);
+            let leg = rest_jump_work(c.k_l, l - old_rest.l0[i], l - new_rest.l0[i]);
+            let hip = rest_jump_work(c.k_h, th - old_rest.th0[i], th - new_rest.th0[i]);
             self.book_rest_jump(i, leg, hip);
         }
         self.k1 = Some(k1);

@@ -347,7 +347,7 @@ impl VecEnv {
         if mode == Autoreset::SameStep && !has_final {
             return Err(EnvError::Config("same-step autoreset needs a final_obs buffer".into()));
         }
-        // Nothing is allocated per step: member i's action row is sliced in place (an empty row
+        // Nothing is allocated per member: member i's action row is sliced in place (an empty row
         // when there are no actions) and the results fold into the first error.
         for_members!(
             self.split,
