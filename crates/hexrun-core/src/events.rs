@@ -98,9 +98,19 @@ pub const EVENT_TOL: f64 = 1e-9;
 /// A sticking foot slides once |f_x| exceeds μ_s f_z by this much (÷ m g): at a touchdown the leg
 /// is at rest and its force is zero up to rounding, which must not count as outside the cone.
 pub const SLIP_MARGIN: f64 = 1e-12;
+/// A stance leg lifts off once its vertical force has fallen this far below zero (÷ m g). At a
+/// touchdown the leg is at rest, so without dampers its force is zero up to rounding: a leg that
+/// would pull at once (f_z = 0, ḟ_z < 0, SPEC §5's lift-off) lifts off at once, instead of
+/// lifting off or staying in stance, pulling on the ground, by the sign of a rounding error.
+pub const LIFTOFF_MARGIN: f64 = 1e-12;
 /// Width of the bracket a dense-output event ends on: the chord through its ends is within
 /// |g''/g'| w²/8 ≈ 1e-12 of the root (w = 1e-6, |g''/g'| ≲ 10 per time unit).
 const DENSE_BRACKET: f64 = 1e-6;
+/// A guard whose fall across a dense-output event's last bracket, per unit time, is more than
+/// this many times its mean fall rate over the step has jumped there (a riser under a swing foot:
+/// the fall is the step's height, in a bracket of 1e-6), not crossed smoothly (the two rates
+/// then agree to a small factor).
+const JUMP_RATIO: f64 = 100.0;
 /// Largest Newton correction δ applied to an RK4 probe as a first-order move y + δ ẏ: its error,
 /// O(δ²) in the state and (slope error) · δ ≲ 1e-10 in time, stays below `EVENT_TOL`.
 const CORRECTION_MAX: f64 = 1e-6;
@@ -141,7 +151,7 @@ impl Simulator {
                 let foot = rest_foot();
                 foot.y - self.terrain_height(foot.x)
             }
-            (Guard::Contact(_), _) => force().y,
+            (Guard::Contact(_), _) => force().y + LIFTOFF_MARGIN,
             (Guard::Slip(_), Contact::Slip { dir }) => f64::from(dir) * y[idx::FOOT_VX + leg],
             (Guard::Slip(_), Contact::Stick) if self.params.slip.enabled => {
                 let f = force();
@@ -297,7 +307,7 @@ impl Simulator {
         // The earliest root (itself accurate to O(h^4) ~ 1e-8 in time: the refinement does the rest).
         let dense = self.config().events == EventLocation::DenseOutput;
         let tol = if dense { DENSE_BRACKET } else { 10.0 * EVENT_TOL };
-        let mut first: Option<(Guard, Bracket)> = None;
+        let mut first: Option<(Guard, Bracket, f64)> = None;
         for g in Guard::ALL.into_iter().filter(|&g| Self::crossed(g0, g1, g)) {
             let (a, b) = (g0[g.index()], g1[g.index()]);
             let br = illinois(
@@ -309,16 +319,19 @@ impl Simulator {
                 b,
                 tol,
             );
-            if first.is_none_or(|(_, f)| br.b < f.b) {
-                first = Some((g, br));
+            if first.is_none_or(|(_, f, _)| br.b < f.b) {
+                first = Some((g, br, a - b));
             }
         }
-        let (guard, br) = first.expect("a crossing guard has a root");
+        let (guard, br, fall) = first.expect("a crossing guard has a root");
         if dense {
             // The chord of the last bracket: the event time is then a smooth function of the
             // step's start (to ~1e-12), as the analysis's differences need, and the state is the
-            // dense output there.
-            let tau = if br.b - br.a <= tol { br.chord_root() } else { br.b };
+            // dense output there. A guard that jumps inside the bracket (a foot meeting a riser)
+            // has no root for the chord: its event is at the jump, on the crossed side (b), as
+            // on the RK4 map; else the foot would touch down in the air before the riser.
+            let jumped = (br.fa - br.fb) * s > JUMP_RATIO * (br.b - br.a) * fall;
+            let tau = if br.b - br.a <= tol && !jumped { br.chord_root() } else { br.b };
             return Located { guard, tau, y: hermite(y0, k1, y1, f1, s, tau), probes: 0 };
         }
         let tau_h = br.b;

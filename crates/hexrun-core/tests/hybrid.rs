@@ -2,7 +2,7 @@
 //! sample (SPEC §6), a healthy gait never reports an event storm however long the call.
 
 use hexrun_core::analysis::{find_fixed_point, FixedPointOptions};
-use hexrun_core::{Contact, EventKind, ModelParams, SimConfig, Simulator, Terrain};
+use hexrun_core::{Contact, EventKind, EventLocation, ModelParams, SimConfig, Simulator, Terrain};
 use std::f64::consts::PI;
 
 /// Steps the paper gait (d_l = 0.1) with the slip model at friction μ for `t` time units in
@@ -70,5 +70,89 @@ fn long_calls_of_a_healthy_gait_are_not_event_storms() {
     sim.restore(&o.state);
     for _ in 0..3 {
         assert_eq!(sim.step(10.0), None, "at t = {}", sim.time());
+    }
+}
+
+/// Steps of up to ±`dh` at random (the stream `seed`) every 0.5–0.9 from x = 1 to 80, the
+/// level within ±0.3: the shape of the terrain task's ground.
+fn rough_steps(seed: u64, dh: f64) -> Terrain {
+    let (mut edges, mut heights) = (Vec::new(), Vec::new());
+    let (mut x, mut level, mut r) = (1.0, 0.0, seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
+    let mut uniform = || {
+        r ^= r << 13;
+        r ^= r >> 7;
+        r ^= r << 17;
+        (r >> 11) as f64 / (1u64 << 53) as f64
+    };
+    while x < 80.0 {
+        level = f64::clamp(level + dh * (2.0 * uniform() - 1.0), -0.3, 0.3);
+        edges.push(x);
+        heights.push(level);
+        x += 0.5 + 0.4 * uniform();
+    }
+    Terrain::Steps { edges, heights }
+}
+
+#[test]
+fn falls_on_steps_do_not_hang_on_rounding() {
+    // The undamped paper gait on 200 step profiles: whether a run falls within 60 time units must
+    // be the physics', not the rounding's, so a step 1e-7 longer (states apart by ~1e-12) gives
+    // the same outcome on nearly every profile, with events refined on the RK4 map and on the
+    // dense output (the RL envs'). When a touchdown's zero force (the leg at rest, no damper)
+    // took its sign from rounding, a leg that would pull at once stayed in stance or lifted off
+    // by that sign, and a fifth of the runs changed their outcome.
+    let p = ModelParams::with(0.5, 0.175 * PI, 0.0);
+    let start = find_fixed_point(&p, &FixedPointOptions::default()).unwrap().state;
+    let fell = |terrain: &Terrain, h: f64, events: EventLocation| {
+        let config = SimConfig { h, events, ..Default::default() };
+        let mut sim = Simulator::with_config(p, terrain.clone(), config).unwrap();
+        sim.restore(&start);
+        sim.step(60.0).is_some()
+    };
+    for (h, events) in [(0.025, EventLocation::Rk4Map), (0.05, EventLocation::DenseOutput)] {
+        let (mut falls, mut differ) = (0, 0);
+        for seed in 0..200 {
+            let terrain = rough_steps(seed, 0.25);
+            let a = fell(&terrain, h, events);
+            falls += usize::from(a);
+            differ += usize::from(a != fell(&terrain, h * (1.0 + 1e-7), events));
+        }
+        eprintln!("{events:?}: {falls} falls, {differ} differ");
+        assert!(falls >= 20, "{events:?}: {falls} falls in 200 runs, too few to compare");
+        assert!(differ <= 2, "{events:?}: {differ} of 200 runs change their outcome with h 1e-7 longer");
+    }
+}
+
+#[test]
+fn stance_feet_are_on_the_ground_never_in_the_air() {
+    // SPEC §5: the foot is fixed where its height above the terrain crosses zero and stays there
+    // through the stance: on a tread, on the face of a step up or at the corner of a step down,
+    // with events on the RK4 map and on the dense output (the RL envs').
+    let p = ModelParams::with(0.5, 0.175 * PI, 0.0);
+    let start = find_fixed_point(&p, &FixedPointOptions::default()).unwrap().state;
+    for (h, events) in [(0.025, EventLocation::Rk4Map), (0.05, EventLocation::DenseOutput)] {
+        let (mut faces, mut worst) = (0, f64::NEG_INFINITY);
+        for seed in 0..20 {
+            let terrain = rough_steps(seed, 0.25);
+            let config = SimConfig { h, events, ..Default::default() };
+            let mut sim = Simulator::with_config(p, terrain.clone(), config).unwrap();
+            sim.restore(&start);
+            while sim.time() < start.t + 60.0 && sim.failure().is_none() {
+                sim.step(0.01);
+                let feet = sim.foot_positions();
+                for (i, c) in sim.contacts().iter().enumerate() {
+                    let (x, y) = (feet[i].x, feet[i].y);
+                    if c.in_stance() {
+                        // The ground under the foot, or within the riser tolerance of it (a face or
+                        // a corner: events are located to ~1e-9 in time).
+                        let above = y - terrain.height(x - 1e-6).max(terrain.height(x + 1e-6));
+                        worst = worst.max(above);
+                        faces += usize::from(y < terrain.height(x) - 1e-6);
+                    }
+                }
+            }
+        }
+        assert!(faces > 0, "{events:?}: no stance foot on a face");
+        assert!(worst <= 1e-9, "{events:?}: a stance foot {worst:.3e} above the ground");
     }
 }
