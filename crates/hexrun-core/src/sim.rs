@@ -877,7 +877,24 @@ impl Simulator {
             if self.passes_riser(ev.guard) {
                 continue;
             }
-            let kind = self.apply_event(ev.guard);
+            let mut kind = self.apply_event(ev.guard);
+            if let (EventKind::Touchdown, Guard::Contact(leg)) = (kind, ev.guard) {
+                if self.pulls_at_touchdown(leg.index()) {
+                    // A touch and go: SPEC §5's lift-off (f_z = 0, ḟ_z < 0) at the touchdown.
+                    if !self.record_event(kind, Some(leg), &mut events_in_step) {
+                        break;
+                    }
+                    kind = self.apply_event(ev.guard);
+                    // The rest foot is back where it touched: its guard sits at the root, a
+                    // rounding error from either side, and may not fire before the foot has come
+                    // up (SPEC §5: no chatter).
+                    let (f, mut g) = self.eval_with_guards(&self.state.y, self.ext_force(self.state.t));
+                    let j = ev.guard.index();
+                    g[j] = g[j].min(0.0);
+                    self.k1 = Some(f);
+                    self.g0 = Some(g);
+                }
+            }
             if kind == EventKind::Apex {
                 // ż sits at the root, a rounding error from either side: the state takes ż ≤ 0,
                 // so the guard cannot fire again before ż has been positive, whatever the state
@@ -898,6 +915,25 @@ impl Simulator {
         }
         self.wrap_phase();
         false
+    }
+
+    /// Whether leg i, just touched down without dampers, would pull at once: its force is zero at
+    /// the touchdown (the leg at rest, Δl = Δθ = 0) and falls, ḟ_z < 0. With dampers the force is
+    /// not zero there, and the lift-off guard's crossing decides.
+    fn pulls_at_touchdown(&self, i: usize) -> bool {
+        let c = &self.rhs.legs[i];
+        if c.d_l != 0.0 || c.d_h != 0.0 {
+            return false;
+        }
+        let y = &self.state.y;
+        let trig = Trig::of(y[idx::TH], y[idx::PHI]);
+        let lf = self.stance_force(y, i, &trig);
+        let (hp, _) = hip(y, c.r_h, trig.st, trig.ct);
+        let er = (hp - Vector2::new(y[idx::FOOT_X + i], self.state.foot_z[i])) / lf.l;
+        // f = f_r e_r + (τ/l) e_t with f_r = −k_l Δl and τ = −k_h Δθ, both zero here, so
+        // ḟ = ḟ_r e_r + (τ̇/l) e_t; e_t = (e_r,z, −e_r,x).
+        let f_dot_z = -c.k_l * lf.dl_dot * er.y + (-c.k_h * lf.dth_dot / lf.l) * -er.x;
+        f_dot_z < 0.0
     }
 
     /// Records an event at the current time and checks the state after it; false if the

@@ -2,7 +2,9 @@
 //! sample (SPEC §6), a healthy gait never reports an event storm however long the call.
 
 use hexrun_core::analysis::{find_fixed_point, FixedPointOptions};
-use hexrun_core::{Contact, EventKind, EventLocation, ModelParams, SimConfig, Simulator, Terrain};
+use hexrun_core::{
+    Contact, Event, EventKind, EventLocation, Leg, ModelParams, SimConfig, Simulator, Terrain,
+};
 use std::f64::consts::PI;
 
 /// Steps the paper gait (d_l = 0.1) with the slip model at friction μ for `t` time units in
@@ -155,4 +157,58 @@ fn stance_feet_are_on_the_ground_never_in_the_air() {
         assert!(faces > 0, "{events:?}: no stance foot on a face");
         assert!(worst <= 1e-9, "{events:?}: a stance foot {worst:.3e} above the ground");
     }
+}
+
+#[test]
+fn a_leg_that_would_pull_at_its_touchdown_lifts_off_at_once_whatever_the_step() {
+    // An undamped leg touches down at rest (zero force); if its force then falls (ḟ_z < 0) it
+    // lifts off at that instant (SPEC §5). It used to lift off only if its force was seen below
+    // zero at the end of the step after the touchdown: a dip shorter than the step went unseen,
+    // and the leg stayed in stance. Every such touch and go that a step of 0.003125 finds on the
+    // step profiles (in their first 4 time units) is replayed with the RL envs' step (0.05, dense
+    // output) from 0.002 before it, for 0.1: the same touchdown must lift off at once.
+    let p = ModelParams::with(0.5, 0.175 * PI, 0.0);
+    let start = find_fixed_point(&p, &FixedPointOptions::default()).unwrap().state;
+    let fine = SimConfig { h: 0.003125, events: EventLocation::Rk4Map, ..Default::default() };
+    let rl = SimConfig { h: 0.05, events: EventLocation::DenseOutput, ..Default::default() };
+    let touch_and_go = |e: &[Event]| -> Vec<Option<Leg>> {
+        e.windows(2)
+            .filter(|w| w[0].kind == EventKind::Touchdown && w[1].kind == EventKind::Liftoff)
+            .filter(|w| w[0].leg == w[1].leg && w[1].t - w[0].t < 1e-9)
+            .map(|w| w[0].leg)
+            .collect()
+    };
+    let (mut checked, mut missed) = (0, 0);
+    for seed in 0..200 {
+        let terrain = rough_steps(seed, 0.25);
+        let mut sim = Simulator::with_config(p, terrain.clone(), fine).unwrap();
+        sim.restore(&start);
+        sim.step(4.0);
+        let found: Vec<(f64, Option<Leg>)> = sim
+            .events()
+            .windows(2)
+            .filter(|w| touch_and_go(w).len() == 1)
+            .map(|w| (w[0].t, w[0].leg))
+            .collect();
+        for (t, leg) in found {
+            let mut before = Simulator::with_config(p, terrain.clone(), fine).unwrap();
+            before.restore(&start);
+            if before.step(t - 0.002 - start.t).is_some() {
+                continue;
+            }
+            let mut replay = Simulator::with_config(p, terrain.clone(), rl).unwrap();
+            replay.restore(&before.snapshot());
+            replay.step(0.1);
+            if replay.events().iter().any(|e| e.kind == EventKind::Touchdown && e.leg == leg) {
+                checked += 1;
+                missed += usize::from(!touch_and_go(replay.events()).contains(&leg));
+            }
+        }
+    }
+    eprintln!("{missed} of {checked} replayed touch-and-go touchdowns stayed in stance");
+    assert!(checked >= 20, "{checked} touch-and-go touchdowns replayed: too few");
+    assert_eq!(
+        missed, 0,
+        "{missed} of {checked} touchdowns that lift off at once at h = 0.003125 stay in stance at 0.05"
+    );
 }
