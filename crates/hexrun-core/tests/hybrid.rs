@@ -2,6 +2,7 @@
 //! sample (SPEC §6), a healthy gait never reports an event storm however long the call.
 
 use hexrun_core::analysis::{find_fixed_point, FixedPointOptions};
+use hexrun_core::model::idx;
 use hexrun_core::{
     Contact, Event, EventKind, EventLocation, Leg, ModelParams, SimConfig, Simulator, Terrain,
 };
@@ -102,7 +103,7 @@ fn falls_on_steps_do_not_hang_on_rounding() {
     // the same outcome on nearly every profile, with events refined on the RK4 map and on the
     // dense output (the RL envs'). When a touchdown's zero force (the leg at rest, no damper)
     // took its sign from rounding, a leg that would pull at once stayed in stance or lifted off
-    // by that sign, and a fifth of the runs changed their outcome.
+    // by that sign, and nearly a third of the runs changed their outcome.
     let p = ModelParams::with(0.5, 0.175 * PI, 0.0);
     let start = find_fixed_point(&p, &FixedPointOptions::default()).unwrap().state;
     let fell = |terrain: &Terrain, h: f64, events: EventLocation| {
@@ -139,11 +140,12 @@ fn stance_feet_are_on_the_ground_never_in_the_air() {
             let config = SimConfig { h, events, ..Default::default() };
             let mut sim = Simulator::with_config(p, terrain.clone(), config).unwrap();
             sim.restore(&start);
-            while sim.time() < start.t + 60.0 && sim.failure().is_none() {
-                sim.step(0.01);
-                let feet = sim.foot_positions();
-                for (i, c) in sim.contacts().iter().enumerate() {
-                    let (x, y) = (feet[i].x, feet[i].y);
+            // Frames every 0.01 on the dense output, in one call: the steps stay of h.
+            sim.record_frames(Some(0.01)).unwrap();
+            sim.step(60.0);
+            for f in sim.take_frames() {
+                for (i, c) in f.state.contact.iter().enumerate() {
+                    let (x, y) = (f.state.y[idx::FOOT_X + i], f.state.foot_z[i]);
                     if c.in_stance() {
                         // The ground under the foot, or within the riser tolerance of it (a face or
                         // a corner: events are located to ~1e-9 in time).
