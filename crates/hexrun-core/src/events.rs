@@ -441,11 +441,18 @@ impl Simulator {
         if !self.terrain().on_riser(foot.x, foot.y) {
             return false;
         }
-        let (f, mut g) = self.eval_with_guards(&y, self.ext_force(self.state.t));
-        g[j] = g[j].min(0.0);
-        self.k1 = Some(f);
-        self.g0 = Some(g);
+        self.hold_at_root(g);
         true
+    }
+
+    /// Caches the first stage and the guards at the current state, guard g held at ≤ 0: it sits
+    /// at a root or a jump, a rounding error from either side, and may not fire before it has
+    /// been positive (a foot passing a riser, a rest foot back where it touched down).
+    pub(crate) fn hold_at_root(&mut self, g: Guard) {
+        let (f, mut now) = self.eval_with_guards(&self.state.y, self.ext_force(self.state.t));
+        now[g.index()] = now[g.index()].min(0.0);
+        self.k1 = Some(f);
+        self.g0 = Some(now);
     }
 
     /// The reset map of guard g's event at the current state.

@@ -885,14 +885,9 @@ impl Simulator {
                         break;
                     }
                     kind = self.apply_event(ev.guard);
-                    // The rest foot is back where it touched: its guard sits at the root, a
-                    // rounding error from either side, and may not fire before the foot has come
-                    // up (SPEC §5: no chatter).
-                    let (f, mut g) = self.eval_with_guards(&self.state.y, self.ext_force(self.state.t));
-                    let j = ev.guard.index();
-                    g[j] = g[j].min(0.0);
-                    self.k1 = Some(f);
-                    self.g0 = Some(g);
+                    // The rest foot is back where it touched: its guard may not fire before the
+                    // foot has come up (SPEC §5: no chatter).
+                    self.hold_at_root(ev.guard);
                 }
             }
             if kind == EventKind::Apex {
