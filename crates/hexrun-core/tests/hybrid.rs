@@ -4,9 +4,10 @@
 use hexrun_core::analysis::{find_fixed_point, FixedPointOptions};
 use hexrun_core::model::idx;
 use hexrun_core::{
-    Contact, Event, EventKind, EventLocation, Leg, ModelParams, SimConfig, Simulator, Terrain,
+    Contact, Event, EventKind, EventLocation, Leg, ModelParams, SimConfig, SimState, Simulator, Terrain,
 };
 use std::f64::consts::PI;
+use std::sync::OnceLock;
 
 /// Steps the paper gait (d_l = 0.1) with the slip model at friction μ for `t` time units in
 /// steps of `dt`, changing the feedforward pattern at `ff_change`; returns the largest
@@ -96,6 +97,19 @@ fn rough_steps(seed: u64, dh: f64) -> Terrain {
     Terrain::Steps { edges, heights }
 }
 
+/// The undamped paper gait (f = 0.5, φ0 = 0.175π, d_l = 0: the RL envs' model) on `terrain`, at
+/// its flat-ground orbit's apex (found once).
+fn undamped_paper_gait(terrain: &Terrain, config: SimConfig) -> Simulator {
+    static START: OnceLock<(ModelParams, SimState)> = OnceLock::new();
+    let (p, start) = START.get_or_init(|| {
+        let p = ModelParams::with(0.5, 0.175 * PI, 0.0);
+        (p, find_fixed_point(&p, &FixedPointOptions::default()).unwrap().state)
+    });
+    let mut sim = Simulator::with_config(*p, terrain.clone(), config).unwrap();
+    sim.restore(start);
+    sim
+}
+
 #[test]
 fn falls_on_steps_do_not_hang_on_rounding() {
     // The undamped paper gait on 200 step profiles: whether a run falls within 60 time units must
@@ -104,13 +118,8 @@ fn falls_on_steps_do_not_hang_on_rounding() {
     // dense output (the RL envs'). When a touchdown's zero force (the leg at rest, no damper)
     // took its sign from rounding, a leg that would pull at once stayed in stance or lifted off
     // by that sign, and nearly a third of the runs changed their outcome.
-    let p = ModelParams::with(0.5, 0.175 * PI, 0.0);
-    let start = find_fixed_point(&p, &FixedPointOptions::default()).unwrap().state;
     let fell = |terrain: &Terrain, h: f64, events: EventLocation| {
-        let config = SimConfig { h, events, ..Default::default() };
-        let mut sim = Simulator::with_config(p, terrain.clone(), config).unwrap();
-        sim.restore(&start);
-        sim.step(60.0).is_some()
+        undamped_paper_gait(terrain, SimConfig { h, events, ..Default::default() }).step(60.0).is_some()
     };
     for (h, events) in [(0.025, EventLocation::Rk4Map), (0.05, EventLocation::DenseOutput)] {
         let (mut falls, mut differ) = (0, 0);
@@ -131,15 +140,11 @@ fn stance_feet_are_on_the_ground_never_in_the_air() {
     // SPEC §5: the foot is fixed where its height above the terrain crosses zero and stays there
     // through the stance: on a tread, on the face of a step up or at the corner of a step down,
     // with events on the RK4 map and on the dense output (the RL envs').
-    let p = ModelParams::with(0.5, 0.175 * PI, 0.0);
-    let start = find_fixed_point(&p, &FixedPointOptions::default()).unwrap().state;
     for (h, events) in [(0.025, EventLocation::Rk4Map), (0.05, EventLocation::DenseOutput)] {
         let (mut faces, mut worst) = (0, f64::NEG_INFINITY);
         for seed in 0..20 {
             let terrain = rough_steps(seed, 0.25);
-            let config = SimConfig { h, events, ..Default::default() };
-            let mut sim = Simulator::with_config(p, terrain.clone(), config).unwrap();
-            sim.restore(&start);
+            let mut sim = undamped_paper_gait(&terrain, SimConfig { h, events, ..Default::default() });
             // Frames every 0.01 on the dense output, in one call: the steps stay of h.
             sim.record_frames(Some(0.01)).unwrap();
             sim.step(60.0);
@@ -169,8 +174,6 @@ fn a_leg_that_would_pull_at_its_touchdown_lifts_off_at_once_whatever_the_step() 
     // and the leg stayed in stance. Every such touch and go that a step of 0.003125 finds on the
     // step profiles (in their first 4 time units) is replayed with the RL envs' step (0.05, dense
     // output) from 0.002 before it, for 0.1: the same touchdown must lift off at once.
-    let p = ModelParams::with(0.5, 0.175 * PI, 0.0);
-    let start = find_fixed_point(&p, &FixedPointOptions::default()).unwrap().state;
     let fine = SimConfig { h: 0.003125, events: EventLocation::Rk4Map, ..Default::default() };
     let rl = SimConfig { h: 0.05, events: EventLocation::DenseOutput, ..Default::default() };
     let touch_and_go = |e: &[Event]| -> Vec<Option<Leg>> {
@@ -183,8 +186,8 @@ fn a_leg_that_would_pull_at_its_touchdown_lifts_off_at_once_whatever_the_step() 
     let (mut checked, mut missed) = (0, 0);
     for seed in 0..200 {
         let terrain = rough_steps(seed, 0.25);
-        let mut sim = Simulator::with_config(p, terrain.clone(), fine).unwrap();
-        sim.restore(&start);
+        let mut sim = undamped_paper_gait(&terrain, fine);
+        let start = sim.time();
         sim.step(4.0);
         let found: Vec<(f64, Option<Leg>)> = sim
             .events()
@@ -193,12 +196,11 @@ fn a_leg_that_would_pull_at_its_touchdown_lifts_off_at_once_whatever_the_step() 
             .map(|w| (w[0].t, w[0].leg))
             .collect();
         for (t, leg) in found {
-            let mut before = Simulator::with_config(p, terrain.clone(), fine).unwrap();
-            before.restore(&start);
-            if before.step(t - 0.002 - start.t).is_some() {
+            let mut before = undamped_paper_gait(&terrain, fine);
+            if before.step(t - 0.002 - start).is_some() {
                 continue;
             }
-            let mut replay = Simulator::with_config(p, terrain.clone(), rl).unwrap();
+            let mut replay = undamped_paper_gait(&terrain, rl);
             replay.restore(&before.snapshot());
             replay.step(0.1);
             if replay.events().iter().any(|e| e.kind == EventKind::Touchdown && e.leg == leg) {
