@@ -12,11 +12,13 @@
 //! Each figure is the median of `REPEATS` runs (the machine may be shared; CPU time per decision
 //! is less sensitive to that than wall time).
 //!
-//! Run: `cargo bench -p hexrun-env --bench batch` (`-- quick` for shorter runs).
+//! Run: `cargo bench -p hexrun-env --bench batch` (`-- quick` for shorter runs; `-- h=0.1` runs
+//! every case at another RK4 step than the envs' default, the `h` setting).
 use hexrun_env::{
-    orbit::paper_params, Autoreset, Decision, EnvConfig, HexEnv, SplitMix64, Task, TerrainTask, VecEnv,
-    SCALAR_FIELDS,
+    orbit::paper_params, settings::H_RANGE, Autoreset, Decision, EnvConfig, HexEnv, SplitMix64, Task,
+    TerrainTask, VecEnv, SCALAR_FIELDS,
 };
+use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 const REPEATS: usize = 5;
@@ -77,11 +79,17 @@ struct Case {
     random: bool,
 }
 
+/// The RK4 step of every case if `h=<step>` is given, else the envs' default.
+static STEP: OnceLock<Option<f64>> = OnceLock::new();
+
 fn config(case: Case) -> EnvConfig {
     let task = if case.terrain { Task::Terrain(TerrainTask::default()) } else { Task::Flat };
     let mut cfg = EnvConfig::new(paper_params(), task);
     if case.half_stride {
         cfg.decision = Decision::HalfStride;
+    }
+    if let Some(h) = STEP.get().copied().flatten() {
+        cfg.sim.h = h;
     }
     cfg
 }
@@ -207,6 +215,11 @@ fn report(what: &str, runs: Vec<Run>) {
 fn main() {
     let quick = std::env::args().any(|a| a == "quick");
     let args: Vec<String> = std::env::args().collect();
+    let step = args.iter().find_map(|a| a.strip_prefix("h=")).map(|v| match v.parse::<f64>() {
+        Ok(h) if H_RANGE.contains(h) => h,
+        _ => panic!("h=<step>: the `h` setting's range is [{}, {}], not {v:?}", H_RANGE.lo, H_RANGE.hi),
+    });
+    STEP.set(step).expect("set once");
     if let Some(k) = args.iter().position(|a| a.starts_with("profile")) {
         // One case, short, for an instruction-count profiler (valgrind --tool=callgrind):
         // `profile` terrain half-stride decisions with random actions (default 2,000),
@@ -235,7 +248,8 @@ fn main() {
     let mut rng = SplitMix64::new(1);
     // Random actions, drawn beforehand (a pool of 65,536 action vectors, cycled).
     let acts: Vec<f32> = (0..65_536 * 8).map(|_| rng.range(-1.0, 1.0) as f32).collect();
-    println!("median of {REPEATS} runs; machine may be shared; batch on {threads} threads");
+    let h = step.unwrap_or(EnvConfig::new(paper_params(), Task::Flat).sim.h);
+    println!("median of {REPEATS} runs; machine may be shared; batch on {threads} threads; h = {h}");
     let half = [
         Case {
             label: "HexRun-v0, half stride, zero action",
