@@ -15,8 +15,9 @@
 //! Run: `cargo bench -p hexrun-env --bench batch` (`-- quick` for shorter runs; `-- h=0.1` runs
 //! every case at another RK4 step than the envs' default, the `h` setting).
 use hexrun_env::{
-    orbit::paper_params, settings::H_RANGE, Autoreset, Decision, EnvConfig, HexEnv, SplitMix64, Task,
-    TerrainTask, VecEnv, SCALAR_FIELDS,
+    orbit::paper_params,
+    settings::{Range, Value, H_RANGE},
+    Autoreset, Decision, EnvConfig, HexEnv, SplitMix64, Task, TerrainTask, VecEnv, SCALAR_FIELDS,
 };
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
@@ -215,9 +216,13 @@ fn report(what: &str, runs: Vec<Run>) {
 fn main() {
     let quick = std::env::args().any(|a| a == "quick");
     let args: Vec<String> = std::env::args().collect();
-    let step = args.iter().find_map(|a| a.strip_prefix("h=")).map(|v| match v.parse::<f64>() {
-        Ok(h) if H_RANGE.contains(h) => h,
-        _ => panic!("h=<step>: the `h` setting's range is [{}, {}], not {v:?}", H_RANGE.lo, H_RANGE.hi),
+    let step = args.iter().find_map(|a| a.strip_prefix("h=")).map(|v| {
+        let h = v.parse::<f64>().unwrap_or_else(|_| panic!("h=<step>: a number, not {v:?}"));
+        // The env's own check of its `h` setting, with its message.
+        if let Err(e) = Range::Number(H_RANGE).check("h", &Value::Float(h)) {
+            panic!("{e}");
+        }
+        h
     });
     STEP.set(step).expect("set once");
     if let Some(k) = args.iter().position(|a| a.starts_with("profile")) {
@@ -248,8 +253,6 @@ fn main() {
     let mut rng = SplitMix64::new(1);
     // Random actions, drawn beforehand (a pool of 65,536 action vectors, cycled).
     let acts: Vec<f32> = (0..65_536 * 8).map(|_| rng.range(-1.0, 1.0) as f32).collect();
-    let h = step.unwrap_or(EnvConfig::new(paper_params(), Task::Flat).sim.h);
-    println!("median of {REPEATS} runs; machine may be shared; batch on {threads} threads; h = {h}");
     let half = [
         Case {
             label: "HexRun-v0, half stride, zero action",
@@ -276,6 +279,9 @@ fn main() {
             random: true,
         },
     ];
+    // The step the cases run at (`config`'s, with `h=<step>` or without).
+    let h = config(half[0]).sim.h;
+    println!("median of {REPEATS} runs; machine may be shared; batch on {threads} threads; h = {h}");
     let fixed = Case {
         label: "HexRun-v0, control_dt 0.05, random actions",
         terrain: false,
