@@ -3,6 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 VPY    := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
+DSTAMP := $(VENV)/.installed-dev
 # The light venv of the top of the gymnasium range (requirements-gym14.txt): the built wheel
 # and the tests below, run from outside the source tree so the installed package is imported.
 GVENV  := .venv-gym14
@@ -12,8 +13,9 @@ WHEEL_DIR   := target/wheel
 GYM14_TESTS := tests/test_envs.py tests/test_vector.py tests/test_reliability.py tests/test_packaging.py \
                tests/test_integrations.py
 
-.PHONY: venv venv-gym14 develop wheel test test-gym14 lint run clean
+.PHONY: venv venv-dev venv-gym14 develop wheel test test-gym14 lint run clean
 
+# The main job's dependencies (requirements.txt); `make test` adds requirements-dev.txt.
 venv: $(STAMP)
 
 # Reinstalls only when requirements.txt changes (torch is big: install once).
@@ -21,6 +23,12 @@ $(STAMP): requirements.txt
 	test -x $(VPY) || $(PYTHON) -m venv $(VENV)
 	$(VPY) -m pip install --disable-pip-version-check -q -r requirements.txt
 	touch $(STAMP)
+
+venv-dev: $(DSTAMP)
+
+$(DSTAMP): $(STAMP) requirements-dev.txt
+	$(VPY) -m pip install --disable-pip-version-check -q -r requirements-dev.txt
+	touch $(DSTAMP)
 
 venv-gym14: $(GSTAMP)
 
@@ -51,7 +59,7 @@ test-gym14: wheel
 		print('gymnasium', gymnasium.__version__, '| hexrun_gym from', hexrun_gym.__file__)" && \
 		$(CURDIR)/$(GPY) -m pytest -q -p no:cacheprovider -rs $(addprefix $(CURDIR)/,$(GYM14_TESTS))
 
-test: develop
+test: develop venv-dev
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
 	cargo fmt --all --check
@@ -62,7 +70,7 @@ test: develop
 	$(MAKE) --no-print-directory test-gym14
 
 # Fixes what ruff can fix and formats the Python code.
-lint: venv
+lint: venv-dev
 	$(VENV)/bin/ruff check --fix .
 	$(VENV)/bin/ruff format .
 
