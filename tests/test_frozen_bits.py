@@ -17,18 +17,18 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import pytest
+from hexrun_gym.eval import pretrained
 
 import hexrun_gym
-from hexrun_gym.eval import pretrained
 
 #: Case → (id, keyword arguments): every family and decision mode, at the latest ids.
 CASES: dict[str, tuple[str, dict[str, Any]]] = {
-    "flat_control_dt": ("HexRun-v2", {"decision": "control_dt", "max_episode_steps": 1000}),
+    "flat_control_dt": ("HexRun-v2", {"decision": "fixed", "max_episode_steps": 1000}),
     "terrain_control_dt": (
         "HexRunTerrain-v2",
-        {"decision": "control_dt", "healthy_reward": 1.0, "max_episode_steps": 1000},
+        {"decision": "fixed", "healthy_reward": 1.0, "max_episode_steps": 1000},
     ),
-    "speed_control_dt": ("HexRunSpeed-v3", {"decision": "control_dt", "tracking": "speed", "max_episode_steps": 1000}),
+    "speed_control_dt": ("HexRunSpeed-v3", {"decision": "fixed", "tracking": "speed", "max_episode_steps": 1000}),
     "flat_half_stride": ("HexRun-v2", {}),
     "terrain_half_stride": ("HexRunTerrain-v2", {}),
     "speed_half_stride": ("HexRunSpeed-v3", {"tracking": "speed"}),
