@@ -1,4 +1,4 @@
-"""hexrun with the RL libraries people bring: the README's "Using hexrun with …" snippets run as
+"""hexrun with the RL libraries people bring: the snippets of docs/integrations.md run as
 written (smoke size), and the conventions each library relies on (torchrl's specs, skrl's
 transitions). Each test skips, saying which, where its library is not installed."""
 
@@ -28,7 +28,7 @@ SNIPPETS = {
 
 
 def run_snippet(name: str, tmp_path: Path) -> str:
-    """Runs the README's snippet as a script of its own (AsyncVectorEnv and torchrl's workers
+    """Runs the docs' snippet as a script of its own (AsyncVectorEnv and torchrl's workers
     start processes that import the script) and returns its output."""
     script = tmp_path / f"snippet_{name}.py"
     script.write_text(readme_snippet(name), encoding="utf-8")
