@@ -49,8 +49,14 @@ def test_doc_snippet_runs(snippet: Snippet, tmp_path: Path) -> None:
             pytest.skip(f"{snippet.where} needs {top}, which is not installed")
     script = tmp_path / "snippet.py"
     script.write_text(snippet.code, encoding="utf-8")
-    env = {**os.environ, "MPLBACKEND": "Agg", "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
-    r = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=600, env=env)
+    env = {
+        **os.environ,
+        "MPLBACKEND": "Agg",
+        "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
+    }
+    r = subprocess.run(
+        [sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=600, env=env
+    )
     assert r.returncode == 0, f"{snippet.where}:\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}"
 
 
