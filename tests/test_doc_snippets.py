@@ -76,10 +76,23 @@ def test_every_spec_section_cited_exists() -> None:
     assert not missing, f"SPEC sections cited but not in docs/spec.md: {missing}"
 
 
-def test_relative_links_point_at_files() -> None:
-    link = re.compile(r"\]\(([^)#\s]+)(#[^)]*)?\)")
+def _anchors(path: Path) -> set[str]:
+    """The heading anchors of a markdown file, as GitHub makes them."""
+    text = _FENCED.sub("", path.read_text(encoding="utf-8"))
+    heads = re.findall(r"^#+ (.+)$", text, re.MULTILINE)
+    return {re.sub(r"[^\w\- ]", "", h.strip().lower()).replace(" ", "-") for h in heads}
+
+
+_FENCED = re.compile(r"^```.*?^```$", re.MULTILINE | re.DOTALL)
+
+
+def test_relative_links_point_at_files_and_headings() -> None:
+    link = re.compile(r"\]\(([^)#\s]*)(?:#([^)\s]*))?\)")
     for path in [*doc_files(), ROOT / "CONTRIBUTING.md", ROOT / "CHANGELOG.md"]:
-        for target, _ in link.findall(path.read_text(encoding="utf-8")):
+        for target, anchor in link.findall(_FENCED.sub("", path.read_text(encoding="utf-8"))):
             if "://" in target:
                 continue
-            assert (path.parent / target).exists(), f"{path.relative_to(ROOT)} links to {target}, which does not exist"
+            dest = path.parent / target if target else path
+            assert dest.exists(), f"{path.relative_to(ROOT)} links to {target}, which does not exist"
+            if anchor and dest.suffix == ".md":
+                assert anchor in _anchors(dest), f"{path.relative_to(ROOT)} links to {target}#{anchor}: no such heading"
