@@ -32,11 +32,11 @@ except ModuleNotFoundError as e:  # pragma: no cover - exercised by the light ve
 
 from hexrun_gym import _hexrun
 from hexrun_gym.envs.base import HexRunBaseEnv
-from hexrun_gym.vector import _CONTACTS
+from hexrun_gym.vector import _CONTACTS, COL_EPISODE_STEP, COL_INFO, COL_REWARD, COL_TERMINATED, COL_TRUNCATED
 
 _FAILURES: dict[int, str] = dict(_hexrun.FAILURE_REASONS)
 #: The failure code's column in the scalar rows (hexrun-env's wire table).
-_COL_FAILURE = 3 + list(_hexrun.INFO_FIELDS).index("failure_code")
+_COL_FAILURE = COL_INFO["failure_code"]
 
 
 def _env_class(env_id: str) -> type[HexRunBaseEnv]:
@@ -92,10 +92,10 @@ class HexRunSB3VecEnv(VecEnv):
         # bools and counts converted; then episode_step and termination_reason.
         shown = set(_hexrun.TASK_INFO_FIELDS[config["task"]])
         cols = [
-            (name, kind, 3 + k)
-            for k, (name, (kind, optional)) in enumerate(_hexrun.INFO_FIELD_KINDS.items())
+            (name, kind, COL_INFO[name])
+            for name, (kind, optional) in _hexrun.INFO_FIELD_KINDS.items()
             if kind != "failure" and (not optional or name in shown)
-        ] + [("episode_step", "int", 3 + len(_hexrun.INFO_FIELDS))]
+        ] + [("episode_step", "int", COL_EPISODE_STEP)]
         by_kind = [[c for c in cols if c[1] == kind] for kind in ("float", "bool", "int")]
         self._info_cols = tuple([c[2] for c in group] for group in by_kind)
         self._info_names = [c[0] for group in by_kind for c in group] + ["termination_reason"]
@@ -123,8 +123,8 @@ class HexRunSB3VecEnv(VecEnv):
         assert self._actions is not None, "step_async() first"
         s = self._scalars
         self._core.step(self._actions, self._obs, s, self._final)
-        terminated = s[:, 1] != 0.0
-        truncated = s[:, 2] != 0.0
+        terminated = s[:, COL_TERMINATED] != 0.0
+        truncated = s[:, COL_TRUNCATED] != 0.0
         dones = terminated | truncated
         infos = self._step_infos(s)
         contacts = np.where(dones[:, None], self._final[:, _CONTACTS], self._obs[:, _CONTACTS]) > 0.5
@@ -133,7 +133,7 @@ class HexRunSB3VecEnv(VecEnv):
         for i in np.flatnonzero(dones):
             infos[i]["terminal_observation"] = self._final[i].copy()
             infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
-        return self._obs.copy(), s[:, 0].astype(np.float32), dones, infos
+        return self._obs.copy(), s[:, COL_REWARD].astype(np.float32), dones, infos
 
     def _step_infos(self, s: NDArray[np.float64]) -> list[dict[str, Any]]:
         """Each member's info of the step (of the episode's last step where one ended): the

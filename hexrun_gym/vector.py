@@ -28,14 +28,19 @@ from numpy.typing import NDArray
 
 from hexrun_gym import _hexrun
 from hexrun_gym.envs import HexRunEnv, HexRunSpeedEnv, HexRunTerrainEnv
-from hexrun_gym.envs.base import SEED_LIMIT, HexRunBaseEnv, check_seed, info_events_flag, render_fps
+from hexrun_gym.envs.base import OBS_SLICES, SEED_LIMIT, HexRunBaseEnv, check_seed, info_events_flag, render_fps
 
-#: Columns of the scalar rows the Rust batch writes (hexrun-env's wire tables: reward,
-#: terminated, truncated, the INFO_FIELDS, the episode step, first-of-episode).
-_INFO = {name: 3 + k for k, name in enumerate(_hexrun.INFO_FIELDS)}
-_COL_STEPS = 3 + len(_hexrun.INFO_FIELDS)
+#: The scalar row the Rust batch writes per member and step (hexrun-env's ``SCALAR_FIELDS``
+#: columns): reward, terminated, truncated, the INFO_FIELDS, the episode step, first-of-episode.
+COL_REWARD, COL_TERMINATED, COL_TRUNCATED = 0, 1, 2
+#: The column of each of the INFO_FIELDS (in their order, after truncated).
+COL_INFO: dict[str, int] = {name: COL_TRUNCATED + 1 + k for k, name in enumerate(_hexrun.INFO_FIELDS)}
+#: The episode's step count (after the INFO_FIELDS).
+COL_EPISODE_STEP = COL_TRUNCATED + 1 + len(_hexrun.INFO_FIELDS)
+#: 1 in the first row of an episode (a reset happened in this step); the row's last column.
+COL_FIRST_STEP = COL_EPISODE_STEP + 1
 _FAILURES: dict[int, str] = dict(_hexrun.FAILURE_REASONS)
-_CONTACTS = slice(7, 13)
+_CONTACTS = OBS_SLICES["contacts"]
 #: Columns that are not per-step info of the vector env (the duration is the single env's).
 _SKIPPED_INFO = ("duration", "failure_code")
 
@@ -127,7 +132,7 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
         shown = set(_hexrun.TASK_INFO_FIELDS[self._task])
         #: The info fields of this task in the order of the table: (key, its mask key, column, kind).
         self._info_columns = [
-            (name, f"_{name}", _INFO[name], kind)
+            (name, f"_{name}", COL_INFO[name], kind)
             for name, (kind, optional) in _hexrun.INFO_FIELD_KINDS.items()
             if name not in _SKIPPED_INFO and not (optional and name not in shown)
         ]
@@ -181,7 +186,8 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
             a = np.ascontiguousarray(a)
         s = self._scalars
         self._core.step(a, self._obs, s)
-        rewards, terminated, truncated = s[:, 0].copy(), s[:, 1] != 0.0, s[:, 2] != 0.0
+        rewards = s[:, COL_REWARD].copy()
+        terminated, truncated = s[:, COL_TERMINATED] != 0.0, s[:, COL_TRUNCATED] != 0.0
         if self.autoreset_mode != AutoresetMode.SAME_STEP:
             obs = self._obs.copy() if self.copy else self._obs
             return obs, rewards, terminated, truncated, self._info(obs, s, self._all)
@@ -211,11 +217,11 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
             col = cols[k]
             info[name] = col != 0.0 if kind == "bool" else col.astype(np.int64) if kind == "int" else col
             info[mask_name] = m
-        info["episode_step"] = cols[_COL_STEPS].astype(np.int64)
+        info["episode_step"] = cols[COL_EPISODE_STEP].astype(np.int64)
         info["_episode_step"] = m
         info["contacts"] = obs[:, _CONTACTS] > 0.5
         info["_contacts"] = m
-        codes = cols[_INFO["failure_code"]]
+        codes = cols[COL_INFO["failure_code"]]
         failed = (codes != 0.0) & m
         if failed.any():
             reasons = np.full(self.num_envs, None, dtype=object)

@@ -14,6 +14,7 @@ import hexrun_gym  # noqa: F401
 from hexrun_gym import _hexrun
 from hexrun_gym.envs import HexRunEnv, HexRunSpeedEnv, HexRunTerrainEnv
 from hexrun_gym.envs.base import PYTHON_ARGS, as_params, python_default, settings, type_cell
+from hexrun_gym.vector import COL_FIRST_STEP
 
 CLASSES = {"flat": HexRunEnv, "terrain": HexRunTerrainEnv, "speed": HexRunSpeedEnv}
 
@@ -98,7 +99,8 @@ def test_wire_tables_come_from_rust() -> None:
     assert reasons[1] == "height_out_of_bounds" and all(reasons[10 + i] == "hip_below_ground" for i in range(6))
     assert _hexrun.CONTACT_CODES == {"swing": 0, "stick": 1, "slip_forward": 2, "slip_backward": 3}
     assert list(_hexrun.INFO_FIELD_KINDS) == list(_hexrun.INFO_FIELDS)
-    assert _hexrun.SCALAR_FIELDS == 3 + len(_hexrun.INFO_FIELDS) + 2
+    # The row layout declared in hexrun_gym.vector ends where the Rust batch's row does.
+    assert _hexrun.SCALAR_FIELDS == COL_FIRST_STEP + 1
     # The single env's info and the vector env's info carry the same table fields.
     env = gym.make("HexRunSpeed-v0", info_events=True).unwrapped
     _, info = env.reset(seed=0)

@@ -51,6 +51,29 @@ INITIAL_STATE_KEYS = ("x", "z", "theta", "xd", "zd", "thd", "phase")
 #: Seeds are unsigned 64-bit integers.
 SEED_LIMIT = 2**64
 
+#: The observation components every task shares (hexrun-env's names, in order), then the task's own.
+_BASE_OBS_NAMES: list[str] = _hexrun.default_observation_names("flat")
+#: Each shared observation component's index by name ("height", "pitch", "x_velocity", …).
+OBS_INDEX: dict[str, int] = {name: k for k, name in enumerate(_BASE_OBS_NAMES)}
+
+
+def _obs_span(prefix: str) -> slice:
+    idx = [k for k, name in enumerate(_BASE_OBS_NAMES) if name.startswith(prefix)]
+    return slice(idx[0], idx[-1] + 1)
+
+
+#: Named parts of the observation vector, the same in every task: the body state and gait phase
+#: (height … cos_phase), the legs' contact flags, the normalised feedforward pattern the action set,
+#: then the task's own components (from ``BASE_OBS`` on; none on flat ground).
+OBS_SLICES: dict[str, slice] = {
+    "body": slice(0, _obs_span("contact_").start),
+    "contacts": _obs_span("contact_"),
+    "feedforward": _obs_span("ff_"),
+    "task": slice(_hexrun.BASE_OBS, None),
+}
+#: Actions of an env with the default settings: one per feedforward component.
+NUM_ACTIONS: int = len(_hexrun.FEEDFORWARD_NAMES)
+
 
 def settings(task: str) -> list[dict[str, Any]]:
     """The env settings of a task from the Rust table (hexrun-env's ``settings``): dicts with
