@@ -36,13 +36,22 @@ import json
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
 
 from training.train import EVAL_SEED_BASE, TEST_SEED_BASE, set_dotted, versions
+
+if TYPE_CHECKING:
+    from concurrent.futures import Future
+
+    import torch
+
+    from hexrun_gym.tasks import Task
+    from training.actor_critic import ActorCritic
 
 #: The fast trainer's defaults (``configs/fast.yaml`` per task overrides).
 CONFIG_PATH = Path(__file__).resolve().parent / "configs" / "fast.yaml"
@@ -210,58 +219,195 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
 
 
 def _train(cfg: dict[str, Any], out: str | Path | None) -> Path:
-    from concurrent.futures import Future, ThreadPoolExecutor
-
     import torch
 
-    from hexrun_gym import open_loop, pretrained
-    from hexrun_gym.tasks import get
-    from training.actor_critic import LOG_SQRT_2PI, ActorCritic, Minibatch, ppo_loss_grad
+    from hexrun_gym import open_loop
 
-    cfg = copy.deepcopy(cfg)
-    task = get(cfg["task"])
-    env_id = task.env_id
-    env_kwargs = {**task.env_kwargs, **dict(cfg.get("env_kwargs") or {})}
-    rollout_threads = max(1, int(cfg["threads"]))
-    update_threads = max(1, int(cfg.get("update_threads") or rollout_threads))
-    torch.set_num_threads(rollout_threads)
-    seed = int(cfg["seed"])
-    torch.manual_seed(seed)
-    rng = np.random.default_rng(seed)
-    stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-    run_dir = Path(out) if out else Path(cfg["runs_dir"]) / f"fast-{task.name}-{stamp}"
-    run_dir.mkdir(parents=True, exist_ok=True)
-
-    n, t_steps = int(cfg["num_envs"]), int(cfg["n_steps"])
-    parts = int(cfg.get("pipeline_parts") or 1)
-    train_kwargs = {**env_kwargs, **dict(cfg.get("train_env_kwargs") or {})}
-    env = NativeBatch(env_id, n, seed * 10_000, parts, **train_kwargs)
-    obs_dim, act_dim = env.obs_dim, env.act_dim
-    base_doc = open_loop.load(task.name).doc if cfg["residual"] else None
+    s = _Settings.from_config(cfg, out)
+    torch.set_num_threads(s.rollout_threads)
+    torch.manual_seed(s.seed)
+    rng = np.random.default_rng(s.seed)
+    s.run_dir.mkdir(parents=True, exist_ok=True)
+    env = NativeBatch(s.env_id, s.n, s.seed * 10_000, s.parts, **s.train_kwargs)
+    base_doc = open_loop.load(s.task.name).doc if s.cfg["residual"] else None
     base = open_loop.OpenLoopPolicy(base_doc) if base_doc is not None else None
+    learner = _Learner.create(s, env.obs_dim, env.act_dim)
+    layout = SampleLayout(env.obs_dim, env.act_dim)
+    # With the update overlapping the next rollout, that rollout fills the other buffer set.
+    bufs = [layout.buffers(s.t_steps, s.n) for _ in range(2 if s.overlap else 1)]
+    meta = _run_meta(s)
+    (s.run_dir / "config.json").write_text(json.dumps(meta, indent=1, default=str) + "\n")
+    print(
+        f"fast PPO on {s.env_id} {s.env_kwargs or ''} for {s.updates * s.batch:,} steps ({s.n} envs × {s.t_steps}, "
+        f"residual on {'the best open-loop gait' if base else 'the zero action'}"
+        f"{'; each update overlapping the next rollout' if s.overlap else ''}); run dir {s.run_dir}",
+        flush=True,
+    )
+    bar = _progress_bar(s)
+    env.reset()
+    if learner.obs_rms is not None:
+        learner.obs_rms.update(np.concatenate(env.obs))
+    t0 = time.time()
+    rollouts = _Rollouts(s, env, layout, base, learner)
+    evaluator = _Evaluator(s, learner, base_doc, t0)
+    step = _update_loop(s, learner, layout, rollouts, evaluator, bufs, rng, bar, t0)
+    wall = time.time() - t0
+    rollouts.shutdown()
+    if bar is not None:
+        bar.close()
+    _write_csv(s.run_dir / "progress.csv", evaluator.progress)
+    if s.eval_freq > 0:
+        evaluator.evaluate(step)
+    save_policy(s.run_dir / "policy.npz", learner.agent, learner.obs_rms, s.cfg, base_doc, s.env_id, s.env_kwargs)
+    _finish(s, meta, rollouts.timers, step, wall)
+    return s.run_dir
 
-    agent = ActorCritic(obs_dim, act_dim, cfg["hidden"], cfg["log_std_init"])
-    # One tensor: the actor's and the critic's weights side by side (training.actor_critic).
-    opt = torch.optim.Adam([agent.flat], lr=float(cfg["lr"]), eps=1e-5, fused=bool(cfg.get("fused_adam")))
-    obs_rms = RunningMeanStd((obs_dim,)) if cfg["norm_obs"] else None
-    ret_rms = RunningMeanStd(()) if cfg["norm_reward"] else None
-    disc_ret = np.zeros(n)
-    gamma, lam = float(cfg["gamma"]), float(cfg["gae_lambda"])
 
-    def norm(o: np.ndarray) -> np.ndarray:
-        if obs_rms is None:
+@dataclass(frozen=True)
+class _Settings:
+    """A run's settings, read once from its configuration (a deep copy of it)."""
+
+    cfg: dict[str, Any]
+    task: Task
+    env_id: str
+    env_kwargs: dict[str, Any]
+    train_kwargs: dict[str, Any]
+    seed: int
+    rollout_threads: int
+    update_threads: int
+    stamp: str
+    run_dir: Path
+    n: int
+    t_steps: int
+    parts: int
+    overlap: bool
+    gamma: float
+    lam: float
+    updates: int
+    batch: int
+    mb: int
+    eval_freq: int
+    eval_eps: int
+    epochs: int
+    clip: float
+    vf_coef: float
+    ent_coef: float
+    max_grad_norm: float
+
+    @staticmethod
+    def from_config(cfg: dict[str, Any], out: str | Path | None) -> _Settings:
+        from hexrun_gym.tasks import get
+
+        cfg = copy.deepcopy(cfg)
+        task = get(cfg["task"])
+        env_kwargs = {**task.env_kwargs, **dict(cfg.get("env_kwargs") or {})}
+        rollout_threads = max(1, int(cfg["threads"]))
+        stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+        n, t_steps = int(cfg["num_envs"]), int(cfg["n_steps"])
+        batch = n * t_steps
+        return _Settings(
+            cfg=cfg,
+            task=task,
+            env_id=task.env_id,
+            env_kwargs=env_kwargs,
+            train_kwargs={**env_kwargs, **dict(cfg.get("train_env_kwargs") or {})},
+            seed=int(cfg["seed"]),
+            rollout_threads=rollout_threads,
+            update_threads=max(1, int(cfg.get("update_threads") or rollout_threads)),
+            stamp=stamp,
+            run_dir=Path(out) if out else Path(cfg["runs_dir"]) / f"fast-{task.name}-{stamp}",
+            n=n,
+            t_steps=t_steps,
+            parts=int(cfg.get("pipeline_parts") or 1),
+            overlap=bool(cfg.get("overlap_update")),
+            gamma=float(cfg["gamma"]),
+            lam=float(cfg["gae_lambda"]),
+            updates=max(1, int(cfg["total_timesteps"]) // batch),
+            batch=batch,
+            mb=batch // int(cfg["minibatches"]),
+            eval_freq=int(cfg["eval"]["freq"]),
+            eval_eps=int(cfg["eval"]["episodes"]),
+            epochs=int(cfg["epochs"]),
+            clip=float(cfg["clip"]),
+            vf_coef=float(cfg["vf_coef"]),
+            ent_coef=float(cfg["ent_coef"]),
+            max_grad_norm=float(cfg["max_grad_norm"]),
+        )
+
+    @property
+    def switch_threads(self) -> bool:
+        """The update runs with its own torch thread count (only when it does not overlap a rollout)."""
+        return self.update_threads != self.rollout_threads and not self.overlap
+
+
+@dataclass
+class _Learner:
+    """What training changes: the network, its optimizer and the observation and return statistics."""
+
+    agent: ActorCritic
+    opt: Any
+    obs_rms: RunningMeanStd | None
+    ret_rms: RunningMeanStd | None
+
+    @staticmethod
+    def create(s: _Settings, obs_dim: int, act_dim: int) -> _Learner:
+        import torch
+
+        from training.actor_critic import ActorCritic
+
+        agent = ActorCritic(obs_dim, act_dim, s.cfg["hidden"], s.cfg["log_std_init"])
+        # One tensor: the actor's and the critic's weights side by side (training.actor_critic).
+        opt = torch.optim.Adam([agent.flat], lr=float(s.cfg["lr"]), eps=1e-5, fused=bool(s.cfg.get("fused_adam")))
+        obs_rms = RunningMeanStd((obs_dim,)) if s.cfg["norm_obs"] else None
+        ret_rms = RunningMeanStd(()) if s.cfg["norm_reward"] else None
+        return _Learner(agent, opt, obs_rms, ret_rms)
+
+    def norm(self, o: np.ndarray) -> np.ndarray:
+        """Observations as the network sees them: normalised, clipped to ±10, float32."""
+        if self.obs_rms is None:
             return o.astype(np.float32)
-        return np.clip((o - obs_rms.mean) / obs_rms.std, -10, 10).astype(np.float32)
+        return np.clip((o - self.obs_rms.mean) / self.obs_rms.std, -10, 10).astype(np.float32)
 
-    # A rollout's samples in one tensor, a row per (step, member): the normalised observation, the
-    # action, its log-probability, then (filled by the update) the advantage and the return target;
-    # an epoch's shuffle is then one gather, and its minibatches are views.
-    c_act, c_logp, c_adv, c_ret = obs_dim, obs_dim + act_dim, obs_dim + act_dim + 1, obs_dim + act_dim + 2
-    width = obs_dim + act_dim + 3
 
-    def buffers() -> dict[str, Any]:
+@dataclass(frozen=True)
+class SampleLayout:
+    """A rollout's samples in one tensor, a row per (step, member): the normalised observation, the
+    action, its log-probability, then (filled by the update) the advantage and the return target;
+    an epoch's shuffle is then one gather, and its minibatches are views."""
+
+    obs_dim: int
+    act_dim: int
+
+    @property
+    def obs(self) -> slice:
+        return slice(None, self.obs_dim)
+
+    @property
+    def act(self) -> slice:
+        return slice(self.obs_dim, self.obs_dim + self.act_dim)
+
+    @property
+    def logp(self) -> int:
+        return self.obs_dim + self.act_dim
+
+    @property
+    def adv(self) -> int:
+        return self.obs_dim + self.act_dim + 1
+
+    @property
+    def ret(self) -> int:
+        return self.obs_dim + self.act_dim + 2
+
+    @property
+    def width(self) -> int:
+        return self.obs_dim + self.act_dim + 3
+
+    def buffers(self, t_steps: int, n: int) -> dict[str, Any]:
+        """One rollout's buffers: the samples, rewards, ends, values and the bootstrap value."""
+        import torch
+
         buf: dict[str, Any] = {
-            "sample": torch.zeros((t_steps, n, width)),
+            "sample": torch.zeros((t_steps, n, self.width)),
             "rew": torch.zeros((t_steps, n)),
             "done": torch.zeros((t_steps, n)),
             "val": torch.zeros((t_steps, n)),
@@ -271,279 +417,377 @@ def _train(cfg: dict[str, Any], out: str | Path | None) -> Path:
         buf.update({f"{k}_np": buf[k].numpy() for k in ("sample", "rew", "done")})
         return buf
 
-    overlap = bool(cfg.get("overlap_update"))
-    # With the update overlapping the next rollout, that rollout fills the other buffer set.
-    bufs = [buffers(), buffers()] if overlap else [buffers()]
 
-    updates = max(1, int(cfg["total_timesteps"]) // (n * t_steps))
-    batch = n * t_steps
-    mb = batch // int(cfg["minibatches"])
-    eval_freq, eval_eps = int(cfg["eval"]["freq"]), int(cfg["eval"]["episodes"])
-    eval_seeds = [EVAL_SEED_BASE + k for k in range(eval_eps)]
-    best_score, next_eval = -np.inf, eval_freq
-    evals: list[dict[str, float]] = []
-    progress: list[dict[str, float]] = []
-    sign = 1.0 if task.higher_is_better else -1.0
+@dataclass
+class _Timers:
+    """Seconds spent waiting for the env, in the update and waiting for the overlapping rollout."""
 
-    def evaluate_now(step: int) -> None:
-        nonlocal best_score
-        from hexrun_gym.baseline import batch_rollout
+    wait: float = 0.0
+    update: float = 0.0
+    rollout_wait: float = 0.0
 
-        pol = pretrained.Policy(
-            _meta_dict(cfg, env_id, env_kwargs, base_doc),
-            agent.actor_arrays(),
-            None if obs_rms is None else (obs_rms.mean.copy(), obs_rms.var.copy()),
-        )
-        r = batch_rollout(pol.act, env_id, eval_seeds, env_kwargs)
-        row = {"timesteps": float(step), "wall_time": time.time() - t0}
-        for k, v in r.items():
-            # The survived flags' mean is the survival, the name of evaluate()'s metric.
-            row["survival" if k == "survived" else k] = float(np.nanmean(v)) if np.isfinite(v).any() else float("nan")
-        evals.append(row)
-        _write_csv(run_dir / "evaluations.csv", evals)
-        score = sign * row[task.metric] if np.isfinite(row[task.metric]) else -np.inf
-        if score >= best_score:
-            best_score = score
-            save_policy(run_dir / "best_policy.npz", agent, obs_rms, cfg, base_doc, env_id, env_kwargs)
 
-    meta: dict[str, Any] = {
-        "config": cfg,
-        "env_id": env_id,
-        "env_kwargs": env_kwargs,
-        "train_env_kwargs": train_kwargs,
-        "versions": versions(),
-        "seeds": {
-            "train_members": f"{seed * 10_000} + i, i < {n}",
-            "eval": f"{EVAL_SEED_BASE} + k, k < {eval_eps}",
-            "test_base": TEST_SEED_BASE,
-        },
-        "command": " ".join([Path(sys.executable).name, "-m", "training.fast", *sys.argv[1:]]),
-        "started": stamp,
-    }
-    (run_dir / "config.json").write_text(json.dumps(meta, indent=1, default=str) + "\n")
-    print(
-        f"fast PPO on {env_id} {env_kwargs or ''} for {updates * batch:,} steps ({n} envs × {t_steps}, "
-        f"residual on {'the best open-loop gait' if base else 'the zero action'}"
-        f"{'; each update overlapping the next rollout' if overlap else ''}); run dir {run_dir}",
-        flush=True,
-    )
+@dataclass
+class _Episodes:
+    """The training members' running episodes and the finished ones' return, length and fall."""
 
-    bar: Any = None
-    if cfg["progress_bar"]:
-        from tqdm import tqdm
+    running_return: np.ndarray
+    running_length: np.ndarray
+    returns: list[float] = field(default_factory=list)
+    falls: list[float] = field(default_factory=list)
+    lengths: list[float] = field(default_factory=list)
 
-        bar = tqdm(total=updates * batch, unit="step", unit_scale=True, leave=False, desc=f"fast {task.name}")
-    env.reset()
-    if obs_rms is not None:
-        obs_rms.update(np.concatenate(env.obs))
-    t0 = time.time()
-    ep_ret, ep_len = np.zeros(n), np.zeros(n)
-    done_returns: list[float] = []
-    done_falls: list[float] = []
-    done_lengths: list[float] = []
-    step = 0
-    # One worker: the parts' env steps run one after another, each overlapping the policy's work on
-    # the other parts (the step releases the GIL; the batch inside it runs on rayon's threads). With
-    # one part the rollout's thread steps the batch itself: there is nothing to overlap it with.
-    pool = ThreadPoolExecutor(max_workers=1) if parts > 1 else None
-    # With overlap_update, a second worker runs the next rollout while the update runs here.
-    rollout_pool = ThreadPoolExecutor(max_workers=1) if overlap else None
-    pending: list[Future[None] | None] = [None] * parts
-    # Each part's actions, read by its env step until collect() has waited for it.
-    actions = [np.zeros((sl.stop - sl.start, act_dim), np.float32) for sl in env.slices]
-    t_wait = t_update = t_rollout_wait = 0.0
-    stepped: Future[None] = Future()
-    stepped.set_result(None)
+    def book(self, sl: slice, rew: np.ndarray, ended: np.ndarray, fell: np.ndarray) -> None:
+        """Adds a step's rewards of the members ``sl``; closes the episodes of ``ended`` (indices
+        in ``sl``; ``fell`` says which of them terminated)."""
+        self.running_return[sl] += rew
+        self.running_length[sl] += 1
+        if ended.size:
+            g = ended + sl.start
+            self.returns.extend(self.running_return[g].tolist())
+            self.lengths.extend(self.running_length[g].tolist())
+            self.falls.extend(fell.astype(float).tolist())
+            self.running_return[g] = 0.0
+            self.running_length[g] = 0
 
-    def act(net: ActorCritic, std: torch.Tensor, logp0: torch.Tensor, buf: Mapping[str, Any], p: int, t: int) -> None:
+
+class _Rollouts:
+    """Collects rollouts on the native batch, its parts pipelined: a part's env step (in a worker
+    thread, the GIL released) overlaps the policy's work on the other parts."""
+
+    def __init__(self, s: _Settings, env: NativeBatch, layout: SampleLayout, base: Any, learner: _Learner) -> None:
+        from concurrent.futures import Future, ThreadPoolExecutor
+
+        from hexrun_gym.vector import COL_REWARD, COL_TERMINATED, COL_TRUNCATED
+
+        self.s, self.env, self.layout, self.base, self.learner = s, env, layout, base, learner
+        self.disc_ret = np.zeros(s.n)
+        self.episodes = _Episodes(np.zeros(s.n), np.zeros(s.n))
+        self.timers = _Timers()
+        self._cols = (COL_REWARD, COL_TERMINATED, COL_TRUNCATED)
+        # One worker: the parts' env steps run one after another, each overlapping the policy's work
+        # on the other parts (the step releases the GIL; the batch inside it runs on rayon's threads).
+        # With one part the rollout's thread steps the batch itself: there is nothing to overlap it with.
+        self.pool = ThreadPoolExecutor(max_workers=1) if s.parts > 1 else None
+        # With overlap_update, a second worker runs the next rollout while the update runs.
+        self.rollout_pool = ThreadPoolExecutor(max_workers=1) if s.overlap else None
+        self.pending: list[Future[None] | None] = [None] * s.parts
+        # Each part's actions, read by its env step until collect() has waited for it.
+        self.actions = [np.zeros((sl.stop - sl.start, env.act_dim), np.float32) for sl in env.slices]
+        self._stepped: Future[None] = Future()
+        self._stepped.set_result(None)
+
+    def behaviour(self) -> ActorCritic:
+        """The policy the next rollout samples with: the agent itself, or (overlapping the update)
+        a frozen copy of it; PPO's ratio is then taken against the copy's log-probabilities."""
+        agent = self.learner.agent
+        return agent.frozen() if self.s.overlap else agent
+
+    def run(self, net: ActorCritic, buf: dict[str, Any]) -> None:
+        """One rollout of ``t_steps`` decisions with the behaviour policy ``net`` into ``buf``."""
+        import torch
+
+        from training.actor_critic import LOG_SQRT_2PI
+
+        t_steps, parts = self.s.t_steps, self.s.parts
+        std = net.log_std.exp()
+        logp0 = net.log_std.sum() + self.env.act_dim * LOG_SQRT_2PI
+        for t in range(t_steps):
+            for p in range(parts):
+                if self.pending[p] is not None:
+                    self.collect(net, buf, p, t - 1)
+                self.act(net, std, logp0, buf, p, t)
+        for p in range(parts):
+            self.collect(net, buf, p, t_steps - 1)
+        buf["next_val"] = net.forward(torch.from_numpy(self.learner.norm(np.concatenate(self.env.obs))))[1]
+
+    def submit(self, net: ActorCritic, buf: dict[str, Any]) -> Future[None]:
+        """Runs :meth:`run` in the rollout worker (``overlap_update``)."""
+        assert self.rollout_pool is not None
+        return self.rollout_pool.submit(self.run, net, buf)
+
+    def act(
+        self, net: ActorCritic, std: torch.Tensor, logp0: torch.Tensor, buf: Mapping[str, Any], p: int, t: int
+    ) -> None:
         """Samples part p's actions at rollout step t with ``net`` (``std`` = exp(log σ), ``logp0`` =
         Σ log σ + A·log √(2π)) and starts its env step."""
-        nonlocal t_wait
+        import torch
+
+        env, lay = self.env, self.layout
         sl = env.slices[p]
-        buf["sample_np"][t, sl, :obs_dim] = norm(env.obs[p])
+        buf["sample_np"][t, sl, lay.obs] = self.learner.norm(env.obs[p])
         row = buf["sample"][t, sl]
-        mean, val, _ = net.forward(row[:, :obs_dim])
+        mean, val, _ = net.forward(row[:, lay.obs])
         noise = torch.randn(mean.shape)
-        a = row[:, c_act:c_logp]
+        a = row[:, lay.act]
         torch.addcmul(mean, std, noise, out=a)
         # log N(a; μ, σ) with (a − μ)/σ = the noise
-        row[:, c_logp] = noise.square_().sum(-1).mul_(-0.5).sub_(logp0)
+        row[:, lay.logp] = noise.square_().sum(-1).mul_(-0.5).sub_(logp0)
         buf["val"][t, sl] = val
-        out = actions[p]
-        if base is not None:
-            np.add(buf["sample_np"][t, sl, c_act:c_logp], base.act(env.obs[p]), out=out)
+        out = self.actions[p]
+        if self.base is not None:
+            np.add(buf["sample_np"][t, sl, lay.act], self.base.act(env.obs[p]), out=out)
         else:
-            out[...] = buf["sample_np"][t, sl, c_act:c_logp]
+            out[...] = buf["sample_np"][t, sl, lay.act]
         np.clip(out, -1.0, 1.0, out=out)
-        if pool is not None:
-            pending[p] = pool.submit(env.step, p, out)
+        if self.pool is not None:
+            self.pending[p] = self.pool.submit(env.step, p, out)
         else:
             tw = time.perf_counter()
             env.step(p, out)
-            t_wait += time.perf_counter() - tw
-            pending[p] = stepped
+            self.timers.wait += time.perf_counter() - tw
+            self.pending[p] = self._stepped
 
-    def collect(net: Any, buf: Mapping[str, Any], p: int, t: int) -> None:
+    def collect(self, net: ActorCritic, buf: Mapping[str, Any], p: int, t: int) -> None:
         """Waits for part p's env step of rollout step t and books its rewards and ends."""
-        nonlocal disc_ret, t_wait
-        fut = pending[p]
+        fut = self.pending[p]
         assert fut is not None
         tw = time.perf_counter()
         fut.result()
-        t_wait += time.perf_counter() - tw
-        pending[p] = None
-        sl = env.slices[p]
-        sc = env.scalars[p]
-        rew = sc[:, 0].copy()
-        term, dones = sc[:, 1] != 0.0, sc[:, 1:3].any(axis=1)
-        ep_ret[sl] += rew
-        ep_len[sl] += 1
-        r = rew
+        self.timers.wait += time.perf_counter() - tw
+        self.pending[p] = None
+        sl = self.env.slices[p]
+        sc = self.env.scalars[p]
+        c_rew, c_term, c_trunc = self._cols
+        rew = sc[:, c_rew].copy()
+        term, dones = sc[:, c_term] != 0.0, sc[:, c_term : c_trunc + 1].any(axis=1)
         ended = np.flatnonzero(dones)
-        if ended.size:
-            g = ended + sl.start
-            done_returns.extend(ep_ret[g].tolist())
-            done_lengths.extend(ep_len[g].tolist())
-            fell = term[ended]
-            done_falls.extend(fell.astype(float).tolist())
-            ep_ret[g] = 0.0
-            ep_len[g] = 0
-            timeouts = ended[~fell]
-            if timeouts.size:
-                # A time-out is not a fall: bootstrap from the final observation's value (the
-                # critic is in normalised-return units, hence the scale).
-                v_final = net.value(torch.from_numpy(norm(env.final[p][timeouts]))).numpy()
-                scale = ret_rms.std if ret_rms is not None else 1.0
-                r = rew.copy()
-                r[timeouts] += gamma * v_final * scale
+        fell = term[ended]
+        self.episodes.book(sl, rew, ended, fell)
+        r = self._bootstrap_timeouts(net, p, rew, ended[~fell]) if ended.size else rew
+        ret_rms = self.learner.ret_rms
         if ret_rms is not None:
-            d = disc_ret[sl] * gamma + rew
+            d = self.disc_ret[sl] * self.s.gamma + rew
             ret_rms.update(d)
             d[dones] = 0.0
-            disc_ret[sl] = d
+            self.disc_ret[sl] = d
             r = np.clip(r / ret_rms.std, -10, 10)
         buf["rew_np"][t, sl] = r
         buf["done_np"][t, sl] = dones
-        if obs_rms is not None:
-            obs_rms.update(env.obs[p])
+        if self.learner.obs_rms is not None:
+            self.learner.obs_rms.update(self.env.obs[p])
 
-    def rollout(net: ActorCritic, buf: dict[str, Any]) -> None:
-        """One rollout of ``t_steps`` decisions with the behaviour policy ``net`` into ``buf``."""
-        std = net.log_std.exp()
-        logp0 = net.log_std.sum() + act_dim * LOG_SQRT_2PI
-        for t in range(t_steps):
-            for p in range(parts):
-                if pending[p] is not None:
-                    collect(net, buf, p, t - 1)
-                act(net, std, logp0, buf, p, t)
-        for p in range(parts):
-            collect(net, buf, p, t_steps - 1)
-        buf["next_val"] = net.forward(torch.from_numpy(norm(np.concatenate(env.obs))))[1]
+    def _bootstrap_timeouts(self, net: ActorCritic, p: int, rew: np.ndarray, timeouts: np.ndarray) -> np.ndarray:
+        """The rewards with a time-out's bootstrap added: a time-out is not a fall, so the final
+        observation's value counts (the critic is in normalised-return units, hence the scale)."""
+        if not timeouts.size:
+            return rew
+        import torch
 
-    def behaviour() -> ActorCritic:
-        """The policy the next rollout samples with: the agent itself, or (overlapping the update)
-        a frozen copy of it; PPO's ratio is then taken against the copy's log-probabilities."""
-        return agent.frozen() if overlap else agent
+        v_final = net.value(torch.from_numpy(self.learner.norm(self.env.final[p][timeouts]))).numpy()
+        ret_rms = self.learner.ret_rms
+        scale = ret_rms.std if ret_rms is not None else 1.0
+        r = rew.copy()
+        r[timeouts] += self.s.gamma * v_final * scale
+        return r
 
-    epochs, clip, vf_coef = int(cfg["epochs"]), float(cfg["clip"]), float(cfg["vf_coef"])
-    ent_coef, max_grad_norm = float(cfg["ent_coef"]), float(cfg["max_grad_norm"])
-    rollout(agent, bufs[0])
-    for upd in range(updates):
+    def shutdown(self) -> None:
+        if self.pool is not None:
+            self.pool.shutdown()
+        if self.rollout_pool is not None:
+            self.rollout_pool.shutdown()
+
+
+class _Evaluator:
+    """The periodic evaluation on the evaluation seeds (``evaluations.csv``, ``best_policy.npz``
+    when the task's metric is at its best so far) and the progress rows (``progress.csv``)."""
+
+    def __init__(self, s: _Settings, learner: _Learner, base_doc: Mapping[str, Any] | None, t0: float) -> None:
+        self.s, self.learner, self.base_doc, self.t0 = s, learner, base_doc, t0
+        self.eval_seeds = [EVAL_SEED_BASE + k for k in range(s.eval_eps)]
+        self.best_score = -np.inf
+        self.next_eval = s.eval_freq
+        self.sign = 1.0 if s.task.higher_is_better else -1.0
+        self.evals: list[dict[str, float]] = []
+        self.progress: list[dict[str, float]] = []
+
+    def due(self, step: int) -> bool:
+        """Whether an evaluation is due at ``step`` (and then schedules the next one)."""
+        if self.s.eval_freq > 0 and step >= self.next_eval:
+            self.next_eval += self.s.eval_freq
+            return True
+        return False
+
+    def evaluate(self, step: int) -> None:
+        from hexrun_gym import pretrained
+        from hexrun_gym.baseline import batch_rollout
+
+        s, agent, obs_rms = self.s, self.learner.agent, self.learner.obs_rms
+        pol = pretrained.Policy(
+            _meta_dict(s.cfg, s.env_id, s.env_kwargs, self.base_doc),
+            agent.actor_arrays(),
+            None if obs_rms is None else (obs_rms.mean.copy(), obs_rms.var.copy()),
+        )
+        r = batch_rollout(pol.act, s.env_id, self.eval_seeds, s.env_kwargs)
+        row = {"timesteps": float(step), "wall_time": time.time() - self.t0}
+        for k, v in r.items():
+            # The survived flags' mean is the survival, the name of evaluate()'s metric.
+            row["survival" if k == "survived" else k] = float(np.nanmean(v)) if np.isfinite(v).any() else float("nan")
+        self.evals.append(row)
+        _write_csv(s.run_dir / "evaluations.csv", self.evals)
+        metric = row[s.task.metric]
+        score = self.sign * metric if np.isfinite(metric) else -np.inf
+        if score >= self.best_score:
+            self.best_score = score
+            save_policy(s.run_dir / "best_policy.npz", agent, obs_rms, s.cfg, self.base_doc, s.env_id, s.env_kwargs)
+
+    def log_progress(self, step: int, timers: _Timers, episodes: _Episodes, clipfrac: float, vloss: Any) -> None:
+        recent = episodes.returns[-200:]
+        self.progress.append(
+            {
+                "timesteps": float(step),
+                "wall_time": time.time() - self.t0,
+                "env_wait_time": timers.wait,
+                "update_time": timers.update,
+                "rollout_wait_time": timers.rollout_wait,
+                "episode_return": float(np.mean(recent)) if recent else float("nan"),
+                "episode_length": float(np.mean(episodes.lengths[-200:])) if episodes.lengths else float("nan"),
+                "fall_rate": float(np.mean(episodes.falls[-200:])) if episodes.falls else float("nan"),
+                "std": float(self.learner.agent.log_std.exp().mean()),
+                "clipfrac": clipfrac,
+                "value_loss": float(vloss) if self.s.epochs else float("nan"),
+            }
+        )
+
+
+def _update_loop(
+    s: _Settings,
+    learner: _Learner,
+    layout: SampleLayout,
+    rollouts: _Rollouts,
+    evaluator: _Evaluator,
+    bufs: list[dict[str, Any]],
+    rng: np.random.Generator,
+    bar: Any,
+    t0: float,
+) -> int:
+    """The first rollout, then ``updates`` PPO updates, each followed (or, with ``overlap_update``,
+    accompanied) by the next rollout; returns the steps trained."""
+    step = 0
+    rollouts.run(learner.agent, bufs[0])
+    for upd in range(s.updates):
         buf = bufs[upd % len(bufs)]
-        step += batch
+        step += s.batch
         next_rollout: Future[None] | None = None
-        if rollout_pool is not None and upd + 1 < updates:
-            next_rollout = rollout_pool.submit(rollout, behaviour(), bufs[(upd + 1) % len(bufs)])
-        if cfg["anneal_lr"]:
-            opt.param_groups[0]["lr"] = float(cfg["lr"]) * (1.0 - upd / updates)
+        if rollouts.rollout_pool is not None and upd + 1 < s.updates:
+            next_rollout = rollouts.submit(rollouts.behaviour(), bufs[(upd + 1) % len(bufs)])
+        if s.cfg["anneal_lr"]:
+            learner.opt.param_groups[0]["lr"] = float(s.cfg["lr"]) * (1.0 - upd / s.updates)
         tu = time.perf_counter()
-        # GAE(λ); done[t] marks that the episode ended at step t (the next obs is a new episode's).
-        with torch.no_grad():
-            adv = torch.zeros((t_steps, n))
-            last = torch.zeros(n)
-            for t in reversed(range(t_steps)):
-                nv = buf["next_val"] if t == t_steps - 1 else buf["val"][t + 1]
-                nonterm = 1.0 - buf["done"][t]
-                delta = buf["rew"][t] + gamma * nv * nonterm - buf["val"][t]
-                last = delta + gamma * lam * nonterm * last
-                adv[t] = last
-            ret = adv + buf["val"]
-        samples = buf["sample"].view(batch, width)
-        samples[:, c_adv] = adv.reshape(batch)
-        samples[:, c_ret] = ret.reshape(batch)
-        if update_threads != rollout_threads and not overlap:
-            torch.set_num_threads(update_threads)
-        n_clipped = torch.zeros((), dtype=torch.int64)
-        for _ in range(epochs):
-            # One gather per epoch; the minibatches are slices (views) of it.
-            e = samples.index_select(0, torch.from_numpy(rng.permutation(batch)))
-            for s in range(0, batch, mb):
-                m = e[s : s + mb]
-                part = Minibatch(m[:, :obs_dim], m[:, c_act:c_logp], m[:, c_logp], m[:, c_adv], m[:, c_ret])
-                _, vloss, clipped = ppo_loss_grad(agent, part, clip, vf_coef, ent_coef)
-                agent.clip_grad_norm_(max_grad_norm)
-                opt.step()
-                n_clipped += clipped
-        clipfrac = float(n_clipped) / max(1, epochs * batch)
-        if update_threads != rollout_threads and not overlap:
-            torch.set_num_threads(rollout_threads)
-        t_update += time.perf_counter() - tu
+        clipfrac, vloss = _ppo_update(s, learner, layout, buf, rng)
+        rollouts.timers.update += time.perf_counter() - tu
         if next_rollout is not None:
             tw = time.perf_counter()
             next_rollout.result()
-            t_rollout_wait += time.perf_counter() - tw
-        recent = done_returns[-200:]
-        progress.append(
-            {
-                "timesteps": float(step),
-                "wall_time": time.time() - t0,
-                "env_wait_time": t_wait,
-                "update_time": t_update,
-                "rollout_wait_time": t_rollout_wait,
-                "episode_return": float(np.mean(recent)) if recent else float("nan"),
-                "episode_length": float(np.mean(done_lengths[-200:])) if done_lengths else float("nan"),
-                "fall_rate": float(np.mean(done_falls[-200:])) if done_falls else float("nan"),
-                "std": float(agent.log_std.exp().mean()),
-                "clipfrac": clipfrac,
-                "value_loss": float(vloss) if epochs else float("nan"),
-            }
-        )
+            rollouts.timers.rollout_wait += time.perf_counter() - tw
+        evaluator.log_progress(step, rollouts.timers, rollouts.episodes, clipfrac, vloss)
         if bar is not None:
-            bar.update(batch)
-            bar.set_postfix(ret=f"{progress[-1]['episode_return']:.1f}", fall=f"{progress[-1]['fall_rate']:.3f}")
-        if eval_freq > 0 and step >= next_eval:
-            next_eval += eval_freq
-            evaluate_now(step)
-        if not overlap and upd + 1 < updates:
-            rollout(agent, buf)
-    wall = time.time() - t0
-    if pool is not None:
-        pool.shutdown()
-    if rollout_pool is not None:
-        rollout_pool.shutdown()
-    if bar is not None:
-        bar.close()
-    _write_csv(run_dir / "progress.csv", progress)
-    if eval_freq > 0:
-        evaluate_now(step)
-    save_policy(run_dir / "policy.npz", agent, obs_rms, cfg, base_doc, env_id, env_kwargs)
+            last = evaluator.progress[-1]
+            bar.update(s.batch)
+            bar.set_postfix(ret=f"{last['episode_return']:.1f}", fall=f"{last['fall_rate']:.3f}")
+        if evaluator.due(step):
+            evaluator.evaluate(step)
+        if not s.overlap and upd + 1 < s.updates:
+            rollouts.run(learner.agent, buf)
+    return step
+
+
+def _gae(s: _Settings, buf: Mapping[str, Any]) -> tuple[torch.Tensor, torch.Tensor]:
+    """GAE(λ) advantages and return targets of a rollout; done[t] marks that the episode ended at
+    step t (the next obs is a new episode's)."""
+    import torch
+
+    with torch.no_grad():
+        adv = torch.zeros((s.t_steps, s.n))
+        last = torch.zeros(s.n)
+        for t in reversed(range(s.t_steps)):
+            nv = buf["next_val"] if t == s.t_steps - 1 else buf["val"][t + 1]
+            nonterm = 1.0 - buf["done"][t]
+            delta = buf["rew"][t] + s.gamma * nv * nonterm - buf["val"][t]
+            last = delta + s.gamma * s.lam * nonterm * last
+            adv[t] = last
+        ret = adv + buf["val"]
+    return adv, ret
+
+
+def _ppo_update(
+    s: _Settings, learner: _Learner, layout: SampleLayout, buf: Mapping[str, Any], rng: np.random.Generator
+) -> tuple[float, Any]:
+    """One PPO update on a rollout: ``epochs`` shuffled passes of minibatch steps; returns the
+    fraction of clipped ratios and the last minibatch's value loss (None without epochs)."""
+    import torch
+
+    from training.actor_critic import Minibatch, ppo_loss_grad
+
+    adv, ret = _gae(s, buf)
+    samples = buf["sample"].view(s.batch, layout.width)
+    samples[:, layout.adv] = adv.reshape(s.batch)
+    samples[:, layout.ret] = ret.reshape(s.batch)
+    if s.switch_threads:
+        torch.set_num_threads(s.update_threads)
+    n_clipped = torch.zeros((), dtype=torch.int64)
+    vloss = None
+    for _ in range(s.epochs):
+        # One gather per epoch; the minibatches are slices (views) of it.
+        e = samples.index_select(0, torch.from_numpy(rng.permutation(s.batch)))
+        for lo in range(0, s.batch, s.mb):
+            m = e[lo : lo + s.mb]
+            part = Minibatch(m[:, layout.obs], m[:, layout.act], m[:, layout.logp], m[:, layout.adv], m[:, layout.ret])
+            _, vloss, clipped = ppo_loss_grad(learner.agent, part, s.clip, s.vf_coef, s.ent_coef)
+            learner.agent.clip_grad_norm_(s.max_grad_norm)
+            learner.opt.step()
+            n_clipped += clipped
+    clipfrac = float(n_clipped) / max(1, s.epochs * s.batch)
+    if s.switch_threads:
+        torch.set_num_threads(s.rollout_threads)
+    return clipfrac, vloss
+
+
+def _run_meta(s: _Settings) -> dict[str, Any]:
+    """``config.json``'s contents at the start (:func:`_finish` adds the timings)."""
+    return {
+        "config": s.cfg,
+        "env_id": s.env_id,
+        "env_kwargs": s.env_kwargs,
+        "train_env_kwargs": s.train_kwargs,
+        "versions": versions(),
+        "seeds": {
+            "train_members": f"{s.seed * 10_000} + i, i < {s.n}",
+            "eval": f"{EVAL_SEED_BASE} + k, k < {s.eval_eps}",
+            "test_base": TEST_SEED_BASE,
+        },
+        "command": " ".join([Path(sys.executable).name, "-m", "training.fast", *sys.argv[1:]]),
+        "started": s.stamp,
+    }
+
+
+def _progress_bar(s: _Settings) -> Any:
+    if not s.cfg["progress_bar"]:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=s.updates * s.batch, unit="step", unit_scale=True, leave=False, desc=f"fast {s.task.name}")
+
+
+def _finish(s: _Settings, meta: dict[str, Any], timers: _Timers, step: int, wall: float) -> None:
+    """Adds the timings to ``config.json`` and prints the run's summary line."""
     meta.update(
         {
             "wall_time_s": round(wall, 1),
             "timesteps": step,
             "steps_per_s": round(step / wall, 1),
-            "env_wait_time_s": round(t_wait, 1),
-            "update_time_s": round(t_update, 1),
-            "rollout_wait_time_s": round(t_rollout_wait, 1),
+            "env_wait_time_s": round(timers.wait, 1),
+            "update_time_s": round(timers.update, 1),
+            "rollout_wait_time_s": round(timers.rollout_wait, 1),
         }
     )
-    (run_dir / "config.json").write_text(json.dumps(meta, indent=1, default=str) + "\n")
+    (s.run_dir / "config.json").write_text(json.dumps(meta, indent=1, default=str) + "\n")
     print(
         f"done: {step:,} steps in {wall:.0f} s ({step / wall:,.0f} steps/s; waiting for the env "
-        f"{100 * t_wait / wall:.0f} %, update {100 * t_update / wall:.0f} %); saved {run_dir / 'policy.npz'}",
+        f"{100 * timers.wait / wall:.0f} %, update {100 * timers.update / wall:.0f} %); "
+        f"saved {s.run_dir / 'policy.npz'}",
         flush=True,
     )
-    return run_dir
 
 
 def _meta_dict(
