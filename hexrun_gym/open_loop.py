@@ -29,6 +29,7 @@ import math
 import pickle
 import time
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -112,6 +113,115 @@ def _env_info(env_id: str, env_kwargs: Mapping[str, Any]) -> tuple[list[str], in
     return names, int(env_kwargs.get("max_episode_steps", steps))
 
 
+@dataclass(frozen=True)
+class _SearchSpace:
+    """The components CMA-ES searches (``idx`` into the full action of ``names``); the others are
+    held at ``full0`` (the start ``x0``, or zero)."""
+
+    names: list[str]
+    idx: list[int]
+    full0: np.ndarray
+
+    @staticmethod
+    def of(names: list[str], subset: Sequence[str] | None, x0: Sequence[float] | None) -> _SearchSpace:
+        chosen = list(names) if not subset else list(subset)
+        unknown = [a for a in chosen if a not in names]
+        if unknown:
+            raise ValueError(f"actions {unknown}: allowed {names}")
+        if len(set(chosen)) < 2:
+            raise ValueError(f"actions {chosen}: allowed 2 or more distinct components (CMA-ES needs 2 dimensions)")
+        full0 = np.zeros(len(names))
+        if x0 is not None:
+            full0 = np.asarray(x0, float)
+        return _SearchSpace(names, [names.index(a) for a in chosen], full0)
+
+    def expand(self, x: np.ndarray) -> np.ndarray:
+        """The full action of a candidate ``x`` (clipped to the box)."""
+        a = self.full0.copy()
+        a[self.idx] = np.clip(x, -1.0, 1.0)
+        return a
+
+
+@dataclass(frozen=True)
+class _Scorer:
+    """Scores candidates of a search space on seeds: their full actions, the rollouts and the loss."""
+
+    task: Task
+    env_kwargs: Mapping[str, Any]
+    space: _SearchSpace
+    max_steps: int
+    target: float | None
+
+    def __call__(self, xs: Sequence[Any], seeds: Sequence[int]) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
+        acts = np.stack([self.space.expand(np.asarray(x)) for x in xs])
+        r = rollout_batch(self.task.env_id, self.env_kwargs, acts, seeds)
+        return acts, r, objective(self.task, r, self.max_steps, self.target)
+
+
+def _start_or_resume(
+    strategy: Callable[..., Any],
+    state_path: Path | None,
+    label: str,
+    space: _SearchSpace,
+    sigma0: float,
+    seed: int,
+    budget: int,
+) -> tuple[Any, list[tuple[float, list[float]]]]:
+    """The CMA-ES state and the best candidates so far: resumed from ``state_path`` when it holds
+    this search (same label and components), else a fresh ``strategy`` started at ``space.full0``."""
+    if state_path is not None and state_path.exists():
+        saved = pickle.loads(state_path.read_bytes())
+        if saved.get("label") == label and saved.get("idx") == space.idx:
+            return saved["es"], saved["best"]
+    opts = {"bounds": [-1.0, 1.0], "seed": seed, "verbose": -9, "maxfevals": budget}
+    return strategy(space.full0[space.idx].tolist(), sigma0, opts), []
+
+
+def _save_state(state_path: Path, state: Mapping[str, Any]) -> None:
+    tmp = state_path.with_suffix(".tmp")
+    tmp.write_bytes(pickle.dumps(dict(state)))
+    tmp.replace(state_path)
+
+
+def _best_five(
+    best: list[tuple[float, list[float]]], xs: Sequence[Any], loss: np.ndarray
+) -> list[tuple[float, list[float]]]:
+    """The five best (loss, candidate) pairs of ``best`` and a generation's candidates."""
+    for x, lv in zip(xs, loss):
+        best.append((float(lv), [float(v) for v in x]))
+    return sorted(best)[:5]
+
+
+def _generation_row(label: str, gen: int, es: Any, loss: np.ndarray) -> dict[str, Any]:
+    return {
+        "label": label,
+        "generation": int(gen),
+        "evaluations": int(es.countevals),
+        "best_loss": float(loss.min()),
+        "mean_loss": float(loss.mean()),
+        "sigma": float(es.sigma),
+    }
+
+
+def _final_choice(
+    es: Any, best: list[tuple[float, list[float]]], score: _Scorer, validation_seeds: int
+) -> dict[str, Any]:
+    """The CMA mean and the best candidates, re-scored on fresh training seeds: the best of them."""
+    cands = [np.asarray(es.result.xfavorite)] + [np.asarray(x) for _, x in best]
+    acts, r, vloss = score(cands, [VALIDATION_BASE + k for k in range(validation_seeds)])
+    k = int(np.argmin(vloss))
+    return {
+        "action": [round(float(v), 6) for v in acts[k]],
+        "validation_loss": float(vloss[k]),
+        "validation": {
+            m: float(np.nanmean(r[m][k])) if np.isfinite(r[m][k]).any() else None
+            for m in ("survived", "mean_speed", "cost_of_transport", "speed_error", "return")
+        },
+        "evaluations": int(es.countevals),
+        "names": score.space.names,
+    }
+
+
 def cma_search(
     task: Task,
     env_kwargs: Mapping[str, Any],
@@ -136,31 +246,9 @@ def cma_search(
     import cma
 
     names, max_steps = _env_info(task.env_id, env_kwargs)
-    chosen = list(names) if not subset else list(subset)
-    unknown = [a for a in chosen if a not in names]
-    if unknown:
-        raise ValueError(f"actions {unknown}: allowed {names}")
-    if len(set(chosen)) < 2:
-        raise ValueError(f"actions {chosen}: allowed 2 or more distinct components (CMA-ES needs 2 dimensions)")
-    idx = [names.index(a) for a in chosen]
-    full0 = np.zeros(len(names))
-    if x0 is not None:
-        full0 = np.asarray(x0, float)
-
-    def expand(x: np.ndarray) -> np.ndarray:
-        a = full0.copy()
-        a[idx] = np.clip(x, -1.0, 1.0)
-        return a
-
-    es: Any = None
-    if state_path is not None and state_path.exists():
-        saved = pickle.loads(state_path.read_bytes())
-        if saved.get("label") == label and saved.get("idx") == idx:
-            es, best = saved["es"], saved["best"]
-    if es is None:
-        opts = {"bounds": [-1.0, 1.0], "seed": seed, "verbose": -9, "maxfevals": budget}
-        es = cma.CMAEvolutionStrategy(full0[idx].tolist(), sigma0, opts)
-        best = []  # (loss, x) of the best candidates so far
+    space = _SearchSpace.of(names, subset, x0)
+    score = _Scorer(task, env_kwargs, space, max_steps, target)
+    es, best = _start_or_resume(cma.CMAEvolutionStrategy, state_path, label, space, sigma0, seed, budget)
     es.opts.set({"maxfevals": budget})
     bar: Any = None
     if progress:
@@ -170,54 +258,86 @@ def cma_search(
     while es.countevals < budget:
         gen = es.countiter
         xs = es.ask()
-        seeds = [SEED_BASE + gen * 1000 + k for k in range(seeds_per_candidate)]
-        acts = np.stack([expand(np.asarray(x)) for x in xs])
-        r = rollout_batch(task.env_id, env_kwargs, acts, seeds)
-        loss = objective(task, r, max_steps, target)
+        _, _, loss = score(xs, [SEED_BASE + gen * 1000 + k for k in range(seeds_per_candidate)])
         es.tell(xs, loss.tolist())
-        for x, lv in zip(xs, loss):
-            best.append((float(lv), [float(v) for v in x]))
-        best = sorted(best)[:5]
-        log.append(
-            {
-                "label": label,
-                "generation": int(gen),
-                "evaluations": int(es.countevals),
-                "best_loss": float(loss.min()),
-                "mean_loss": float(loss.mean()),
-                "sigma": float(es.sigma),
-            }
-        )
+        best = _best_five(best, xs, loss)
+        log.append(_generation_row(label, gen, es, loss))
         if bar is not None:
             bar.update(len(xs))
             bar.set_postfix(best=f"{loss.min():.4f}", sigma=f"{es.sigma:.3f}")
         if state_path is not None:
-            tmp = state_path.with_suffix(".tmp")
-            tmp.write_bytes(pickle.dumps({"label": label, "idx": idx, "es": es, "best": best}))
-            tmp.replace(state_path)
+            _save_state(state_path, {"label": label, "idx": space.idx, "es": es, "best": best})
         if on_generation is not None:
             on_generation()
         if es.stop() and "maxfevals" not in es.stop():
             break
     if bar is not None:
         bar.close()
-    # Final choice: the CMA mean and the best candidates, re-scored on fresh training seeds.
-    cands = [np.asarray(es.result.xfavorite)] + [np.asarray(x) for _, x in best]
-    acts = np.stack([expand(x) for x in cands])
-    vseeds = [VALIDATION_BASE + k for k in range(validation_seeds)]
-    r = rollout_batch(task.env_id, env_kwargs, acts, vseeds)
-    vloss = objective(task, r, max_steps, target)
-    k = int(np.argmin(vloss))
-    return {
-        "action": [round(float(v), 6) for v in acts[k]],
-        "validation_loss": float(vloss[k]),
-        "validation": {
-            m: float(np.nanmean(r[m][k])) if np.isfinite(r[m][k]).any() else None
-            for m in ("survived", "mean_speed", "cost_of_transport", "speed_error", "return")
-        },
-        "evaluations": int(es.countevals),
-        "names": names,
-    }
+    return _final_choice(es, best, score, validation_seeds)
+
+
+def _check_optimize_args(task_name: str, budget: int, seeds: int, validation_seeds: int) -> Task:
+    task = TASKS[task_name] if task_name in TASKS else None
+    if task is None:
+        raise ValueError(f"task {task_name!r}: allowed {', '.join(TASKS)}")
+    if budget < 1:
+        raise ValueError(f"budget = {budget}: allowed >= 1")
+    if not 1 <= seeds <= 1000 or validation_seeds < 1:
+        raise ValueError(f"seeds = {seeds}, validation_seeds = {validation_seeds}: allowed 1..1000 and >= 1")
+    return task
+
+
+def _resumable_doc(path: Path, task_name: str, settings: Mapping[str, Any]) -> dict[str, Any]:
+    """The result file at ``path`` if it is a run of these settings (to resume), else empty."""
+    doc: dict[str, Any] = {}
+    if path.exists():
+        doc = json.loads(path.read_text())
+    if doc.get("settings", {}) != settings or doc.get("task") != task_name:
+        doc = {}
+    return doc
+
+
+def _optimize_schedule(
+    task: Task, doc: dict[str, Any], common: Mapping[str, Any], path: Path, state: Path, log: list[dict[str, Any]]
+) -> None:
+    """The speed task: one search per target speed of :data:`SPEED_GRID` not done yet, each
+    starting from the previous one's action; the file is written after each."""
+    sched = doc.get("schedule", {"target_speed": [], "action": [], "validation": []})
+    prev: list[float] | None = sched["action"][-1] if sched["action"] else None
+    for v in SPEED_GRID:
+        if v in sched["target_speed"]:
+            continue
+        kw = {**task.env_kwargs, "target_speed_range": [v, v]}
+        res = cma_search(task, kw, x0=prev, target=v, label=f"{task.name} v*={v:.2f}", **common)
+        sched["target_speed"].append(v)
+        sched["action"].append(res["action"])
+        sched["validation"].append(res["validation"])
+        doc["actions"] = res["names"]
+        doc["schedule"] = sched
+        doc["log"] = log
+        prev = res["action"]
+        state.unlink(missing_ok=True)
+        _write(path, doc)
+    doc["action"] = _interp(sched, 0.5 * (SPEED_GRID[0] + SPEED_GRID[-1]))
+
+
+def _optimize_constant(task: Task, doc: dict[str, Any], common: Mapping[str, Any], state: Path) -> None:
+    """The terrain and efficient tasks: one search (unless the file already holds its result)."""
+    if "action" in doc:
+        return
+    target = None
+    if task.metric == "cost_of_transport":
+        target = float(task.env_kwargs["target_speed_range"][0])
+    res = cma_search(task, task.env_kwargs, x0=None, target=target, label=task.name, **common)
+    doc.update(
+        {
+            "actions": res["names"],
+            "action": res["action"],
+            "validation": res["validation"],
+            "validation_loss": res["validation_loss"],
+        }
+    )
+    state.unlink(missing_ok=True)
 
 
 def optimize(
@@ -235,19 +355,10 @@ def optimize(
     """Tunes the constant action of ``task_name`` (see :data:`hexrun_gym.tasks.TASKS`) with
     CMA-ES, ``budget`` candidates (per target speed for the speed task), each scored on ``seeds``
     training episodes. Writes (and resumes) the JSON result at ``out``; returns it."""
-    task = TASKS[task_name] if task_name in TASKS else None
-    if task is None:
-        raise ValueError(f"task {task_name!r}: allowed {', '.join(TASKS)}")
-    if budget < 1:
-        raise ValueError(f"budget = {budget}: allowed >= 1")
-    if not 1 <= seeds <= 1000 or validation_seeds < 1:
-        raise ValueError(f"seeds = {seeds}, validation_seeds = {validation_seeds}: allowed 1..1000 and >= 1")
+    task = _check_optimize_args(task_name, budget, seeds, validation_seeds)
     path = Path(out) if out is not None else Path(f"{task_name}.json")
     path.parent.mkdir(parents=True, exist_ok=True)
     state = path.with_name(path.name + ".cma.pkl")
-    doc: dict[str, Any] = {}
-    if path.exists():
-        doc = json.loads(path.read_text())
     settings = {
         "budget": budget,
         "seeds_per_candidate": seeds,
@@ -256,8 +367,7 @@ def optimize(
         "sigma0": sigma0,
         "seed": seed,
     }
-    if doc.get("settings", {}) != settings or doc.get("task") != task_name:
-        doc = {}
+    doc = _resumable_doc(path, task_name, settings)
     log: list[dict[str, Any]] = doc.get("log", [])
     t0 = time.perf_counter()
     common: dict[str, Any] = dict(
@@ -283,38 +393,9 @@ def optimize(
         }
     )
     if task.metric == "speed_error":
-        sched = doc.get("schedule", {"target_speed": [], "action": [], "validation": []})
-        prev: list[float] | None = sched["action"][-1] if sched["action"] else None
-        for v in SPEED_GRID:
-            if v in sched["target_speed"]:
-                continue
-            kw = {**task.env_kwargs, "target_speed_range": [v, v]}
-            res = cma_search(task, kw, x0=prev, target=v, label=f"{task_name} v*={v:.2f}", **common)
-            sched["target_speed"].append(v)
-            sched["action"].append(res["action"])
-            sched["validation"].append(res["validation"])
-            doc["actions"] = res["names"]
-            doc["schedule"] = sched
-            doc["log"] = log
-            prev = res["action"]
-            state.unlink(missing_ok=True)
-            _write(path, doc)
-        doc["action"] = _interp(sched, 0.5 * (SPEED_GRID[0] + SPEED_GRID[-1]))
+        _optimize_schedule(task, doc, common, path, state, log)
     else:
-        if "action" not in doc:
-            target = None
-            if task.metric == "cost_of_transport":
-                target = float(task.env_kwargs["target_speed_range"][0])
-            res = cma_search(task, task.env_kwargs, x0=None, target=target, label=task_name, **common)
-            doc.update(
-                {
-                    "actions": res["names"],
-                    "action": res["action"],
-                    "validation": res["validation"],
-                    "validation_loss": res["validation_loss"],
-                }
-            )
-            state.unlink(missing_ok=True)
+        _optimize_constant(task, doc, common, state)
     doc["log"] = log
     doc["status"] = "done"
     doc["seconds"] = round(doc.get("seconds", 0.0) + time.perf_counter() - t0, 1)
