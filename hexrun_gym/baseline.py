@@ -324,6 +324,8 @@ def select(env: str | None) -> dict[str, tuple[str, dict[str, Any]]]:
 
 @command("baseline", help="score the zero-action open-loop gait on the envs (mean and 95 %% CI)")
 def _baseline(p: argparse.ArgumentParser) -> Callable[[argparse.Namespace], int]:
+    from hexrun_gym.tasks import TASKS
+
     p.add_argument("--env", default=None, help=f"an env id or a condition ({', '.join(CONDITIONS)}); default: all")
     p.add_argument("--episodes", type=int, default=100, help="episodes per condition (default 100)")
     p.add_argument("--seed", type=int, default=0, help="episode i is seeded seed + i (default 0)")
@@ -331,7 +333,7 @@ def _baseline(p: argparse.ArgumentParser) -> Callable[[argparse.Namespace], int]
     p.add_argument("--json", action="store_true", help="print the JSON instead of the table")
     p.add_argument("--no-plot", action="store_true", help="skip baseline.png")
     g = p.add_argument_group("the best open-loop gait (CMA-ES over the constant action, training seeds only)")
-    g.add_argument("--optimize", metavar="TASK", help="tune the constant action of a task (terrain, speed, efficient)")
+    g.add_argument("--optimize", metavar="TASK", help=f"tune the constant action of a task ({', '.join(TASKS)})")
     g.add_argument(
         "--budget", type=int, default=300, help="candidates to score (per target speed for speed; default 300)"
     )

@@ -302,6 +302,8 @@ def frame_size(text: str) -> tuple[int, int]:
     "side by side (--compare TASK); --bench: frames/s",
 )
 def _render(p: argparse.ArgumentParser) -> Runner:
+    from hexrun_gym.tasks import TASKS
+
     p.add_argument(
         "--out",
         type=output_file(".gif", ".mp4", ".png"),
@@ -312,7 +314,7 @@ def _render(p: argparse.ArgumentParser) -> Runner:
     )
     p.add_argument(
         "--compare",
-        choices=["terrain", "speed", "efficient"],
+        choices=list(TASKS),
         help="the paper gait, the best open-loop gait and the trained policy of the task on the same seed, stacked "
         "(those that exist)",
     )

@@ -208,7 +208,9 @@ def _register() -> None:
 
     @command("evaluate", help="score a shipped policy against the paper gait and the best open-loop gait")
     def _evaluate(p: argparse.ArgumentParser) -> Any:
-        p.add_argument("--pretrained", required=True, choices=["terrain", "speed", "efficient"])
+        from hexrun_gym.tasks import TASKS
+
+        p.add_argument("--pretrained", required=True, choices=list(TASKS))
         p.add_argument("--episodes", type=int, default=500, help="held-out seeds (default 500)")
         p.add_argument("--seed-base", type=int, default=TEST_SEED_BASE)
         p.add_argument("--json", action="store_true", help="print one JSON object")

@@ -215,10 +215,12 @@ def render_strip(
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The command-line flags of the evaluation (also used by ``hexrun evaluate``)."""
+    from hexrun_gym.tasks import TASKS
+
     p.add_argument("run_dir", nargs="?", help="a run directory of training.train (or use --pretrained)")
     p.add_argument(
         "--pretrained",
-        choices=["terrain", "speed", "efficient"],
+        choices=list(TASKS),
         help="score the shipped policy of a task against the paper gait and the best open-loop gait",
     )
     p.add_argument("--json", action="store_true", help="with --pretrained: print one JSON object")

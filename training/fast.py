@@ -819,7 +819,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--task", default="terrain", choices=["terrain", "speed", "efficient"])
+    from hexrun_gym.tasks import TASKS
+
+    p.add_argument("--task", default="terrain", choices=list(TASKS))
     p.add_argument("--total-timesteps", type=int)
     p.add_argument("--num-envs", type=int)
     p.add_argument("--seed", type=int)

@@ -30,11 +30,11 @@ def separated(a: Mapping[str, Any], b: Mapping[str, Any], higher_is_better: bool
 
 def main(argv: Sequence[str] | None = None) -> None:
     from hexrun_gym import pretrained
-    from hexrun_gym.tasks import get
+    from hexrun_gym.tasks import TASKS, get
     from training import fast
 
     p = argparse.ArgumentParser(prog="python -m training.main", description=__doc__.split("\n\n")[0])
-    p.add_argument("--task", default=DEFAULT_TASK, choices=["terrain", "speed", "efficient"])
+    p.add_argument("--task", default=DEFAULT_TASK, choices=list(TASKS))
     p.add_argument("--timesteps", type=int, default=DEFAULT_TIMESTEPS)
     p.add_argument("--episodes", type=int, default=DEFAULT_EPISODES, help="held-out seeds")
     p.add_argument("--seed", type=int, default=1)

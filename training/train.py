@@ -37,10 +37,9 @@ from typing import Any
 import numpy as np
 import yaml
 
-#: Where the per-task default configurations live.
+#: Where the per-task default configurations live: ``<task>.yaml`` for each task of the task table
+#: (``hexrun_gym.tasks.TASKS``).
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
-#: Task names and their default configuration files.
-TASKS = {"terrain": "terrain.yaml", "speed": "speed.yaml", "efficient": "efficient.yaml"}
 #: Seeds of the periodic evaluation during training (never the held-out test seeds).
 EVAL_SEED_BASE = 500_000
 #: Seeds of the held-out test episodes (``training.evaluate``).
@@ -139,9 +138,11 @@ def load_config(task: str | None = None, path: str | os.PathLike[str] | None = N
     """The defaults, updated by a task's YAML (``task``) or by a YAML file (``path``)."""
     cfg = copy.deepcopy(DEFAULTS)
     if path is None and task is not None:
+        from hexrun_gym.tasks import TASKS
+
         if task not in TASKS:
             raise ValueError(f"task {task!r}: allowed {sorted(TASKS)}")
-        path = CONFIG_DIR / TASKS[task]
+        path = CONFIG_DIR / f"{task}.yaml"
     if path is not None:
         with open(path) as f:
             cfg = deep_update(cfg, yaml.safe_load(f) or {})
@@ -162,6 +163,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The command-line flags of training (also used by ``hexrun train``)."""
+    from hexrun_gym.tasks import TASKS
+
     p.add_argument("--task", choices=sorted(TASKS), help="use configs/<task>.yaml")
     p.add_argument("--config", help="a YAML configuration (overrides --task's file)")
     p.add_argument("--algo", choices=["ppo", "sac"])

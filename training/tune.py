@@ -334,8 +334,10 @@ def summary_table(rows: Sequence[Mapping[str, Any]]) -> str:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The command-line flags of ``python -m training.tune`` (also ``hexrun tune``)."""
+    from hexrun_gym.tasks import TASKS
+
     p.add_argument("--trainer", choices=sorted(TRAINERS), default="sb3", help="training.train (sb3) or training.fast")
-    p.add_argument("--task", choices=["terrain", "speed", "efficient"], help="the task's configuration")
+    p.add_argument("--task", choices=list(TASKS), help="the task's configuration")
     p.add_argument("--config", help="a YAML configuration of training.train (sb3 trainer)")
     p.add_argument("--seeds", type=int, nargs="+", default=[1], help="training seeds (default 1)")
     p.add_argument(
