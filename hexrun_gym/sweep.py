@@ -281,6 +281,12 @@ class SweepSpec:
 
     def validate(self) -> None:
         """ValueError for a bad grid: naming the parameter and its allowed range."""
+        self._validate_names()
+        self._validate_numerics()
+        self._validate_points()
+
+    def _validate_names(self) -> None:
+        """Axes given, and no parameter given twice (also not for all positions and for one)."""
         if not self.axes:
             raise ValueError("a sweep needs at least one grid axis (--grid NAME=LO:HI:N)")
         names = self.names()
@@ -291,6 +297,9 @@ class SweepSpec:
         clash = sorted({b for b in bases if b in names and bases.count(b) > 1})
         if clash:
             raise ValueError(f"{', '.join(clash)}: given both for all positions and for one position")
+
+    def _validate_numerics(self) -> None:
+        """The step, tolerance, stride limit, chunk size and grid size in their ranges."""
         h_lo, h_hi, h_allowed = h_range()
         if not (math.isfinite(self.h) and h_lo <= self.h <= h_hi):
             raise ValueError(f"h = {self.h}: allowed {h_allowed}")
@@ -302,6 +311,9 @@ class SweepSpec:
             raise ValueError(f"chunk = {self.chunk}: allowed [1, 1024] points")
         if self.n_points > 10_000_000:
             raise ValueError(f"{self.n_points} points: at most 10000000")
+
+    def _validate_points(self) -> None:
+        """Valid model parameters at every grid point."""
         # Each axis value on its own first (so that the error names that axis), then every point.
         for a in self.axes:
             for v in a.values:

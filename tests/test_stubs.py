@@ -23,7 +23,7 @@ def test_stubtest() -> None:
 
 def test_mypy_whole_package() -> None:
     pytest.importorskip("mypy")
-    # The files of pyproject.toml's [tool.mypy]: the whole hexrun_gym package.
+    # The files of pyproject.toml's [tool.mypy]: the hexrun_gym and training packages.
     root = Path(__file__).resolve().parents[1]
     r = subprocess.run(
         [sys.executable, "-m", "mypy"],

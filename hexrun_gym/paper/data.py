@@ -216,43 +216,61 @@ def sweep(
     for s in chunks(n, chunk):
         parts.append(_hexrun.orbit_sweep(list(f[s]), list(p[s]), list(d[s])))
         progress(s.stop - s.start)
+    out = _concatenate(parts)
+    out["start"] = np.array(["default"] * n, dtype=object)
+    if continuation:
+        _continue_from_neighbours(out, f, p, d)
+    out["frequency"], out["phi0"], out["d_l"] = f, p, d
+    return out
+
+
+def _concatenate(parts: list[dict[str, Any]]) -> dict[str, Any]:
+    """The chunks' columns joined: arrays concatenated, lists chained."""
     out: dict[str, Any] = {}
     for key in parts[0]:
         if isinstance(parts[0][key], np.ndarray):
             out[key] = np.concatenate([q[key] for q in parts])
         else:
             out[key] = [v for q in parts for v in q[key]]
-    out["start"] = np.array(["default"] * n, dtype=object)
-    if continuation:
-        # Scaled so that one grid step of each parameter weighs about the same.
-        coords = np.stack([f / 0.05, p / (0.025 * PI), d / 0.02], axis=1)
-        tried: set[tuple[int, int]] = set()
-        for _ in range(4):
-            ok = np.nonzero(out["ok"])[0]
-            jobs = []
-            for k in map(int, np.nonzero(~out["ok"])[0]):
-                if len(ok) == 0:
-                    break
-                dist = np.linalg.norm(coords[ok] - coords[k], axis=1)
-                j = int(ok[np.argsort(dist)][0])
-                if (k, j) not in tried:
-                    tried.add((k, j))
-                    jobs.append((k, j))
-            if not jobs:
-                break
-            ks = [int(k) for k, _ in jobs]
-            guesses: list[tuple[float, float, float, float, float] | None] = []
-            for _, j in jobs:
-                xd, _, thd, z, th, phase = (float(v) for v in out["apex"][j])
-                guesses.append((xd, thd, z, th, phase))
-            r = _hexrun.orbit_sweep(list(f[ks]), list(p[ks]), list(d[ks]), guesses=guesses)
-            for m, (k, j) in enumerate(jobs):
-                if r["ok"][m]:
-                    for key, v in r.items():
-                        out[key][k] = v[m]
-                    out["start"][k] = f"from the orbit at f = {f[j]:g}, phi0 = {p[j] / PI:g}pi, d_l = {d[j]:g}"
-    out["frequency"], out["phi0"], out["d_l"] = f, p, d
     return out
+
+
+def _continue_from_neighbours(out: dict[str, Any], f: np.ndarray, p: np.ndarray, d: np.ndarray) -> None:
+    """Retries the points of ``out`` without an orbit from the apex of the nearest point with one
+    (a few rounds, each point and neighbour pair once), updating ``out`` in place."""
+    # Scaled so that one grid step of each parameter weighs about the same.
+    coords = np.stack([f / 0.05, p / (0.025 * PI), d / 0.02], axis=1)
+    tried: set[tuple[int, int]] = set()
+    for _ in range(4):
+        jobs = _nearest_orbit_jobs(out["ok"], coords, tried)
+        if not jobs:
+            break
+        ks = [int(k) for k, _ in jobs]
+        guesses: list[tuple[float, float, float, float, float] | None] = []
+        for _, j in jobs:
+            xd, _, thd, z, th, phase = (float(v) for v in out["apex"][j])
+            guesses.append((xd, thd, z, th, phase))
+        r = _hexrun.orbit_sweep(list(f[ks]), list(p[ks]), list(d[ks]), guesses=guesses)
+        for m, (k, j) in enumerate(jobs):
+            if r["ok"][m]:
+                for key, v in r.items():
+                    out[key][k] = v[m]
+                out["start"][k] = f"from the orbit at f = {f[j]:g}, phi0 = {p[j] / PI:g}pi, d_l = {d[j]:g}"
+
+
+def _nearest_orbit_jobs(ok_mask: np.ndarray, coords: np.ndarray, tried: set[tuple[int, int]]) -> list[tuple[int, int]]:
+    """(point without an orbit, its nearest point with one) pairs not tried yet (added to ``tried``)."""
+    ok = np.nonzero(ok_mask)[0]
+    jobs = []
+    for k in map(int, np.nonzero(~ok_mask)[0]):
+        if len(ok) == 0:
+            break
+        dist = np.linalg.norm(coords[ok] - coords[k], axis=1)
+        j = int(ok[np.argsort(dist)][0])
+        if (k, j) not in tried:
+            tried.add((k, j))
+            jobs.append((k, j))
+    return jobs
 
 
 def sweep_table(r: dict[str, Any]) -> Table:
