@@ -14,6 +14,9 @@ from gymnasium.utils.env_checker import check_env, data_equivalence
 
 import hexrun_gym
 from hexrun_gym import ModelParams, Simulator
+from hexrun_gym.envs.base import NUM_ACTIONS, OBS_INDEX, OBS_SLICES
+
+HEIGHT, PITCH, X_VELOCITY = (OBS_INDEX[n] for n in ("height", "pitch", "x_velocity"))
 
 
 def rollout(env: gym.Env, seed: int, steps: int, act_seed: int = 0) -> list[tuple]:
@@ -73,15 +76,15 @@ def test_zero_action_is_the_engines_open_loop_gait() -> None:
     sim.set_state(u.start_state)
     fp = hexrun_gym.find_fixed_point(h=h, event_location=ev)
     assert sim.get_state() == fp.state == u.sim_state
-    zero = np.zeros(8, np.float32)
+    zero = np.zeros(NUM_ACTIONS, np.float32)
     for _ in range(400):
         obs, _r, te, _tr, info = env.step(zero)
         sim.step(0.05)
         assert not te
         assert u.sim_state == sim.get_state()
         x, z, th, xd, _zd, _thd = sim.body
-        assert obs[0] == z and obs[1] == th and obs[2] == xd and info["x_position"] == x
-    assert np.all(obs[13:21] == 0.0)
+        assert (obs[HEIGHT], obs[PITCH], obs[X_VELOCITY]) == (z, th, xd) and info["x_position"] == x
+    assert np.all(obs[OBS_SLICES["feedforward"]] == 0.0)
     np.testing.assert_array_equal(u.feedforward, [0.5, 0.175 * math.pi, 0.25, 0.25, 0.25, *np.radians([35, 35, 45])])
     # The paper gait's mean speed (SPEC §9: about 0.90).
     assert abs(info["x_position"] / info["time"] - 0.90) < 0.01
@@ -100,10 +103,10 @@ def test_start_state_is_the_paper_apex() -> None:
 @pytest.mark.parametrize(
     "action",
     [
-        np.full(8, np.nan, np.float32),
+        np.full(NUM_ACTIONS, np.nan, np.float32),
         np.array([0, 0, 0, np.inf, 0, 0, 0, 0], np.float64),
         np.zeros(7, np.float32),
-        np.zeros((1, 8), np.float32),
+        np.zeros((1, NUM_ACTIONS), np.float32),
         np.zeros((), np.float32),
         [0.0] * 9,
         "forward",
@@ -129,8 +132,8 @@ def test_out_of_range_actions_are_clipped() -> None:
     ff = a.feedforward
     assert ff[0] == 0.75 and math.isclose(ff[1], 0.025 * math.pi)
     # Lists and float64 arrays work too.
-    a.step([0.0] * 8)
-    a.step(np.zeros(8))
+    a.step([0.0] * NUM_ACTIONS)
+    a.step(np.zeros(NUM_ACTIONS))
 
 
 def test_action_subset_and_ranges() -> None:
@@ -192,7 +195,7 @@ def test_initial_state_option_is_exact() -> None:
     obs, info = env.reset(seed=0, options={"initial_state": s})
     st = env.unwrapped.sim_state
     assert st.body == (0.5, 1.1, -0.05, 1.0, 0.1, 0.0) and st.phase == 2.0
-    assert obs[0] == 1.1 and info["x_position"] == 0.5
+    assert obs[HEIGHT] == 1.1 and info["x_position"] == 0.5
 
 
 def test_info_has_every_term(env_id: str) -> None:
@@ -221,7 +224,7 @@ def test_info_has_every_term(env_id: str) -> None:
     # Events over a stride: touchdowns and lift-offs of all six legs and apexes.
     kinds = set()
     for _ in range(40):
-        _, _, _, _, info = env.step(np.zeros(8, np.float32))
+        _, _, _, _, info = env.step(np.zeros(NUM_ACTIONS, np.float32))
         kinds |= {k for _, k, _ in info["events"]}
         assert info["events"] == env.unwrapped.events() and info["num_events"] == len(info["events"])
     assert {"touchdown", "liftoff", "apex"} <= kinds
@@ -244,7 +247,7 @@ def test_info_keys_in_order_with_their_types(env_id: str) -> None:
         assert type(info["slip"]) is bool and type(info["num_events"]) is int
         assert type(info["contacts"]) is np.ndarray and info["contacts"].dtype == bool
         env.unwrapped._core.info_events = k == 1
-        *_, info = env.step(np.zeros(8, np.float32))
+        *_, info = env.step(np.zeros(NUM_ACTIONS, np.float32))
         if k == 1:
             assert list(info) == [*keys, "events"] and type(info["events"]) is tuple
             info.pop("events")
@@ -252,7 +255,7 @@ def test_info_keys_in_order_with_their_types(env_id: str) -> None:
     env.reset(options={"initial_state": {"z": 0.8, "theta": 0.5, "xd": 0, "zd": -1, "thd": 3, "phase": 0}})
     te = False
     while not te:
-        *_, te, _, info = env.step(np.zeros(8, np.float32))
+        *_, te, _, info = env.step(np.zeros(NUM_ACTIONS, np.float32))
     assert list(info) == [*keys, "events", "termination_reason"] and type(info["termination_reason"]) is str
 
 
@@ -269,7 +272,7 @@ def test_a_subclass_step_is_the_one_called() -> None:
     counting = Counting()
     for e in (env, counting):
         e.reset(seed=3)
-    a = np.full(8, 0.3, np.float32)
+    a = np.full(NUM_ACTIONS, 0.3, np.float32)
     assert data_equivalence(env.step(a), counting.step(a), exact=True)
     assert Counting.calls == 1
 
@@ -282,7 +285,7 @@ def test_info_values_have_fixed_shapes_by_default(env_id: str) -> None:
     shapes = {k: np.shape(v) for k, v in info0.items()}
     assert "events" not in info0
     for _ in range(30):
-        *_, info = env.step(np.zeros(8, np.float32))
+        *_, info = env.step(np.zeros(NUM_ACTIONS, np.float32))
         assert {k: np.shape(v) for k, v in info.items() if k != "termination_reason"} == shapes
         assert all(np.asarray(v).dtype.kind in "biuf" for k, v in info.items() if k != "termination_reason")
     assert info["num_events"] == len(env.unwrapped.events())
@@ -294,13 +297,13 @@ def test_fall_terminates_with_reason() -> None:
     env = gym.make("HexRun-v0")
     env.reset(seed=0, options={"initial_state": {"z": 0.8, "theta": 0.5, "xd": 0, "zd": -1, "thd": 3, "phase": 0}})
     for _ in range(200):
-        _, _r, te, _tr, info = env.step(np.zeros(8, np.float32))
+        _, _r, te, _tr, info = env.step(np.zeros(NUM_ACTIONS, np.float32))
         if te:
             break
     assert te and info["termination_reason"] in {"height_out_of_bounds", "pitch_out_of_bounds", "hip_below_ground"}
     assert info["reward_healthy"] == 0.0
     with pytest.raises(ValueError, match="terminated"):
-        env.unwrapped.step(np.zeros(8, np.float32))
+        env.unwrapped.step(np.zeros(NUM_ACTIONS, np.float32))
 
 
 def test_half_stride_decisions() -> None:
@@ -308,12 +311,12 @@ def test_half_stride_decisions() -> None:
     assert env.unwrapped.dt == 1.0 and env.metadata["render_fps"] == 1
     env.reset(seed=0)
     for _ in range(6):
-        obs, _, te, _, _ = env.step(np.zeros(8, np.float32))
+        obs, _, te, _, _ = env.step(np.zeros(NUM_ACTIONS, np.float32))
         assert not te
         assert env.unwrapped.events()[-1][1] == "apex"
-        assert abs(obs[3]) < 1e-6  # ż = 0 at the apex
+        assert abs(obs[OBS_INDEX["z_velocity"]]) < 1e-6  # ż = 0 at the apex
     # The paper gait's apex repeats (period-1 orbit seen through the tripod swap).
-    assert abs(obs[2] - 0.931054) < 1e-4 and abs(obs[0] - 1.051092) < 1e-4
+    assert abs(obs[X_VELOCITY] - 0.931054) < 1e-4 and abs(obs[HEIGHT] - 1.051092) < 1e-4
 
 
 def test_get_set_state_and_pickle_continue_bit_for_bit(env_id: str) -> None:
@@ -321,12 +324,12 @@ def test_get_set_state_and_pickle_continue_bit_for_bit(env_id: str) -> None:
     env.reset(seed=5)
     rng = np.random.default_rng(1)
     for _ in range(50):
-        if env.step(rng.uniform(-0.3, 0.3, 8).astype(np.float32))[2]:
+        if env.step(rng.uniform(-0.3, 0.3, NUM_ACTIONS).astype(np.float32))[2]:
             env.reset()
     saved = env.get_state()
     clone = pickle.loads(pickle.dumps(env))
     deep = copy.deepcopy(env)
-    acts = rng.uniform(-0.3, 0.3, (100, 8)).astype(np.float32)
+    acts = rng.uniform(-0.3, 0.3, (100, NUM_ACTIONS)).astype(np.float32)
     ref = [env.step(a) for a in acts]
     env.set_state(saved)
     for other in (env, clone, deep):
@@ -372,7 +375,7 @@ def test_fuzz_random_params_and_actions_never_crash() -> None:
 def test_rendering_shape(env_id: str) -> None:
     env = gym.make(env_id, render_mode="rgb_array", width=320, height=240)
     env.reset(seed=0)
-    env.step(np.zeros(8, np.float32))
+    env.step(np.zeros(NUM_ACTIONS, np.float32))
     frame = env.render()
     assert frame.shape == (240, 320, 3) and frame.dtype == np.uint8
     assert frame.min() < 100 and frame.max() == 255

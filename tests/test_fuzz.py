@@ -22,6 +22,7 @@ from hypothesis import strategies as st
 import hexrun_gym
 from hexrun_gym import _hexrun
 from hexrun_gym.cli import main
+from hexrun_gym.envs.base import NUM_ACTIONS
 from hexrun_gym.envs.base import settings as env_settings
 
 ALLOWED = (ValueError, TypeError, MemoryError)
@@ -116,10 +117,20 @@ def test_fuzz_env_kwargs(case: tuple[str, dict[str, Any]], seed: int) -> None:
 
 actions = st.one_of(
     st.lists(numbers, min_size=0, max_size=10),
-    st.lists(st.floats(min_value=-1e6, max_value=1e6), min_size=8, max_size=8).map(lambda v: np.array(v, np.float32)),
-    st.lists(st.floats(allow_nan=True), min_size=8, max_size=8).map(lambda v: np.array(v, np.float64)),
+    st.lists(st.floats(min_value=-1e6, max_value=1e6), min_size=NUM_ACTIONS, max_size=NUM_ACTIONS).map(
+        lambda v: np.array(v, np.float32)
+    ),
+    st.lists(st.floats(allow_nan=True), min_size=NUM_ACTIONS, max_size=NUM_ACTIONS).map(
+        lambda v: np.array(v, np.float64)
+    ),
     st.sampled_from(
-        [np.zeros((1, 8)), np.zeros(8, np.int64), np.ones(8, np.complex64), np.zeros(8, bool), np.zeros(8, "U1")]
+        [
+            np.zeros((1, NUM_ACTIONS)),
+            np.zeros(NUM_ACTIONS, np.int64),
+            np.ones(NUM_ACTIONS, np.complex64),
+            np.zeros(NUM_ACTIONS, bool),
+            np.zeros(NUM_ACTIONS, "U1"),
+        ]
     ),
     junk,
 )
@@ -152,7 +163,7 @@ def saved_state() -> tuple[Any, bytes, bytes]:
     env = gym.make("HexRunTerrain-v0").unwrapped
     env.reset(seed=3)
     for _ in range(30):
-        env.step(np.zeros(8, np.float32))
+        env.step(np.zeros(NUM_ACTIONS, np.float32))
     return env, env.get_state(), env.sim_state.to_bytes()
 
 
@@ -215,7 +226,7 @@ def test_fuzz_states(saved_state: tuple[Any, bytes, bytes], data: st.DataObject)
         return
     event("env state accepted")
     try:
-        obs, r, *_ = env.step(np.zeros(8, np.float32))
+        obs, r, *_ = env.step(np.zeros(NUM_ACTIONS, np.float32))
     except ALLOWED:
         return
     _finite_obs(obs)

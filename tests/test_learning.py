@@ -14,6 +14,7 @@ import pytest
 from hexrun_gym import open_loop, pretrained
 from hexrun_gym.baseline import batch_rollout, evaluate
 from hexrun_gym.envs import V1_IDS
+from hexrun_gym.envs.base import NUM_ACTIONS
 from hexrun_gym.tasks import TASKS
 
 TASK_NAMES = sorted(TASKS)
@@ -26,7 +27,7 @@ def test_v1_ids_decide_once_per_half_stride(env_id: str) -> None:
     assert env.spec.kwargs["decision"] == "half_stride"
     assert float(env.unwrapped.dt) == pytest.approx(1.0)  # type: ignore[attr-defined]
     env.reset(seed=0)
-    _, _, _, _, info = env.step(np.zeros(8, np.float32))
+    _, _, _, _, info = env.step(np.zeros(NUM_ACTIONS, np.float32))
     assert info["time"] == pytest.approx(1.0, abs=0.2)  # one half stride, to the next apex
     env.close()
     venv = gym.make_vec(env_id, num_envs=2)
@@ -43,7 +44,7 @@ def test_sb3_adapter_takes_the_ids_settings() -> None:
     v.reset()
     total = 0
     for _ in range(60):
-        _, _, dones, _ = v.step(np.zeros((2, 8), np.float32))
+        _, _, dones, _ = v.step(np.zeros((2, NUM_ACTIONS), np.float32))
         total += int(dones.sum())
     assert total >= 2  # episodes of at most 50 decisions
     v.close()
@@ -51,7 +52,7 @@ def test_sb3_adapter_takes_the_ids_settings() -> None:
 
 def test_batch_rollout_equals_the_single_env_evaluator() -> None:
     seeds = list(range(1_000_000, 1_000_006))
-    act = np.linspace(-0.3, 0.3, 8).astype(np.float32)
+    act = np.linspace(-0.3, 0.3, NUM_ACTIONS).astype(np.float32)
     r = batch_rollout(lambda obs: np.tile(act, (obs.shape[0], 1)), "HexRunTerrain-v1", seeds)
     e = evaluate(lambda obs: act, "HexRunTerrain-v1", len(seeds), seeds[0])["episodes_data"]
     for key, ekey in (
@@ -69,12 +70,12 @@ def test_shipped_open_loop_results(task: str) -> None:
     doc = pol.doc
     assert doc["task"] == task and doc["env_id"] == TASKS[task].env_id
     assert {"task", "env_id", "env_kwargs", "actions", "action"} <= set(doc)
-    assert len(doc["actions"]) == len(doc["action"]) == 8 and open_loop.is_finite_doc(doc)
+    assert len(doc["actions"]) == len(doc["action"]) == NUM_ACTIONS and open_loop.is_finite_doc(doc)
     env = gym.make(pol.env_id, **pol.env_kwargs)
     obs, _ = env.reset(seed=0)
     a = pol.act(obs)
-    assert a.shape == (8,) and a.dtype == np.float32
-    assert pol.act(np.stack([obs, obs])).shape == (2, 8)
+    assert a.shape == (NUM_ACTIONS,) and a.dtype == np.float32
+    assert pol.act(np.stack([obs, obs])).shape == (2, NUM_ACTIONS)
     env.close()
     if task == "speed":
         sched = doc["schedule"]
@@ -96,7 +97,7 @@ def test_optimize_writes_and_resumes(tmp_path) -> None:
     doc = open_loop.optimize(
         "efficient", budget=4, seeds=2, validation_seeds=2, subset=["frequency", "phi0"], out=out, progress=False
     )
-    assert out.exists() and doc["env_id"] == "HexRunSpeed-v1" and len(doc["action"]) == 8
+    assert out.exists() and doc["env_id"] == "HexRunSpeed-v1" and len(doc["action"]) == NUM_ACTIONS
     assert doc["action"][2:] == [0.0] * 6  # only the chosen components move
     n = len(doc["log"])
     assert n >= 1 and json.loads(out.read_text())["action"] == doc["action"]
@@ -148,7 +149,7 @@ def test_speed_v2_observes_and_tracks_the_distance_lag() -> None:
     x0, v_star = info["x_position"], info["target_speed"]
     rng = np.random.default_rng(1)
     for _ in range(10):
-        a = rng.uniform(-0.1, 0.1, 8).astype(np.float32)
+        a = rng.uniform(-0.1, 0.1, NUM_ACTIONS).astype(np.float32)
         o2, r2, *_, i2 = v2.step(a)
         o1, r1, *_, i1 = v1.step(a)
         assert i2["x_position"] == i1["x_position"] and np.array_equal(o2[:-1], o1)  # v1's physics
@@ -278,7 +279,7 @@ def test_fast_trainers_native_batch_is_the_sb3_adapters(parts: int) -> None:
     rng = np.random.default_rng(0)
     ended = 0
     for _ in range(7):
-        act = rng.uniform(-0.3, 0.3, (n, 8)).astype(np.float32)
+        act = rng.uniform(-0.3, 0.3, (n, NUM_ACTIONS)).astype(np.float32)
         obs, rew, dones, infos = ref.step(act)
         for p, sl in enumerate(nb.slices):
             nb.step(p, np.ascontiguousarray(act[sl]))

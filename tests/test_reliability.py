@@ -18,6 +18,7 @@ import pytest
 import hexrun_gym
 from hexrun_gym import ModelParams, SimState, Simulator, _hexrun, find_fixed_point
 from hexrun_gym.cli import main
+from hexrun_gym.envs.base import NUM_ACTIONS
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -46,7 +47,7 @@ def test_half_stride_decision_ends_in_bounded_time() -> None:
     # MAX_DECISION_PERIODS = 2 nominal periods (4 time units), not after 1/f = 1e7.
     env = _unwrapped(action_half_ranges={"frequency": 0.5 - 1e-7}, params={"d_l": 2.0}, decision="half_stride")
     env.reset(seed=0)
-    a = np.zeros(8, np.float32)
+    a = np.zeros(NUM_ACTIONS, np.float32)
     a[0] = -1.0
     for _ in range(3):
         _, _, te, _, info = env.step(a)
@@ -180,7 +181,7 @@ def test_failed_set_state_changes_nothing() -> None:
 def test_vector_set_state_restores_the_step_count_and_drops_a_pending_reset() -> None:
     v = gym.make_vec("HexRun-v0", num_envs=2, max_episode_steps=3)
     v.reset(seed=0)
-    zero = np.zeros((2, 8), np.float32)
+    zero = np.zeros((2, NUM_ACTIONS), np.float32)
     v.step(zero)
     saved = v.unwrapped.get_state(0)  # type: ignore[attr-defined]
     v.step(zero)
@@ -307,9 +308,9 @@ def test_loose_coercions_are_rejected() -> None:
     env = _unwrapped()
     env.reset(seed=0)
     with pytest.raises(TypeError):
-        env.step(np.zeros(8, np.complex128) + 1j)
+        env.step(np.zeros(NUM_ACTIONS, np.complex128) + 1j)
     with pytest.raises(TypeError):
-        env.step(b"\x00" * 8)
+        env.step(b"\x00" * NUM_ACTIONS)
     with pytest.raises(TypeError):
         gym.make_vec("HexRun-v0", num_envs=1.5)
     with pytest.raises(TypeError):
@@ -361,7 +362,7 @@ def test_a_diverged_episode_still_round_trips() -> None:
     )
     te = False
     for _ in range(20):
-        _, _, te, _, _ = env.step(np.zeros(8, np.float32))
+        _, _, te, _, _ = env.step(np.zeros(NUM_ACTIONS, np.float32))
         if te:
             break
     assert te

@@ -20,6 +20,7 @@ import pytest
 
 from hexrun_gym import _hexrun
 from hexrun_gym import rendering as R
+from hexrun_gym.envs.base import NUM_ACTIONS
 
 FPS = 25.0
 
@@ -73,7 +74,7 @@ def test_rgb_array_is_one_frame_per_decision() -> None:
     fixed = gym.make("HexRun-v0", render_mode="rgb_array_list", render_fps=40, width=64, height=48)
     fixed.reset(seed=0)
     fixed.render()
-    fixed.step(np.zeros(8, np.float32))
+    fixed.step(np.zeros(NUM_ACTIONS, np.float32))
     frames = fixed.render()
     assert [f.shape for f in frames] == [(48, 64, 3)] * 2, "0.05 per step at 40 frames per time unit"
     from hexrun_gym.envs import HexRunEnv
@@ -134,7 +135,7 @@ def test_stance_swing_ground_and_scan_points_are_drawn() -> None:
     core = env.unwrapped._core
     renderer = env.unwrapped._renderer._renderer
     for _ in range(8):  # into a step with stance and swing legs
-        env.step(np.zeros(8, np.float32))
+        env.step(np.zeros(NUM_ACTIONS, np.float32))
     frame = env.render()
     d = core.render_data(-50.0, 50.0, 2)
     at = lambda x, z: frame[int(renderer.to_pixel(x, z)[1]), int(renderer.to_pixel(x, z)[0])]  # noqa: E731
@@ -339,7 +340,7 @@ def test_human_mode_opens_a_window_on_a_display() -> None:
         "env = gym.make('HexRun-v0', decision='half_stride', render_mode='human', render_fps=10, width=64, height=48)\n"
         "env.reset(seed=0)\n"
         "assert env.render() is None\n"
-        "env.step(np.zeros(8, np.float32))\n"
+        "env.step(np.zeros(env.action_space.shape, np.float32))\n"
         "print('windows', len(plt.get_fignums()))\n"
         "env.close()\n"
         "print('after close', len(plt.get_fignums()))\n"

@@ -14,6 +14,7 @@ import pytest
 from readme_snippets import readme_snippet
 
 from hexrun_gym.envs import HexRunEnv, HexRunSpeedEnv, HexRunTerrainEnv
+from hexrun_gym.envs.base import NUM_ACTIONS
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -43,7 +44,7 @@ def test_env_classes_take_a_positional_env_config(cls: type) -> None:
     o1, _ = env.reset(seed=3)
     o2, _ = same.reset(seed=3)
     np.testing.assert_array_equal(o1, o2)
-    a = np.full(8, 0.1, np.float32)
+    a = np.full(NUM_ACTIONS, 0.1, np.float32)
     np.testing.assert_array_equal(env.step(a)[0], same.step(a)[0])
     # Mapping plus keywords: both apply; the defaults stay defaults.
     both = cls({"healthy_reward": 2.5}, decision="half_stride")

@@ -8,6 +8,7 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
+from hexrun_gym.envs.base import NUM_ACTIONS
 from hexrun_gym.sb3 import HexRunSB3VecEnv
 
 
@@ -24,7 +25,7 @@ def test_sb3_adapter_matches_single_envs_and_trains() -> None:
         np.testing.assert_array_equal(obs[i], o)
     rng = np.random.default_rng(0)
     for _ in range(100):
-        a = rng.uniform(-1, 1, (n, 8)).astype(np.float32)
+        a = rng.uniform(-1, 1, (n, NUM_ACTIONS)).astype(np.float32)
         obs, rew, dones, infos = venv.step(a)
         for i, e in enumerate(singles):
             o, r, te, tr, _ = e.step(a[i])
@@ -65,7 +66,7 @@ def test_sb3_infos_are_the_single_envs_and_feed_vec_monitor() -> None:
     rng = np.random.default_rng(2)
     episodes = []
     for _ in range(120):
-        a = rng.uniform(-1.5, 1.5, (n, 8)).astype(np.float32)
+        a = rng.uniform(-1.5, 1.5, (n, NUM_ACTIONS)).astype(np.float32)
         *_, infos = venv.step(a)
         for i, e in enumerate(singles):
             _, _, te, tr, info = e.step(a[i])

@@ -13,7 +13,7 @@ import pytest
 import hexrun_gym  # noqa: F401
 from hexrun_gym import _hexrun
 from hexrun_gym.envs import HexRunEnv, HexRunSpeedEnv, HexRunTerrainEnv
-from hexrun_gym.envs.base import PYTHON_ARGS, as_params, python_default, settings, type_cell
+from hexrun_gym.envs.base import NUM_ACTIONS, PYTHON_ARGS, as_params, python_default, settings, type_cell
 from hexrun_gym.vector import COL_FIRST_STEP
 
 CLASSES = {"flat": HexRunEnv, "terrain": HexRunTerrainEnv, "speed": HexRunSpeedEnv}
@@ -111,7 +111,7 @@ def test_wire_tables_come_from_rust() -> None:
             continue
         assert name in info and name in vinfo, name
     for _ in range(10):
-        *_, step_info = env.step(np.zeros(8, np.float32))
+        *_, step_info = env.step(np.zeros(NUM_ACTIONS, np.float32))
         assert all(kind in _hexrun.EVENT_KINDS for _, kind, _ in step_info["events"])
     flat_info = gym.make("HexRun-v0").reset(seed=0)[1]
     assert "target_speed" not in flat_info and "reward_tracking" not in flat_info

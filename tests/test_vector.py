@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
 
+from hexrun_gym.envs.base import NUM_ACTIONS
 from hexrun_gym.vector import HexRunVectorEnv
 
 
@@ -15,7 +16,7 @@ def test_make_vec_uses_the_native_batch() -> None:
     venv = gym.make_vec("HexRun-v0", num_envs=3)
     assert isinstance(venv.unwrapped, HexRunVectorEnv)
     assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
-    assert venv.observation_space.shape == (3, 21) and venv.action_space.shape == (3, 8)
+    assert venv.observation_space.shape == (3, 21) and venv.action_space.shape == (3, NUM_ACTIONS)
     obs, info = venv.reset(seed=0)
     assert obs.shape == (3, 21) and obs.dtype == np.float64
     obs2, rew, te, tr, info = venv.step(venv.action_space.sample())
@@ -47,7 +48,7 @@ def test_vector_env_equals_single_envs(env_id: str) -> None:
     ]
     ends = 0
     for k in range(200):
-        a = rng.uniform(-1.5, 1.5, (n, 8)).astype(np.float32)
+        a = rng.uniform(-1.5, 1.5, (n, NUM_ACTIONS)).astype(np.float32)
         o1, r1, te1, tr1, i1 = native.step(a)
         o2, r2, te2, tr2, i2 = sync.step(a)
         np.testing.assert_array_equal(o1, o2, err_msg=f"step {k}")
@@ -69,13 +70,13 @@ def test_vector_partial_reset_and_errors() -> None:
     obs, _ = venv.reset(options={"reset_mask": np.array([True, False, False])})
     np.testing.assert_array_equal(obs[1:], before[1:])
     with pytest.raises(ValueError, match="shape"):
-        venv.step(np.zeros((2, 8), np.float32))
+        venv.step(np.zeros((2, NUM_ACTIONS), np.float32))
     with pytest.raises(ValueError, match="not finite"):
-        venv.step(np.full((3, 8), np.nan, np.float32))
+        venv.step(np.full((3, NUM_ACTIONS), np.nan, np.float32))
     state = venv.get_state(0)
-    o1, *_ = venv.step(np.zeros((3, 8), np.float32))
+    o1, *_ = venv.step(np.zeros((3, NUM_ACTIONS), np.float32))
     venv.set_state(0, state)
-    o2, *_ = venv.step(np.zeros((3, 8), np.float32))
+    o2, *_ = venv.step(np.zeros((3, NUM_ACTIONS), np.float32))
     np.testing.assert_array_equal(o1[0], o2[0])
     frames = HexRunVectorEnv(num_envs=2, render_mode="rgb_array", width=64, height=48)
     frames.reset(seed=0)
@@ -123,7 +124,7 @@ def test_autoreset_modes_equal_sync_vector_env(mode: AutoresetMode) -> None:
     rng = np.random.default_rng(1)
     ends = falls = 0
     for k in range(150):
-        a = rng.uniform(-1.5, 1.5, (n, 8)).astype(np.float32)
+        a = rng.uniform(-1.5, 1.5, (n, NUM_ACTIONS)).astype(np.float32)
         o1, r1, te1, tr1, i1 = native.step(a)
         o2, r2, te2, tr2, i2 = sync.step(a)
         where = f"{mode.name} step {k}"
@@ -172,8 +173,8 @@ def test_vector_info_events_opt_in() -> None:
     plain.reset(seed=0)
     with_events.reset(seed=0)
     for _ in range(20):
-        *_, info = plain.step(np.zeros((2, 8), np.float32))
-        *_, info_e = with_events.step(np.zeros((2, 8), np.float32))
+        *_, info = plain.step(np.zeros((2, NUM_ACTIONS), np.float32))
+        *_, info_e = with_events.step(np.zeros((2, NUM_ACTIONS), np.float32))
         assert "events" not in info
         assert all(v.dtype != object for k, v in info.items() if k != "termination_reason")
         assert [len(e) for e in info_e["events"]] == list(info_e["num_events"])
