@@ -268,6 +268,7 @@ def test_make_run_main_end_to_end(tmp_path, capsys) -> None:
 def test_fast_trainers_native_batch_is_the_sb3_adapters(parts: int) -> None:
     pytest.importorskip("stable_baselines3")
     from hexrun_gym.sb3 import HexRunSB3VecEnv
+    from hexrun_gym.vector import COL_REWARD, COL_TERMINATED, COL_TRUNCATED
     from training.fast import NativeBatch
 
     n = 7
@@ -285,8 +286,8 @@ def test_fast_trainers_native_batch_is_the_sb3_adapters(parts: int) -> None:
             nb.step(p, np.ascontiguousarray(act[sl]))
         assert np.array_equal(np.concatenate(nb.obs), obs)
         sc = np.concatenate(nb.scalars)
-        assert np.array_equal(sc[:, 0].astype(np.float32), rew)
-        assert np.array_equal((sc[:, 1] != 0) | (sc[:, 2] != 0), dones)
+        assert np.array_equal(sc[:, COL_REWARD].astype(np.float32), rew)
+        assert np.array_equal((sc[:, COL_TERMINATED] != 0) | (sc[:, COL_TRUNCATED] != 0), dones)
         for i in np.flatnonzero(dones):
             assert np.array_equal(np.concatenate(nb.final)[i], infos[i]["terminal_observation"])
             ended += 1
