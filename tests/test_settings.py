@@ -13,7 +13,8 @@ import pytest
 import hexrun_gym  # noqa: F401
 from hexrun_gym import _hexrun
 from hexrun_gym.envs import HexRunEnv, HexRunSpeedEnv, HexRunTerrainEnv
-from hexrun_gym.envs.base import PYTHON_ARGS, as_params, python_default, settings, type_cell
+from hexrun_gym.envs.base import NUM_ACTIONS, PYTHON_ARGS, as_params, python_default, settings, type_cell
+from hexrun_gym.vector import COL_FIRST_STEP
 
 CLASSES = {"flat": HexRunEnv, "terrain": HexRunTerrainEnv, "speed": HexRunSpeedEnv}
 
@@ -98,7 +99,8 @@ def test_wire_tables_come_from_rust() -> None:
     assert reasons[1] == "height_out_of_bounds" and all(reasons[10 + i] == "hip_below_ground" for i in range(6))
     assert _hexrun.CONTACT_CODES == {"swing": 0, "stick": 1, "slip_forward": 2, "slip_backward": 3}
     assert list(_hexrun.INFO_FIELD_KINDS) == list(_hexrun.INFO_FIELDS)
-    assert _hexrun.SCALAR_FIELDS == 3 + len(_hexrun.INFO_FIELDS) + 2
+    # The row layout declared in hexrun_gym.vector ends where the Rust batch's row does.
+    assert _hexrun.SCALAR_FIELDS == COL_FIRST_STEP + 1
     # The single env's info and the vector env's info carry the same table fields.
     env = gym.make("HexRunSpeed-v0", info_events=True).unwrapped
     _, info = env.reset(seed=0)
@@ -109,7 +111,7 @@ def test_wire_tables_come_from_rust() -> None:
             continue
         assert name in info and name in vinfo, name
     for _ in range(10):
-        *_, step_info = env.step(np.zeros(8, np.float32))
+        *_, step_info = env.step(np.zeros(NUM_ACTIONS, np.float32))
         assert all(kind in _hexrun.EVENT_KINDS for _, kind, _ in step_info["events"])
     flat_info = gym.make("HexRun-v0").reset(seed=0)[1]
     assert "target_speed" not in flat_info and "reward_tracking" not in flat_info
