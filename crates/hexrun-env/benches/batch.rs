@@ -17,7 +17,7 @@
 use hexrun_env::{
     orbit::paper_params,
     settings::{Range, Value, H_RANGE},
-    Autoreset, Decision, EnvConfig, HexEnv, SplitMix64, Task, TerrainTask, VecEnv, SCALAR_FIELDS,
+    Autoreset, Decision, EnvConfig, FlatTask, HexEnv, SplitMix64, Task, TerrainTask, VecEnv, SCALAR_FIELDS,
 };
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
@@ -84,7 +84,7 @@ struct Case {
 static STEP: OnceLock<Option<f64>> = OnceLock::new();
 
 fn config(case: Case) -> EnvConfig {
-    let task = if case.terrain { Task::Terrain(TerrainTask::default()) } else { Task::Flat };
+    let task = if case.terrain { Task::Terrain(TerrainTask::default()) } else { Task::Flat(FlatTask) };
     let mut cfg = EnvConfig::new(paper_params(), task);
     if case.half_stride {
         cfg.decision = Decision::HalfStride;

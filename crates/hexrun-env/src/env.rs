@@ -4,346 +4,24 @@
 //! The batch in [`crate::vec_env`] steps many of these; a single env and the batch run exactly this
 //! code, so equal seeds give bit-identical rollouts.
 
-use crate::action::{self, ActionError, ActionSpec, FeedforwardVec, NUM_FEEDFORWARD};
+use crate::action::{self, FeedforwardVec};
+use crate::config::{Decision, EnvConfig, BASE_OBS, MAX_DECISION_PERIODS};
+use crate::error::EnvError;
+use crate::info::StepInfo;
+use crate::limits::{check_initial_state, check_sim_state};
 use crate::orbit;
 use crate::rng::SplitMix64;
-use crate::settings::{self, Value};
-use crate::task::TaskState;
+use crate::task::{Task, TaskState};
 use crate::wire::{self, Fields};
 use hexrun_core::model::idx;
 use hexrun_core::terrain::TerrainHint;
-use hexrun_core::{
-    BodyState, Contact, Event, Failure, ModelParams, ParamError, SimConfig, SimState, Simulator, Terrain,
-    NUM_LEGS,
-};
-use std::f64::consts::PI;
-use std::fmt;
+use hexrun_core::{BodyState, Contact, Event, SimState, Simulator, Terrain, NUM_LEGS};
 use std::sync::Arc;
-
-pub use crate::task::{SpeedTask, Task, TaskKind, TerrainTask};
-pub use crate::wire::{failure_code, failure_from_code, INFO_FIELDS};
-
-/// When the agent decides.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Decision {
-    /// Every `control_dt` of simulated time.
-    Fixed,
-    /// Once per half stride: each step runs to the next apex (ż crossing zero from above), for
-    /// at most one stride period 1/f and never longer than [`MAX_DECISION_PERIODS`] nominal
-    /// periods (a pattern that stands still has no apex).
-    HalfStride,
-}
-
-impl Decision {
-    /// The setting's value.
-    pub fn name(self) -> &'static str {
-        match self {
-            Decision::Fixed => "fixed",
-            Decision::HalfStride => "half_stride",
-        }
-    }
-}
-
-/// The longest half-stride decision, in nominal stride periods 1/f of the params' gait: with
-/// the default action ranges (f ≥ f/2) a period 1/f never exceeds it.
-pub const MAX_DECISION_PERIODS: f64 = 2.0;
-
-/// Reward weights of the base reward (MuJoCo-v5 style: every weight is a constructor argument
-/// of the env); the task adds its own term ([`crate::task::TaskLogic::reward`]).
-///
-/// `reward = forward · ẋ + task term − ctrl_cost · P⁺ + healthy`, with ẋ the mean forward speed
-/// over the step and P⁺ the mean positive actuator power over the step (the COT integrand, eq. 9).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct RewardWeights {
-    /// Weight of the forward speed.
-    pub forward: f64,
-    /// Weight of the mean positive actuator power.
-    pub ctrl_cost: f64,
-    /// Reward per step while healthy (not fallen).
-    pub healthy: f64,
-}
-
-/// Everything that defines an environment. The defaults, ranges and docs of every setting are in
-/// [`crate::settings`].
-#[derive(Clone, Debug, PartialEq)]
-pub struct EnvConfig {
-    /// The model; its feedforward pattern is the nominal gait (the zero action).
-    pub params: ModelParams,
-    /// Integration settings and fall detection (the unhealthy state); the RK4 step's default is
-    /// the settings table's `h`.
-    pub sim: SimConfig,
-    /// Simulated time per step in [`Decision::Fixed`] mode.
-    pub control_dt: f64,
-    /// When the agent decides.
-    pub decision: Decision,
-    /// Which feedforward parameters the action sets, and their ranges.
-    pub actions: ActionSpec,
-    /// Reward weights.
-    pub reward: RewardWeights,
-    /// Half width of the uniform noise added at reset to z, θ_b, ẋ, ż and θ̇_b.
-    pub reset_noise_scale: f64,
-    /// The task.
-    pub task: Task,
-}
-
-impl EnvConfig {
-    /// Every number zero: the tables' defaults are applied to this ([`settings::defaults`]).
-    pub(crate) fn blank(params: ModelParams, task: Task) -> Self {
-        EnvConfig {
-            params,
-            sim: SimConfig::default(),
-            control_dt: 0.0,
-            decision: Decision::Fixed,
-            actions: ActionSpec::all(&params),
-            reward: RewardWeights { forward: 0.0, ctrl_cost: 0.0, healthy: 0.0 },
-            reset_noise_scale: 0.0,
-            task,
-        }
-    }
-
-    /// The defaults of the settings tables around `params` (all eight actions), with `task`.
-    pub fn new(params: ModelParams, task: Task) -> Self {
-        let mut c = settings::defaults(task.kind());
-        c.params = params;
-        c.actions = ActionSpec::all(&params);
-        c.task = task;
-        c
-    }
-
-    /// A configuration from settings by name (as the binding passes them): the task's defaults,
-    /// then `values`; unknown names and values outside their range are errors naming them.
-    pub fn from_settings(task: &str, values: &[(String, Value)]) -> Result<Self, EnvError> {
-        let kind = TaskKind::from_name(task)?;
-        let mut cfg = settings::defaults(kind);
-        let mut found = Vec::with_capacity(values.len());
-        for (k, v) in values {
-            let s = settings::find(kind, k).ok_or_else(|| {
-                let known: Vec<&str> = settings::all(kind).map(|s| s.name).collect();
-                EnvError::Config(format!(
-                    "unknown env setting {k:?} for task {task:?}; known: {}",
-                    known.join(", ")
-                ))
-            })?;
-            s.range.check(k, v).map_err(EnvError::Config)?;
-            found.push((s, v));
-        }
-        // The model first: the action's nominal follows it.
-        found.sort_by_key(|(s, _)| s.name != "params");
-        for (s, v) in &found {
-            (s.set)(&mut cfg, v);
-        }
-        let get = |n: &str| found.iter().find(|(s, _)| s.name == n).map(|(_, v)| *v);
-        let names = match get("actions") {
-            Some(Value::Names(n)) => Some(n.clone()),
-            _ => None,
-        };
-        let ranges = match get("action_half_ranges") {
-            Some(Value::Map(m)) => m.clone(),
-            _ => Vec::new(),
-        };
-        if names.is_some() || !ranges.is_empty() {
-            let names =
-                names.unwrap_or_else(|| action::FEEDFORWARD_NAMES.iter().map(|s| s.to_string()).collect());
-            let nr: Vec<&str> = names.iter().map(String::as_str).collect();
-            let rr: Vec<(&str, f64)> = ranges.iter().map(|(k, v)| (k.as_str(), *v)).collect();
-            cfg.actions = ActionSpec::new(&cfg.params, &nr, &rr)?;
-        }
-        cfg.validate()?;
-        Ok(cfg)
-    }
-
-    /// Rejects invalid settings, naming them (the ranges of the settings tables, then the checks
-    /// between settings).
-    pub fn validate(&self) -> Result<(), EnvError> {
-        self.params.validate()?;
-        for s in settings::all(self.task.kind()) {
-            if let Some(v) = (s.get)(self) {
-                s.range.check(s.name, &v).map_err(EnvError::Config)?;
-            }
-        }
-        if self.actions.nominal != action::to_vec(&self.params.feedforward()) {
-            return Err(EnvError::Config(
-                "the action nominal must be the feedforward pattern of params".into(),
-            ));
-        }
-        self.actions.validate()?;
-        self.task.validate()
-    }
-
-    /// Length of the observation vector.
-    pub fn obs_dim(&self) -> usize {
-        BASE_OBS + self.task.observations().len()
-    }
-
-    /// The name of every observation component.
-    pub fn observation_names(&self) -> Vec<String> {
-        let mut n: Vec<String> =
-            ["height", "pitch", "x_velocity", "z_velocity", "pitch_rate", "sin_phase", "cos_phase"]
-                .iter()
-                .map(|s| s.to_string())
-                .collect();
-        n.extend(hexrun_core::Leg::ALL.iter().map(|l| format!("contact_{}", l.name())));
-        n.extend(action::FEEDFORWARD_NAMES.iter().map(|s| format!("ff_{s}")));
-        n.extend(self.task.observations().into_iter().map(|o| o.0));
-        n
-    }
-
-    /// The observation bounds (low, high); observations are clipped to them.
-    pub fn obs_bounds(&self) -> (Vec<f64>, Vec<f64>) {
-        let mut lo = vec![0.0, -PI, -V_MAX, -V_MAX, -V_MAX, -1.0, -1.0];
-        let mut hi = vec![H_MAX, PI, V_MAX, V_MAX, V_MAX, 1.0, 1.0];
-        lo.extend([0.0; NUM_LEGS]);
-        hi.extend([1.0; NUM_LEGS]);
-        lo.extend([-1.0; NUM_FEEDFORWARD]);
-        hi.extend([1.0; NUM_FEEDFORWARD]);
-        for (_, l, h) in self.task.observations() {
-            lo.push(l);
-            hi.push(h);
-        }
-        (lo, hi)
-    }
-
-    /// The nominal duration of a step: `control_dt`, or a half stride 1/(2 f) of the nominal gait.
-    pub fn dt(&self) -> f64 {
-        match self.decision {
-            Decision::Fixed => self.control_dt,
-            Decision::HalfStride => 0.5 / self.params.frequency,
-        }
-    }
-}
-
-/// Observation components before the task's extras.
-pub const BASE_OBS: usize = 7 + NUM_LEGS + NUM_FEEDFORWARD;
-/// Observation bound on velocities (also the largest |velocity| of an initial or saved state).
-pub const V_MAX: f64 = 50.0;
-/// Observation bound on the height above ground.
-const H_MAX: f64 = 10.0;
-/// Largest |x| of an initial or saved state (÷ h0): beyond it steps of x lose the precision that
-/// translation invariance needs.
-pub const X_MAX: f64 = 1e6;
-/// Largest time of a saved state: far below where t + h == t.
-pub const T_MAX: f64 = 1e9;
-
-/// Errors of the task layer.
-#[derive(Clone, Debug, PartialEq)]
-pub enum EnvError {
-    /// A model parameter out of range.
-    Param(ParamError),
-    /// A bad action or action specification.
-    Action(ActionError),
-    /// A bad environment setting.
-    Config(String),
-    /// A bad state or call order (e.g. an initial state that has already fallen).
-    State(String),
-}
-
-impl fmt::Display for EnvError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            EnvError::Param(e) => e.fmt(f),
-            EnvError::Action(e) => e.fmt(f),
-            EnvError::Config(s) | EnvError::State(s) => f.write_str(s),
-        }
-    }
-}
-
-impl std::error::Error for EnvError {}
-
-impl From<ParamError> for EnvError {
-    fn from(e: ParamError) -> Self {
-        EnvError::Param(e)
-    }
-}
-
-impl From<ActionError> for EnvError {
-    fn from(e: ActionError) -> Self {
-        EnvError::Action(e)
-    }
-}
-
-/// What a step (or reset) reports besides the observation: every reward term and the
-/// quantities of the `info` dict.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct StepInfo {
-    /// The total reward.
-    pub reward: f64,
-    /// forward · ẋ.
-    pub reward_forward: f64,
-    /// tracking · exp(−((ẋ − v*)/σ)²) (speed task; else 0).
-    pub reward_tracking: f64,
-    /// −ctrl_cost · P⁺.
-    pub reward_ctrl: f64,
-    /// healthy (0 on the step that falls).
-    pub reward_healthy: f64,
-    /// Body x after the step.
-    pub x_position: f64,
-    /// Mean forward speed over the step (at reset: the instantaneous ẋ).
-    pub x_velocity: f64,
-    /// Mean positive actuator power over the step, P⁺.
-    pub actuator_power: f64,
-    /// The episode's cost of transport so far: positive actuator work / distance (eq. 9 with
-    /// m = g = 1); infinite while the distance is not positive.
-    pub cost_of_transport: f64,
-    /// Simulated time of the step (less than the nominal on a fall).
-    pub duration: f64,
-    /// Simulation time after the step.
-    pub time: f64,
-    /// The target speed v* (speed task; else 0).
-    pub target_speed: f64,
-    /// Whether a foot slipped during the step.
-    pub slip: bool,
-    /// Whether the body fell (the episode terminates).
-    pub terminated: bool,
-    /// Why it fell.
-    pub failure: Option<Failure>,
-    /// Number of engine events in the step.
-    pub num_events: usize,
-}
-
-impl StepInfo {
-    /// Writes the fields of [`INFO_FIELDS`] into `out`, in order.
-    pub fn write_row(&self, out: &mut [f64]) {
-        for (o, f) in out.iter_mut().zip(INFO_FIELDS.iter()) {
-            *o = (f.get)(self);
-        }
-    }
-}
-
-/// Checks that an engine state can be stepped: time within [0, [`T_MAX`]], and unless it has
-/// fallen, finite, position within [`X_MAX`], velocities within [`V_MAX`]; a valid feedforward
-/// pattern.
-pub fn check_sim_state(s: &SimState) -> Result<(), EnvError> {
-    let bad = |what: String| Err(EnvError::State(format!("invalid state: {what}")));
-    if !(s.t.is_finite() && (0.0..=T_MAX).contains(&s.t)) {
-        return bad(format!("t = {} (allowed [0, {T_MAX:e}])", s.t));
-    }
-    if s.failure.is_some() {
-        // A state that has fallen (possibly diverged: non-finite) never advances again; it is
-        // kept as it was, so that a finished episode still round-trips.
-        return s.feedforward.validate().map_err(EnvError::from);
-    }
-    if let Some(k) = s.y.iter().position(|v| !v.is_finite()) {
-        return bad(format!("component {k} of the state vector is {}", s.y[k]));
-    }
-    if s.y[idx::X].abs() > X_MAX {
-        return bad(format!("x = {} (allowed |x| <= {X_MAX:e})", s.y[idx::X]));
-    }
-    for (name, k) in [("xd", idx::XD), ("zd", idx::ZD), ("thd", idx::THD)] {
-        if s.y[k].abs() > V_MAX {
-            return bad(format!("{name} = {} (allowed |{name}| <= {V_MAX})", s.y[k]));
-        }
-    }
-    if !s.foot_z.iter().chain([&s.liftoff_loss, &s.foot_ke_loss]).all(|v| v.is_finite()) {
-        return bad("foot heights or losses not finite".into());
-    }
-    s.feedforward.validate()?;
-    Ok(())
-}
 
 /// The saved state of an environment (see [`HexEnv::get_state`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct EnvState {
-    /// Fingerprint of the configuration that saved it ([`wire::fingerprint`]).
+    /// Fingerprint of the configuration that saved it ([`EnvConfig::fingerprint`]).
     fingerprint: u64,
     sim: SimState,
     rng: SplitMix64,
@@ -378,7 +56,7 @@ impl EnvState {
         f.f64(&mut self.work_start);
         f.u64(&mut self.steps);
         task.fields(&mut self.task, f);
-        wire::info_fields(&mut self.last, f);
+        crate::info::info_fields(&mut self.last, f);
     }
 }
 
@@ -420,7 +98,7 @@ impl HexEnv {
         let start = orbit::start_state(&cfg.params, &cfg.sim)?;
         let sim = Simulator::with_config(cfg.params, Terrain::Flat, cfg.sim)?;
         let mut env = HexEnv {
-            fingerprint: wire::fingerprint(&cfg),
+            fingerprint: cfg.fingerprint(),
             low: lo.into(),
             high: hi.into(),
             start: Arc::new(start.state),
@@ -803,30 +481,13 @@ impl HexEnv {
     }
 }
 
-/// Checks an exact initial state: finite, |x| ≤ [`X_MAX`], velocities within [`V_MAX`].
-pub fn check_initial_state(b: &BodyState, phase: f64) -> Result<(), EnvError> {
-    let vals = [b.x, b.z, b.th, b.xd, b.zd, b.thd, phase];
-    if vals.iter().any(|v| !v.is_finite()) {
-        return Err(EnvError::State(format!("the initial state must be finite, got {vals:?}")));
-    }
-    if b.x.abs() > X_MAX {
-        return Err(EnvError::State(format!("initial x = {}: allowed |x| <= {X_MAX:e}", b.x)));
-    }
-    for (name, v) in [("xd", b.xd), ("zd", b.zd), ("thd", b.thd)] {
-        if v.abs() > V_MAX {
-            return Err(EnvError::State(format!("initial {name} = {v}: allowed |{name}| <= {V_MAX}")));
-        }
-    }
-    if phase.abs() > 1e6 {
-        return Err(EnvError::State(format!("initial phase = {phase}: allowed |phase| <= 1e6")));
-    }
-    Ok(())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::orbit::paper_params;
+    use crate::task::{FlatTask, SpeedTask, Task, TerrainTask};
+    use hexrun_core::Simulator;
+    use std::f64::consts::PI;
 
     fn env(task: Task) -> HexEnv {
         HexEnv::new(EnvConfig::new(paper_params(), task)).unwrap()
@@ -834,8 +495,8 @@ mod tests {
 
     #[test]
     fn zero_action_is_the_open_loop_gait() {
-        let mut e = env(Task::Flat);
-        let mut cfg = EnvConfig::new(paper_params(), Task::Flat);
+        let mut e = env(Task::Flat(FlatTask));
+        let mut cfg = EnvConfig::new(paper_params(), Task::Flat(FlatTask));
         cfg.reset_noise_scale = 0.0;
         let mut e0 = HexEnv::new(cfg).unwrap();
         e0.reset(Some(3), None).unwrap();
@@ -856,7 +517,9 @@ mod tests {
 
     #[test]
     fn same_seed_same_rollout_and_state_round_trip() {
-        for task in [Task::Flat, Task::Terrain(TerrainTask::default()), Task::Speed(SpeedTask::default())] {
+        for task in
+            [Task::Flat(FlatTask), Task::Terrain(TerrainTask::default()), Task::Speed(SpeedTask::default())]
+        {
             let mut a = env(task.clone());
             let mut b = env(task.clone());
             a.reset(Some(42), None).unwrap();
@@ -893,7 +556,7 @@ mod tests {
 
     #[test]
     fn half_stride_decisions_end_at_apex() {
-        let mut cfg = EnvConfig::new(paper_params(), Task::Flat);
+        let mut cfg = EnvConfig::new(paper_params(), Task::Flat(FlatTask));
         cfg.decision = Decision::HalfStride;
         let mut e = HexEnv::new(cfg).unwrap();
         for _ in 0..10 {
@@ -926,7 +589,7 @@ mod tests {
         assert_eq!(e.sim().body(), body);
         let low = BodyState { z: 0.1, ..Default::default() };
         assert!(e.reset(None, Some((low, 0.0))).is_err());
-        let mut cfg = EnvConfig::new(paper_params(), Task::Flat);
+        let mut cfg = EnvConfig::new(paper_params(), Task::Flat(FlatTask));
         cfg.control_dt = -1.0;
         assert!(matches!(HexEnv::new(cfg), Err(EnvError::Config(_))));
         let t = e.target_speed();

@@ -9,8 +9,8 @@
 //! equal seeds give bit-identical rollouts.
 //!
 //! ```
-//! use hexrun_env::{EnvConfig, HexEnv, Task, orbit::paper_params};
-//! let mut env = HexEnv::new(EnvConfig::new(paper_params(), Task::Flat)).unwrap();
+//! use hexrun_env::{EnvConfig, FlatTask, HexEnv, Task, orbit::paper_params};
+//! let mut env = HexEnv::new(EnvConfig::new(paper_params(), Task::Flat(FlatTask))).unwrap();
 //! env.reset(Some(7), None).unwrap();
 //! let info = *env.step(&[0.0f32; 8]).unwrap();
 //! assert!(!info.terminated && info.x_velocity > 0.5);
@@ -18,18 +18,25 @@
 #![warn(missing_docs)]
 
 pub mod action;
+pub mod config;
 pub mod env;
+pub mod error;
+pub mod info;
+pub mod limits;
 pub mod orbit;
 pub mod rng;
+pub mod setting;
 pub mod settings;
 pub mod task;
 pub mod vec_env;
 pub mod wire;
 
 pub use action::{ActionError, ActionSpec, FEEDFORWARD_NAMES, NUM_FEEDFORWARD};
-pub use env::{Decision, EnvConfig, EnvError, EnvState, HexEnv, RewardWeights, StepInfo};
+pub use config::{Decision, EnvConfig, RewardWeights};
+pub use env::{EnvState, HexEnv};
+pub use error::EnvError;
+pub use info::{StepInfo, INFO_FIELDS};
 pub use rng::SplitMix64;
 pub use settings::{Setting, Value};
-pub use task::{SpeedTask, Task, TaskKind, TaskLogic, TerrainTask};
+pub use task::{FlatTask, SpeedTask, Task, TaskKind, TaskLogic, TerrainTask};
 pub use vec_env::{Autoreset, VecEnv, SCALAR_FIELDS};
-pub use wire::INFO_FIELDS;

@@ -3,275 +3,19 @@
 //! Python constructors' signatures and their docstring tables are all read from these tables.
 //!
 //! [`COMMON`] holds the settings of every task; each task module adds its own table
-//! ([`crate::task`]). A setting reads and writes its field through `get`/`set`, so the table and
+//! ([`crate::task::TaskLogic::SETTINGS`]); [`all`] lists both as [`Entry`]s of a whole
+//! [`EnvConfig`]. The vocabulary (values, ranges) is [`crate::setting`]. A setting reads and writes its field through `get`/`set`, so the table and
 //! the struct cannot drift apart silently: `tests` round-trip every entry.
 
-use crate::env::EnvConfig;
+use crate::action::{self, ActionSpec};
+use crate::config::{Decision, EnvConfig};
+use crate::error::EnvError;
 use crate::orbit::paper_params;
-use crate::task::{Task, TaskKind};
+use crate::task::{KindVisitor, Registered, Task, TaskKind};
 use hexrun_core::{EventLocation, ModelParams};
 use std::f64::consts::PI;
-use std::fmt;
 
-/// A setting's value, as the binding converts it from Python.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Value {
-    /// Python `None` (the setting's documented meaning of "none", e.g. all actions).
-    None,
-    /// A number.
-    Float(f64),
-    /// A pair of numbers (low, high).
-    Pair(f64, f64),
-    /// A sequence of numbers.
-    List(Vec<f64>),
-    /// A string (one of a choice).
-    Str(String),
-    /// A sequence of names.
-    Names(Vec<String>),
-    /// A mapping name → number.
-    Map(Vec<(String, f64)>),
-    /// Model parameters.
-    Params(Box<ModelParams>),
-}
-
-/// A default, as written in a table (a `const`-friendly [`Value`]).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Init {
-    /// `None`.
-    None,
-    /// A number.
-    Float(f64),
-    /// A pair.
-    Pair(f64, f64),
-    /// A sequence of numbers.
-    List(&'static [f64]),
-    /// A string.
-    Str(&'static str),
-    /// The paper's gait ([`paper_params`]).
-    PaperParams,
-}
-
-impl Init {
-    /// As a [`Value`].
-    pub fn value(&self) -> Value {
-        match *self {
-            Init::None => Value::None,
-            Init::Float(v) => Value::Float(v),
-            Init::Pair(a, b) => Value::Pair(a, b),
-            Init::List(v) => Value::List(v.to_vec()),
-            Init::Str(s) => Value::Str(s.into()),
-            Init::PaperParams => Value::Params(Box::new(paper_params())),
-        }
-    }
-}
-
-/// An interval of numbers.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Interval {
-    /// Lower end.
-    pub lo: f64,
-    /// Upper end.
-    pub hi: f64,
-    /// Whether `lo` itself is excluded.
-    pub lo_open: bool,
-    /// Whether `hi` itself is excluded.
-    pub hi_open: bool,
-}
-
-impl Interval {
-    /// `[lo, hi]`.
-    pub const fn closed(lo: f64, hi: f64) -> Self {
-        Interval { lo, hi, lo_open: false, hi_open: false }
-    }
-    /// `(lo, hi]`.
-    pub const fn left_open(lo: f64, hi: f64) -> Self {
-        Interval { lo, hi, lo_open: true, hi_open: false }
-    }
-    /// `(lo, hi)`.
-    pub const fn open(lo: f64, hi: f64) -> Self {
-        Interval { lo, hi, lo_open: true, hi_open: true }
-    }
-    /// `[lo, hi)`.
-    pub const fn right_open(lo: f64, hi: f64) -> Self {
-        Interval { lo, hi, lo_open: false, hi_open: true }
-    }
-    /// Any finite number.
-    pub const FINITE: Interval = Interval::open(f64::NEG_INFINITY, f64::INFINITY);
-
-    /// Whether `v` lies in the interval (NaN never does).
-    pub fn contains(&self, v: f64) -> bool {
-        let above = if self.lo_open { v > self.lo } else { v >= self.lo };
-        let below = if self.hi_open { v < self.hi } else { v <= self.hi };
-        above && below
-    }
-}
-
-/// A number as a message shows it: short (`0.1`, `1e300`, `10`, `inf`, `NaN`).
-pub fn fmt_num(v: f64) -> String {
-    if v.is_infinite() {
-        return if v > 0.0 { "inf".into() } else { "-inf".into() };
-    }
-    if v == v.trunc() && v.abs() < 1e7 {
-        return format!("{v:.0}");
-    }
-    format!("{v:?}")
-}
-
-impl fmt::Display for Interval {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        if *self == Interval::FINITE {
-            return f.write_str("finite");
-        }
-        let num = |v: f64| {
-            if v.is_infinite() {
-                if v > 0.0 {
-                    "inf".into()
-                } else {
-                    "-inf".into()
-                }
-            } else {
-                format!("{v}")
-            }
-        };
-        write!(
-            f,
-            "{}{}, {}{}",
-            if self.lo_open { '(' } else { '[' },
-            num(self.lo),
-            num(self.hi),
-            if self.hi_open { ')' } else { ']' }
-        )
-    }
-}
-
-/// What values a setting allows (and so its Python type).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Range {
-    /// A number in the interval.
-    Number(Interval),
-    /// A pair (low, high), both in the interval, with low ≤ high (low < high if `strict`).
-    Pair(Interval, bool),
-    /// A sequence of at most this many numbers, each in the interval.
-    List(Interval, usize),
-    /// One of these strings.
-    Choice(&'static [&'static str]),
-    /// A sequence of action names, each once (or None: all); see [`crate::action`].
-    Actions,
-    /// A mapping action name → half range (or None); see [`crate::action`].
-    HalfRanges,
-    /// Model parameters (validated by [`ModelParams::validate`]).
-    Params,
-}
-
-impl Range {
-    /// The Python type annotation.
-    pub fn python_type(&self) -> &'static str {
-        match self {
-            Range::Number(_) => "float",
-            Range::Pair(..) => "tuple[float, float]",
-            Range::List(..) => "Sequence[float]",
-            Range::Choice(_) => "str",
-            Range::Actions => "Sequence[str] | None",
-            Range::HalfRanges => "Mapping[str, float] | None",
-            Range::Params => "ModelParams | Mapping[str, Any] | None",
-        }
-    }
-
-    /// The allowed values, as documented.
-    pub fn describe(&self) -> String {
-        match self {
-            Range::Number(i) => i.to_string(),
-            Range::Pair(i, strict) => format!("low {} high, both {i}", if *strict { "<" } else { "<=" }),
-            Range::List(i, n) => format!("at most {n} values, each {i}"),
-            Range::Choice(c) => c.iter().map(|s| format!("{s:?}")).collect::<Vec<_>>().join(", "),
-            Range::Actions => format!("names from {}", crate::action::FEEDFORWARD_NAMES.join(", ")),
-            Range::HalfRanges => "finite >= 0, the range inside valid feedforward".into(),
-            Range::Params => "see ModelParams".into(),
-        }
-    }
-
-    /// Checks a value of the setting `name`; the error names the setting (and the component of
-    /// a pair) and the allowed range.
-    pub fn check(&self, name: &str, v: &Value) -> Result<(), String> {
-        let allowed = self.describe();
-        match (self, v) {
-            (Range::Number(i), Value::Float(x)) => {
-                if i.contains(*x) {
-                    Ok(())
-                } else {
-                    Err(format!("{name} = {}: allowed {allowed}", fmt_num(*x)))
-                }
-            }
-            (Range::Pair(i, strict), Value::Pair(a, b)) => {
-                let ab = format!("({}, {})", fmt_num(*a), fmt_num(*b));
-                for (part, x) in [("low", a), ("high", b)] {
-                    if !i.contains(*x) {
-                        return Err(format!("{name} = {ab}: {part} = {} must be in {i}", fmt_num(*x)));
-                    }
-                }
-                if a > b || (*strict && a == b) {
-                    return Err(format!("{name} = {ab}: allowed {allowed}"));
-                }
-                Ok(())
-            }
-            (Range::List(i, n), Value::List(xs)) => {
-                if xs.len() > *n {
-                    return Err(format!("{name}: {} values, allowed {allowed}", xs.len()));
-                }
-                match xs.iter().find(|x| !i.contains(**x)) {
-                    Some(x) => Err(format!("{name}: value {} not in {i}", fmt_num(*x))),
-                    None => Ok(()),
-                }
-            }
-            (Range::Choice(c), Value::Str(s)) => {
-                if c.contains(&s.as_str()) {
-                    Ok(())
-                } else {
-                    Err(format!("{name} = {s:?}: allowed {allowed}"))
-                }
-            }
-            (Range::Actions, Value::Names(_) | Value::None)
-            | (Range::HalfRanges, Value::Map(_) | Value::None)
-            | (Range::Params, Value::Params(_)) => Ok(()),
-            _ => Err(format!("{name}: expected {}, got {v:?}", self.python_type())),
-        }
-    }
-}
-
-/// One env setting.
-#[derive(Clone, Copy, Debug)]
-pub struct Setting {
-    /// The Python keyword (also the Rust field's name where there is one field).
-    pub name: &'static str,
-    /// The default.
-    pub default: Init,
-    /// The allowed values.
-    pub range: Range,
-    /// One line of documentation (with the unit).
-    pub doc: &'static str,
-    /// Reads the setting from a configuration (None if the configuration has no such setting,
-    /// e.g. another task's).
-    pub get: fn(&EnvConfig) -> Option<Value>,
-    /// Writes a value that passed [`Range::check`]; false if the configuration has no such
-    /// setting.
-    pub set: fn(&mut EnvConfig, &Value) -> bool,
-}
-
-/// Reads a number (only called after [`Range::check`]).
-pub fn num(v: &Value) -> f64 {
-    match v {
-        Value::Float(x) => *x,
-        _ => f64::NAN,
-    }
-}
-
-/// Reads a pair (only called after [`Range::check`]).
-pub fn pair(v: &Value) -> (f64, f64) {
-    match v {
-        Value::Pair(a, b) => (*a, *b),
-        _ => (f64::NAN, f64::NAN),
-    }
-}
+pub use crate::setting::{fmt_num, num, pair, Init, Interval, Range, Setting, Value};
 
 /// A number setting on a field of [`EnvConfig`] (`$($f).+` is the field path).
 macro_rules! number {
@@ -295,7 +39,7 @@ macro_rules! number {
 pub const H_RANGE: Interval = Interval::closed(1e-3, hexrun_core::H_MAX);
 
 /// The settings every task has.
-pub const COMMON: &[Setting] = &[
+pub const COMMON: &[Setting<EnvConfig>] = &[
     Setting {
         name: "params",
         default: Init::PaperParams,
@@ -325,11 +69,7 @@ pub const COMMON: &[Setting] = &[
         get: |c| Some(Value::Str(c.decision.name().into())),
         set: |c, v| {
             if let Value::Str(s) = v {
-                c.decision = if s == "half_stride" {
-                    crate::env::Decision::HalfStride
-                } else {
-                    crate::env::Decision::Fixed
-                };
+                c.decision = if s == "half_stride" { Decision::HalfStride } else { Decision::Fixed };
             }
             true
         },
@@ -420,18 +160,88 @@ pub const COMMON: &[Setting] = &[
     },
 ];
 
+/// A setting of [`COMMON`] or of a task's table, read and written on a whole [`EnvConfig`].
+#[derive(Clone, Copy, Debug)]
+pub struct Entry {
+    /// The Python keyword.
+    pub name: &'static str,
+    /// The default of the table (a task may change a common one: [`default_of`]).
+    pub default: Init,
+    /// The allowed values.
+    pub range: Range,
+    /// One line of documentation (with the unit).
+    pub doc: &'static str,
+    /// Whether the task's own table holds it (not [`COMMON`]).
+    pub task_only: bool,
+    /// Its place in its table.
+    index: usize,
+    get: fn(&EnvConfig, usize) -> Option<Value>,
+    set: fn(&mut EnvConfig, usize, &Value) -> bool,
+}
+
+impl Entry {
+    fn new<C>(s: &Setting<C>, index: usize, task_only: bool) -> Self {
+        Entry {
+            name: s.name,
+            default: s.default,
+            range: s.range,
+            doc: s.doc,
+            task_only,
+            index,
+            get: |_, _| None,
+            set: |_, _, _| false,
+        }
+    }
+    /// Reads the setting from a configuration (None if the configuration has no such setting,
+    /// e.g. another task's).
+    pub fn get(&self, c: &EnvConfig) -> Option<Value> {
+        (self.get)(c, self.index)
+    }
+    /// Writes a value that passed [`Range::check`]; false if the configuration has no such
+    /// setting.
+    pub fn set(&self, c: &mut EnvConfig, v: &Value) -> bool {
+        (self.set)(c, self.index, v)
+    }
+}
+
+fn common_get(c: &EnvConfig, i: usize) -> Option<Value> {
+    (COMMON[i].get)(c)
+}
+fn common_set(c: &mut EnvConfig, i: usize, v: &Value) -> bool {
+    (COMMON[i].set)(c, v)
+}
+fn task_get<T: Registered>(c: &EnvConfig, i: usize) -> Option<Value> {
+    T::of(&c.task).and_then(|t| (T::SETTINGS[i].get)(t))
+}
+fn task_set<T: Registered>(c: &mut EnvConfig, i: usize, v: &Value) -> bool {
+    T::of_mut(&mut c.task).is_some_and(|t| (T::SETTINGS[i].set)(t, v))
+}
+
+/// A task's own table as entries.
+struct Own;
+impl KindVisitor for Own {
+    type Out = Vec<Entry>;
+    fn visit<T: Registered>(self) -> Vec<Entry> {
+        let entry = |(i, s)| Entry { get: task_get::<T>, set: task_set::<T>, ..Entry::new(s, i, true) };
+        T::SETTINGS.iter().enumerate().map(entry).collect()
+    }
+}
+
 /// All settings of a task: [`COMMON`], then the task's own.
-pub fn all(task: TaskKind) -> impl Iterator<Item = &'static Setting> {
-    COMMON.iter().chain(task.settings())
+pub fn all(task: TaskKind) -> impl Iterator<Item = Entry> {
+    let common = COMMON.iter().enumerate();
+    common
+        .map(|(i, s)| Entry { get: common_get, set: common_set, ..Entry::new(s, i, false) })
+        .chain(task.visit(Own))
 }
 
 /// The setting `name` of a task.
-pub fn find(task: TaskKind, name: &str) -> Option<&'static Setting> {
+pub fn find(task: TaskKind, name: &str) -> Option<Entry> {
     all(task).find(|s| s.name == name)
 }
 
 /// The default of a setting for a task (a task may change a common default).
-pub fn default_of(task: TaskKind, s: &Setting) -> Value {
+pub fn default_of(task: TaskKind, s: &Entry) -> Value {
     task.default_overrides().iter().find(|(n, _)| *n == s.name).map_or(s.default, |(_, v)| *v).value()
 }
 
@@ -440,9 +250,88 @@ pub fn defaults(task: TaskKind) -> EnvConfig {
     let params = paper_params();
     let mut c = EnvConfig::blank(params, Task::blank(task));
     for s in all(task) {
-        (s.set)(&mut c, &default_of(task, s));
+        s.set(&mut c, &default_of(task, &s));
     }
     c
+}
+
+impl Task {
+    /// The task with the defaults of its table.
+    pub fn default_of(kind: TaskKind) -> Task {
+        defaults(kind).task
+    }
+}
+
+/// The configuration from the tables.
+impl EnvConfig {
+    /// The defaults of the settings tables around `params` (all eight actions), with `task`.
+    pub fn new(params: ModelParams, task: Task) -> Self {
+        let mut c = defaults(task.kind());
+        c.params = params;
+        c.actions = ActionSpec::all(&params);
+        c.task = task;
+        c
+    }
+
+    /// A configuration from settings by name (as the binding passes them): the task's defaults,
+    /// then `values`; unknown names and values outside their range are errors naming them.
+    pub fn from_settings(task: &str, values: &[(String, Value)]) -> Result<Self, EnvError> {
+        let kind = TaskKind::from_name(task)?;
+        let mut cfg = defaults(kind);
+        let mut found = Vec::with_capacity(values.len());
+        for (k, v) in values {
+            let s = find(kind, k).ok_or_else(|| {
+                let known: Vec<&str> = all(kind).map(|s| s.name).collect();
+                EnvError::Config(format!(
+                    "unknown env setting {k:?} for task {task:?}; known: {}",
+                    known.join(", ")
+                ))
+            })?;
+            s.range.check(k, v).map_err(EnvError::Config)?;
+            found.push((s, v));
+        }
+        // The model first: the action's nominal follows it.
+        found.sort_by_key(|(s, _)| s.name != "params");
+        for (s, v) in &found {
+            s.set(&mut cfg, v);
+        }
+        let get = |n: &str| found.iter().find(|(s, _)| s.name == n).map(|(_, v)| *v);
+        let names = match get("actions") {
+            Some(Value::Names(n)) => Some(n.clone()),
+            _ => None,
+        };
+        let ranges = match get("action_half_ranges") {
+            Some(Value::Map(m)) => m.clone(),
+            _ => Vec::new(),
+        };
+        if names.is_some() || !ranges.is_empty() {
+            let names =
+                names.unwrap_or_else(|| action::FEEDFORWARD_NAMES.iter().map(|s| s.to_string()).collect());
+            let nr: Vec<&str> = names.iter().map(String::as_str).collect();
+            let rr: Vec<(&str, f64)> = ranges.iter().map(|(k, v)| (k.as_str(), *v)).collect();
+            cfg.actions = ActionSpec::new(&cfg.params, &nr, &rr)?;
+        }
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Rejects invalid settings, naming them (the ranges of the settings tables, then the checks
+    /// between settings).
+    pub fn validate(&self) -> Result<(), EnvError> {
+        self.params.validate()?;
+        for s in all(self.task.kind()) {
+            if let Some(v) = s.get(self) {
+                s.range.check(s.name, &v).map_err(EnvError::Config)?;
+            }
+        }
+        if self.actions.nominal != action::to_vec(&self.params.feedforward()) {
+            return Err(EnvError::Config(
+                "the action nominal must be the feedforward pattern of params".into(),
+            ));
+        }
+        self.actions.validate()?;
+        self.task.validate()
+    }
 }
 
 #[cfg(test)]
@@ -456,8 +345,8 @@ mod tests {
             let mut names = std::collections::HashSet::new();
             for s in all(task) {
                 assert!(names.insert(s.name), "{} declared twice", s.name);
-                let d = default_of(task, s);
-                assert_eq!((s.get)(&c), Some(d.clone()), "{}: the default config disagrees", s.name);
+                let d = default_of(task, &s);
+                assert_eq!(s.get(&c), Some(d.clone()), "{}: the default config disagrees", s.name);
                 s.range.check(s.name, &d).unwrap();
             }
             c.validate().unwrap();

@@ -2,7 +2,10 @@
 //! automatic resets inside the batch. Each member is a [`HexEnv`]: a batch member seeded with s
 //! gives exactly the rollout of a single env seeded with s.
 
-use crate::env::{EnvConfig, EnvError, HexEnv, INFO_FIELDS};
+use crate::config::EnvConfig;
+use crate::env::HexEnv;
+use crate::error::EnvError;
+use crate::info::INFO_FIELDS;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, PoisonError};
 
@@ -426,13 +429,15 @@ fn write_scalars(m: &Member, s: &mut [f64], terminated: bool, truncated: bool, f
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::env::{SpeedTask, Task, TerrainTask};
     use crate::orbit::paper_params;
     use crate::rng::SplitMix64;
+    use crate::task::{FlatTask, SpeedTask, Task, TerrainTask};
 
     #[test]
     fn batch_equals_single_envs() {
-        for task in [Task::Flat, Task::Terrain(TerrainTask::default()), Task::Speed(SpeedTask::default())] {
+        for task in
+            [Task::Flat(FlatTask), Task::Terrain(TerrainTask::default()), Task::Speed(SpeedTask::default())]
+        {
             let cfg = EnvConfig::new(paper_params(), task);
             let n = 5;
             let max = 40;
@@ -481,7 +486,7 @@ mod tests {
 
     #[test]
     fn a_bad_action_names_its_member_and_changes_nothing() {
-        let cfg = EnvConfig::new(paper_params(), Task::Flat);
+        let cfg = EnvConfig::new(paper_params(), Task::Flat(FlatTask));
         let mut v = VecEnv::new(cfg, 4, Autoreset::NextStep, None).unwrap();
         let od = v.obs_dim();
         let mut obs = vec![0.0; 4 * od];
@@ -542,14 +547,14 @@ mod tests {
     fn batches_split_by_work() {
         let threads = rayon::current_num_threads();
         let shared = |g: usize| if threads > 1 { Split::Shared(g) } else { Split::Serial };
-        let mut cfg = EnvConfig::new(paper_params(), Task::Flat);
+        let mut cfg = EnvConfig::new(paper_params(), Task::Flat(FlatTask));
         // One RK4 step per member: eight members a take, and at least two takes per thread; a
         // batch of fewer than 96 steps on the calling thread.
         assert_eq!(split(&cfg, 4096), shared(8));
         assert_eq!(split(&cfg, 128), shared((128 / (2 * threads)).clamp(1, 8)));
         assert_eq!(split(&cfg, 95), Split::Serial);
         assert_eq!(split(&cfg, 32), Split::Serial);
-        cfg.decision = crate::env::Decision::HalfStride;
+        cfg.decision = crate::config::Decision::HalfStride;
         // 20 RK4 steps per half stride: one member a take.
         assert_eq!(split(&cfg, 4096), shared(1));
         assert_eq!(split(&cfg, 32), shared(1));
@@ -559,7 +564,7 @@ mod tests {
 
     #[test]
     fn same_step_autoreset_writes_final_obs() {
-        let cfg = EnvConfig::new(paper_params(), Task::Flat);
+        let cfg = EnvConfig::new(paper_params(), Task::Flat(FlatTask));
         let mut v = VecEnv::new(cfg, 3, Autoreset::SameStep, Some(5)).unwrap();
         let od = v.obs_dim();
         let mut obs = vec![0.0; 3 * od];

@@ -1,10 +1,11 @@
-//! Every format that crosses a layer, one table each: failure codes, contact codes, the info
-//! fields of a step, and the saved-state layout (versioned, one field list for writing and
-//! reading, with a fingerprint of the configuration it belongs to). The binding exports these
-//! tables to Python, which iterates them.
+//! Every format that crosses a layer, one table each: failure codes, contact codes, event kinds,
+//! and the saved-state layout (versioned, one field list for writing and reading; a saved env
+//! state carries the fingerprint of its configuration, [`crate::EnvConfig::fingerprint`]). The
+//! info fields of a step are [`crate::info::INFO_FIELDS`]. The binding exports these tables to
+//! Python, which iterates them.
 
 use crate::action::{self, NUM_FEEDFORWARD};
-use crate::env::{EnvConfig, EnvError, StepInfo};
+use crate::error::EnvError;
 use hexrun_core::{Contact, EventKind, Failure, Leg, SimState, NUM_LEGS};
 
 // ---- Failure reasons ----------------------------------------------------------------------------
@@ -104,76 +105,6 @@ pub const EVENT_KINDS: [EventKind; 6] = [
     EventKind::SlipStop,
     EventKind::SlipReverse,
     EventKind::Apex,
-];
-
-// ---- Info fields --------------------------------------------------------------------------------
-
-/// How an info field's number reads.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum InfoKind {
-    /// A float.
-    Float,
-    /// 0 or 1.
-    Bool,
-    /// A count.
-    Count,
-    /// A [`failure_code`].
-    Failure,
-}
-
-impl InfoKind {
-    /// Its name for the binding.
-    pub fn name(self) -> &'static str {
-        match self {
-            InfoKind::Float => "float",
-            InfoKind::Bool => "bool",
-            InfoKind::Count => "int",
-            InfoKind::Failure => "failure",
-        }
-    }
-}
-
-/// One scalar field of a step's info.
-#[derive(Clone, Copy, Debug)]
-pub struct InfoField {
-    /// Its key in `info`.
-    pub name: &'static str,
-    /// How to read the number.
-    pub kind: InfoKind,
-    /// Shown only by the tasks that list it ([`crate::task::TaskLogic::INFO`]).
-    pub optional: bool,
-    /// Reads it.
-    pub get: fn(&StepInfo) -> f64,
-    /// Writes it.
-    pub set: fn(&mut StepInfo, f64),
-}
-
-macro_rules! info {
-    ($name:ident, $kind:ident, $opt:expr) => {
-        info!($name, $kind, $opt, |i| i.$name, |i, v| i.$name = v)
-    };
-    ($name:ident, $kind:ident, $opt:expr, $get:expr, $set:expr) => {
-        InfoField { name: stringify!($name), kind: InfoKind::$kind, optional: $opt, get: $get, set: $set }
-    };
-}
-
-/// The scalar info fields of a step, in the order of a batch row (see [`StepInfo::write_row`]).
-pub const INFO_FIELDS: [InfoField; 14] = [
-    info!(reward_forward, Float, false),
-    info!(reward_tracking, Float, true),
-    info!(reward_ctrl, Float, false),
-    info!(reward_healthy, Float, false),
-    info!(x_position, Float, false),
-    info!(x_velocity, Float, false),
-    info!(actuator_power, Float, false),
-    info!(cost_of_transport, Float, false),
-    info!(duration, Float, false),
-    info!(time, Float, false),
-    info!(target_speed, Float, true),
-    info!(slip, Bool, false, |i| f64::from(u8::from(i.slip)), |i, v| i.slip = v != 0.0),
-    info!(num_events, Count, false, |i| i.num_events as f64, |i, v| i.num_events = v as usize),
-    info!(failure_code, Failure, false, |i| f64::from(failure_code(i.failure)), |i, v| i.failure =
-        failure_from_code(v as u8).ok().flatten()),
 ];
 
 // ---- Saved states -------------------------------------------------------------------------------
@@ -310,19 +241,6 @@ pub fn sim_state_fields(s: &mut SimState, f: &mut dyn Fields, bad: &mut Option<S
     }
 }
 
-/// The fields of a step's info (the [`INFO_FIELDS`] table, then reward and terminated).
-pub fn info_fields(i: &mut StepInfo, f: &mut dyn Fields) {
-    for field in &INFO_FIELDS {
-        let mut v = (field.get)(i);
-        f.f64(&mut v);
-        (field.set)(i, v);
-    }
-    f.f64(&mut i.reward);
-    let mut t = u8::from(i.terminated);
-    f.u8(&mut t);
-    i.terminated = t != 0;
-}
-
 /// Header of an engine state: magic and version. A layout change bumps the version.
 pub const SIM_STATE_MAGIC: &[u8; 6] = b"HEXSIM";
 /// Version of the engine-state layout.
@@ -384,13 +302,6 @@ pub fn sim_state_from_bytes(bytes: &[u8]) -> Result<SimState, EnvError> {
     Ok(s)
 }
 
-/// A fingerprint of a configuration (FNV-1a of its exact debug form: every setting and model
-/// parameter bit for bit), carried by saved env states.
-pub fn fingerprint(cfg: &EnvConfig) -> u64 {
-    let text = format!("{cfg:?}");
-    text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -410,11 +321,5 @@ mod tests {
             assert_eq!(contact_code(m), c);
             assert_eq!(contact_from_code(c).unwrap(), m);
         }
-        let mut i = StepInfo { reward_ctrl: -0.5, slip: true, num_events: 7, ..StepInfo::default() };
-        for f in &INFO_FIELDS {
-            let v = (f.get)(&i);
-            (f.set)(&mut i, v);
-        }
-        assert!(i.slip && i.num_events == 7 && i.reward_ctrl == -0.5);
     }
 }

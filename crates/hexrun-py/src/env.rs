@@ -4,7 +4,7 @@ use crate::convert::{events_tuple, guarded, render_data};
 use crate::settings::{config_dict, env_config};
 use crate::sim_state::PySimState;
 use hexrun_core::{BodyState, NUM_LEGS};
-use hexrun_env::wire::{InfoField, InfoKind, INFO_FIELDS};
+use hexrun_env::info::{InfoField, InfoKind, INFO_FIELDS};
 use hexrun_env::{HexEnv, StepInfo};
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};

@@ -4,9 +4,10 @@
 
 use crate::convert::{real, value_error};
 use crate::model_params::{params_arg, PyModelParams};
+use hexrun_env::info::INFO_FIELDS;
 use hexrun_env::settings::{self, Range, Value};
 use hexrun_env::task::TaskKind;
-use hexrun_env::wire::{failure_table, CONTACTS, INFO_FIELDS};
+use hexrun_env::wire::{failure_table, CONTACTS};
 use hexrun_env::{action, EnvConfig};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -134,10 +135,10 @@ fn env_settings<'py>(py: Python<'py>, task: &str) -> PyResult<Bound<'py, PyList>
         let d = PyDict::new(py);
         d.set_item("name", s.name)?;
         d.set_item("type", s.range.python_type())?;
-        d.set_item("default", to_py(py, &settings::default_of(kind, s))?)?;
+        d.set_item("default", to_py(py, &settings::default_of(kind, &s))?)?;
         d.set_item("range", s.range.describe())?;
         d.set_item("doc", s.doc)?;
-        d.set_item("task_only", kind.settings().iter().any(|t| t.name == s.name))?;
+        d.set_item("task_only", s.task_only)?;
         out.append(d)?;
     }
     Ok(out)
@@ -155,7 +156,7 @@ pub fn config_dict<'py>(py: Python<'py>, cfg: &EnvConfig) -> PyResult<Bound<'py,
     let d = PyDict::new(py);
     d.set_item("task", cfg.task.kind().name())?;
     for s in settings::all(cfg.task.kind()) {
-        if let Some(v) = (s.get)(cfg) {
+        if let Some(v) = s.get(cfg) {
             d.set_item(s.name, to_py(py, &v)?)?;
         }
     }
@@ -167,7 +168,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add_function(wrap_pyfunction!(env_settings, m)?)?;
     m.add_function(wrap_pyfunction!(default_observation_names, m)?)?;
-    m.add("BASE_OBS", hexrun_env::env::BASE_OBS)?;
+    m.add("BASE_OBS", hexrun_env::config::BASE_OBS)?;
     m.add("TASKS", TaskKind::ALL.iter().map(|k| k.name()).collect::<Vec<_>>())?;
     m.add("FEEDFORWARD_NAMES", action::FEEDFORWARD_NAMES.to_vec())?;
     m.add("DEFAULT_HALF_RANGES", action::DEFAULT_HALF_RANGES.to_vec())?;

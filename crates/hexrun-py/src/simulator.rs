@@ -6,7 +6,7 @@ use crate::sim_state::PySimState;
 use hexrun_core::record::{record, RecordSpec};
 use hexrun_core::sim::FailureBounds;
 use hexrun_core::{BodyState, EventLocation, Feedforward, Impulse, SimConfig, Simulator, Terrain, NUM_LEGS};
-use hexrun_env::env::check_sim_state;
+use hexrun_env::limits::check_sim_state;
 use hexrun_env::settings::H_RANGE;
 use hexrun_env::wire::contact_code;
 use hexrun_env::EnvError;
@@ -95,7 +95,7 @@ impl PySimulator {
     fn reset(&mut self, body: (f64, f64, f64, f64, f64, f64), phase: f64) -> PyResult<()> {
         let (x, z, th, xd, zd, thd) = body;
         let b = BodyState { x, z, th, xd, zd, thd };
-        hexrun_env::env::check_initial_state(&b, phase).map_err(value_error)?;
+        hexrun_env::limits::check_initial_state(&b, phase).map_err(value_error)?;
         self.inner.reset(b, phase);
         Ok(())
     }

@@ -68,7 +68,9 @@ impl PyVecEnv {
         // One batch step cannot be interrupted: bound its work (RK4 steps over all members).
         let per_member = match cfg.decision {
             hexrun_env::Decision::Fixed => cfg.control_dt,
-            hexrun_env::Decision::HalfStride => hexrun_env::env::MAX_DECISION_PERIODS / cfg.params.frequency,
+            hexrun_env::Decision::HalfStride => {
+                hexrun_env::config::MAX_DECISION_PERIODS / cfg.params.frequency
+            }
         } / cfg.sim.h;
         let work = per_member * num_envs as f64;
         if work > MAX_STEPS_PER_BATCH_CALL {

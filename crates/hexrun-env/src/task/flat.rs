@@ -1,8 +1,8 @@
 //! HexRun-v0: flat ground, run forward efficiently. The task adds nothing to the running model:
 //! its observation, reward and reset are the base ones of [`crate::env`].
 
-use super::TaskLogic;
-use crate::settings::Setting;
+use super::logic::TaskLogic;
+use crate::setting::Setting;
 
 /// The flat-ground task.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -11,5 +11,9 @@ pub struct FlatTask;
 impl TaskLogic for FlatTask {
     type State = ();
     const NAME: &'static str = "flat";
-    const SETTINGS: &'static [Setting] = &[];
+    const SETTINGS: &'static [Setting<Self>] = &[];
+
+    fn blank() -> Self {
+        FlatTask
+    }
 }

@@ -1,184 +1,268 @@
 //! The tasks on top of the running model, one module each (its settings, extra observations,
-//! reset, what happens before a step, its reward term and its evolving state). This file is the
-//! registration: the three enums below and `dispatch!` list every task once.
+//! reset, what happens before a step, its reward term and its evolving state: one
+//! [`TaskLogic`] impl). This file is the registry: the one list at its end names every task,
+//! and [`TaskKind`], [`Task`], [`TaskState`] and their dispatch are generated from it.
 //!
-//! A task implements [`TaskLogic`]; adding one means a module here, a variant in [`TaskKind`],
-//! [`Task`] and [`TaskState`] and an arm in `dispatch!` (and its Python class and id).
+//! Adding a task means its module (a type implementing [`TaskLogic`]), its `mod` line and its
+//! line in the list (and its Python class and id).
 
 pub mod flat;
+pub mod logic;
 pub mod speed;
 pub mod terrain;
 
 pub use flat::FlatTask;
+pub use logic::{table_default, TaskLogic};
 pub use speed::{SpeedState, SpeedTask, Tracking};
 pub use terrain::{TerrainState, TerrainTask};
 
-use crate::env::EnvError;
+use crate::error::EnvError;
 use crate::rng::SplitMix64;
-use crate::settings::{Init, Setting};
+use crate::setting::Init;
 use crate::wire::Fields;
 use hexrun_core::Simulator;
-use std::fmt::Debug;
+use std::fmt;
 
-/// What a task adds to the running model.
-pub trait TaskLogic {
-    /// What evolves per episode (saved by `get_state`).
-    type State: Clone + Debug + PartialEq + Default;
-    /// The task's name (the `task` key of the binding; the Python class's `task`).
-    const NAME: &'static str;
-    /// The task's own settings (after [`crate::settings::COMMON`]).
-    const SETTINGS: &'static [Setting];
-    /// Common settings whose default differs for this task.
-    const DEFAULT_OVERRIDES: &'static [(&'static str, Init)] = &[];
-    /// Optional [`crate::wire::INFO_FIELDS`] this task shows in a single env's `info`.
-    const INFO: &'static [&'static str] = &[];
-
-    /// Checks between settings that the ranges of the table cannot express.
-    fn validate(&self) -> Result<(), EnvError> {
-        Ok(())
-    }
-    /// Extra observation components after the base ones: (name, low, high).
-    fn observations(&self) -> Vec<(String, f64, f64)> {
-        Vec::new()
-    }
-    /// Writes the extra observation components (`out` has [`TaskLogic::observations`]'s length).
-    fn write_obs(&self, _state: &Self::State, _sim: &Simulator, _out: &mut [f64]) {}
-    /// Starts an episode: the task's draws, before the start state's noise. `x0` is the start x.
-    fn reset(
-        &self,
-        _state: &mut Self::State,
-        _rng: &mut SplitMix64,
-        _sim: &mut Simulator,
-        _x0: f64,
-    ) -> Result<(), EnvError> {
-        Ok(())
-    }
-    /// Runs before each step's integration (after the action's feedforward is set).
-    fn before_step(
-        &self,
-        _state: &mut Self::State,
-        _rng: &mut SplitMix64,
-        _sim: &mut Simulator,
-    ) -> Result<(), EnvError> {
-        Ok(())
-    }
-    /// The task's reward term (`reward_tracking`) for a mean forward speed `v` over the step just
-    /// integrated (`sim` is the state at its end).
-    fn reward(&self, _state: &Self::State, _sim: &Simulator, _v: f64) -> f64 {
-        0.0
-    }
-    /// The target speed of the episode (`target_speed` of the info), 0 if the task has none.
-    fn target_speed(&self, _state: &Self::State) -> f64 {
-        0.0
-    }
-    /// Checks a saved state (finite, consistent with the settings) before it is restored.
-    fn check_state(&self, _state: &Self::State) -> Result<(), EnvError> {
-        Ok(())
-    }
-    /// Puts what the engine needs of a (checked) saved state into it (terrain, impulses).
-    fn restore(&self, _state: &Self::State, sim: &mut Simulator) -> Result<(), EnvError> {
-        sim.set_terrain(hexrun_core::Terrain::Flat)?;
-        sim.clear_impulses();
-        Ok(())
-    }
-    /// The saved state's fields, in order (one list for writing and reading).
-    fn fields(_state: &mut Self::State, _f: &mut dyn Fields) {}
+/// A task of the registry: its [`TaskKind`] and its place in [`Task`].
+pub trait Registered: TaskLogic {
+    /// Its kind.
+    const KIND: TaskKind;
+    /// The task's settings inside `task`, if `task` is this task.
+    fn of(task: &Task) -> Option<&Self>;
+    /// The same, to change them.
+    fn of_mut(task: &mut Task) -> Option<&mut Self>;
 }
 
-/// Which task (without its settings).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum TaskKind {
-    /// [`FlatTask`].
-    Flat,
-    /// [`TerrainTask`].
-    Terrain,
-    /// [`SpeedTask`].
-    Speed,
-}
-
-/// A task with its settings.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Task {
-    /// Flat ground, run forward efficiently (HexRun-v0).
-    Flat,
-    /// Rough ground with pushes (HexRunTerrain-v0).
-    Terrain(TerrainTask),
-    /// Track a target speed (HexRunSpeed-v0).
-    Speed(SpeedTask),
-}
-
-/// A task's evolving state.
-#[derive(Clone, Debug, PartialEq)]
-pub enum TaskState {
-    /// [`FlatTask`] has none.
-    Flat(()),
-    /// Generated ground and the pending push.
-    Terrain(TerrainState),
-    /// The episode's target speed.
-    Speed(SpeedState),
-}
-
-/// Runs `$body` with `$t` bound to the task's [`TaskLogic`] value, `$s` to its state and `$T`
-/// to its type; `$other` if the state belongs to another task (never, for a state the env made).
-macro_rules! dispatch {
-    ($task:expr, $state:expr, |$t:ident, $s:ident, $T:ident| $body:expr, $other:expr) => {
-        match ($task, $state) {
-            (Task::Flat, TaskState::Flat($s)) => {
-                #[allow(dead_code)]
-                type $T = FlatTask;
-                let $t = &FlatTask;
-                $body
-            }
-            (Task::Terrain($t), TaskState::Terrain($s)) => {
-                #[allow(dead_code)]
-                type $T = TerrainTask;
-                $body
-            }
-            (Task::Speed($t), TaskState::Speed($s)) => {
-                #[allow(dead_code)]
-                type $T = SpeedTask;
-                $body
-            }
-            #[allow(unreachable_patterns)]
-            _ => $other,
-        }
-    };
-}
-
-/// Runs `$body` with `$T` bound to the task type of a [`TaskKind`].
-macro_rules! dispatch_kind {
-    ($kind:expr, |$T:ident| $body:expr) => {
-        match $kind {
-            TaskKind::Flat => {
-                #[allow(dead_code)]
-                type $T = FlatTask;
-                $body
-            }
-            TaskKind::Terrain => {
-                #[allow(dead_code)]
-                type $T = TerrainTask;
-                $body
-            }
-            TaskKind::Speed => {
-                #[allow(dead_code)]
-                type $T = SpeedTask;
-                $body
-            }
-        }
-    };
+/// Something done with a task's type, for whichever kind ([`TaskKind::visit`]).
+pub trait KindVisitor {
+    /// What it gives.
+    type Out;
+    /// Does it with the task type `T`.
+    fn visit<T: Registered>(self) -> Self::Out;
 }
 
 fn mismatch() -> EnvError {
     EnvError::State("the task state belongs to another task".into())
 }
 
-impl TaskKind {
-    /// Every task.
-    pub const ALL: [TaskKind; 3] = [TaskKind::Flat, TaskKind::Terrain, TaskKind::Speed];
+/// Generates the enums and their dispatch from the list of tasks: `Variant(Type)`, each with its
+/// doc line.
+macro_rules! tasks {
+    ($($(#[doc = $doc:literal])+ $V:ident($T:ident),)+) => {
+        /// Which task (without its settings).
+        #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+        pub enum TaskKind {
+            $(#[doc = concat!("[`", stringify!($T), "`].")] $V,)+
+        }
 
+        /// A task with its settings.
+        #[derive(Clone, PartialEq)]
+        pub enum Task {
+            $($(#[doc = $doc])+ $V($T),)+
+        }
+
+        /// A task's evolving state.
+        #[derive(Clone, Debug, PartialEq)]
+        pub enum TaskState {
+            $(#[doc = concat!("The state of [`", stringify!($T), "`].")] $V(<$T as TaskLogic>::State),)+
+        }
+
+        // By hand: as derived with a task without settings (a unit type) printed as a unit
+        // variant (`Flat`, not `Flat(FlatTask)`). The configuration's fingerprint, carried by
+        // saved states, is this text.
+        impl fmt::Debug for Task {
+            fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                match self {
+                    $(Task::$V(t) => {
+                        if std::mem::size_of::<$T>() == 0 {
+                            f.write_str(stringify!($V))
+                        } else {
+                            f.debug_tuple(stringify!($V)).field(t).finish()
+                        }
+                    })+
+                }
+            }
+        }
+
+        $(
+            impl Registered for $T {
+                const KIND: TaskKind = TaskKind::$V;
+                fn of(task: &Task) -> Option<&Self> {
+                    match task {
+                        Task::$V(t) => Some(t),
+                        #[allow(unreachable_patterns)]
+                        _ => None,
+                    }
+                }
+                fn of_mut(task: &mut Task) -> Option<&mut Self> {
+                    match task {
+                        Task::$V(t) => Some(t),
+                        #[allow(unreachable_patterns)]
+                        _ => None,
+                    }
+                }
+            }
+
+            impl From<$T> for Task {
+                fn from(t: $T) -> Task {
+                    Task::$V(t)
+                }
+            }
+        )+
+
+        impl TaskKind {
+            /// Every task.
+            pub const ALL: [TaskKind; [$(stringify!($V)),+].len()] = [$(TaskKind::$V),+];
+
+            /// Runs `v` with this kind's task type.
+            pub fn visit<V: KindVisitor>(self, v: V) -> V::Out {
+                match self {
+                    $(TaskKind::$V => v.visit::<$T>(),)+
+                }
+            }
+        }
+
+        impl Task {
+            /// Which task.
+            pub fn kind(&self) -> TaskKind {
+                match self {
+                    $(Task::$V(_) => TaskKind::$V,)+
+                }
+            }
+            /// A task with every setting zero (the table's defaults are then applied to it).
+            pub(crate) fn blank(kind: TaskKind) -> Task {
+                match kind {
+                    $(TaskKind::$V => Task::$V(<$T as TaskLogic>::blank()),)+
+                }
+            }
+            /// A fresh state for this task.
+            pub fn new_state(&self) -> TaskState {
+                match self {
+                    $(Task::$V(_) => TaskState::$V(Default::default()),)+
+                }
+            }
+            /// See [`TaskLogic::validate`].
+            pub fn validate(&self) -> Result<(), EnvError> {
+                match self {
+                    $(Task::$V(t) => t.validate(),)+
+                }
+            }
+            /// See [`TaskLogic::observations`].
+            pub fn observations(&self) -> Vec<(String, f64, f64)> {
+                match self {
+                    $(Task::$V(t) => t.observations(),)+
+                }
+            }
+            /// See [`TaskLogic::write_obs`].
+            pub fn write_obs(&self, state: &TaskState, sim: &Simulator, out: &mut [f64]) {
+                match (self, state) {
+                    $((Task::$V(t), TaskState::$V(s)) => t.write_obs(s, sim, out),)+
+                    #[allow(unreachable_patterns)]
+                    _ => (),
+                }
+            }
+            /// See [`TaskLogic::reset`].
+            pub fn reset(
+                &self,
+                state: &mut TaskState,
+                rng: &mut SplitMix64,
+                sim: &mut Simulator,
+                x0: f64,
+            ) -> Result<(), EnvError> {
+                match (self, state) {
+                    $((Task::$V(t), TaskState::$V(s)) => t.reset(s, rng, sim, x0),)+
+                    #[allow(unreachable_patterns)]
+                    _ => Err(mismatch()),
+                }
+            }
+            /// See [`TaskLogic::before_step`].
+            pub fn before_step(
+                &self,
+                state: &mut TaskState,
+                rng: &mut SplitMix64,
+                sim: &mut Simulator,
+            ) -> Result<(), EnvError> {
+                match (self, state) {
+                    $((Task::$V(t), TaskState::$V(s)) => t.before_step(s, rng, sim),)+
+                    #[allow(unreachable_patterns)]
+                    _ => Err(mismatch()),
+                }
+            }
+            /// See [`TaskLogic::reward`].
+            pub fn reward(&self, state: &TaskState, sim: &Simulator, v: f64) -> f64 {
+                match (self, state) {
+                    $((Task::$V(t), TaskState::$V(s)) => t.reward(s, sim, v),)+
+                    #[allow(unreachable_patterns)]
+                    _ => 0.0,
+                }
+            }
+            /// See [`TaskLogic::target_speed`].
+            pub fn target_speed(&self, state: &TaskState) -> f64 {
+                match (self, state) {
+                    $((Task::$V(t), TaskState::$V(s)) => t.target_speed(s),)+
+                    #[allow(unreachable_patterns)]
+                    _ => 0.0,
+                }
+            }
+            /// See [`TaskLogic::check_state`].
+            pub fn check_state(&self, state: &TaskState) -> Result<(), EnvError> {
+                match (self, state) {
+                    $((Task::$V(t), TaskState::$V(s)) => t.check_state(s),)+
+                    #[allow(unreachable_patterns)]
+                    _ => Err(mismatch()),
+                }
+            }
+            /// See [`TaskLogic::restore`].
+            pub fn restore(&self, state: &TaskState, sim: &mut Simulator) -> Result<(), EnvError> {
+                match (self, state) {
+                    $((Task::$V(t), TaskState::$V(s)) => t.restore(s, sim),)+
+                    #[allow(unreachable_patterns)]
+                    _ => Err(mismatch()),
+                }
+            }
+            /// See [`TaskLogic::fields`].
+            pub fn fields(&self, state: &mut TaskState, f: &mut dyn Fields) {
+                match (self, state) {
+                    $((Task::$V(_), TaskState::$V(s)) => <$T as TaskLogic>::fields(s, f),)+
+                    #[allow(unreachable_patterns)]
+                    _ => (),
+                }
+            }
+        }
+    };
+}
+
+/// The task's name.
+struct Name;
+impl KindVisitor for Name {
+    type Out = &'static str;
+    fn visit<T: Registered>(self) -> &'static str {
+        T::NAME
+    }
+}
+
+/// The common settings whose default the task changes.
+struct Overrides;
+impl KindVisitor for Overrides {
+    type Out = &'static [(&'static str, Init)];
+    fn visit<T: Registered>(self) -> Self::Out {
+        T::DEFAULT_OVERRIDES
+    }
+}
+
+/// The optional info fields the task shows.
+struct Info;
+impl KindVisitor for Info {
+    type Out = &'static [&'static str];
+    fn visit<T: Registered>(self) -> Self::Out {
+        T::INFO
+    }
+}
+
+impl TaskKind {
     /// The task's name.
     pub fn name(self) -> &'static str {
-        dispatch_kind!(self, |T| T::NAME)
+        self.visit(Name)
     }
     /// The task called `name`.
     pub fn from_name(name: &str) -> Result<Self, EnvError> {
@@ -187,98 +271,35 @@ impl TaskKind {
             EnvError::Config(format!("task {name:?}: allowed {}", all.join(", ")))
         })
     }
-    /// The task's own settings.
-    pub fn settings(self) -> &'static [Setting] {
-        dispatch_kind!(self, |T| T::SETTINGS)
-    }
     /// Common settings whose default the task changes.
     pub fn default_overrides(self) -> &'static [(&'static str, Init)] {
-        dispatch_kind!(self, |T| T::DEFAULT_OVERRIDES)
+        self.visit(Overrides)
     }
     /// Optional info fields the task shows.
     pub fn info_fields(self) -> &'static [&'static str] {
-        dispatch_kind!(self, |T| T::INFO)
+        self.visit(Info)
     }
 }
 
-impl Task {
-    /// Which task.
-    pub fn kind(&self) -> TaskKind {
-        match self {
-            Task::Flat => TaskKind::Flat,
-            Task::Terrain(_) => TaskKind::Terrain,
-            Task::Speed(_) => TaskKind::Speed,
-        }
-    }
-    /// A task with every setting zero (the table's defaults are then applied to it).
-    pub(crate) fn blank(kind: TaskKind) -> Task {
-        match kind {
-            TaskKind::Flat => Task::Flat,
-            TaskKind::Terrain => Task::Terrain(TerrainTask::blank()),
-            TaskKind::Speed => Task::Speed(SpeedTask::blank()),
-        }
-    }
-    /// The task with the defaults of its table.
-    pub fn default_of(kind: TaskKind) -> Task {
-        crate::settings::defaults(kind).task
-    }
-    /// A fresh state for this task.
-    pub fn new_state(&self) -> TaskState {
-        match self {
-            Task::Flat => TaskState::Flat(()),
-            Task::Terrain(_) => TaskState::Terrain(TerrainState::default()),
-            Task::Speed(_) => TaskState::Speed(SpeedState::default()),
-        }
-    }
-    /// See [`TaskLogic::validate`].
-    pub fn validate(&self) -> Result<(), EnvError> {
-        dispatch!(self, &self.new_state(), |t, _s, T| t.validate(), Err(mismatch()))
-    }
-    /// See [`TaskLogic::observations`].
-    pub fn observations(&self) -> Vec<(String, f64, f64)> {
-        dispatch!(self, &self.new_state(), |t, _s, T| t.observations(), Vec::new())
-    }
-    /// See [`TaskLogic::write_obs`].
-    pub fn write_obs(&self, state: &TaskState, sim: &Simulator, out: &mut [f64]) {
-        dispatch!(self, state, |t, s, T| t.write_obs(s, sim, out), ())
-    }
-    /// See [`TaskLogic::reset`].
-    pub fn reset(
-        &self,
-        state: &mut TaskState,
-        rng: &mut SplitMix64,
-        sim: &mut Simulator,
-        x0: f64,
-    ) -> Result<(), EnvError> {
-        dispatch!(self, state, |t, s, T| t.reset(s, rng, sim, x0), Err(mismatch()))
-    }
-    /// See [`TaskLogic::before_step`].
-    pub fn before_step(
-        &self,
-        state: &mut TaskState,
-        rng: &mut SplitMix64,
-        sim: &mut Simulator,
-    ) -> Result<(), EnvError> {
-        dispatch!(self, state, |t, s, T| t.before_step(s, rng, sim), Err(mismatch()))
-    }
-    /// See [`TaskLogic::reward`].
-    pub fn reward(&self, state: &TaskState, sim: &Simulator, v: f64) -> f64 {
-        dispatch!(self, state, |t, s, T| t.reward(s, sim, v), 0.0)
-    }
-    /// See [`TaskLogic::target_speed`].
-    pub fn target_speed(&self, state: &TaskState) -> f64 {
-        dispatch!(self, state, |t, s, T| t.target_speed(s), 0.0)
-    }
-    /// See [`TaskLogic::check_state`].
-    pub fn check_state(&self, state: &TaskState) -> Result<(), EnvError> {
-        dispatch!(self, state, |t, s, T| t.check_state(s), Err(mismatch()))
-    }
-    /// See [`TaskLogic::restore`].
-    pub fn restore(&self, state: &TaskState, sim: &mut Simulator) -> Result<(), EnvError> {
-        dispatch!(self, state, |t, s, T| t.restore(s, sim), Err(mismatch()))
-    }
-    /// See [`TaskLogic::fields`].
-    pub fn fields(&self, state: &mut TaskState, f: &mut dyn Fields) {
-        dispatch!(self, state, |_t, s, T| T::fields(s, f), ())
+// The registry: every task, once.
+tasks! {
+    /// Flat ground, run forward efficiently (HexRun-v0).
+    Flat(FlatTask),
+    /// Rough ground with pushes (HexRunTerrain-v0).
+    Terrain(TerrainTask),
+    /// Track a target speed (HexRunSpeed-v0).
+    Speed(SpeedTask),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn debug_text_is_the_derived_one_of_unit_and_tuple_variants() {
+        // The configuration's fingerprint (saved states) reads it.
+        assert_eq!(format!("{:?}", Task::Flat(FlatTask)), "Flat");
+        let t = SpeedTask::default();
+        assert_eq!(format!("{:?}", Task::Speed(t)), format!("Speed({t:?})"));
     }
 }

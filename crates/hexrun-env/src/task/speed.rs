@@ -7,10 +7,11 @@
 //! `tracking_reward_weight · exp(−|lag| / lag_scale)`. The episode's mean speed error, the metric
 //! of the README's speed task, is `|lag| / t` at its end.
 
-use super::TaskLogic;
-use crate::env::{EnvConfig, EnvError, V_MAX};
+use super::logic::{table_default, TaskLogic};
+use crate::error::EnvError;
+use crate::limits::V_MAX;
 use crate::rng::SplitMix64;
-use crate::settings::{pair, Init, Interval, Range, Setting, Value};
+use crate::setting::{pair, Init, Interval, Range, Setting, Value};
 use crate::wire::Fields;
 use hexrun_core::Simulator;
 
@@ -68,39 +69,10 @@ impl SpeedState {
     }
 }
 
-impl SpeedTask {
-    pub(crate) fn blank() -> Self {
-        SpeedTask {
-            target_speed_range: (0.0, 0.0),
-            tracking_reward_weight: 0.0,
-            tracking_sigma: 0.0,
-            tracking: Tracking::Speed,
-            lag_scale: 0.0,
-        }
-    }
-}
-
 impl Default for SpeedTask {
     /// The defaults of [`SpeedTask::SETTINGS`].
     fn default() -> Self {
-        match crate::task::Task::default_of(crate::task::TaskKind::Speed) {
-            crate::task::Task::Speed(s) => s,
-            _ => SpeedTask::blank(),
-        }
-    }
-}
-
-fn me(c: &EnvConfig) -> Option<&SpeedTask> {
-    match &c.task {
-        crate::task::Task::Speed(s) => Some(s),
-        _ => None,
-    }
-}
-
-fn me_mut(c: &mut EnvConfig) -> Option<&mut SpeedTask> {
-    match &mut c.task {
-        crate::task::Task::Speed(s) => Some(s),
-        _ => None,
+        table_default()
     }
 }
 
@@ -112,8 +84,11 @@ macro_rules! speed_number {
             default: Init::Float($default),
             range: Range::Number($range),
             doc: $doc,
-            get: |c| me(c).map(|t| Value::Float(t.$f)),
-            set: |c, v| me_mut(c).map(|t| t.$f = crate::settings::num(v)).is_some(),
+            get: |t| Some(Value::Float(t.$f)),
+            set: |t, v| {
+                t.$f = crate::setting::num(v);
+                true
+            },
         }
     };
 }
@@ -121,14 +96,17 @@ macro_rules! speed_number {
 impl TaskLogic for SpeedTask {
     type State = SpeedState;
     const NAME: &'static str = "speed";
-    const SETTINGS: &'static [Setting] = &[
+    const SETTINGS: &'static [Setting<Self>] = &[
         Setting {
             name: "target_speed_range",
             default: Init::Pair(0.6, 1.2),
             range: Range::Pair(Interval::closed(0.0, V_MAX), false),
             doc: "range of the target speed v* (sqrt(g h0)); low = high fixes it",
-            get: |c| me(c).map(|t| Value::Pair(t.target_speed_range.0, t.target_speed_range.1)),
-            set: |c, v| me_mut(c).map(|t| t.target_speed_range = pair(v)).is_some(),
+            get: |t| Some(Value::Pair(t.target_speed_range.0, t.target_speed_range.1)),
+            set: |t, v| {
+                t.target_speed_range = pair(v);
+                true
+            },
         },
         speed_number!(
             "tracking_reward_weight",
@@ -149,15 +127,12 @@ impl TaskLogic for SpeedTask {
             default: Init::Str("speed"),
             range: Range::Choice(&["speed", "distance"]),
             doc: "what the tracking term follows: \"speed\", the step's mean speed; \"distance\", the lag behind v*·t (then also observed)",
-            get: |c| me(c).map(|t| Value::Str(t.tracking.name().into())),
-            set: |c, v| {
-                me_mut(c)
-                    .map(|t| {
-                        if let Value::Str(s) = v {
-                            t.tracking = if s == "distance" { Tracking::Distance } else { Tracking::Speed };
-                        }
-                    })
-                    .is_some()
+            get: |t| Some(Value::Str(t.tracking.name().into())),
+            set: |t, v| {
+                if let Value::Str(s) = v {
+                    t.tracking = if s == "distance" { Tracking::Distance } else { Tracking::Speed };
+                }
+                true
             },
         },
         speed_number!(
@@ -172,6 +147,15 @@ impl TaskLogic for SpeedTask {
     const DEFAULT_OVERRIDES: &'static [(&'static str, Init)] = &[("forward_reward_weight", Init::Float(0.0))];
     const INFO: &'static [&'static str] = &["reward_tracking", "target_speed"];
 
+    fn blank() -> Self {
+        SpeedTask {
+            target_speed_range: (0.0, 0.0),
+            tracking_reward_weight: 0.0,
+            tracking_sigma: 0.0,
+            tracking: Tracking::Speed,
+            lag_scale: 0.0,
+        }
+    }
     fn observations(&self) -> Vec<(String, f64, f64)> {
         // The bounds are those of any speed, not of this config's draw: a fixed target
         // (low = high) is a valid task, but not a valid Box.
@@ -234,7 +218,8 @@ impl TaskLogic for SpeedTask {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::env::{EnvConfig, HexEnv};
+    use crate::config::EnvConfig;
+    use crate::env::HexEnv;
     use crate::rng::SplitMix64;
 
     fn speed_env(tracking: &str) -> HexEnv {

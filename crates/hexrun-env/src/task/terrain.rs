@@ -3,10 +3,10 @@
 //! generated ahead of the body as it runs; force impulses of random magnitude and direction push
 //! the body every `impulse_interval`. The observation adds a height scan of the ground ahead.
 
-use super::TaskLogic;
-use crate::env::{EnvConfig, EnvError};
+use super::logic::{table_default, TaskLogic};
+use crate::error::EnvError;
 use crate::rng::SplitMix64;
-use crate::settings::{num, pair, Init, Interval, Range, Setting, Value};
+use crate::setting::{num, pair, Init, Interval, Range, Setting, Value};
 use crate::wire::Fields;
 use hexrun_core::terrain::TerrainHint;
 use hexrun_core::{Impulse, Simulator, Terrain};
@@ -56,19 +56,6 @@ const GROUND_CHUNK: f64 = 25.0;
 const DEFAULT_SCAN: [f64; 10] = [0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6, 1.8, 2.0];
 
 impl TerrainTask {
-    pub(crate) fn blank() -> Self {
-        TerrainTask {
-            max_step_height: 0.0,
-            step_gap: (0.0, 0.0),
-            flat_start: 0.0,
-            max_level: 0.0,
-            impulse_force: 0.0,
-            impulse_duration: 0.0,
-            impulse_interval: (0.0, 0.0),
-            terrain_scan: Vec::new(),
-        }
-    }
-
     fn extend_ground(
         &self,
         g: &mut TerrainState,
@@ -112,24 +99,7 @@ impl TerrainTask {
 impl Default for TerrainTask {
     /// The defaults of [`TerrainTask::SETTINGS`].
     fn default() -> Self {
-        match crate::task::Task::default_of(crate::task::TaskKind::Terrain) {
-            crate::task::Task::Terrain(t) => t,
-            _ => TerrainTask::blank(),
-        }
-    }
-}
-
-fn me(c: &EnvConfig) -> Option<&TerrainTask> {
-    match &c.task {
-        crate::task::Task::Terrain(t) => Some(t),
-        _ => None,
-    }
-}
-
-fn me_mut(c: &mut EnvConfig) -> Option<&mut TerrainTask> {
-    match &mut c.task {
-        crate::task::Task::Terrain(t) => Some(t),
-        _ => None,
+        table_default()
     }
 }
 
@@ -140,8 +110,11 @@ macro_rules! terrain_pair {
             default: Init::Pair($default.0, $default.1),
             range: Range::Pair($range, false),
             doc: $doc,
-            get: |c| me(c).map(|t| Value::Pair(t.$name.0, t.$name.1)),
-            set: |c, v| me_mut(c).map(|t| t.$name = pair(v)).is_some(),
+            get: |t| Some(Value::Pair(t.$name.0, t.$name.1)),
+            set: |t, v| {
+                t.$name = pair(v);
+                true
+            },
         }
     };
 }
@@ -149,14 +122,17 @@ macro_rules! terrain_pair {
 impl TaskLogic for TerrainTask {
     type State = TerrainState;
     const NAME: &'static str = "terrain";
-    const SETTINGS: &'static [Setting] = &[
+    const SETTINGS: &'static [Setting<Self>] = &[
         Setting {
             name: "max_step_height",
             default: Init::Float(0.25),
             range: Range::Number(Interval::closed(0.0, 1.0)),
             doc: "largest level change at an edge (h0); 0.25 is the disturbance of the paper's Fig. 9",
-            get: |c| me(c).map(|t| Value::Float(t.max_step_height)),
-            set: |c, v| me_mut(c).map(|t| t.max_step_height = num(v)).is_some(),
+            get: |t| Some(Value::Float(t.max_step_height)),
+            set: |t, v| {
+                t.max_step_height = num(v);
+                true
+            },
         },
         terrain_pair!(
             step_gap,
@@ -169,32 +145,44 @@ impl TaskLogic for TerrainTask {
             default: Init::Float(2.0),
             range: Range::Number(Interval::closed(0.0, 100.0)),
             doc: "flat ground ahead of the start (h0)",
-            get: |c| me(c).map(|t| Value::Float(t.flat_start)),
-            set: |c, v| me_mut(c).map(|t| t.flat_start = num(v)).is_some(),
+            get: |t| Some(Value::Float(t.flat_start)),
+            set: |t, v| {
+                t.flat_start = num(v);
+                true
+            },
         },
         Setting {
             name: "max_level",
             default: Init::Float(0.75),
             range: Range::Number(Interval::closed(0.0, 10.0)),
             doc: "largest |ground level| (h0); at least max_step_height",
-            get: |c| me(c).map(|t| Value::Float(t.max_level)),
-            set: |c, v| me_mut(c).map(|t| t.max_level = num(v)).is_some(),
+            get: |t| Some(Value::Float(t.max_level)),
+            set: |t, v| {
+                t.max_level = num(v);
+                true
+            },
         },
         Setting {
             name: "impulse_force",
             default: Init::Float(1.0),
             range: Range::Number(Interval::closed(0.0, 10.0)),
             doc: "largest push force (m g); 0: no pushes",
-            get: |c| me(c).map(|t| Value::Float(t.impulse_force)),
-            set: |c, v| me_mut(c).map(|t| t.impulse_force = num(v)).is_some(),
+            get: |t| Some(Value::Float(t.impulse_force)),
+            set: |t, v| {
+                t.impulse_force = num(v);
+                true
+            },
         },
         Setting {
             name: "impulse_duration",
             default: Init::Float(0.1),
             range: Range::Number(Interval::left_open(0.0, 10.0)),
             doc: "push duration",
-            get: |c| me(c).map(|t| Value::Float(t.impulse_duration)),
-            set: |c, v| me_mut(c).map(|t| t.impulse_duration = num(v)).is_some(),
+            get: |t| Some(Value::Float(t.impulse_duration)),
+            set: |t, v| {
+                t.impulse_duration = num(v);
+                true
+            },
         },
         terrain_pair!(
             impulse_interval,
@@ -207,19 +195,28 @@ impl TaskLogic for TerrainTask {
             default: Init::List(&DEFAULT_SCAN),
             range: Range::List(Interval::closed(-20.0, 20.0), 64),
             doc: "offsets ahead of the COM of the height scan (h0)",
-            get: |c| me(c).map(|t| Value::List(t.terrain_scan.clone())),
-            set: |c, v| {
-                me_mut(c)
-                    .map(|t| {
-                        if let Value::List(xs) = v {
-                            t.terrain_scan = xs.clone();
-                        }
-                    })
-                    .is_some()
+            get: |t| Some(Value::List(t.terrain_scan.clone())),
+            set: |t, v| {
+                if let Value::List(xs) = v {
+                    t.terrain_scan = xs.clone();
+                }
+                true
             },
         },
     ];
 
+    fn blank() -> Self {
+        TerrainTask {
+            max_step_height: 0.0,
+            step_gap: (0.0, 0.0),
+            flat_start: 0.0,
+            max_level: 0.0,
+            impulse_force: 0.0,
+            impulse_duration: 0.0,
+            impulse_interval: (0.0, 0.0),
+            terrain_scan: Vec::new(),
+        }
+    }
     fn validate(&self) -> Result<(), EnvError> {
         if self.max_level < self.max_step_height {
             return Err(EnvError::Config(format!(

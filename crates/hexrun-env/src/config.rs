@@ -1,0 +1,142 @@
+//! The configuration of an environment ([`EnvConfig`]): the model, integration, decision mode,
+//! actions, reward weights, reset noise and task, and the observation layout they give. Its
+//! defaults, ranges and construction from settings by name are the tables of [`crate::settings`].
+
+use crate::action::{self, ActionSpec, NUM_FEEDFORWARD};
+use crate::limits::V_MAX;
+use crate::task::Task;
+use hexrun_core::{ModelParams, SimConfig, NUM_LEGS};
+use std::f64::consts::PI;
+
+/// When the agent decides.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Decision {
+    /// Every `control_dt` of simulated time.
+    Fixed,
+    /// Once per half stride: each step runs to the next apex (ż crossing zero from above), for
+    /// at most one stride period 1/f and never longer than [`MAX_DECISION_PERIODS`] nominal
+    /// periods (a pattern that stands still has no apex).
+    HalfStride,
+}
+
+impl Decision {
+    /// The setting's value.
+    pub fn name(self) -> &'static str {
+        match self {
+            Decision::Fixed => "fixed",
+            Decision::HalfStride => "half_stride",
+        }
+    }
+}
+
+/// The longest half-stride decision, in nominal stride periods 1/f of the params' gait: with
+/// the default action ranges (f ≥ f/2) a period 1/f never exceeds it.
+pub const MAX_DECISION_PERIODS: f64 = 2.0;
+
+/// Reward weights of the base reward (MuJoCo-v5 style: every weight is a constructor argument
+/// of the env); the task adds its own term ([`crate::task::TaskLogic::reward`]).
+///
+/// `reward = forward · ẋ + task term − ctrl_cost · P⁺ + healthy`, with ẋ the mean forward speed
+/// over the step and P⁺ the mean positive actuator power over the step (the COT integrand, eq. 9).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RewardWeights {
+    /// Weight of the forward speed.
+    pub forward: f64,
+    /// Weight of the mean positive actuator power.
+    pub ctrl_cost: f64,
+    /// Reward per step while healthy (not fallen).
+    pub healthy: f64,
+}
+
+/// Everything that defines an environment. The defaults, ranges and docs of every setting are in
+/// [`crate::settings`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct EnvConfig {
+    /// The model; its feedforward pattern is the nominal gait (the zero action).
+    pub params: ModelParams,
+    /// Integration settings and fall detection (the unhealthy state); the RK4 step's default is
+    /// the settings table's `h`.
+    pub sim: SimConfig,
+    /// Simulated time per step in [`Decision::Fixed`] mode.
+    pub control_dt: f64,
+    /// When the agent decides.
+    pub decision: Decision,
+    /// Which feedforward parameters the action sets, and their ranges.
+    pub actions: ActionSpec,
+    /// Reward weights.
+    pub reward: RewardWeights,
+    /// Half width of the uniform noise added at reset to z, θ_b, ẋ, ż and θ̇_b.
+    pub reset_noise_scale: f64,
+    /// The task.
+    pub task: Task,
+}
+
+impl EnvConfig {
+    /// Every number zero: the tables' defaults are applied to this ([`crate::settings::defaults`]).
+    pub(crate) fn blank(params: ModelParams, task: Task) -> Self {
+        EnvConfig {
+            params,
+            sim: SimConfig::default(),
+            control_dt: 0.0,
+            decision: Decision::Fixed,
+            actions: ActionSpec::all(&params),
+            reward: RewardWeights { forward: 0.0, ctrl_cost: 0.0, healthy: 0.0 },
+            reset_noise_scale: 0.0,
+            task,
+        }
+    }
+
+    /// A fingerprint of the configuration (FNV-1a of its exact debug form: every setting and
+    /// model parameter bit for bit), carried by saved env states.
+    pub fn fingerprint(&self) -> u64 {
+        let text = format!("{self:?}");
+        text.bytes()
+            .fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
+    }
+
+    /// Length of the observation vector.
+    pub fn obs_dim(&self) -> usize {
+        BASE_OBS + self.task.observations().len()
+    }
+
+    /// The name of every observation component.
+    pub fn observation_names(&self) -> Vec<String> {
+        let mut n: Vec<String> =
+            ["height", "pitch", "x_velocity", "z_velocity", "pitch_rate", "sin_phase", "cos_phase"]
+                .iter()
+                .map(|s| s.to_string())
+                .collect();
+        n.extend(hexrun_core::Leg::ALL.iter().map(|l| format!("contact_{}", l.name())));
+        n.extend(action::FEEDFORWARD_NAMES.iter().map(|s| format!("ff_{s}")));
+        n.extend(self.task.observations().into_iter().map(|o| o.0));
+        n
+    }
+
+    /// The observation bounds (low, high); observations are clipped to them.
+    pub fn obs_bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        let mut lo = vec![0.0, -PI, -V_MAX, -V_MAX, -V_MAX, -1.0, -1.0];
+        let mut hi = vec![H_MAX, PI, V_MAX, V_MAX, V_MAX, 1.0, 1.0];
+        lo.extend([0.0; NUM_LEGS]);
+        hi.extend([1.0; NUM_LEGS]);
+        lo.extend([-1.0; NUM_FEEDFORWARD]);
+        hi.extend([1.0; NUM_FEEDFORWARD]);
+        for (_, l, h) in self.task.observations() {
+            lo.push(l);
+            hi.push(h);
+        }
+        (lo, hi)
+    }
+
+    /// The nominal duration of a step: `control_dt`, or a half stride 1/(2 f) of the nominal gait.
+    pub fn dt(&self) -> f64 {
+        match self.decision {
+            Decision::Fixed => self.control_dt,
+            Decision::HalfStride => 0.5 / self.params.frequency,
+        }
+    }
+}
+
+/// Observation components before the task's extras.
+pub const BASE_OBS: usize = 7 + NUM_LEGS + NUM_FEEDFORWARD;
+/// Observation bound on the height above ground.
+const H_MAX: f64 = 10.0;
