@@ -9,8 +9,13 @@
 use crate::analysis::FixedPointOptions;
 use crate::params::ModelParams;
 use crate::sim::BodyState;
-use crate::sweep::{orbits, strides_to_settle, OrbitPoint, SettleCriterion, Transient};
+use crate::sweep::{
+    orbits, strides_to_settle, OrbitPoint, SettleCriterion, Transient, MAX_ROA_STRIDES, MAX_SWEEP_POINTS,
+};
 use rayon::prelude::*;
+use rayon::{ThreadPool, ThreadPoolBuilder};
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock, PoisonError};
 
 /// The initial condition of a transient, relative to the orbit's apex: each coordinate given
 /// replaces the apex's (as Fig. 8 replaces ẋ and ż, and sets θ_b or θ̇_b), and `dz` is added to
@@ -33,7 +38,33 @@ pub struct Start {
     pub phase: Option<f64>,
 }
 
+/// The keys of a start by name, in [`Start`]'s order.
+pub const START_KEYS: [&str; 7] = ["xd", "zd", "z", "dz", "th", "thd", "phase"];
+
 impl Start {
+    /// A start from coordinates by name (of [`START_KEYS`]; each finite); the error names the
+    /// first bad key met.
+    pub fn from_named(d: &HashMap<String, f64>) -> Result<Self, String> {
+        for (k, v) in d {
+            if !START_KEYS.contains(&k.as_str()) {
+                return Err(format!("unknown start key {k:?}; known: {}", START_KEYS.join(", ")));
+            }
+            if !v.is_finite() {
+                return Err(format!("start {k} = {v}: allowed a finite number"));
+            }
+        }
+        let get = |k: &str| d.get(k).copied();
+        Ok(Start {
+            xd: get("xd"),
+            zd: get("zd"),
+            z: get("z"),
+            dz: get("dz").unwrap_or(0.0),
+            th: get("th"),
+            thd: get("thd"),
+            phase: get("phase"),
+        })
+    }
+
     /// The body state and phase of this start near an orbit with the given apex.
     pub fn apply(&self, apex: &crate::Apex) -> (BodyState, f64) {
         let mut b = apex.body();
@@ -81,6 +112,65 @@ pub fn study_point(point: &StudyPoint, opts: &FixedPointOptions, crit: SettleCri
 /// the number of threads and of how a grid is split into calls.
 pub fn study(points: &[StudyPoint], opts: &FixedPointOptions, crit: SettleCriterion) -> Vec<StudyResult> {
     points.par_iter().map(|p| study_point(p, opts, crit)).collect()
+}
+
+/// Checks the size of one call (`hexrun sweep`'s chunk) before any work: `n` points (with
+/// `starts` of them given, if any), the settling criterion and the thread count, in this order.
+pub fn check_chunk(
+    n: usize,
+    starts: Option<usize>,
+    crit: SettleCriterion,
+    threads: Option<usize>,
+) -> Result<(), String> {
+    if n > MAX_SWEEP_POINTS {
+        return Err(format!("{n} points: at most {MAX_SWEEP_POINTS} per call"));
+    }
+    if starts.is_some_and(|s| s != n) {
+        return Err("params and starts must have the same length".into());
+    }
+    crit.check()?;
+    let max_strides = crit.max_strides;
+    if n.saturating_mul(max_strides) > MAX_ROA_STRIDES {
+        return Err(format!(
+            "{n} points x {max_strides} strides: at most {MAX_ROA_STRIDES} per call (smaller chunks)"
+        ));
+    }
+    if threads == Some(0) || threads.is_some_and(|t| t > 1024) {
+        return Err("threads must be in [1, 1024] (or None: all cores)".into());
+    }
+    Ok(())
+}
+
+/// The rayon pool of `threads` threads, built once per count and kept (a chunk of a sweep is a
+/// call: building a pool per call would start its threads every time).
+pub fn pool(threads: usize) -> Result<Arc<ThreadPool>, String> {
+    static POOLS: OnceLock<Mutex<HashMap<usize, Arc<ThreadPool>>>> = OnceLock::new();
+    let mut pools = POOLS.get_or_init(Default::default).lock().unwrap_or_else(PoisonError::into_inner);
+    if let Some(p) = pools.get(&threads) {
+        return Ok(p.clone());
+    }
+    let p = Arc::new(
+        ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|e| format!("cannot start {threads} threads: {e}"))?,
+    );
+    pools.insert(threads, p.clone());
+    Ok(p)
+}
+
+/// [`study`] on a pool of `threads` threads ([`pool`]; None: the current pool). The numbers do
+/// not depend on `threads`.
+pub fn study_on(
+    points: &[StudyPoint],
+    opts: &FixedPointOptions,
+    crit: SettleCriterion,
+    pool: Option<&ThreadPool>,
+) -> Vec<StudyResult> {
+    match pool {
+        None => study(points, opts, crit),
+        Some(p) => p.install(|| study(points, opts, crit)),
+    }
 }
 
 #[cfg(test)]

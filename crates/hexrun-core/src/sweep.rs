@@ -10,6 +10,23 @@ use crate::sim::{BodyState, SimConfig, Simulator};
 use crate::terrain::Terrain;
 use rayon::prelude::*;
 
+/// Most strides (cells × max_strides) of one region-of-attraction or study call, a few minutes
+/// of work on two cores: a call cannot be interrupted, so larger maps go in chunks, as `hexrun
+/// paper` and `hexrun sweep` do.
+pub const MAX_ROA_STRIDES: usize = 4_000_000;
+/// Most points of one orbit sweep or study call (each an orbit search of up to a second).
+pub const MAX_SWEEP_POINTS: usize = 4096;
+
+impl SettleCriterion {
+    /// Checks `tol` > 0 and `max_strides` in [1, 10000] (the message names both).
+    pub fn check(&self) -> Result<(), String> {
+        if self.tol.is_nan() || self.tol <= 0.0 || self.max_strides == 0 || self.max_strides > 10_000 {
+            return Err("tol must be > 0 and max_strides in [1, 10000]".into());
+        }
+        Ok(())
+    }
+}
+
 /// One point of an orbit sweep.
 #[derive(Clone, Debug)]
 pub struct OrbitPoint {

@@ -2,7 +2,7 @@
 //! automatic resets inside the batch. Each member is a [`HexEnv`]: a batch member seeded with s
 //! gives exactly the rollout of a single env seeded with s.
 
-use crate::config::EnvConfig;
+use crate::config::{Decision, EnvConfig, MAX_DECISION_PERIODS};
 use crate::env::HexEnv;
 use crate::error::EnvError;
 use crate::info::INFO_FIELDS;
@@ -21,6 +21,25 @@ pub enum Autoreset {
     /// No automatic reset: the caller resets finished members with [`VecEnv::reset`].
     Disabled,
 }
+
+impl Autoreset {
+    /// The mode called `name`: "next_step", "same_step" or "disabled".
+    pub fn from_name(name: &str) -> Result<Self, EnvError> {
+        match name {
+            "next_step" => Ok(Autoreset::NextStep),
+            "same_step" => Ok(Autoreset::SameStep),
+            "disabled" => Ok(Autoreset::Disabled),
+            _ => Err(EnvError::Config(format!("autoreset {name:?}: allowed next_step, same_step, disabled"))),
+        }
+    }
+}
+
+/// The largest batch (each member holds an engine and event buffers, about 10 kB; larger
+/// batches are refused before anything is allocated).
+pub const MAX_ENVS: usize = 1 << 16;
+/// The most RK4 steps (summed over the members) one batch step may take: about a minute of
+/// work on two cores.
+pub const MAX_STEPS_PER_BATCH_CALL: f64 = 1e8;
 
 /// Scalars per member and step, in the row of the `scalars` buffer: reward, terminated,
 /// truncated, then [`INFO_FIELDS`], then the episode's step count and whether this row is the
@@ -189,6 +208,27 @@ fn split(cfg: &EnvConfig, n: usize) -> Split {
 }
 
 impl VecEnv {
+    /// Checks a batch's size before anything is allocated: at most [`MAX_ENVS`] members, and
+    /// one batch step (which cannot be interrupted) within [`MAX_STEPS_PER_BATCH_CALL`] RK4 steps
+    /// over all members.
+    pub fn check_size(cfg: &EnvConfig, num_envs: usize) -> Result<(), EnvError> {
+        if num_envs > MAX_ENVS {
+            return Err(EnvError::Config(format!("num_envs = {num_envs}: allowed [1, {MAX_ENVS}]")));
+        }
+        let per_member = match cfg.decision {
+            Decision::Fixed => cfg.control_dt,
+            Decision::HalfStride => MAX_DECISION_PERIODS / cfg.params.frequency,
+        } / cfg.sim.h;
+        let work = per_member * num_envs as f64;
+        if work > MAX_STEPS_PER_BATCH_CALL {
+            return Err(EnvError::Config(format!(
+                "num_envs = {num_envs} members x {per_member:.3e} RK4 steps per decision = {work:.3e} per step call; at \
+                 most {MAX_STEPS_PER_BATCH_CALL:e} (fewer members, a smaller control_dt or a larger h)"
+            )));
+        }
+        Ok(())
+    }
+
     /// `n` members sharing `cfg`; each is seeded with 0 until [`VecEnv::reset`].
     /// `max_episode_steps` truncates episodes (as Gymnasium's `TimeLimit`: truncated is set when
     /// the count is reached, whether or not the step also terminated).

@@ -9,18 +9,12 @@ use crate::analysis::guess_apex;
 use crate::simulator::check_h;
 use hexrun_core::analysis::{canonical, find_fixed_point, FixedPointOptions, PeriodicOrbit};
 use hexrun_core::continuation::orbits_each;
-use hexrun_core::sweep::{self, OrbitPoint, SettleCriterion};
+use hexrun_core::sweep::{self, OrbitPoint, SettleCriterion, MAX_ROA_STRIDES, MAX_SWEEP_POINTS};
 use hexrun_core::{Apex, ModelParams, SimConfig};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-
-/// Most strides (cells × max_strides) of one region-of-attraction call, a few minutes of work on
-/// two cores: a call cannot be interrupted, so larger maps go in chunks, as `hexrun paper` does.
-pub const MAX_ROA_STRIDES: usize = 4_000_000;
-/// Most points of one orbit sweep call (each an orbit search of up to a second).
-pub const MAX_SWEEP_POINTS: usize = 4096;
 
 /// Table II with the swept parameters of section III (frequency, φ0, leg damping of all legs).
 fn sweep_params(frequency: f64, phi0: f64, d_l: f64, slip: bool) -> PyResult<ModelParams> {
@@ -206,9 +200,8 @@ impl PyPaperOrbit {
         if !xd.iter().chain(&zd).chain([&z_offset]).all(|v| v.is_finite()) {
             return Err(PyValueError::new_err("initial velocities and z_offset must be finite"));
         }
-        if tol.is_nan() || tol <= 0.0 || max_strides == 0 || max_strides > 10_000 {
-            return Err(PyValueError::new_err("tol must be > 0 and max_strides in [1, 10000]"));
-        }
+        let crit = SettleCriterion { tol, max_strides };
+        crit.check().map_err(PyValueError::new_err)?;
         let cells = xd.len().saturating_mul(zd.len());
         if cells.saturating_mul(max_strides) > MAX_ROA_STRIDES {
             return Err(PyValueError::new_err(format!(
@@ -218,7 +211,6 @@ impl PyPaperOrbit {
                 xd.len()
             )));
         }
-        let crit = SettleCriterion { tol, max_strides };
         let modify = move |b: &mut hexrun_core::BodyState| {
             b.z += z_offset;
             if let Some(v) = th {

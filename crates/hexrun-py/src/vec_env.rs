@@ -1,19 +1,12 @@
 //! `VecEnv`: a batch of environments stepped in parallel in Rust, into caller-owned buffers.
 
-use crate::convert::{events_tuple, guarded, render_data};
+use crate::convert::{events_tuple, guarded, render_data, value_error};
 use crate::settings::env_config;
 use hexrun_env::{Autoreset, HexEnv, VecEnv};
 use numpy::{PyArray2, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyTuple};
-
-/// The largest batch (each member holds an engine and event buffers, about 10 kB; larger
-/// batches are refused before anything is allocated).
-pub const MAX_ENVS: usize = 1 << 16;
-/// The most RK4 steps (summed over the members) one batch step may take: about a minute of
-/// work on two cores.
-pub const MAX_STEPS_PER_BATCH_CALL: f64 = 1e8;
 
 /// A batch of environments stepped in parallel in Rust (the core of the native vector env and
 /// the SB3 adapter). Buffers are caller-owned numpy arrays written in place.
@@ -52,33 +45,8 @@ impl PyVecEnv {
         max_episode_steps: Option<u64>,
     ) -> PyResult<Self> {
         let cfg = env_config(config)?;
-        let mode = match autoreset {
-            "next_step" => Autoreset::NextStep,
-            "same_step" => Autoreset::SameStep,
-            "disabled" => Autoreset::Disabled,
-            _ => {
-                return Err(PyValueError::new_err(format!(
-                    "autoreset {autoreset:?}: allowed next_step, same_step, disabled"
-                )))
-            }
-        };
-        if num_envs > MAX_ENVS {
-            return Err(PyValueError::new_err(format!("num_envs = {num_envs}: allowed [1, {MAX_ENVS}]")));
-        }
-        // One batch step cannot be interrupted: bound its work (RK4 steps over all members).
-        let per_member = match cfg.decision {
-            hexrun_env::Decision::Fixed => cfg.control_dt,
-            hexrun_env::Decision::HalfStride => {
-                hexrun_env::config::MAX_DECISION_PERIODS / cfg.params.frequency
-            }
-        } / cfg.sim.h;
-        let work = per_member * num_envs as f64;
-        if work > MAX_STEPS_PER_BATCH_CALL {
-            return Err(PyValueError::new_err(format!(
-                "num_envs = {num_envs} members x {per_member:.3e} RK4 steps per decision = {work:.3e} per step call; at \
-                 most {MAX_STEPS_PER_BATCH_CALL:e} (fewer members, a smaller control_dt or a larger h)"
-            )));
-        }
+        let mode = Autoreset::from_name(autoreset).map_err(value_error)?;
+        VecEnv::check_size(&cfg, num_envs).map_err(value_error)?;
         Ok(PyVecEnv { inner: py.detach(|| guarded(|| VecEnv::new(cfg, num_envs, mode, max_episode_steps)))? })
     }
 
