@@ -286,7 +286,7 @@ pub fn sim_state_to_bytes(s: &SimState) -> Vec<u8> {
 }
 
 /// Reads an engine state written by [`sim_state_to_bytes`] (not checked for physical sense;
-/// see [`crate::env::check_sim_state`]).
+/// see [`crate::limits::check_sim_state`]).
 pub fn sim_state_from_bytes(bytes: &[u8]) -> Result<SimState, EnvError> {
     let body = read_header(bytes, SIM_STATE_MAGIC, SIM_STATE_VERSION, "simulator state")?;
     let mut s = hexrun_core::Simulator::new(crate::orbit::paper_params())
