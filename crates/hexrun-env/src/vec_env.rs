@@ -2,7 +2,10 @@
 //! automatic resets inside the batch. Each member is a [`HexEnv`]: a batch member seeded with s
 //! gives exactly the rollout of a single env seeded with s.
 
-use crate::env::{EnvConfig, EnvError, HexEnv, INFO_FIELDS};
+use crate::config::{Decision, EnvConfig, MAX_DECISION_PERIODS};
+use crate::env::HexEnv;
+use crate::error::EnvError;
+use crate::info::INFO_FIELDS;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, PoisonError};
 
@@ -18,6 +21,25 @@ pub enum Autoreset {
     /// No automatic reset: the caller resets finished members with [`VecEnv::reset`].
     Disabled,
 }
+
+impl Autoreset {
+    /// The mode called `name`: "next_step", "same_step" or "disabled".
+    pub fn from_name(name: &str) -> Result<Self, EnvError> {
+        match name {
+            "next_step" => Ok(Autoreset::NextStep),
+            "same_step" => Ok(Autoreset::SameStep),
+            "disabled" => Ok(Autoreset::Disabled),
+            _ => Err(EnvError::Config(format!("autoreset {name:?}: allowed next_step, same_step, disabled"))),
+        }
+    }
+}
+
+/// The largest batch (each member holds an engine and event buffers, about 10 kB; larger
+/// batches are refused before anything is allocated).
+pub const MAX_ENVS: usize = 1 << 16;
+/// The most RK4 steps (summed over the members) one batch step may take: about a minute of
+/// work on two cores.
+pub const MAX_STEPS_PER_BATCH_CALL: f64 = 1e8;
 
 /// Scalars per member and step, in the row of the `scalars` buffer: reward, terminated,
 /// truncated, then [`INFO_FIELDS`], then the episode's step count and whether this row is the
@@ -186,6 +208,27 @@ fn split(cfg: &EnvConfig, n: usize) -> Split {
 }
 
 impl VecEnv {
+    /// Checks a batch's size before anything is allocated: at most [`MAX_ENVS`] members, and
+    /// one batch step (which cannot be interrupted) within [`MAX_STEPS_PER_BATCH_CALL`] RK4 steps
+    /// over all members.
+    pub fn check_size(cfg: &EnvConfig, num_envs: usize) -> Result<(), EnvError> {
+        if num_envs > MAX_ENVS {
+            return Err(EnvError::Config(format!("num_envs = {num_envs}: allowed [1, {MAX_ENVS}]")));
+        }
+        let per_member = match cfg.decision {
+            Decision::Fixed => cfg.control_dt,
+            Decision::HalfStride => MAX_DECISION_PERIODS / cfg.params.frequency,
+        } / cfg.sim.h;
+        let work = per_member * num_envs as f64;
+        if work > MAX_STEPS_PER_BATCH_CALL {
+            return Err(EnvError::Config(format!(
+                "num_envs = {num_envs} members x {per_member:.3e} RK4 steps per decision = {work:.3e} per step call; at \
+                 most {MAX_STEPS_PER_BATCH_CALL:e} (fewer members, a smaller control_dt or a larger h)"
+            )));
+        }
+        Ok(())
+    }
+
     /// `n` members sharing `cfg`; each is seeded with 0 until [`VecEnv::reset`].
     /// `max_episode_steps` truncates episodes (as Gymnasium's `TimeLimit`: truncated is set when
     /// the count is reached, whether or not the step also terminated).
@@ -426,13 +469,15 @@ fn write_scalars(m: &Member, s: &mut [f64], terminated: bool, truncated: bool, f
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::env::{SpeedTask, Task, TerrainTask};
     use crate::orbit::paper_params;
     use crate::rng::SplitMix64;
+    use crate::task::{FlatTask, SpeedTask, Task, TerrainTask};
 
     #[test]
     fn batch_equals_single_envs() {
-        for task in [Task::Flat, Task::Terrain(TerrainTask::default()), Task::Speed(SpeedTask::default())] {
+        for task in
+            [Task::Flat(FlatTask), Task::Terrain(TerrainTask::default()), Task::Speed(SpeedTask::default())]
+        {
             let cfg = EnvConfig::new(paper_params(), task);
             let n = 5;
             let max = 40;
@@ -481,7 +526,7 @@ mod tests {
 
     #[test]
     fn a_bad_action_names_its_member_and_changes_nothing() {
-        let cfg = EnvConfig::new(paper_params(), Task::Flat);
+        let cfg = EnvConfig::new(paper_params(), Task::Flat(FlatTask));
         let mut v = VecEnv::new(cfg, 4, Autoreset::NextStep, None).unwrap();
         let od = v.obs_dim();
         let mut obs = vec![0.0; 4 * od];
@@ -542,14 +587,14 @@ mod tests {
     fn batches_split_by_work() {
         let threads = rayon::current_num_threads();
         let shared = |g: usize| if threads > 1 { Split::Shared(g) } else { Split::Serial };
-        let mut cfg = EnvConfig::new(paper_params(), Task::Flat);
+        let mut cfg = EnvConfig::new(paper_params(), Task::Flat(FlatTask));
         // One RK4 step per member: eight members a take, and at least two takes per thread; a
         // batch of fewer than 96 steps on the calling thread.
         assert_eq!(split(&cfg, 4096), shared(8));
         assert_eq!(split(&cfg, 128), shared((128 / (2 * threads)).clamp(1, 8)));
         assert_eq!(split(&cfg, 95), Split::Serial);
         assert_eq!(split(&cfg, 32), Split::Serial);
-        cfg.decision = crate::env::Decision::HalfStride;
+        cfg.decision = crate::config::Decision::HalfStride;
         // 20 RK4 steps per half stride: one member a take.
         assert_eq!(split(&cfg, 4096), shared(1));
         assert_eq!(split(&cfg, 32), shared(1));
@@ -559,7 +604,7 @@ mod tests {
 
     #[test]
     fn same_step_autoreset_writes_final_obs() {
-        let cfg = EnvConfig::new(paper_params(), Task::Flat);
+        let cfg = EnvConfig::new(paper_params(), Task::Flat(FlatTask));
         let mut v = VecEnv::new(cfg, 3, Autoreset::SameStep, Some(5)).unwrap();
         let od = v.obs_dim();
         let mut obs = vec![0.0; 3 * od];
