@@ -4,8 +4,8 @@
 and trained agents are scored by the same code, on the same seeds::
 
     from hexrun_gym.baseline import evaluate
-    base = evaluate(None, "HexRunTerrain-v0", episodes=100, seed=10_000)
-    agent = evaluate(lambda obs: model.predict(obs, deterministic=True)[0], "HexRunTerrain-v0",
+    base = evaluate(None, "HexRunTerrain-v2", episodes=100, seed=10_000)
+    agent = evaluate(lambda obs: model.predict(obs, deterministic=True)[0], "HexRunTerrain-v2",
                      episodes=100, seed=10_000)
 
 Episode ``i`` is reset with ``seed + i``. Per episode: the return (sum of rewards), the mean speed
@@ -17,7 +17,8 @@ An episode whose distance is not positive has no finite COT; the COT mean is ove
 (``n`` says how many).
 
 ``hexrun baseline`` scores the zero action on every condition of :data:`CONDITIONS` (flat
-ground, rough terrain with pushes, steps only, pushes only, speed tracking), prints a table and
+ground, rough terrain with pushes, steps only, pushes only, speed tracking; in the fixed-step mode,
+a new action every 0.05 for 1000 steps, :data:`hexrun_gym.envs.CONTROL_DT`), prints a table and
 writes ``baseline.json`` and ``baseline.png``.
 """
 
@@ -34,16 +35,19 @@ from typing import Any
 import numpy as np
 
 from hexrun_gym.cli import command, output_dir
+from hexrun_gym.envs import CONTROL_DT
 
 Policy = Callable[[Any], Any]
 
+_TERRAIN: dict[str, Any] = {**CONTROL_DT, "healthy_reward": 1.0}
+
 #: Conditions of ``hexrun baseline``: name → (env id, keyword arguments of gymnasium.make).
 CONDITIONS: dict[str, tuple[str, dict[str, Any]]] = {
-    "flat": ("HexRun-v0", {}),
-    "terrain": ("HexRunTerrain-v0", {}),
-    "steps": ("HexRunTerrain-v0", {"impulse_force": 0.0}),
-    "impulses": ("HexRunTerrain-v0", {"max_step_height": 0.0}),
-    "speed": ("HexRunSpeed-v0", {}),
+    "flat": ("HexRun-v2", {**CONTROL_DT}),
+    "terrain": ("HexRunTerrain-v2", {**_TERRAIN}),
+    "steps": ("HexRunTerrain-v2", {**_TERRAIN, "impulse_force": 0.0}),
+    "impulses": ("HexRunTerrain-v2", {**_TERRAIN, "max_step_height": 0.0}),
+    "speed": ("HexRunSpeed-v3", {**CONTROL_DT, "tracking": "speed"}),
 }
 
 #: Metric names of :func:`evaluate`, in table order; the speed task adds ``speed_error``
@@ -182,7 +186,7 @@ def batch_rollout(
 
 def evaluate(
     policy: Policy | None = None,
-    env_id: str = "HexRun-v0",
+    env_id: str = "HexRun-v2",
     episodes: int = 100,
     seed: int = 0,
     env_kwargs: Mapping[str, Any] | None = None,

@@ -4,9 +4,10 @@ Every env is built with ``gymnasium.make`` (so the wrappers it adds — PassiveE
 OrderEnforcing, TimeLimit — are included) and stepped with random actions drawn beforehand, with
 resets counted in. The native vector env is built with ``gymnasium.make_vec``.
 
-Two settings: ``control_dt = 0.05`` with a new action every step (steps/s), and the setting the
-project trains in, half-stride decisions (``decision="half_stride"``: each step runs to the next
-apex) with random actions on the terrain task beside HexRun-v0's zero action (µs per decision of
+Two settings: the fixed-step mode (``decision="fixed"``, ``control_dt = 0.05``, 1000 steps per
+episode: :data:`hexrun_gym.envs.CONTROL_DT`) with a new action every step (steps/s), and the setting
+the project trains in, the ids' own half-stride decisions (each step runs to the next apex; 1000
+decisions per episode here) with random actions on the terrain task beside the flat env's zero action (µs per decision of
 wall time and of process CPU time, all threads, and engine events and RK4 steps per decision), and
 once with a busy pause before each vector step, as a policy's forward pass makes in training. On a
 shared machine wall-clock figures are noisy; CPU time per decision is less so.
@@ -24,6 +25,8 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+
+from hexrun_gym.envs import CONTROL_DT
 
 #: The policy's time between vector steps in the paused case (a forward pass on a batch).
 PAUSE_US = 500.0
@@ -61,7 +64,7 @@ def _batch_actions(num_envs: int, zero: bool) -> list[np.ndarray]:
 
 
 def _vector(env_id: str, num_envs: int, env_steps: int, zero: bool = False) -> float:
-    venv = gym.make_vec(env_id, num_envs=num_envs)
+    venv = gym.make_vec(env_id, num_envs=num_envs, **CONTROL_DT)
     venv.reset(seed=0)
     acts = _batch_actions(num_envs, zero)
     for k in range(5):
@@ -76,7 +79,7 @@ def _vector(env_id: str, num_envs: int, env_steps: int, zero: bool = False) -> f
 
 
 def _decisions_single(env_id: str, decisions: int, zero: bool, **kwargs: Any) -> dict[str, float]:
-    env = gym.make(env_id, decision="half_stride", **kwargs)
+    env = gym.make(env_id, max_episode_steps=1000, **kwargs)
     env.reset(seed=0)
     shape = env.action_space.shape
     assert shape is not None
@@ -116,7 +119,7 @@ def _decisions_vector(
     """With ``pause_us``, the loop keeps the calling thread busy that long before each step, as a
     policy's forward pass does in training (the batch's other threads fall asleep meanwhile), and
     times the steps alone (wall time; the CPU time would count the pauses)."""
-    venv = gym.make_vec(env_id, num_envs=num_envs, decision="half_stride")
+    venv = gym.make_vec(env_id, num_envs=num_envs, max_episode_steps=1000)
     venv.reset(seed=0)
     acts = _batch_actions(num_envs, zero)
     for k in range(3):
@@ -176,53 +179,54 @@ def run_bench(
         except Exception as e:  # mujoco missing or broken: report, don't fail
             res["halfcheetah_error"] = f"{type(e).__name__}: {e}"
     res["halfcheetah_v5_steps_per_s"] = cheetah
-    res["hexrun_v0_steps_per_s"] = _single("HexRun-v0", steps)
-    res["hexrun_v0_zero_action_steps_per_s"] = _single("HexRun-v0", steps, zero=True)
-    res["hexrun_terrain_v0_steps_per_s"] = _single("HexRunTerrain-v0", steps)
-    res["hexrun_speed_v0_steps_per_s"] = _single("HexRunSpeed-v0", steps)
-    res["vector_env_steps_per_s"] = {str(n): _vector("HexRun-v0", n, vec_steps) for n in batches}
+    res["hexrun_steps_per_s"] = _single("HexRun-v2", steps, **CONTROL_DT)
+    res["hexrun_zero_action_steps_per_s"] = _single("HexRun-v2", steps, zero=True, **CONTROL_DT)
+    res["hexrun_terrain_steps_per_s"] = _single("HexRunTerrain-v2", steps, **CONTROL_DT, healthy_reward=1.0)
+    res["hexrun_speed_steps_per_s"] = _single("HexRunSpeed-v3", steps, **CONTROL_DT, tracking="speed")
+    res["vector_env_steps_per_s"] = {str(n): _vector("HexRun-v2", n, vec_steps) for n in batches}
     # The open-loop gait: the feedforward pattern never changes, so no step re-evaluates it.
     n_max = str(max(batches))
-    res["vector_env_zero_action_steps_per_s"] = {n_max: _vector("HexRun-v0", int(n_max), vec_steps, zero=True)}
+    res["vector_env_zero_action_steps_per_s"] = {n_max: _vector("HexRun-v2", int(n_max), vec_steps, zero=True)}
     half: dict[str, Any] = {
-        "HexRun-v0, zero action, single env": _decisions_single("HexRun-v0", decisions, zero=True),
-        "HexRunTerrain-v0, random actions, single env": _decisions_single("HexRunTerrain-v0", decisions, zero=False),
+        "HexRun-v2, zero action, single env": _decisions_single("HexRun-v2", decisions, zero=True),
+        "HexRunTerrain-v2, random actions, single env": _decisions_single("HexRunTerrain-v2", decisions, zero=False),
     }
     for n in decision_batches:
-        half[f"HexRunTerrain-v0, random actions, vector env N={n}"] = _decisions_vector(
-            "HexRunTerrain-v0", n, 2 * decisions, zero=False
+        half[f"HexRunTerrain-v2, random actions, vector env N={n}"] = _decisions_vector(
+            "HexRunTerrain-v2", n, 2 * decisions, zero=False
         )
     n_small = min(decision_batches)
-    half[f"HexRunTerrain-v0, random actions, vector env N={n_small}, {PAUSE_US:.0f} us pauses"] = _decisions_vector(
-        "HexRunTerrain-v0", n_small, decisions, zero=False, pause_us=PAUSE_US
+    half[f"HexRunTerrain-v2, random actions, vector env N={n_small}, {PAUSE_US:.0f} us pauses"] = _decisions_vector(
+        "HexRunTerrain-v2", n_small, decisions, zero=False, pause_us=PAUSE_US
     )
     n_big = max(decision_batches)
-    half[f"HexRun-v0, zero action, vector env N={n_big}"] = _decisions_vector(
-        "HexRun-v0", n_big, 2 * decisions, zero=True
+    half[f"HexRun-v2, zero action, vector env N={n_big}"] = _decisions_vector(
+        "HexRun-v2", n_big, 2 * decisions, zero=True
     )
     res["half_stride_decisions"] = half
     if as_json:
         print(json.dumps(res, indent=2))
         return res
     print(f"hexrun bench ({res['machine']}); random actions, resets included, via gymnasium.make/make_vec")
+    print("fixed steps (decision='fixed', control_dt = 0.05, 1000 steps per episode)")
     ratio = (lambda v: f"  ({v / cheetah:.1f}x HalfCheetah-v5)") if cheetah else (lambda v: "")
     if cheetah:
         print(f"  HalfCheetah-v5 (MuJoCo), single env   : {cheetah:>12,.0f} steps/s")
     else:
         print(f"  HalfCheetah-v5: not measured ({res.get('halfcheetah_error', 'skipped')})")
     for key, label in [
-        ("hexrun_v0_steps_per_s", "HexRun-v0, single env              "),
-        ("hexrun_v0_zero_action_steps_per_s", "HexRun-v0, single env, zero action "),
-        ("hexrun_terrain_v0_steps_per_s", "HexRunTerrain-v0, single env       "),
-        ("hexrun_speed_v0_steps_per_s", "HexRunSpeed-v0, single env         "),
+        ("hexrun_steps_per_s", "HexRun-v2, single env              "),
+        ("hexrun_zero_action_steps_per_s", "HexRun-v2, single env, zero action "),
+        ("hexrun_terrain_steps_per_s", "HexRunTerrain-v2, single env       "),
+        ("hexrun_speed_steps_per_s", "HexRunSpeed-v3, single env         "),
     ]:
         v = res[key]
         print(f"  {label}: {v:>12,.0f} steps/s{ratio(v)}")
     for n, v in res["vector_env_steps_per_s"].items():
-        print(f"  HexRun-v0, native vector env, N={n:<5}: {v:>12,.0f} env steps/s{ratio(v)}")
+        print(f"  HexRun-v2, native vector env, N={n:<5}: {v:>12,.0f} env steps/s{ratio(v)}")
     for n, v in res["vector_env_zero_action_steps_per_s"].items():
-        print(f"  HexRun-v0, vector env, zero action, N={n:<5}: {v:>12,.0f} env steps/s{ratio(v)}")
-    print("half-stride decisions (decision='half_stride'); CPU = process time, all threads")
+        print(f"  HexRun-v2, vector env, zero action, N={n:<5}: {v:>12,.0f} env steps/s{ratio(v)}")
+    print("half-stride decisions (the ids' setting, 1000 per episode); CPU = process time, all threads")
     for label, d in half.items():
         rate = f"{d['decisions_per_s']:>9,.0f} decisions/s, " if "decisions_per_s" in d else ""
         cpu = "     - us CPU" if d["us_cpu"] is None else f"{d['us_cpu']:6.1f} us CPU"

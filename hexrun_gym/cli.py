@@ -317,7 +317,7 @@ def _render(p: argparse.ArgumentParser) -> Runner:
         "(those that exist)",
     )
     p.add_argument(
-        "--env", type=env_id, default="HexRunTerrain-v1", help="env id without --compare (default HexRunTerrain-v1)"
+        "--env", type=env_id, default="HexRunTerrain-v2", help="env id without --compare (default HexRunTerrain-v2)"
     )
     p.add_argument(
         "--decision",

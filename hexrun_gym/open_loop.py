@@ -7,7 +7,7 @@ action box (all eight components, or ``--actions`` a subset, the others held at 
 (the ``cma`` package) and writes the result as JSON (``hexrun_gym/data/open_loop/<task>.json``
 ships the three tasks' results)::
 
-    {"task": "terrain", "env_id": "HexRunTerrain-v1", "env_kwargs": {},
+    {"task": "terrain", "env_id": "HexRunTerrain-v2", "env_kwargs": {},
      "actions": ["frequency", ...], "action": [0.12, ...], ...}
 
 For the speed task the open-loop answer is a schedule: the best constant action for each target

@@ -357,12 +357,12 @@ def bench(
 
     out: dict[str, float] = {}
     env = gym.make(
-        "HexRunTerrain-v0",
+        "HexRunTerrain-v2",
         render_mode="rgb_array_list",
         width=width,
         height=height,
         render_fps=DEFAULT_RENDER_FPS,
-        decision="half_stride",
+        max_episode_steps=1000,
     )
     env.reset(seed=0)
     core = env.unwrapped._core  # type: ignore[attr-defined]

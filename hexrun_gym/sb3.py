@@ -8,7 +8,7 @@ so ``VecMonitor(info_keywords=...)`` and callbacks can read them.
 
 >>> from stable_baselines3 import PPO
 >>> from stable_baselines3.common.vec_env import VecMonitor
->>> venv = VecMonitor(HexRunSB3VecEnv("HexRun-v0", num_envs=8, seed=0), info_keywords=("x_velocity",))
+>>> venv = VecMonitor(HexRunSB3VecEnv("HexRun-v2", num_envs=8, seed=0), info_keywords=("x_velocity",))
 >>> model = PPO("MlpPolicy", venv, device="cpu")  # doctest: +SKIP
 """
 
@@ -62,7 +62,7 @@ class HexRunSB3VecEnv(VecEnv):
 
     def __init__(
         self,
-        env_id: str = "HexRun-v0",
+        env_id: str = "HexRun-v2",
         num_envs: int = 8,
         *,
         seed: int | None = None,

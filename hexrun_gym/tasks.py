@@ -5,13 +5,13 @@ The open-loop optimizer (``hexrun baseline --optimize``), the shipped policies
 (``training/configs``) all read them from here::
 
     from hexrun_gym.tasks import TASKS
-    TASKS["terrain"].env_id        # "HexRunTerrain-v1"
+    TASKS["terrain"].env_id        # "HexRunTerrain-v2"
     TASKS["terrain"].metric        # "survival" (higher is better)
 
 The env settings themselves (half-stride decisions, 50 decisions per episode, the healthy reward of
-the terrain task) are the defaults of the v1 ids (``hexrun_gym.envs.V1_IDS``; the speed task runs on
-``HexRunSpeed-v2``, v1 with the distance lag behind v*·t observed and tracked); a task adds only
-what differs from its id.
+the terrain task, the distance tracking of the speed task) are the registered settings of the latest
+ids (``hexrun_gym.envs.ENV_IDS``); a task adds only what differs from its id (the efficient task:
+a fixed target speed, each step's speed tracked, a higher control cost).
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ class Task:
 TASKS: dict[str, Task] = {
     "terrain": Task(
         "terrain",
-        "HexRunTerrain-v1",
+        "HexRunTerrain-v2",
         {},
         "survival",
         True,
@@ -45,7 +45,7 @@ TASKS: dict[str, Task] = {
     ),
     "speed": Task(
         "speed",
-        "HexRunSpeed-v2",
+        "HexRunSpeed-v3",
         {},
         "speed_error",
         False,
@@ -53,8 +53,8 @@ TASKS: dict[str, Task] = {
     ),
     "efficient": Task(
         "efficient",
-        "HexRunSpeed-v1",
-        {"target_speed_range": [0.902, 0.902], "tracking_sigma": 0.12, "ctrl_cost_weight": 3.0},
+        "HexRunSpeed-v3",
+        {"target_speed_range": [0.902, 0.902], "tracking_sigma": 0.12, "ctrl_cost_weight": 3.0, "tracking": "speed"},
         "cost_of_transport",
         False,
         "flat ground at the paper gait's speed (0.902): the lowest cost of transport",

@@ -1,7 +1,7 @@
 """Native Gymnasium vector environments: N hexapods stepped in Rust, in parallel over the cores,
 in one call per batch, into preallocated arrays.
 
-``gymnasium.make_vec("HexRun-v0", num_envs=N)`` builds one. Member i of a batch reset with
+``gymnasium.make_vec("HexRun-v2", num_envs=N)`` builds one. Member i of a batch reset with
 ``seed=s`` runs exactly (bit for bit) the episodes of a single env reset with ``seed=s + i`` and
 then reset without a seed after each episode, i.e. what ``SyncVectorEnv`` over N single envs
 gives, in each of Gymnasium's autoreset modes (``autoreset_mode=``, as a keyword argument of

@@ -12,8 +12,7 @@ os.environ.pop("WAYLAND_DISPLAY", None)
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 import hexrun_gym  # noqa: F401  (registers the ids)
-
-ENV_IDS = ["HexRun-v0", "HexRunTerrain-v0", "HexRunSpeed-v0"]
+from hexrun_gym.envs import LATEST_IDS
 
 
 @pytest.fixture(autouse=True, scope="session")
@@ -23,8 +22,10 @@ def _sb3_log_dir(tmp_path_factory: pytest.TempPathFactory) -> None:
     os.environ.setdefault("SB3_LOGDIR", str(tmp_path_factory.mktemp("sb3-logs")))
 
 
-@pytest.fixture(params=ENV_IDS)
+@pytest.fixture(params=LATEST_IDS)
 def env_id(request: pytest.FixtureRequest) -> str:
+    """Each latest id; the tests make it with ``ids.FIXED_STEP[env_id]`` (or with its own
+    settings where they say so)."""
     return str(request.param)
 
 

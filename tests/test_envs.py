@@ -11,9 +11,11 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env, data_equivalence
+from ids import FLAT, fixed_step
 
 import hexrun_gym
 from hexrun_gym import ModelParams, Simulator
+from hexrun_gym.envs import LATEST_IDS
 
 
 def rollout(env: gym.Env, seed: int, steps: int, act_seed: int = 0) -> list[tuple]:
@@ -32,39 +34,39 @@ def rollout(env: gym.Env, seed: int, steps: int, act_seed: int = 0) -> list[tupl
 
 
 def test_gymnasium_check_env(env_id: str) -> None:
-    env = gym.make(env_id)
+    env = gym.make(env_id, **fixed_step(env_id))
     check_env(env.unwrapped, skip_render_check=True)  # render modes: tests/test_render.py
     env.close()
 
 
 def test_fixed_target_speed_is_a_valid_box() -> None:
     # A constant target (low = high) is a task, not a degenerate observation bound.
-    env = gym.make("HexRunSpeed-v0", target_speed_range=(0.902, 0.902))
+    env = gym.make("HexRunSpeed-v3", **fixed_step("HexRunSpeed-v3", target_speed_range=(0.902, 0.902)))
     check_env(env.unwrapped, skip_render_check=True)  # render modes: tests/test_render.py
     assert env.observation_space.low[-1] < env.observation_space.high[-1]
     with pytest.raises(ValueError, match="target_speed_range"):
-        gym.make("HexRunSpeed-v0", target_speed_range=(-1.0, 2.0))
+        gym.make("HexRunSpeed-v3", **fixed_step("HexRunSpeed-v3", target_speed_range=(-1.0, 2.0)))
 
 
 def test_sb3_check_env(env_id: str) -> None:
     pytest.importorskip("stable_baselines3", reason="the [sb3] extra is not installed")
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-    sb3_check_env(gym.make(env_id).unwrapped, warn=True)
+    sb3_check_env(gym.make(env_id, **fixed_step(env_id)).unwrapped, warn=True)
 
 
 def test_same_seed_same_rollout(env_id: str) -> None:
-    a = rollout(gym.make(env_id, max_episode_steps=120), 123, 600)
-    b = rollout(gym.make(env_id, max_episode_steps=120), 123, 600)
+    a = rollout(gym.make(env_id, **fixed_step(env_id, max_episode_steps=120)), 123, 600)
+    b = rollout(gym.make(env_id, **fixed_step(env_id, max_episode_steps=120)), 123, 600)
     assert len(a) == len(b)
     for x, y in zip(a, b):
         assert data_equivalence(x, y, exact=True)
-    c = rollout(gym.make(env_id, max_episode_steps=120), 124, 50)
+    c = rollout(gym.make(env_id, **fixed_step(env_id, max_episode_steps=120)), 124, 50)
     assert not np.array_equal(a[0][0], c[0][0])
 
 
 def test_zero_action_is_the_engines_open_loop_gait() -> None:
-    env = gym.make("HexRun-v0", reset_noise_scale=0.0)
+    env = gym.make("HexRun-v2", **fixed_step("HexRun-v2", reset_noise_scale=0.0))
     obs, info = env.reset(seed=0)
     u = env.unwrapped
     sig = inspect.signature(type(u)).parameters
@@ -88,7 +90,7 @@ def test_zero_action_is_the_engines_open_loop_gait() -> None:
 
 
 def test_start_state_is_the_paper_apex() -> None:
-    env = gym.make("HexRun-v0", reset_noise_scale=0.0)
+    env = gym.make("HexRun-v2", **fixed_step("HexRun-v2", reset_noise_scale=0.0))
     env.reset(seed=0)
     st = env.unwrapped.sim_state
     x, z, th, xd, zd, thd = st.body
@@ -110,7 +112,7 @@ def test_start_state_is_the_paper_apex() -> None:
     ],
 )
 def test_bad_actions_raise_value_error(action: object) -> None:
-    env = gym.make("HexRun-v0").unwrapped
+    env = gym.make("HexRun-v2", **FLAT).unwrapped
     env.reset(seed=0)
     # Wrong values and shapes: ValueError; not numbers at all (a str): TypeError.
     with pytest.raises(TypeError if isinstance(action, str) else ValueError):
@@ -119,8 +121,8 @@ def test_bad_actions_raise_value_error(action: object) -> None:
 
 def test_out_of_range_actions_are_clipped() -> None:
     big = np.array([5, -5, 2, 2, 2, -3, -3, -3], np.float32)
-    a = gym.make("HexRun-v0").unwrapped
-    b = gym.make("HexRun-v0").unwrapped
+    a = gym.make("HexRun-v2", **FLAT).unwrapped
+    b = gym.make("HexRun-v2", **FLAT).unwrapped
     a.reset(seed=1)
     b.reset(seed=1)
     ra = a.step(big)
@@ -134,7 +136,9 @@ def test_out_of_range_actions_are_clipped() -> None:
 
 
 def test_action_subset_and_ranges() -> None:
-    env = gym.make("HexRun-v0", actions=["frequency", "phi0"], action_half_ranges={"frequency": 0.1})
+    env = gym.make(
+        "HexRun-v2", **fixed_step("HexRun-v2", actions=["frequency", "phi0"], action_half_ranges={"frequency": 0.1})
+    )
     assert env.action_space.shape == (2,)
     env.reset(seed=0)
     env.step(np.array([1.0, 0.0], np.float32))
@@ -142,9 +146,9 @@ def test_action_subset_and_ranges() -> None:
     assert math.isclose(ff[0], 0.6) and ff[2] == 0.25
     assert env.unwrapped.action_names == ["frequency", "phi0"]
     with pytest.raises(ValueError, match="unknown action"):
-        gym.make("HexRun-v0", actions=["speed"])
+        gym.make("HexRun-v2", **fixed_step("HexRun-v2", actions=["speed"]))
     with pytest.raises(ValueError, match="frequency"):
-        gym.make("HexRun-v0", action_half_ranges={"frequency": 0.6})
+        gym.make("HexRun-v2", **fixed_step("HexRun-v2", action_half_ranges={"frequency": 0.6}))
 
 
 def test_bad_parameters_raise_documented_errors() -> None:
@@ -157,16 +161,16 @@ def test_bad_parameters_raise_documented_errors() -> None:
     with pytest.raises(TypeError, match="unknown model parameter"):
         ModelParams(stiffness=1.0)
     with pytest.raises(ValueError, match="control_dt"):
-        gym.make("HexRun-v0", control_dt=-0.1)
+        gym.make("HexRun-v2", **fixed_step("HexRun-v2", control_dt=-0.1))
     with pytest.raises(ValueError, match="reset_noise_scale"):
-        gym.make("HexRun-v0", reset_noise_scale=2.0)
+        gym.make("HexRun-v2", **fixed_step("HexRun-v2", reset_noise_scale=2.0))
     with pytest.raises(ValueError, match="decision"):
-        gym.make("HexRun-v0", decision="sometimes")
+        gym.make("HexRun-v2", **fixed_step("HexRun-v2", decision="sometimes"))
     with pytest.raises(ValueError, match="max_step_height"):
-        gym.make("HexRunTerrain-v0", max_step_height=-1.0)
+        gym.make("HexRunTerrain-v2", **fixed_step("HexRunTerrain-v2", max_step_height=-1.0))
     with pytest.raises(TypeError):
-        gym.make("HexRun-v0", no_such_argument=1)
-    env = gym.make("HexRun-v0").unwrapped
+        gym.make("HexRun-v2", **fixed_step("HexRun-v2", no_such_argument=1))
+    env = gym.make("HexRun-v2", **FLAT).unwrapped
     with pytest.raises(ValueError, match="already fallen"):
         env.reset(options={"initial_state": {"z": 0.1, "theta": 0, "xd": 0, "zd": 0, "thd": 0, "phase": 0}})
     with pytest.raises(ValueError, match="initial_state"):
@@ -187,7 +191,7 @@ def test_model_params_defaults_and_round_trip() -> None:
 
 
 def test_initial_state_option_is_exact() -> None:
-    env = gym.make("HexRun-v0")
+    env = gym.make("HexRun-v2", **FLAT)
     s = {"x": 0.5, "z": 1.1, "theta": -0.05, "xd": 1.0, "zd": 0.1, "thd": 0.0, "phase": 2.0}
     obs, info = env.reset(seed=0, options={"initial_state": s})
     st = env.unwrapped.sim_state
@@ -196,7 +200,7 @@ def test_initial_state_option_is_exact() -> None:
 
 
 def test_info_has_every_term(env_id: str) -> None:
-    env = gym.make(env_id, info_events=True)
+    env = gym.make(env_id, **fixed_step(env_id, info_events=True))
     _, info0 = env.reset(seed=0)
     env.action_space.seed(0)  # unseeded, one random action in ~12 ends the terrain episode before an apex
     _, r, _, _, info = env.step(env.action_space.sample())
@@ -227,16 +231,16 @@ def test_info_has_every_term(env_id: str) -> None:
     assert {"touchdown", "liftoff", "apex"} <= kinds
 
 
-@pytest.mark.parametrize("env_id", ["HexRun-v0", "HexRunSpeed-v0"])
+@pytest.mark.parametrize("env_id", ["HexRun-v2", "HexRunSpeed-v3"])
 def test_info_keys_in_order_with_their_types(env_id: str) -> None:
     # The binding builds info from a template of the task's keys: the keys, their order and the
     # type of every value are pinned here.
-    speed = env_id == "HexRunSpeed-v0"
+    speed = env_id == "HexRunSpeed-v3"
     floats = ["reward_forward", *(["reward_tracking"] if speed else []), "reward_ctrl", "reward_healthy"]
     floats += ["x_position", "x_velocity", "actuator_power", "cost_of_transport", "duration", "time"]
     floats += ["target_speed"] if speed else []
     keys = [*floats, "slip", "num_events", "contacts"]
-    env = gym.make(env_id, info_events=False)
+    env = gym.make(env_id, **fixed_step(env_id, info_events=False))
     _, info = env.reset(seed=0)
     for k in range(3):
         assert list(info) == keys
@@ -265,7 +269,7 @@ def test_a_subclass_step_is_the_one_called() -> None:
             type(self).calls += 1
             return super().step(action)  # type: ignore[arg-type]
 
-    env = gym.make("HexRun-v0")
+    env = gym.make("HexRun-v2", **FLAT)
     counting = Counting()
     for e in (env, counting):
         e.reset(seed=3)
@@ -277,7 +281,7 @@ def test_a_subclass_step_is_the_one_called() -> None:
 def test_info_values_have_fixed_shapes_by_default(env_id: str) -> None:
     # Without info_events every info value is a number or a fixed-shape array, step after step
     # (what torchrl's spec readers need); termination_reason (a str) only on falls.
-    env = gym.make(env_id)
+    env = gym.make(env_id, **fixed_step(env_id))
     _, info0 = env.reset(seed=0)
     shapes = {k: np.shape(v) for k, v in info0.items()}
     assert "events" not in info0
@@ -287,11 +291,11 @@ def test_info_values_have_fixed_shapes_by_default(env_id: str) -> None:
         assert all(np.asarray(v).dtype.kind in "biuf" for k, v in info.items() if k != "termination_reason")
     assert info["num_events"] == len(env.unwrapped.events())
     with pytest.raises(TypeError, match="info_events"):
-        gym.make(env_id, info_events=1)
+        gym.make(env_id, **fixed_step(env_id, info_events=1))
 
 
 def test_fall_terminates_with_reason() -> None:
-    env = gym.make("HexRun-v0")
+    env = gym.make("HexRun-v2", **FLAT)
     env.reset(seed=0, options={"initial_state": {"z": 0.8, "theta": 0.5, "xd": 0, "zd": -1, "thd": 3, "phase": 0}})
     for _ in range(200):
         _, _r, te, _tr, info = env.step(np.zeros(8, np.float32))
@@ -304,7 +308,7 @@ def test_fall_terminates_with_reason() -> None:
 
 
 def test_half_stride_decisions() -> None:
-    env = gym.make("HexRun-v0", decision="half_stride", reset_noise_scale=0.0)
+    env = gym.make("HexRun-v2", **fixed_step("HexRun-v2", decision="half_stride", reset_noise_scale=0.0))
     assert env.unwrapped.dt == 1.0 and env.metadata["render_fps"] == 1
     env.reset(seed=0)
     for _ in range(6):
@@ -317,7 +321,7 @@ def test_half_stride_decisions() -> None:
 
 
 def test_get_set_state_and_pickle_continue_bit_for_bit(env_id: str) -> None:
-    env = gym.make(env_id).unwrapped
+    env = gym.make(env_id, **fixed_step(env_id)).unwrapped
     env.reset(seed=5)
     rng = np.random.default_rng(1)
     for _ in range(50):
@@ -341,7 +345,7 @@ def test_fuzz_random_params_and_actions_never_crash() -> None:
     rng = np.random.default_rng(2024)
     steps = 0
     for trial in range(12):
-        env_id = ["HexRun-v0", "HexRunTerrain-v0", "HexRunSpeed-v0"][trial % 3]
+        env_id = LATEST_IDS[trial % 3]
         params = ModelParams.paper().replace(
             frequency=float(rng.uniform(0.3, 1.2)),
             phi0=float(rng.uniform(0.0, 0.3 * math.pi)),
@@ -354,7 +358,7 @@ def test_fuzz_random_params_and_actions_never_crash() -> None:
         kwargs = {"params": params, "reset_noise_scale": float(rng.uniform(0, 0.1))}
         if trial % 4 == 3:
             kwargs["decision"] = "half_stride"
-        env = gym.make(env_id, max_episode_steps=300, **kwargs)
+        env = gym.make(env_id, **fixed_step(env_id, max_episode_steps=300, **kwargs))
         obs, _ = env.reset(seed=trial)
         space = env.observation_space
         for _ in range(400):
@@ -370,7 +374,7 @@ def test_fuzz_random_params_and_actions_never_crash() -> None:
 
 
 def test_rendering_shape(env_id: str) -> None:
-    env = gym.make(env_id, render_mode="rgb_array", width=320, height=240)
+    env = gym.make(env_id, **fixed_step(env_id, render_mode="rgb_array", width=320, height=240))
     env.reset(seed=0)
     env.step(np.zeros(8, np.float32))
     frame = env.render()
@@ -378,5 +382,5 @@ def test_rendering_shape(env_id: str) -> None:
     assert frame.min() < 100 and frame.max() == 255
     env.close()
     with pytest.raises(RuntimeError, match="DISPLAY"):  # no display in the tests (conftest)
-        gym.make(env_id, render_mode="human")
-    assert gym.make(env_id).metadata["render_fps"] == 20
+        gym.make(env_id, **fixed_step(env_id, render_mode="human"))
+    assert gym.make(env_id, **fixed_step(env_id)).metadata["render_fps"] == 20

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
+from ids import TERRAIN, fixed_step
 
 import hexrun_gym
 from hexrun_gym import _hexrun
@@ -78,7 +79,7 @@ def value_for(entry: dict[str, Any]) -> st.SearchStrategy[Any]:
     return st.one_of(st.dictionaries(keys, st.one_of(numbers, st.booleans()), max_size=3), junk)
 
 
-ENV_IDS = {"flat": "HexRun-v0", "terrain": "HexRunTerrain-v0", "speed": "HexRunSpeed-v0"}
+ENV_IDS = {"flat": "HexRun-v2", "terrain": "HexRunTerrain-v2", "speed": "HexRunSpeed-v3"}
 
 
 @st.composite
@@ -98,7 +99,7 @@ def _finite_obs(obs: np.ndarray) -> None:
 def test_fuzz_env_kwargs(case: tuple[str, dict[str, Any]], seed: int) -> None:
     task, kwargs = case
     try:
-        env = gym.make(ENV_IDS[task], **kwargs)
+        env = gym.make(ENV_IDS[task], **fixed_step(ENV_IDS[task], **kwargs))
     except ALLOWED as e:
         event(f"rejected: {type(e).__name__}")
         return
@@ -127,7 +128,7 @@ actions = st.one_of(
 
 @pytest.fixture(scope="module")
 def fuzz_env() -> Any:
-    return gym.make("HexRunTerrain-v0").unwrapped
+    return gym.make("HexRunTerrain-v2", **TERRAIN).unwrapped
 
 
 @_settings(EXAMPLES["actions"])
@@ -149,7 +150,7 @@ def test_fuzz_actions(fuzz_env: Any, acts: list[Any]) -> None:
 
 @pytest.fixture(scope="module")
 def saved_state() -> tuple[Any, bytes, bytes]:
-    env = gym.make("HexRunTerrain-v0").unwrapped
+    env = gym.make("HexRunTerrain-v2", **TERRAIN).unwrapped
     env.reset(seed=3)
     for _ in range(30):
         env.step(np.zeros(8, np.float32))
@@ -246,7 +247,7 @@ tokens = st.sampled_from(
         "0.5",
         "2",
         "x",
-        "HexRun-v0",
+        "HexRun-v2",
         "NoSuch-v0",
         "1.05,0,0.9,0,0,2.5",
         "{tmp}/out.csv",

@@ -14,6 +14,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
+from ids import fixed_step
 from readme_snippets import readme_snippet
 
 import hexrun_gym  # noqa: F401  (registers the ids)
@@ -62,10 +63,19 @@ def test_torchrl_specs_and_final_observations() -> None:
 
     # torchrl refuses a NEXT_STEP vector env and takes SAME_STEP and DISABLED.
     with pytest.raises(RuntimeError, match="SAME_STEP or DISABLED"):
-        GymWrapper(gym.make_vec("HexRun-v0", num_envs=2))
-    check_env_specs(GymWrapper(gym.make_vec("HexRun-v0", num_envs=2, autoreset_mode=AutoresetMode.DISABLED)))
+        GymWrapper(gym.make_vec("HexRun-v2", **fixed_step("HexRun-v2", num_envs=2)))
+    check_env_specs(
+        GymWrapper(
+            gym.make_vec("HexRun-v2", **fixed_step("HexRun-v2", num_envs=2, autoreset_mode=AutoresetMode.DISABLED))
+        )
+    )
     kw = {"max_episode_steps": 30, "max_pitch": 0.15}  # pitch ≈ −0.12 at the apex: some falls
-    env = GymWrapper(gym.make_vec("HexRunTerrain-v0", num_envs=4, autoreset_mode=AutoresetMode.SAME_STEP, **kw))
+    env = GymWrapper(
+        gym.make_vec(
+            "HexRunTerrain-v2",
+            **fixed_step("HexRunTerrain-v2", num_envs=4, autoreset_mode=AutoresetMode.SAME_STEP, **kw),
+        )
+    )
     check_env_specs(env)
     env.set_seed(0)
     td = env.rollout(150, break_when_any_done=False)
@@ -109,7 +119,8 @@ def _skrl_rewards(mode: AutoresetMode) -> tuple[np.ndarray, np.ndarray]:
 
     steps, n = 64, 4
     env = wrap_env(
-        gym.make_vec("HexRun-v0", num_envs=n, max_episode_steps=10, autoreset_mode=mode), wrapper="gymnasium"
+        gym.make_vec("HexRun-v2", **fixed_step("HexRun-v2", num_envs=n, max_episode_steps=10, autoreset_mode=mode)),
+        wrapper="gymnasium",
     )
     memory = RandomMemory(memory_size=steps, num_envs=n, device="cpu")
     agent = PPO(

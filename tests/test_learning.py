@@ -1,4 +1,4 @@
-"""Learning on top of the gait: the v1 ids, the best open-loop gaits (CMA-ES, their shipped
+"""Learning on top of the gait: the latest ids (half-stride decisions), the best open-loop gaits (CMA-ES, their shipped
 results), the batch rollouts, the fast trainer and the shipped policies. Nothing here checks that
 a policy learned (that takes millions of steps; the README's Training section has the runs); the
 trainers run a few thousand steps."""
@@ -13,14 +13,14 @@ import pytest
 
 from hexrun_gym import open_loop, pretrained
 from hexrun_gym.baseline import batch_rollout, evaluate
-from hexrun_gym.envs import V1_IDS
+from hexrun_gym.envs import LATEST_IDS
 from hexrun_gym.tasks import TASKS
 
 TASK_NAMES = sorted(TASKS)
 
 
-@pytest.mark.parametrize("env_id", sorted(V1_IDS))
-def test_v1_ids_decide_once_per_half_stride(env_id: str) -> None:
+@pytest.mark.parametrize("env_id", LATEST_IDS)
+def test_latest_ids_decide_once_per_half_stride(env_id: str) -> None:
     env = gym.make(env_id)
     assert env.spec is not None and env.spec.max_episode_steps == 50
     assert env.spec.kwargs["decision"] == "half_stride"
@@ -38,7 +38,7 @@ def test_sb3_adapter_takes_the_ids_settings() -> None:
     pytest.importorskip("stable_baselines3")
     from hexrun_gym.sb3 import HexRunSB3VecEnv
 
-    v = HexRunSB3VecEnv("HexRunTerrain-v1", num_envs=2, seed=0)
+    v = HexRunSB3VecEnv("HexRunTerrain-v2", num_envs=2, seed=0)
     assert v.get_attr("dt")[0] == pytest.approx(1.0)
     v.reset()
     total = 0
@@ -52,8 +52,8 @@ def test_sb3_adapter_takes_the_ids_settings() -> None:
 def test_batch_rollout_equals_the_single_env_evaluator() -> None:
     seeds = list(range(1_000_000, 1_000_006))
     act = np.linspace(-0.3, 0.3, 8).astype(np.float32)
-    r = batch_rollout(lambda obs: np.tile(act, (obs.shape[0], 1)), "HexRunTerrain-v1", seeds)
-    e = evaluate(lambda obs: act, "HexRunTerrain-v1", len(seeds), seeds[0])["episodes_data"]
+    r = batch_rollout(lambda obs: np.tile(act, (obs.shape[0], 1)), "HexRunTerrain-v2", seeds)
+    e = evaluate(lambda obs: act, "HexRunTerrain-v2", len(seeds), seeds[0])["episodes_data"]
     for key, ekey in (
         ("length", "length"),
         ("mean_speed", "mean_speed"),
@@ -96,7 +96,7 @@ def test_optimize_writes_and_resumes(tmp_path) -> None:
     doc = open_loop.optimize(
         "efficient", budget=4, seeds=2, validation_seeds=2, subset=["frequency", "phi0"], out=out, progress=False
     )
-    assert out.exists() and doc["env_id"] == "HexRunSpeed-v1" and len(doc["action"]) == 8
+    assert out.exists() and doc["env_id"] == "HexRunSpeed-v3" and len(doc["action"]) == 8
     assert doc["action"][2:] == [0.0] * 6  # only the chosen components move
     n = len(doc["log"])
     assert n >= 1 and json.loads(out.read_text())["action"] == doc["action"]
@@ -138,8 +138,8 @@ def test_an_interrupted_search_resumes(tmp_path, monkeypatch) -> None:
             open_loop.optimize("terrain", budget=2, seeds=1, subset=bad, out=tmp_path / "t.json", progress=False)
 
 
-def test_speed_v2_observes_and_tracks_the_distance_lag() -> None:
-    v1, v2 = gym.make("HexRunSpeed-v1"), gym.make("HexRunSpeed-v2")
+def test_distance_tracking_observes_and_tracks_the_distance_lag() -> None:
+    v1, v2 = gym.make("HexRunSpeed-v3", tracking="speed"), gym.make("HexRunSpeed-v3")
     assert v2.observation_space.shape == (v1.observation_space.shape[0] + 1,)
     assert list(v2.unwrapped.observation_names[-2:]) == ["target_speed", "distance_lag"]  # type: ignore[attr-defined]
     o2, info = v2.reset(seed=5)
@@ -151,7 +151,7 @@ def test_speed_v2_observes_and_tracks_the_distance_lag() -> None:
         a = rng.uniform(-0.1, 0.1, 8).astype(np.float32)
         o2, r2, *_, i2 = v2.step(a)
         o1, r1, *_, i1 = v1.step(a)
-        assert i2["x_position"] == i1["x_position"] and np.array_equal(o2[:-1], o1)  # v1's physics
+        assert i2["x_position"] == i1["x_position"] and np.array_equal(o2[:-1], o1)  # the same physics
         lag = v_star * i2["time"] - (i2["x_position"] - x0)
         assert abs(lag) < 10  # within the observation's bounds
         assert o2[-1] == pytest.approx(lag, abs=1e-12)
@@ -159,7 +159,7 @@ def test_speed_v2_observes_and_tracks_the_distance_lag() -> None:
         assert r2 - i2["reward_tracking"] == pytest.approx(r1 - i1["reward_tracking"], abs=1e-12)
     # The lag over the time at the end is the evaluator's speed error.
     assert abs(o2[-1]) / i2["time"] == pytest.approx(abs((i2["x_position"] - x0) / i2["time"] - v_star), abs=1e-12)
-    venv = gym.make_vec("HexRunSpeed-v2", num_envs=3)
+    venv = gym.make_vec("HexRunSpeed-v3", num_envs=3)
     vo, _ = venv.reset(seed=4)
     for i in range(3):
         so, _ = v2.reset(seed=4 + i)
@@ -210,7 +210,7 @@ def test_fast_trainer_saves_a_policy_the_loader_runs(tmp_path) -> None:
     for name in ("policy.npz", "best_policy.npz", "config.json", "progress.csv", "evaluations.csv"):
         assert (run / name).exists(), name
     meta = json.loads((run / "config.json").read_text())
-    assert meta["timesteps"] == 2048 and meta["env_id"] == "HexRunTerrain-v1"
+    assert meta["timesteps"] == 2048 and meta["env_id"] == "HexRunTerrain-v2"
     pol = pretrained.load_file(run / "policy.npz")
     assert pol.open_loop is not None  # a residual on the best open-loop gait
     # The numpy policy is the torch actor: rebuild it from the arrays and compare.
@@ -270,8 +270,8 @@ def test_fast_trainers_native_batch_is_the_sb3_adapters(parts: int) -> None:
     from training.fast import NativeBatch
 
     n = 7
-    ref = HexRunSB3VecEnv("HexRunTerrain-v1", num_envs=n, seed=40, max_episode_steps=3)
-    nb = NativeBatch("HexRunTerrain-v1", n, 40, parts, max_episode_steps=3)
+    ref = HexRunSB3VecEnv("HexRunTerrain-v2", num_envs=n, seed=40, max_episode_steps=3)
+    nb = NativeBatch("HexRunTerrain-v2", n, 40, parts, max_episode_steps=3)
     obs = ref.reset()
     nb.reset()
     assert np.array_equal(np.concatenate(nb.obs), obs)
@@ -291,7 +291,7 @@ def test_fast_trainers_native_batch_is_the_sb3_adapters(parts: int) -> None:
             ended += 1
     assert ended >= n  # every member timed out at least once (3 decisions)
     with pytest.raises(ValueError, match="parts"):
-        NativeBatch("HexRunTerrain-v1", 2, 0, 3)
+        NativeBatch("HexRunTerrain-v2", 2, 0, 3)
 
 
 def test_plot_reads_both_trainers_runs(tmp_path) -> None:

@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from ids import FLAT, SPEED
 
 from hexrun_gym import _hexrun
 from hexrun_gym.baseline import METRICS, SCHEMA, evaluate, mean_ci, t_quantile, wilson_ci
@@ -150,8 +151,8 @@ def test_confidence_intervals() -> None:
 
 
 def test_baseline_evaluation_schema_and_determinism() -> None:
-    a = evaluate(None, "HexRun-v0", episodes=3, seed=7)
-    b = evaluate(None, "HexRun-v0", episodes=3, seed=7)
+    a = evaluate(None, "HexRun-v2", episodes=3, seed=7, env_kwargs=FLAT)
+    b = evaluate(None, "HexRun-v2", episodes=3, seed=7, env_kwargs=FLAT)
     assert a["schema"] == SCHEMA and a["episodes"] == 3 and a["seed"] == 7
     assert set(a["metrics"]) == set(METRICS)
     for key in METRICS:
@@ -168,9 +169,13 @@ def test_baseline_evaluation_schema_and_determinism() -> None:
 
 def test_trained_policies_are_scored_by_the_same_code() -> None:
     faster = evaluate(
-        lambda obs: np.array([0.5, 0, 0, 0, 0, 0, 0, 0], dtype=np.float32), "HexRun-v0", episodes=2, seed=0
+        lambda obs: np.array([0.5, 0, 0, 0, 0, 0, 0, 0], dtype=np.float32),
+        "HexRun-v2",
+        episodes=2,
+        seed=0,
+        env_kwargs=FLAT,
     )
-    base = evaluate(None, "HexRun-v0", episodes=2, seed=0)
+    base = evaluate(None, "HexRun-v2", episodes=2, seed=0, env_kwargs=FLAT)
     assert faster["metrics"]["mean_speed"]["mean"] > base["metrics"]["mean_speed"]["mean"] + 0.1
 
 
@@ -179,12 +184,12 @@ def test_hexrun_baseline_cli_writes_json(tmp_path: pytest.TempPathFactory, capsy
     doc = json.loads((tmp_path / "baseline.json").read_text())
     assert doc["schema"] == SCHEMA
     (r,) = doc["results"]
-    assert r["name"] == "flat" and r["env_id"] == "HexRun-v0"
+    assert r["name"] == "flat" and r["env_id"] == "HexRun-v2"
     assert "mean speed" in capsys.readouterr().out
 
 
 def test_speed_task_reports_the_tracking_error() -> None:
-    r = evaluate(None, "HexRunSpeed-v0", episodes=3, seed=0)
+    r = evaluate(None, "HexRunSpeed-v3", episodes=3, seed=0, env_kwargs=SPEED)
     assert r["metrics"]["speed_error"]["n"] == 3
     # The open-loop gait runs at 0.902 whatever the target, so its error is |0.902 − v*| for
     # targets drawn per episode: positive, different per seed, and below the range's width.
@@ -192,7 +197,7 @@ def test_speed_task_reports_the_tracking_error() -> None:
     speeds = r["episodes_data"]["mean_speed"]
     assert all(s == pytest.approx(0.902, abs=0.005) for s in speeds)
     assert all(0.0 < e < 1.0 for e in errors) and len(set(errors)) == 3
-    assert "speed_error" not in evaluate(None, "HexRun-v0", episodes=1, seed=0)["metrics"]
+    assert "speed_error" not in evaluate(None, "HexRun-v2", episodes=1, seed=0, env_kwargs=FLAT)["metrics"]
 
 
 def test_every_subcommand_help_renders(capsys: pytest.CaptureFixture[str]) -> None:

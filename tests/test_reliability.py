@@ -14,6 +14,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from ids import FLAT, fixed_step
 
 import hexrun_gym
 from hexrun_gym import ModelParams, SimState, Simulator, _hexrun, find_fixed_point
@@ -22,8 +23,8 @@ from hexrun_gym.cli import main
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _unwrapped(env_id: str = "HexRun-v0", **kw: object) -> hexrun_gym.envs.base.HexRunBaseEnv:
-    return gym.make(env_id, **kw).unwrapped  # type: ignore[return-value]
+def _unwrapped(env_id: str = "HexRun-v2", **kw: object) -> hexrun_gym.envs.base.HexRunBaseEnv:
+    return gym.make(env_id, **fixed_step(env_id, **kw)).unwrapped  # type: ignore[return-value]
 
 
 # ---- 1. hangs ---------------------------------------------------------------------------------
@@ -32,7 +33,7 @@ def _unwrapped(env_id: str = "HexRun-v0", **kw: object) -> hexrun_gym.envs.base.
 @pytest.mark.parametrize("h", [1e-300, 5e-324, 1e-5, 0.0, -1.0, 0.2, math.nan, math.inf])
 def test_h_out_of_range_is_a_value_error_everywhere(h: float) -> None:
     with pytest.raises(ValueError, match=r"h = .*allowed \[0.001, 0.1\]"):
-        gym.make("HexRun-v0", h=h)
+        gym.make("HexRun-v2", **fixed_step("HexRun-v2", h=h))
     with pytest.raises(ValueError, match="h = "):
         Simulator(h=h)
     with pytest.raises(ValueError, match="h = "):
@@ -113,9 +114,9 @@ def test_sizes_are_checked_up_front() -> None:
     with pytest.raises(ValueError, match="samples"):
         sim.run(10.0, dt=1e-9)
     with pytest.raises(ValueError, match="num_envs"):
-        gym.make_vec("HexRun-v0", num_envs=10**7)
+        gym.make_vec("HexRun-v2", **fixed_step("HexRun-v2", num_envs=10**7))
     with pytest.raises(ValueError, match="per step call"):
-        gym.make_vec("HexRun-v0", num_envs=60_000, control_dt=10.0, h=0.001)
+        gym.make_vec("HexRun-v2", **fixed_step("HexRun-v2", num_envs=60_000, control_dt=10.0, h=0.001))
     orbit = _hexrun.PaperOrbit()
     big = [0.9] * 100_000
     with pytest.raises(ValueError, match="cells"):
@@ -140,7 +141,7 @@ def test_sizes_are_checked_up_front() -> None:
 )
 def test_engine_settings_are_value_errors_naming_them(kwargs: dict[str, object], name: str) -> None:
     with pytest.raises(ValueError, match=name):
-        gym.make("HexRun-v0", **kwargs)
+        gym.make("HexRun-v2", **fixed_step("HexRun-v2", **kwargs))
 
 
 # ---- 6. atomic vector errors --------------------------------------------------------------------
@@ -149,12 +150,12 @@ def test_engine_settings_are_value_errors_naming_them(kwargs: dict[str, object],
 def test_bounds_that_the_reset_noise_can_violate_are_rejected_at_build() -> None:
     kw = {"healthy_z_range": (0.95, 10), "reset_noise_scale": 0.2}
     with pytest.raises(ValueError, match="reset_noise_scale"):
-        gym.make("HexRun-v0", **kw)
+        gym.make("HexRun-v2", **fixed_step("HexRun-v2", **kw))
     with pytest.raises(ValueError, match="reset_noise_scale"):
-        gym.make_vec("HexRun-v0", num_envs=4, **kw)
+        gym.make_vec("HexRun-v2", **fixed_step("HexRun-v2", num_envs=4, **kw))
     # Each alone is fine, and so is a combination that cannot start fallen.
-    gym.make("HexRun-v0", healthy_z_range=(0.95, 10)).reset(seed=0)
-    env = gym.make("HexRun-v0", reset_noise_scale=0.2)
+    gym.make("HexRun-v2", **fixed_step("HexRun-v2", healthy_z_range=(0.95, 10))).reset(seed=0)
+    env = gym.make("HexRun-v2", **fixed_step("HexRun-v2", reset_noise_scale=0.2))
     for s in range(50):
         env.reset(seed=s)
 
@@ -163,8 +164,8 @@ def test_bounds_that_the_reset_noise_can_violate_are_rejected_at_build() -> None
 
 
 def test_failed_set_state_changes_nothing() -> None:
-    a = _unwrapped("HexRunTerrain-v0")
-    b = _unwrapped("HexRunTerrain-v0")
+    a = _unwrapped("HexRunTerrain-v2")
+    b = _unwrapped("HexRunTerrain-v2")
     a.reset(seed=1)
     b.reset(seed=2)
     before = a.get_state()
@@ -178,7 +179,7 @@ def test_failed_set_state_changes_nothing() -> None:
 
 
 def test_vector_set_state_restores_the_step_count_and_drops_a_pending_reset() -> None:
-    v = gym.make_vec("HexRun-v0", num_envs=2, max_episode_steps=3)
+    v = gym.make_vec("HexRun-v2", **fixed_step("HexRun-v2", num_envs=2, max_episode_steps=3))
     v.reset(seed=0)
     zero = np.zeros((2, 8), np.float32)
     v.step(zero)
@@ -203,7 +204,7 @@ def test_states_from_other_settings_are_rejected() -> None:
         with pytest.raises(ValueError, match="other settings"):
             _unwrapped(**kw).set_state(s)
     with pytest.raises(ValueError):
-        _unwrapped("HexRunSpeed-v0").set_state(s)
+        _unwrapped("HexRunSpeed-v3").set_state(s)
 
 
 def test_unknown_codes_in_states_are_rejected() -> None:
@@ -311,7 +312,7 @@ def test_loose_coercions_are_rejected() -> None:
     with pytest.raises(TypeError):
         env.step(b"\x00" * 8)
     with pytest.raises(TypeError):
-        gym.make_vec("HexRun-v0", num_envs=1.5)
+        gym.make_vec("HexRun-v2", **fixed_step("HexRun-v2", num_envs=1.5))
     with pytest.raises(TypeError):
         env.reset(seed=1.5)  # type: ignore[arg-type]
     state = env.np_random.bit_generator.state
@@ -320,11 +321,11 @@ def test_loose_coercions_are_rejected() -> None:
             env.reset(seed=bad)
     assert env.np_random.bit_generator.state == state  # not reseeded by the rejected call
     env.reset(seed=2**64 - 1)
-    v = gym.make_vec("HexRun-v0", num_envs=4)
+    v = gym.make_vec("HexRun-v2", **fixed_step("HexRun-v2", num_envs=4))
     with pytest.raises(ValueError, match="seed"):
         v.reset(seed=2**64 - 2)
     with pytest.raises(TypeError):
-        gym.make("HexRun-v0", control_dt="0.05")
+        gym.make("HexRun-v2", **fixed_step("HexRun-v2", control_dt="0.05"))
 
 
 # ---- 12. messages, the cache, pickling ------------------------------------------------------------
@@ -332,15 +333,15 @@ def test_loose_coercions_are_rejected() -> None:
 
 def test_messages_blame_the_offending_end() -> None:
     with pytest.raises(ValueError, match="high = 1e300"):
-        gym.make("HexRunTerrain-v0", impulse_interval=(0.1, 1e300))
+        gym.make("HexRunTerrain-v2", **fixed_step("HexRunTerrain-v2", impulse_interval=(0.1, 1e300)))
     with pytest.raises(ValueError, match="high = NaN"):
-        gym.make("HexRunSpeed-v0", target_speed_range=(0.5, math.nan))
+        gym.make("HexRunSpeed-v3", **fixed_step("HexRunSpeed-v3", target_speed_range=(0.5, math.nan)))
 
 
 def test_the_docs_say_unpickling_runs_code() -> None:
     readme = (ROOT / "README.md").read_text()
     assert "never unpickle" in readme.lower()
-    env = gym.make("HexRun-v0")
+    env = gym.make("HexRun-v2", **FLAT)
     env.reset(seed=0)
     clone = pickle.loads(pickle.dumps(env))
     assert clone.unwrapped.get_state() == env.unwrapped.get_state()

@@ -17,22 +17,23 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 import pytest
+from ids import fixed_step
 
 from hexrun_gym import _hexrun
 from hexrun_gym import rendering as R
+from hexrun_gym.envs import LATEST_IDS
 
 FPS = 25.0
 
 
 def half_stride(render_mode: str | None = "rgb_array_list", **kw: Any) -> gym.Env:
     return gym.make(
-        "HexRunTerrain-v0",
-        decision="half_stride",
+        "HexRunTerrain-v2",
         render_mode=render_mode,
         render_fps=FPS,
         width=kw.pop("width", 160),
         height=kw.pop("height", 120),
-        **kw,
+        **{"healthy_reward": 1.0, "max_episode_steps": 1000, **kw},
     )
 
 
@@ -70,7 +71,9 @@ def test_rgb_array_is_one_frame_per_decision() -> None:
     assert isinstance(frame, np.ndarray) and frame.shape == (100, 200, 3) and frame.dtype == np.uint8
     assert env.metadata["render_fps"] == round(1.0 / env.unwrapped.dt)
     env.close()
-    fixed = gym.make("HexRun-v0", render_mode="rgb_array_list", render_fps=40, width=64, height=48)
+    fixed = gym.make(
+        "HexRun-v2", **fixed_step("HexRun-v2", render_mode="rgb_array_list", render_fps=40, width=64, height=48)
+    )
     fixed.reset(seed=0)
     fixed.render()
     fixed.step(np.zeros(8, np.float32))
@@ -110,7 +113,7 @@ def test_identical_pixels_run_to_run_and_the_rollout_unchanged() -> None:
     assert not np.array_equal(a[0], a[-1]), "the runner moves"
     assert np.mean([np.abs(x.astype(int) - y.astype(int)).mean() for x, y in itertools.pairwise(a)]) > 0.5
     # The same rollout without rendering, bit for bit.
-    env = gym.make("HexRunTerrain-v0", decision="half_stride")
+    env = gym.make("HexRunTerrain-v2", **fixed_step("HexRunTerrain-v2", decision="half_stride"))
     obs, _ = env.reset(seed=7)
     plain = [obs]
     rng = np.random.default_rng(1)
@@ -129,7 +132,10 @@ def colour_near(px: np.ndarray, name: str, tol: int = 10) -> bool:
 
 
 def test_stance_swing_ground_and_scan_points_are_drawn() -> None:
-    env = gym.make("HexRunTerrain-v0", render_mode="rgb_array", width=480, height=480, reset_noise_scale=0.0)
+    env = gym.make(
+        "HexRunTerrain-v2",
+        **fixed_step("HexRunTerrain-v2", render_mode="rgb_array", width=480, height=480, reset_noise_scale=0.0),
+    )
     env.reset(seed=1)
     core = env.unwrapped._core
     renderer = env.unwrapped._renderer._renderer
@@ -232,8 +238,8 @@ def test_gif_frame_durations(tmp_path: Path) -> None:
 class StandIn:
     """A stand-in for a trained policy (hexrun_gym.pretrained's interface)."""
 
-    env_id = "HexRunTerrain-v0"
-    env_kwargs: ClassVar[dict[str, Any]] = {"decision": "half_stride", "actions": ["frequency", "phi0"]}
+    env_id = "HexRunTerrain-v2"
+    env_kwargs: ClassVar[dict[str, Any]] = {"max_episode_steps": 1000, "actions": ["frequency", "phi0"]}
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         return np.array([0.3, -0.2], np.float32)
@@ -242,8 +248,8 @@ class StandIn:
 def test_side_by_side_on_the_same_terrain(tmp_path: Path) -> None:
     doc = {
         "task": "terrain",
-        "env_id": "HexRunTerrain-v0",
-        "env_kwargs": {"decision": "half_stride"},
+        "env_id": "HexRunTerrain-v2",
+        "env_kwargs": {"max_episode_steps": 1000},
         "actions": ["frequency"],
         "action": [-0.4],
     }
@@ -252,7 +258,7 @@ def test_side_by_side_on_the_same_terrain(tmp_path: Path) -> None:
     notes: list[str] = []
     runners = R.standard_runners("terrain", open_loop=path, policy=StandIn(), notes=notes)
     assert [r.label for r in runners] == ["paper gait", "best open loop", "trained policy"]
-    assert runners[0].env_kwargs == {"decision": "half_stride"}, "the paper gait in the others' env"
+    assert runners[0].env_kwargs == {"max_episode_steps": 1000}, "the paper gait in the others' env"
     frames = R.side_by_side(runners, seed=4, t_end=3.0, fps=10, width=160, height=100)
     assert len(frames) == 31 and frames[0].shape == (300, 160, 3)
     # At the start all three stand on the same seeded ground in the same state (the labels and
@@ -265,7 +271,7 @@ def test_side_by_side_on_the_same_terrain(tmp_path: Path) -> None:
     # A speed schedule is interpolated at the episode's target speed.
     sched = R.open_loop_runner(
         {
-            "env_id": "HexRunSpeed-v0",
+            "env_id": "HexRunSpeed-v3",
             "actions": ["frequency"],
             "schedule": {"target_speed": [0.6, 1.2], "action": [[-1.0], [1.0]]},
         }
@@ -289,11 +295,11 @@ def test_human_mode_says_why_not_without_a_display(monkeypatch: pytest.MonkeyPat
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     with pytest.raises(RuntimeError, match="DISPLAY nor WAYLAND_DISPLAY"):
-        gym.make("HexRun-v0", render_mode="human")
+        gym.make("HexRun-v2", **fixed_step("HexRun-v2", render_mode="human"))
     pytest.importorskip("matplotlib")
     monkeypatch.setenv("DISPLAY", ":99")
     with pytest.raises(RuntimeError, match="backend is 'agg'"):  # MPLBACKEND=Agg in the tests
-        gym.make("HexRun-v0", render_mode="human")
+        gym.make("HexRun-v2", **fixed_step("HexRun-v2", render_mode="human"))
 
 
 def test_vector_env_members_render() -> None:
@@ -302,7 +308,7 @@ def test_vector_env_members_render() -> None:
     venv = HexRunVectorEnv(num_envs=2, render_mode="rgb_array", width=64, height=48)
     venv.reset(seed=0)
     a, b = venv.render()
-    single = gym.make("HexRun-v0", render_mode="rgb_array", width=64, height=48)
+    single = gym.make("HexRun-v2", **fixed_step("HexRun-v2", render_mode="rgb_array", width=64, height=48))
     single.reset(seed=0)
     assert np.array_equal(a, single.render()) and not np.array_equal(a, b)
     assert isinstance(_hexrun.RENDER_COLOURS["sky"], tuple)
@@ -312,8 +318,8 @@ def test_vector_env_members_render() -> None:
 def test_gymnasium_render_checker(mode: str) -> None:
     from gymnasium.utils.passive_env_checker import env_render_passive_checker
 
-    for env_id in ("HexRun-v0", "HexRunTerrain-v0", "HexRunSpeed-v0"):
-        env = gym.make(env_id, render_mode=mode, width=64, height=48).unwrapped
+    for env_id in LATEST_IDS:
+        env = gym.make(env_id, **fixed_step(env_id, render_mode=mode, width=64, height=48)).unwrapped
         env.reset(seed=0)
         env_render_passive_checker(env)
         env.close()
@@ -323,7 +329,7 @@ def test_sb3_adapter_images() -> None:
     pytest.importorskip("stable_baselines3")
     from hexrun_gym.sb3 import HexRunSB3VecEnv
 
-    venv = HexRunSB3VecEnv("HexRun-v0", num_envs=2, seed=0)
+    venv = HexRunSB3VecEnv("HexRun-v2", **fixed_step("HexRun-v2", num_envs=2, seed=0))
     venv.reset()
     images = venv.get_images()
     assert len(images) == 2 and images[0] is not None and images[0].shape[2] == 3
@@ -336,7 +342,7 @@ def test_human_mode_opens_a_window_on_a_display() -> None:
     pytest.importorskip("matplotlib")
     script = (
         "import gymnasium as gym, numpy as np, matplotlib.pyplot as plt, hexrun_gym\n"
-        "env = gym.make('HexRun-v0', decision='half_stride', render_mode='human', render_fps=10, width=64, height=48)\n"
+        "env = gym.make('HexRun-v2', render_mode='human', render_fps=10, width=64, height=48)\n"
         "env.reset(seed=0)\n"
         "assert env.render() is None\n"
         "env.step(np.zeros(8, np.float32))\n"

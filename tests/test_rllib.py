@@ -1,4 +1,4 @@
-"""RLlib: the env classes take RLlib's positional ``env_config``; ``env="HexRun-v1"`` resolves in
+"""RLlib: the env classes take RLlib's positional ``env_config``; ``env="HexRun-v2"`` resolves in
 RLlib's env runners through Ray's worker set-up hook (the README's snippet, run as written on a
 fresh local Ray); an env class with its ``env_config`` trains on a real local Ray."""
 

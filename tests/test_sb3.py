@@ -8,6 +8,8 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
+from ids import fixed_step
+
 from hexrun_gym.sb3 import HexRunSB3VecEnv
 
 
@@ -16,8 +18,8 @@ def test_sb3_adapter_matches_single_envs_and_trains() -> None:
     from stable_baselines3.common.vec_env import VecMonitor
 
     n, max_steps = 3, 40
-    venv = HexRunSB3VecEnv("HexRun-v0", num_envs=n, seed=5, max_episode_steps=max_steps)
-    singles = [gym.make("HexRun-v0", max_episode_steps=max_steps) for _ in range(n)]
+    venv = HexRunSB3VecEnv("HexRun-v2", **fixed_step("HexRun-v2", num_envs=n, seed=5, max_episode_steps=max_steps))
+    singles = [gym.make("HexRun-v2", **fixed_step("HexRun-v2", max_episode_steps=max_steps)) for _ in range(n)]
     obs = venv.reset()
     for i, e in enumerate(singles):
         o, _ = e.reset(seed=5 + i)
@@ -37,7 +39,7 @@ def test_sb3_adapter_matches_single_envs_and_trains() -> None:
             np.testing.assert_array_equal(obs[i], o)
     model = PPO(
         "MlpPolicy",
-        VecMonitor(HexRunSB3VecEnv("HexRun-v0", num_envs=4, seed=0)),
+        VecMonitor(HexRunSB3VecEnv("HexRun-v2", **fixed_step("HexRun-v2", num_envs=4, seed=0))),
         n_steps=32,
         batch_size=64,
         n_epochs=1,
@@ -56,9 +58,15 @@ def test_sb3_infos_are_the_single_envs_and_feed_vec_monitor() -> None:
     kw = {"max_pitch": 0.14}  # pitch ≈ −0.12 at the apex: some episodes fall
     keys = ("x_velocity", "cost_of_transport", "reward_forward", "termination_reason")
     venv = VecMonitor(
-        HexRunSB3VecEnv("HexRunTerrain-v0", num_envs=n, seed=3, max_episode_steps=max_steps, **kw), info_keywords=keys
+        HexRunSB3VecEnv(
+            "HexRunTerrain-v2", **fixed_step("HexRunTerrain-v2", num_envs=n, seed=3, max_episode_steps=max_steps, **kw)
+        ),
+        info_keywords=keys,
     )
-    singles = [gym.make("HexRunTerrain-v0", max_episode_steps=max_steps, **kw) for _ in range(n)]
+    singles = [
+        gym.make("HexRunTerrain-v2", **fixed_step("HexRunTerrain-v2", max_episode_steps=max_steps, **kw))
+        for _ in range(n)
+    ]
     venv.reset()
     for i, e in enumerate(singles):
         e.reset(seed=3 + i)

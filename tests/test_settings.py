@@ -9,6 +9,7 @@ import inspect
 import gymnasium as gym
 import numpy as np
 import pytest
+from ids import FLAT, fixed_step
 
 import hexrun_gym  # noqa: F401
 from hexrun_gym import _hexrun
@@ -89,7 +90,7 @@ def test_speed_task_defaults_agree_with_rust() -> None:
 def test_errors_name_the_setting_and_its_range(kwargs: dict[str, object], name: str) -> None:
     entry = next(s for s in settings("flat") if s["name"] == name)
     with pytest.raises(ValueError, match=name) as e:
-        gym.make("HexRun-v0", **kwargs)
+        gym.make("HexRun-v2", **fixed_step("HexRun-v2", **kwargs))
     assert entry["range"].split(",")[0].strip("\"'([ ") in str(e.value)
 
 
@@ -100,9 +101,9 @@ def test_wire_tables_come_from_rust() -> None:
     assert list(_hexrun.INFO_FIELD_KINDS) == list(_hexrun.INFO_FIELDS)
     assert _hexrun.SCALAR_FIELDS == 3 + len(_hexrun.INFO_FIELDS) + 2
     # The single env's info and the vector env's info carry the same table fields.
-    env = gym.make("HexRunSpeed-v0", info_events=True).unwrapped
+    env = gym.make("HexRunSpeed-v3", **fixed_step("HexRunSpeed-v3", info_events=True)).unwrapped
     _, info = env.reset(seed=0)
-    v = gym.make_vec("HexRunSpeed-v0", num_envs=2)
+    v = gym.make_vec("HexRunSpeed-v3", **fixed_step("HexRunSpeed-v3", num_envs=2))
     _, vinfo = v.reset(seed=0)
     for name, (_kind, _optional) in _hexrun.INFO_FIELD_KINDS.items():
         if name in ("duration", "failure_code"):
@@ -111,7 +112,7 @@ def test_wire_tables_come_from_rust() -> None:
     for _ in range(10):
         *_, step_info = env.step(np.zeros(8, np.float32))
         assert all(kind in _hexrun.EVENT_KINDS for _, kind, _ in step_info["events"])
-    flat_info = gym.make("HexRun-v0").reset(seed=0)[1]
+    flat_info = gym.make("HexRun-v2", **FLAT).reset(seed=0)[1]
     assert "target_speed" not in flat_info and "reward_tracking" not in flat_info
 
 
@@ -128,11 +129,11 @@ def test_model_params_accessors_are_the_field_table() -> None:
 
 
 def test_state_carries_version_and_config() -> None:
-    a = gym.make("HexRun-v0").unwrapped
+    a = gym.make("HexRun-v2", **FLAT).unwrapped
     a.reset(seed=1)
     s = a.get_state()
     assert s[:6] == b"HEXENV"
-    b = gym.make("HexRun-v0", h=0.0125).unwrapped
+    b = gym.make("HexRun-v2", **fixed_step("HexRun-v2", h=0.0125)).unwrapped
     with pytest.raises(ValueError, match="other settings"):
         b.set_state(s)
     old = b"HEXENV01" + s[8:]

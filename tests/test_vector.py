@@ -7,12 +7,13 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
+from ids import fixed_step
 
 from hexrun_gym.vector import HexRunVectorEnv
 
 
 def test_make_vec_uses_the_native_batch() -> None:
-    venv = gym.make_vec("HexRun-v0", num_envs=3)
+    venv = gym.make_vec("HexRun-v2", **fixed_step("HexRun-v2", num_envs=3))
     assert isinstance(venv.unwrapped, HexRunVectorEnv)
     assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
     assert venv.observation_space.shape == (3, 21) and venv.action_space.shape == (3, 8)
@@ -27,9 +28,13 @@ def test_make_vec_uses_the_native_batch() -> None:
 
 def test_vector_env_equals_single_envs(env_id: str) -> None:
     n, max_steps = 4, 60
-    native = gym.make_vec(env_id, num_envs=n, max_episode_steps=max_steps)
+    native = gym.make_vec(env_id, **fixed_step(env_id, num_envs=n, max_episode_steps=max_steps))
     sync = gym.make_vec(
-        env_id, num_envs=n, vectorization_mode="sync", vector_kwargs={"copy": True}, max_episode_steps=max_steps
+        env_id,
+        num_envs=n,
+        vectorization_mode="sync",
+        vector_kwargs={"copy": True},
+        **fixed_step(env_id, max_episode_steps=max_steps),
     )
     o1, i1 = native.reset(seed=11)
     o2, i2 = sync.reset(seed=11)
@@ -106,13 +111,13 @@ def _assert_infos_equal(a: dict, b: dict, where: str) -> None:
 def test_autoreset_modes_equal_sync_vector_env(mode: AutoresetMode) -> None:
     n, max_steps = 4, 30
     kw = {"max_episode_steps": max_steps, "max_pitch": 0.2}  # pitch ≈ −0.12 at the apex: some falls
-    native = gym.make_vec("HexRunTerrain-v0", num_envs=n, autoreset_mode=mode, **kw)
+    native = gym.make_vec("HexRunTerrain-v2", **fixed_step("HexRunTerrain-v2", num_envs=n, autoreset_mode=mode, **kw))
     sync = gym.make_vec(
-        "HexRunTerrain-v0",
+        "HexRunTerrain-v2",
         num_envs=n,
         vectorization_mode="sync",
         vector_kwargs={"autoreset_mode": mode},
-        **kw,
+        **fixed_step("HexRunTerrain-v2", **kw),
     )
     assert native.autoreset_mode == mode and native.metadata["autoreset_mode"] == mode
     assert sync.metadata["autoreset_mode"] == mode
@@ -150,7 +155,7 @@ def test_autoreset_modes_equal_sync_vector_env(mode: AutoresetMode) -> None:
 
 
 def test_autoreset_mode_argument() -> None:
-    v = gym.make_vec("HexRun-v0", num_envs=2, autoreset_mode="SameStep")
+    v = gym.make_vec("HexRun-v2", **fixed_step("HexRun-v2", num_envs=2, autoreset_mode="SameStep"))
     assert v.autoreset_mode is AutoresetMode.SAME_STEP
     assert HexRunVectorEnv(num_envs=2).autoreset_mode is AutoresetMode.NEXT_STEP
     with pytest.raises(ValueError, match=r"autoreset_mode = 'same_step': allowed AutoresetMode\.NEXT_STEP"):
@@ -159,7 +164,7 @@ def test_autoreset_mode_argument() -> None:
     # keyword): if a Gymnasium version starts to, this fails and the README should say so.
     with pytest.raises(gym.error.Error, match="vector_kwargs"):
         gym.make_vec(
-            "HexRun-v0",
+            "HexRun-v2",
             num_envs=2,
             vectorization_mode="vector_entry_point",
             vector_kwargs={"autoreset_mode": AutoresetMode.SAME_STEP},
@@ -167,8 +172,8 @@ def test_autoreset_mode_argument() -> None:
 
 
 def test_vector_info_events_opt_in() -> None:
-    plain = gym.make_vec("HexRun-v0", num_envs=2)
-    with_events = gym.make_vec("HexRun-v0", num_envs=2, info_events=True)
+    plain = gym.make_vec("HexRun-v2", **fixed_step("HexRun-v2", num_envs=2))
+    with_events = gym.make_vec("HexRun-v2", **fixed_step("HexRun-v2", num_envs=2, info_events=True))
     plain.reset(seed=0)
     with_events.reset(seed=0)
     for _ in range(20):

@@ -1,4 +1,4 @@
-"""The main job of ``make run``: on rough terrain (``HexRunTerrain-v1``), score the paper's gait and
+"""The main job of ``make run``: on rough terrain (``HexRunTerrain-v2``), score the paper's gait and
 the best open-loop gait (the shipped CMA-ES result), train the fast trainer's policy on top of the
 best open-loop gait, and score it on the same held-out seeds with the evaluator of
 ``hexrun baseline``; the table ends with whether the intervals of the main metric (survival)

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 def main(argv: Sequence[str] | None = None) -> None:
     p = argparse.ArgumentParser(prog="python -m training.sb3_snippet", description=__doc__.split("\n\n")[0])
-    p.add_argument("--env", default="HexRunTerrain-v1")
+    p.add_argument("--env", default="HexRunTerrain-v2")
     p.add_argument("--steps", type=int, default=500_000)
     p.add_argument("--episodes", type=int, default=200)
     args = p.parse_args(argv)

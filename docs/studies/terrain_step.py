@@ -1,5 +1,5 @@
 """The terrain task's survival against the engine's step and event location: the paper gait and
-the shipped best open-loop gait on ``HexRunTerrain-v1``, each setting paired (same episodes) with
+the shipped best open-loop gait on ``HexRunTerrain-v2``, each setting paired (same episodes) with
 the smallest step on the RK4 map. Prints one line per setting: survival, the paired difference
 with its 95 % interval, and how many episodes end the other way.
 
@@ -32,7 +32,7 @@ SETTINGS = [
 
 
 def main(episodes: int) -> None:
-    env_id = "HexRunTerrain-v1"
+    env_id = "HexRunTerrain-v2"
     for name, policy in (("paper gait", None), ("best open-loop gait", open_loop.load("terrain").act)):
         ref = None
         for h, events in SETTINGS:

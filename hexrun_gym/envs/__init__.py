@@ -1,9 +1,12 @@
-"""The Gymnasium environments.
+"""The Gymnasium environments and their ids.
 
-:data:`V1_IDS` are the v1 ids: the v0 envs with the settings the README trains in (one decision
-per half stride, 50 decisions per episode; on rough terrain a healthy reward of 3). Their
-registration (at ``import hexrun_gym``) passes these as the spec's keyword arguments, so
-``gymnasium.make``, ``gymnasium.make_vec`` and ``hexrun_gym.sb3.HexRunSB3VecEnv`` all build them.
+One id family per task domain, versioned as Gymnasium means it (the version goes up when results
+change): ``HexRun-v2`` (flat ground), ``HexRunTerrain-v2`` (random steps and pushes) and
+``HexRunSpeed-v3`` (a target speed per episode). Decision mode, tracking mode and the like are
+settings, passed to ``gymnasium.make``; the registration's keyword arguments are the settings the
+project trains in (:data:`LATEST_IDS`). The older ids stay registered with the settings they named
+(:data:`OUT_OF_DATE_IDS` says which latest id and settings each one is), so scripts that use them
+keep working; Gymnasium warns that they are out of date.
 """
 
 from typing import Any
@@ -12,14 +15,29 @@ from hexrun_gym.envs.hexrun_v0 import HexRunEnv
 from hexrun_gym.envs.speed_v0 import HexRunSpeedEnv
 from hexrun_gym.envs.terrain_v0 import HexRunTerrainEnv
 
-__all__ = ["ENV_IDS", "V1_IDS", "HexRunEnv", "HexRunSpeedEnv", "HexRunTerrainEnv", "register_envs"]
+__all__ = [
+    "CONTROL_DT",
+    "ENV_IDS",
+    "LATEST_IDS",
+    "OUT_OF_DATE_IDS",
+    "HexRunEnv",
+    "HexRunSpeedEnv",
+    "HexRunTerrainEnv",
+    "register_envs",
+]
 
 _HALF_STRIDE: dict[str, Any] = {"decision": "half_stride"}
 
+#: The fixed-step mode (MuJoCo style): a new action every ``control_dt`` = 0.05, 1000 steps
+#: (50 time units) per episode. ``gymnasium.make("HexRun-v2", **CONTROL_DT)``.
+CONTROL_DT: dict[str, Any] = {"decision": "fixed", "max_episode_steps": 1000}
+
 #: Every registered id: id → (env class, vector env class, max_episode_steps, keyword arguments).
-#: The v0 ids decide every 0.05 (1000 steps = 50 time units); the v1 ids once per half stride.
-#: HexRunSpeed-v2 is v1 with the distance lag behind v*·t observed and tracked (``tracking``).
+#: The latest ids first; then the out-of-date ids, each with the settings it has always named.
 ENV_IDS: dict[str, tuple[str, str, int, dict[str, Any]]] = {
+    "HexRun-v2": ("HexRunEnv", "HexRunVectorEnv", 50, {**_HALF_STRIDE}),
+    "HexRunTerrain-v2": ("HexRunTerrainEnv", "HexRunTerrainVectorEnv", 50, {**_HALF_STRIDE, "healthy_reward": 3.0}),
+    "HexRunSpeed-v3": ("HexRunSpeedEnv", "HexRunSpeedVectorEnv", 50, {**_HALF_STRIDE, "tracking": "distance"}),
     "HexRun-v0": ("HexRunEnv", "HexRunVectorEnv", 1000, {}),
     "HexRunTerrain-v0": ("HexRunTerrainEnv", "HexRunTerrainVectorEnv", 1000, {}),
     "HexRunSpeed-v0": ("HexRunSpeedEnv", "HexRunSpeedVectorEnv", 1000, {}),
@@ -29,8 +47,20 @@ ENV_IDS: dict[str, tuple[str, str, int, dict[str, Any]]] = {
     "HexRunSpeed-v2": ("HexRunSpeedEnv", "HexRunSpeedVectorEnv", 50, {**_HALF_STRIDE, "tracking": "distance"}),
 }
 
-#: The v1 ids of :data:`ENV_IDS`.
-V1_IDS = {env_id: spec for env_id, spec in ENV_IDS.items() if env_id.endswith("-v1")}
+#: The latest version of each family.
+LATEST_IDS = ("HexRun-v2", "HexRunTerrain-v2", "HexRunSpeed-v3")
+
+#: The out-of-date ids: old id → (latest id, the ``gymnasium.make`` keyword arguments that give
+#: the same env, bit for bit: same spaces, same rollouts, same episode length).
+OUT_OF_DATE_IDS: dict[str, tuple[str, dict[str, Any]]] = {
+    "HexRun-v0": ("HexRun-v2", {**CONTROL_DT}),
+    "HexRun-v1": ("HexRun-v2", {}),
+    "HexRunTerrain-v0": ("HexRunTerrain-v2", {**CONTROL_DT, "healthy_reward": 1.0}),
+    "HexRunTerrain-v1": ("HexRunTerrain-v2", {}),
+    "HexRunSpeed-v0": ("HexRunSpeed-v3", {**CONTROL_DT, "tracking": "speed"}),
+    "HexRunSpeed-v1": ("HexRunSpeed-v3", {"tracking": "speed"}),
+    "HexRunSpeed-v2": ("HexRunSpeed-v3", {}),
+}
 
 
 def register_envs() -> None:

@@ -1,4 +1,4 @@
-"""HexRun-v0: the hexapod running on flat ground."""
+"""HexRun-v2: the hexapod running on flat ground."""
 
 from __future__ import annotations
 
@@ -89,25 +89,29 @@ class HexRunEnv(HexRunBaseEnv):
     `max_pitch`, a hip goes below the ground, or the state stops being finite
     (`info["termination_reason"]` says which).
     ### Truncation
-    1000 steps by default (`max_episode_steps` of the registration; 50 time units ≈ 25 strides).
+    50 decisions by default (`max_episode_steps` of the registration; one half stride each, ≈ 25
+    strides); with `decision="fixed", max_episode_steps=1000`, 1000 steps of 0.05 (50 time units).
 
     ## Arguments
-    `gymnasium.make("HexRun-v0", **kwargs)` (generated from the settings table of `hexrun-env`):
+    `gymnasium.make("HexRun-v2", **kwargs)` (generated from the settings table of `hexrun-env`):
 
     {arguments}
 
     ## Version History
-    * v0: Initial release (hexrun 0.1).
-    * v1 (`HexRun-v1`, hexrun 0.1): the same env with one decision per half stride
-      (`decision="half_stride"`, to the next apex) and 50 decisions per episode (as long as v0's
-      1000 steps of 0.05). The v0 default, a new pattern every 0.05, is the setting that does not
-      learn (README, Training); v1 is the one the README trains in. The dynamics are unchanged.
-    * All versions (unreleased, physics fixes): a change of the pattern that turns a stance leg
-      from pushing on the ground to pulling lifts it off at the change (it stayed in stance,
-      pulling), and the change's actuator work is booked as (positive) work; an apex state takes
-      ż ≤ 0 (an apex could fire again at once). Rollouts differ from hexrun 0.1: under changing
-      actions, and the COT of such policies, by the first two; every rollout at rounding level by
-      the third. See CHANGELOG (Fixed).
+    * v2 (`HexRun-v2`, hexrun 0.1.0): the latest. One decision per half stride (to the next apex,
+      `decision="half_stride"`) and 50 decisions per episode are its registered settings, not its
+      version: `gymnasium.make("HexRun-v2", decision="fixed", max_episode_steps=1000)` is the
+      fixed-step mode (a new pattern every `control_dt` = 0.05, 50 time units). The version went
+      up because 0.1.0's contact fixes (a touchdown or a pattern change that would make a stance
+      leg pull lifts it off, a touch and go, and the change's actuator work is booked; an apex
+      state takes ż ≤ 0; CHANGELOG, Fixed) changed every rollout of v0 and v1.
+    * v1 (`HexRun-v1`): v0 with one decision per half stride and 50 decisions per episode.
+    * v0 (`HexRun-v0`): the initial version, a new pattern every 0.05, 1000 steps per episode.
+
+    The out-of-date ids stay registered with the settings they named, on today's engine
+    (Gymnasium warns that they are out of date): `HexRun-v0` is `HexRun-v2` with
+    `decision="fixed", max_episode_steps=1000`, `HexRun-v1` is `HexRun-v2`
+    (`hexrun_gym.envs.OUT_OF_DATE_IDS`).
     """
 
     task = "flat"

@@ -2,12 +2,12 @@
 # Goal: survive and keep speed where the open-loop gait falls. A larger healthy reward (3 per step)
 # makes a fall cost more than the speed a riskier gait gains (with 1, PPO runs at 1.25 and falls more).
 # Decisions once per half stride (decision: half_stride): each step runs to the next apex, so an
-# episode of 50 steps lasts about as long as the registered 1000 steps of 0.05 (25 strides). The
+# episode of 50 steps lasts about as long as 1000 steps of 0.05 (decision: fixed) (25 strides). The
 # feedforward pattern then changes once per half stride instead of 20 times: i.i.d. action noise of
 # std 0.1 costs 4 % of the flat episodes instead of 37 %, and the credit for a fall is 10 decisions
 # away instead of 200.
 task: terrain
-# The env (id and settings) is the task's: hexrun_gym.tasks.TASKS["terrain"] (the v1 ids).
+# The env (id and settings) is the task's: hexrun_gym.tasks.TASKS["terrain"] (HexRunTerrain-v2).
 algo: ppo
 total_timesteps: 1500000
 num_envs: 32

@@ -1,15 +1,18 @@
-# The first setting tried: decisions every control_dt = 0.05 (the registered default), gSDE
+# The first setting tried: decisions every control_dt = 0.05 (decision: fixed, 1000 steps), gSDE
 # exploration. Kept for comparison (README, Training); the task's default is ../efficient.yaml.
 #   python -m training.train --config training/configs/control_dt/efficient.yaml
 # Efficient running on flat ground: the paper gait's speed (0.902) at a lower cost of transport.
-# HexRun-v0's reward (forward·v − ctrl_cost·P⁺ + healthy) is linear in v and P⁺ and the low-power
+# HexRun-v2's reward (forward·v − ctrl_cost·P⁺ + healthy) is linear in v and P⁺ and the low-power
 # frontier has an almost constant COT, so its optimum is bang-bang in speed (v ≈ 1.77 for
 # ctrl_cost ≤ 3, v ≈ 0.82 above): no weights pin the speed. The flat task with a fixed target
-# speed does: HexRunSpeed-v0 (flat ground) with v* = 0.902, no forward term, a narrow tracking
+# speed does: HexRunSpeed-v3 (flat ground) with v* = 0.902, no forward term, a narrow tracking
 # term and a raised actuator cost. Env configuration only; the reward code is the env's.
 task: efficient
-env_id: HexRunSpeed-v0
+env_id: HexRunSpeed-v3
 env_kwargs:
+  decision: fixed
+  max_episode_steps: 1000
+  tracking: speed
   target_speed_range: [0.902, 0.902]
   forward_reward_weight: 0.0
   tracking_reward_weight: 1.0

@@ -1,13 +1,16 @@
-# The first setting tried: decisions every control_dt = 0.05 (the registered default), gSDE
+# The first setting tried: decisions every control_dt = 0.05 (decision: fixed, 1000 steps), gSDE
 # exploration. Kept for comparison (README, Training); the task's default is ../speed.yaml.
 #   python -m training.train --config training/configs/control_dt/speed.yaml
 # Speed tracking: a target speed v* in (0.6, 1.2) per episode, in the observation; the reward
 # adds exp(-((v - v*)/0.25)^2). Goal: run at v* (the open-loop gait runs at ~0.9 whatever v* is).
 task: speed
-env_id: HexRunSpeed-v0
+env_id: HexRunSpeed-v3
 # No forward term: with it (weight 1) the optimum sits above v*, since the forward reward's slope
 # competes with the tracking term's.
 env_kwargs:
+  decision: fixed
+  max_episode_steps: 1000
+  tracking: speed
   forward_reward_weight: 0.0
 algo: ppo
 total_timesteps: 3000000

@@ -1,14 +1,16 @@
-# The first setting tried: decisions every control_dt = 0.05 (the registered default), gSDE
+# The first setting tried: decisions every control_dt = 0.05 (decision: fixed, 1000 steps), gSDE
 # exploration. Kept for comparison (README, Training); the task's default is ../terrain.yaml.
 #   python -m training.train --config training/configs/control_dt/terrain.yaml
 # Rough terrain: random ±25 % step-ups/downs every 1–3 h0 and random pushes (up to 1 m g for 0.1).
 # Goal: survive and keep speed where the open-loop gait falls.
 task: terrain
-env_id: HexRunTerrain-v0
+env_id: HexRunTerrain-v2
 # Survival first: with the default weights (healthy 1, forward 1) PPO learns to run at v = 1.25
 # and falls in 44 % of the episodes (the open-loop gait: 21 %); a fall costs too little against the
 # speed gained. A larger healthy reward and a longer horizon (gamma 0.995) make falls expensive.
 env_kwargs:
+  decision: fixed
+  max_episode_steps: 1000
   healthy_reward: 3.0
 algo: ppo
 total_timesteps: 3000000
