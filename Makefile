@@ -10,7 +10,7 @@ GPY    := $(GVENV)/bin/python
 GSTAMP := $(GVENV)/.installed
 WHEEL_DIR   := target/wheel
 GYM14_TESTS := tests/test_envs.py tests/test_vector.py tests/test_reliability.py tests/test_packaging.py \
-               tests/test_integrations.py
+               tests/test_integrations.py tests/test_ids.py tests/test_layers.py
 
 .PHONY: venv venv-gym14 develop wheel test test-gym14 lint run clean
 
@@ -32,9 +32,13 @@ $(GSTAMP): requirements-gym14.txt
 # maturin sets PYO3_BUILD_EXTENSION_MODULE/PYO3_CONFIG_FILE; a separate target
 # dir keeps it from invalidating the plain `cargo test` build (and vice versa),
 # so a rebuild without Rust changes takes ~3 s.
+# Then the repository's training/ as the editable distribution hexrun-training (training/pyproject.toml),
+# which declares its subcommands (hexrun train, evaluate, tune, bench --train) in the entry-point
+# group hexrun.commands: the hexrun command finds them there (the wheel has none of them).
 develop: venv
 	VIRTUAL_ENV=$(CURDIR)/$(VENV) PATH=$(CURDIR)/$(VENV)/bin:$$PATH \
 		$(VENV)/bin/maturin develop --release --quiet --target-dir target/py
+	$(VPY) -m pip install --disable-pip-version-check -q --no-deps -e training
 
 # The wheel a user installs (same target dir as develop: only the packaging step is new).
 wheel: venv venv-gym14
@@ -54,6 +58,7 @@ test-gym14: wheel
 test: develop
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/lint-imports
 	cargo fmt --all --check
 	cargo clippy --workspace --all-targets -- -D warnings
 	RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace --quiet

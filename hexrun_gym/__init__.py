@@ -22,7 +22,7 @@ runners, via Ray's worker set-up hook, so that ``env="HexRun-v2"`` works in them
 from __future__ import annotations
 
 from hexrun_gym._hexrun import ModelParams, SimState, __version__
-from hexrun_gym.simulator import FixedPoint, Record, Simulator, find_fixed_point
+from hexrun_gym.research.simulator import FixedPoint, Record, Simulator, find_fixed_point
 
 __all__ = [
     "ENV_IDS",

@@ -11,10 +11,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from hexrun_gym import open_loop, pretrained
-from hexrun_gym.baseline import batch_rollout, evaluate
 from hexrun_gym.envs import LATEST_IDS
-from hexrun_gym.tasks import TASKS
+from hexrun_gym.eval import open_loop, pretrained
+from hexrun_gym.eval.evaluate import batch_rollout, evaluate
+from hexrun_gym.eval.tasks import TASKS
 
 TASK_NAMES = sorted(TASKS)
 
@@ -36,7 +36,7 @@ def test_latest_ids_decide_once_per_half_stride(env_id: str) -> None:
 
 def test_sb3_adapter_takes_the_ids_settings() -> None:
     pytest.importorskip("stable_baselines3")
-    from hexrun_gym.sb3 import HexRunSB3VecEnv
+    from hexrun_gym.envs.sb3 import HexRunSB3VecEnv
 
     v = HexRunSB3VecEnv("HexRunTerrain-v2", num_envs=2, seed=0)
     assert v.get_attr("dt")[0] == pytest.approx(1.0)
@@ -266,7 +266,7 @@ def test_make_run_main_end_to_end(tmp_path, capsys) -> None:
 @pytest.mark.parametrize("parts", [1, 3])
 def test_fast_trainers_native_batch_is_the_sb3_adapters(parts: int) -> None:
     pytest.importorskip("stable_baselines3")
-    from hexrun_gym.sb3 import HexRunSB3VecEnv
+    from hexrun_gym.envs.sb3 import HexRunSB3VecEnv
     from training.fast import NativeBatch
 
     n = 7

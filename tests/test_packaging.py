@@ -1,7 +1,8 @@
 """The installed package as a user gets it: every ``hexrun`` subcommand it lists works from outside
-the source tree (or, for those that need the repository's ``training/`` or an extra that is not
-installed, says so in one line), its metadata (license, classifiers, extras), and the optional
-dependencies' errors. The light venv of ``make test`` runs this on the built wheel, without any
+the source tree (or, for those that need an extra that is not installed, says so in one line), the
+subcommands of the distributions that declare some (entry-point group ``hexrun.commands``: the
+repository's ``training/``, in the dev venv) are listed, its metadata (license, classifiers,
+extras), and the optional dependencies' errors. The light venv of ``make test`` runs this on the built wheel, without any
 extra installed; the main venv on the editable install with everything."""
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import numpy as np
 import pytest
 from gymnasium.error import DependencyNotInstalled
 
-from hexrun_gym.cli import REPO_COMMANDS, main
+from hexrun_gym.cli import ENTRY_POINT_GROUP, main
 from hexrun_gym.optional import EXTRAS
 
 #: A cheap real run of each subcommand (the output files go to the working directory).
@@ -47,15 +48,17 @@ def listed_subcommands(cwd: Path) -> list[str]:
     return re.findall(r"^    (\S+)", block, re.MULTILINE)
 
 
-def training_importable(cwd: Path) -> bool:
-    code = "import importlib.util, sys; sys.exit(importlib.util.find_spec('training') is None)"
-    return subprocess.run([sys.executable, "-c", code], cwd=cwd).returncode == 0
+def plugin_commands() -> set[str]:
+    """The subcommands of the installed distributions' entry points (hexrun-training's, if installed)."""
+    eps = md.entry_points(group=ENTRY_POINT_GROUP)
+    return {"train", "evaluate", "tune"} if any(ep.value == "training.cli" for ep in eps) else set()
 
 
 def test_every_listed_subcommand_works_outside_the_source_tree(tmp_path: Path) -> None:
     names = listed_subcommands(tmp_path)
-    assert {"fixed-point", "simulate", "bench", "render", "paper", "baseline", "train"} <= set(names)
-    repo = training_importable(tmp_path)
+    assert {"fixed-point", "simulate", "bench", "render", "paper", "baseline", "evaluate", "sweep"} <= set(names)
+    plugins = plugin_commands()
+    assert plugins <= set(names)
     for name in names:
         r = hexrun([name, "--help"], tmp_path)
         assert r.returncode == 0 and r.stdout.startswith("usage: hexrun"), (name, r.stderr)
@@ -67,15 +70,12 @@ def test_every_listed_subcommand_works_outside_the_source_tree(tmp_path: Path) -
             # Only a missing extra may stop it, and then in one line that names the extra.
             assert r.returncode == 2 and len(err.splitlines()) == 1, (name, err)
             assert err.startswith(f"hexrun {name}: error:") and _EXTRA_HINT.search(err), (name, err)
-        elif name in REPO_COMMANDS and not repo:
-            r = hexrun([name], tmp_path)
-            err = r.stderr.strip()
-            assert r.returncode == 2 and len(err.splitlines()) == 1 and "training/" in err, (name, err)
         else:
-            assert name in REPO_COMMANDS, f"{name}: add a cheap run of it to RUNS"
-    if not repo:
+            assert name in plugins, f"{name}: add a cheap run of it to RUNS"
+    if not plugins:
+        # Without the training/ distribution's entry point, bench has no --train.
         r = hexrun(["bench", "--train"], tmp_path)
-        assert r.returncode == 2 and "training/" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+        assert r.returncode == 2 and "--train" in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
 
 def test_metadata_license_classifiers_and_extras() -> None:
@@ -104,7 +104,7 @@ def test_metadata_license_classifiers_and_extras() -> None:
 def test_missing_optional_dependencies_name_the_extra(
     monkeypatch: pytest.MonkeyPatch, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from hexrun_gym import rendering
+    from hexrun_gym.envs import rendering
 
     def hide(top: str) -> None:  # as if not installed (its submodules too: they may be imported)
         for name in [m for m in sys.modules if m == top or m.startswith(top + ".")] + [top]:
@@ -123,6 +123,6 @@ def test_missing_optional_dependencies_name_the_extra(
     err = capsys.readouterr().err.strip()
     assert err.startswith("hexrun render: error:") and 'pip install "hexrun[render]"' in err and "\n" not in err
     hide("stable_baselines3")
-    monkeypatch.delitem(sys.modules, "hexrun_gym.sb3", raising=False)
+    monkeypatch.delitem(sys.modules, "hexrun_gym.envs.sb3", raising=False)
     with pytest.raises(DependencyNotInstalled, match=r'pip install "hexrun\[sb3\]"'):
-        import hexrun_gym.sb3  # noqa: F401
+        import hexrun_gym.envs.sb3  # noqa: F401

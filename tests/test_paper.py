@@ -12,9 +12,10 @@ import pytest
 from ids import FLAT, SPEED
 
 from hexrun_gym import _hexrun
-from hexrun_gym.baseline import METRICS, SCHEMA, evaluate, mean_ci, t_quantile, wilson_ci
 from hexrun_gym.cli import main
-from hexrun_gym.paper import data as D
+from hexrun_gym.eval.evaluate import METRICS, SCHEMA, evaluate
+from hexrun_gym.eval.stats import mean_ci, t_quantile, wilson_ci
+from hexrun_gym.research.paper import data as D
 
 PI = math.pi
 

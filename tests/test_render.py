@@ -20,8 +20,9 @@ import pytest
 from ids import fixed_step
 
 from hexrun_gym import _hexrun
-from hexrun_gym import rendering as R
 from hexrun_gym.envs import LATEST_IDS
+from hexrun_gym.envs import rendering as R
+from hexrun_gym.eval import videos as V
 
 FPS = 25.0
 
@@ -236,7 +237,7 @@ def test_gif_frame_durations(tmp_path: Path) -> None:
 
 
 class StandIn:
-    """A stand-in for a trained policy (hexrun_gym.pretrained's interface)."""
+    """A stand-in for a trained policy (hexrun_gym.eval.pretrained's interface)."""
 
     env_id = "HexRunTerrain-v2"
     env_kwargs: ClassVar[dict[str, Any]] = {"max_episode_steps": 1000, "actions": ["frequency", "phi0"]}
@@ -256,7 +257,7 @@ def test_side_by_side_on_the_same_terrain(tmp_path: Path) -> None:
     path = tmp_path / "terrain.json"
     path.write_text(json.dumps(doc))
     notes: list[str] = []
-    runners = R.standard_runners("terrain", open_loop=path, policy=StandIn(), notes=notes)
+    runners = V.standard_runners("terrain", open_loop=path, policy=StandIn(), notes=notes)
     assert [r.label for r in runners] == ["paper gait", "best open loop", "trained policy"]
     assert runners[0].env_kwargs == {"max_episode_steps": 1000}, "the paper gait in the others' env"
     frames = R.side_by_side(runners, seed=4, t_end=3.0, fps=10, width=160, height=100)
@@ -269,7 +270,7 @@ def test_side_by_side_on_the_same_terrain(tmp_path: Path) -> None:
     last = [frames[-1][k * 100 : (k + 1) * 100] for k in range(3)]
     assert not np.array_equal(last[0], last[1]) and not np.array_equal(last[1], last[2])
     # A speed schedule is interpolated at the episode's target speed.
-    sched = R.open_loop_runner(
+    sched = V.open_loop_runner(
         {
             "env_id": "HexRunSpeed-v3",
             "actions": ["frequency"],
@@ -303,7 +304,7 @@ def test_human_mode_says_why_not_without_a_display(monkeypatch: pytest.MonkeyPat
 
 
 def test_vector_env_members_render() -> None:
-    from hexrun_gym.vector import HexRunVectorEnv
+    from hexrun_gym.envs.vector import HexRunVectorEnv
 
     venv = HexRunVectorEnv(num_envs=2, render_mode="rgb_array", width=64, height=48)
     venv.reset(seed=0)
@@ -327,7 +328,7 @@ def test_gymnasium_render_checker(mode: str) -> None:
 
 def test_sb3_adapter_images() -> None:
     pytest.importorskip("stable_baselines3")
-    from hexrun_gym.sb3 import HexRunSB3VecEnv
+    from hexrun_gym.envs.sb3 import HexRunSB3VecEnv
 
     venv = HexRunSB3VecEnv("HexRun-v2", **fixed_step("HexRun-v2", num_envs=2, seed=0))
     venv.reset()

@@ -10,7 +10,7 @@ pytest.importorskip("stable_baselines3")
 
 from ids import fixed_step
 
-from hexrun_gym.sb3 import HexRunSB3VecEnv
+from hexrun_gym.envs.sb3 import HexRunSB3VecEnv
 
 
 def test_sb3_adapter_matches_single_envs_and_trains() -> None:

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 pytest.importorskip("stable_baselines3")
-pytest.importorskip("hexrun_gym.baseline")
+pytest.importorskip("hexrun_gym.eval.evaluate")
 
 from training import evaluate as ev
 from training import train as tr

@@ -9,7 +9,7 @@ import pytest
 from gymnasium.vector import AutoresetMode
 from ids import fixed_step
 
-from hexrun_gym.vector import HexRunVectorEnv
+from hexrun_gym.envs.vector import HexRunVectorEnv
 
 
 def test_make_vec_uses_the_native_batch() -> None:

@@ -1,5 +1,6 @@
 """``hexrun train``, ``hexrun evaluate`` and ``hexrun tune``: the training scripts as subcommands of the ``hexrun``
-command (``hexrun_gym.cli`` imports this module when it is importable)."""
+command. ``training/pyproject.toml`` declares this module in the entry-point group ``hexrun.commands``,
+which ``hexrun_gym.cli`` reads (``make develop`` installs it: ``pip install --no-deps -e training``)."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 """Scores a trained policy against the zero-action baseline (the paper's open-loop gait) on the
-same held-out seeds, with the evaluator of ``hexrun baseline`` (``hexrun_gym.baseline``).
+same held-out seeds, with the evaluator of ``hexrun baseline`` (``hexrun_gym.eval.evaluate``).
 
     python -m training.evaluate runs/terrain-20250101-120000              # 100 held-out seeds
     python -m training.evaluate runs/terrain-... --episodes 100 --gif docs/terrain.gif
@@ -23,7 +23,7 @@ import yaml
 
 from training.train import TEST_SEED_BASE, load_run, policy_fn, summarize
 
-#: Metrics of the comparison table (``hexrun_gym.baseline.METRICS``), in order, with their labels.
+#: Metrics of the comparison table (``hexrun_gym.eval.evaluate.METRICS``), in order, with their labels.
 METRICS = {
     "return": "return",
     "mean_speed": "mean speed (÷√(g h0))",
@@ -42,9 +42,9 @@ def score(
     env_kwargs: Mapping[str, Any] | None = None,
     name: str | None = None,
 ) -> dict[str, Any]:
-    """The shared evaluator (``hexrun_gym.baseline.evaluate``, the code of ``hexrun baseline``) on
+    """The shared evaluator (``hexrun_gym.eval.evaluate.evaluate``, the code of ``hexrun baseline``) on
     episodes seeded ``seed + i``; ``policy`` None is the zero action."""
-    from hexrun_gym.baseline import evaluate
+    from hexrun_gym.eval.evaluate import evaluate
 
     return evaluate(policy, env_id, episodes, seed, dict(env_kwargs or {}), name=name)
 
@@ -125,11 +125,12 @@ def render_episode(
     t_end: float = 30.0,
 ) -> Path:
     """Renders one episode of the policy (or of the zero action with ``zero``) to a GIF or an MP4
-    (by the file's suffix), at ``hexrun_gym.rendering.DEFAULT_RENDER_FPS`` frames per simulated
+    (by the file's suffix), at ``hexrun_gym.envs.rendering.DEFAULT_RENDER_FPS`` frames per simulated
     time unit whatever the decision interval, up to ``t_end`` or ``max_steps`` decisions. With
     ``compare``, the paper gait and the best open-loop gait of the run's task (when shipped) run
     above the policy on the same seed."""
-    from hexrun_gym import rendering
+    from hexrun_gym.envs import rendering
+    from hexrun_gym.eval import videos
 
     model, vecnorm, meta = load_run(run_dir, which)
     cfg = meta["config"]
@@ -144,9 +145,9 @@ def render_episode(
     if compare:
         task = cfg.get("task")
         runners = [rendering.Runner("paper gait", cfg["env_id"], dict(cfg["env_kwargs"]))]
-        doc = rendering._data_file("open_loop", f"{task}.json") if task else None
+        doc = videos._data_file("open_loop", f"{task}.json") if task else None
         if doc is not None:
-            runners.append(rendering.open_loop_runner(doc))
+            runners.append(videos.open_loop_runner(doc))
         runners.append(policy)
     fps = rendering.DEFAULT_RENDER_FPS
     height = 240 if len(runners) > 1 else 480
@@ -246,8 +247,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run_pretrained(task: str, episodes: int, seed_base: int, as_json: bool) -> dict[str, Any]:
     """``--pretrained``: the paper gait, the best open-loop gait and the shipped policy on seeds
-    ``seed_base + i`` (``hexrun_gym.pretrained.report``)."""
-    from hexrun_gym import pretrained
+    ``seed_base + i`` (``hexrun_gym.eval.pretrained.report``)."""
+    from hexrun_gym.eval import pretrained
 
     return pretrained.report(task, episodes, seed_base, as_json)
 

@@ -10,7 +10,7 @@ zero action), and π's mean starts near zero, so training starts from the best b
 
 A run writes ``runs/fast-<task>-<stamp>/``: ``config.json`` (settings, seeds, versions, wall time),
 ``policy.npz`` (final: actor weights, observation statistics, the open-loop base; loadable with
-:func:`hexrun_gym.pretrained.load_file`), ``best_policy.npz`` (best periodic evaluation on the
+:func:`hexrun_gym.eval.pretrained.load_file`), ``best_policy.npz`` (best periodic evaluation on the
 evaluation seeds by the task's main metric), ``progress.csv``, ``evaluations.csv``.
 
 The network is :class:`training.actor_critic.ActorCritic`: actor and critic in one flat buffer, one
@@ -49,7 +49,7 @@ CONFIG_PATH = Path(__file__).resolve().parent / "configs" / "fast.yaml"
 
 DEFAULTS: dict[str, Any] = {
     "task": "terrain",
-    "env_kwargs": {},  # on top of the task's (hexrun_gym.tasks)
+    "env_kwargs": {},  # on top of the task's (hexrun_gym.eval.tasks)
     "train_env_kwargs": {},  # on top of those, for the training members only (not the evaluations)
     "total_timesteps": 2_000_000,
     "num_envs": 256,
@@ -84,7 +84,7 @@ DEFAULTS: dict[str, Any] = {
 
 def load_config(task: str) -> dict[str, Any]:
     """The defaults updated by ``configs/fast.yaml``'s ``common`` and ``<task>`` entries."""
-    from hexrun_gym.tasks import get
+    from hexrun_gym.eval.tasks import get
 
     get(task)
     cfg = copy.deepcopy(DEFAULTS)
@@ -133,7 +133,7 @@ def save_policy(
     env_id: str,
     env_kwargs: Mapping[str, Any],
 ) -> None:
-    """Writes the policy file read by :func:`hexrun_gym.pretrained.load_file`."""
+    """Writes the policy file read by :func:`hexrun_gym.eval.pretrained.load_file`."""
     meta = {
         "schema": "hexrun.policy/1",
         "task": cfg["task"],
@@ -157,7 +157,7 @@ class NativeBatch:
     """``n`` members of a registered hexrun id in ``parts`` native batches (Rust; same-step
     autoreset: a finished member's row is already the next episode's first observation, its last
     one is in ``final``). Member i is seeded ``seed + i`` at the first reset, as in
-    :class:`hexrun_gym.sb3.HexRunSB3VecEnv`, whatever ``parts`` is. Each part's step releases the
+    :class:`hexrun_gym.envs.sb3.HexRunSB3VecEnv`, whatever ``parts`` is. Each part's step releases the
     GIL, so one part can step in a thread while the policy runs on another."""
 
     def __init__(self, env_id: str, n: int, seed: int, parts: int = 1, **kwargs: Any) -> None:
@@ -214,8 +214,8 @@ def _train(cfg: dict[str, Any], out: str | Path | None) -> Path:
 
     import torch
 
-    from hexrun_gym import open_loop, pretrained
-    from hexrun_gym.tasks import get
+    from hexrun_gym.eval import open_loop, pretrained
+    from hexrun_gym.eval.tasks import get
     from training.actor_critic import LOG_SQRT_2PI, ActorCritic, Minibatch, ppo_loss_grad
 
     cfg = copy.deepcopy(cfg)
@@ -287,7 +287,7 @@ def _train(cfg: dict[str, Any], out: str | Path | None) -> Path:
 
     def evaluate_now(step: int) -> None:
         nonlocal best_score
-        from hexrun_gym.baseline import batch_rollout
+        from hexrun_gym.eval.evaluate import batch_rollout
 
         pol = pretrained.Policy(
             _meta_dict(cfg, env_id, env_kwargs, base_doc),

@@ -29,8 +29,8 @@ def separated(a: Mapping[str, Any], b: Mapping[str, Any], higher_is_better: bool
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    from hexrun_gym import pretrained
-    from hexrun_gym.tasks import get
+    from hexrun_gym.eval import pretrained
+    from hexrun_gym.eval.tasks import get
     from training import fast
 
     p = argparse.ArgumentParser(prog="python -m training.main", description=__doc__.split("\n\n")[0])

@@ -22,9 +22,9 @@ def main(argv: Sequence[str] | None = None) -> None:
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecMonitor
 
-    from hexrun_gym.baseline import evaluate
-    from hexrun_gym.pretrained import TEST_SEED_BASE
-    from hexrun_gym.sb3 import HexRunSB3VecEnv
+    from hexrun_gym.envs.sb3 import HexRunSB3VecEnv
+    from hexrun_gym.eval.evaluate import evaluate
+    from hexrun_gym.eval.pretrained import TEST_SEED_BASE
 
     torch.set_num_threads(1)
     t = time.time()

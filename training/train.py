@@ -49,7 +49,7 @@ TEST_SEED_BASE = 1_000_000
 #: The defaults every configuration starts from.
 DEFAULTS: dict[str, Any] = {
     "task": "efficient",
-    # None: the task's env (hexrun_gym.tasks.TASKS[task]); env_kwargs add to the task's.
+    # None: the task's env (hexrun_gym.eval.tasks.TASKS[task]); env_kwargs add to the task's.
     "env_id": None,
     "env_kwargs": {},
     "algo": "ppo",
@@ -146,7 +146,7 @@ def load_config(task: str | None = None, path: str | os.PathLike[str] | None = N
         with open(path) as f:
             cfg = deep_update(cfg, yaml.safe_load(f) or {})
     if cfg.get("env_id") is None:
-        from hexrun_gym.tasks import get
+        from hexrun_gym.eval.tasks import get
 
         t = get(cfg["task"])
         cfg["env_id"] = t.env_id
@@ -214,8 +214,8 @@ def config_from_args(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def make_vec_env(env_id: str, num_envs: int, seed: int, env_kwargs: Mapping[str, Any] | None = None) -> Any:
-    """The native vector env as an SB3 ``VecEnv`` (the adapter of ``hexrun_gym.sb3``), seeded."""
-    from hexrun_gym.sb3 import HexRunSB3VecEnv
+    """The native vector env as an SB3 ``VecEnv`` (the adapter of ``hexrun_gym.envs.sb3``), seeded."""
+    from hexrun_gym.envs.sb3 import HexRunSB3VecEnv
 
     return HexRunSB3VecEnv(env_id, num_envs=num_envs, seed=seed, **dict(env_kwargs or {}))
 
@@ -284,13 +284,13 @@ def versions() -> dict[str, str]:
 def _periodic_eval_callback(cfg: dict[str, Any], run_dir: Path, vecnorm_getter: Callable[[], Any]) -> Any:
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from hexrun_gym.baseline import evaluate
+    from hexrun_gym.eval.evaluate import evaluate
 
     freq = int(cfg["eval"]["freq"])
     episodes = int(cfg["eval"]["episodes"])
 
     class SharedEvalCallback(BaseCallback):
-        """Every ``freq`` env steps scores the deterministic policy with ``hexrun_gym.baseline``'s
+        """Every ``freq`` env steps scores the deterministic policy with ``hexrun_gym.eval.evaluate``'s
         evaluator on fixed seeds; logs to TensorBoard and ``evaluations.csv``; keeps the best."""
 
         def __init__(self) -> None:
@@ -341,7 +341,7 @@ def _periodic_eval_callback(cfg: dict[str, Any], run_dir: Path, vecnorm_getter: 
 
 
 def summarize(result: Mapping[str, Any]) -> dict[str, dict[str, float]]:
-    """The metrics of a ``hexrun_gym.baseline.evaluate`` result as {metric: {mean, low, high, n}}
+    """The metrics of a ``hexrun_gym.eval.evaluate.evaluate`` result as {metric: {mean, low, high, n}}
     (NaN where a metric has no finite value)."""
     out = {}
     for k, m in result["metrics"].items():

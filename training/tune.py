@@ -148,7 +148,7 @@ def env_of(spec: Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
     cfg = spec["cfg"]
     if spec["trainer"] == "sb3":
         return str(cfg["env_id"]), dict(cfg["env_kwargs"])
-    from hexrun_gym.tasks import get
+    from hexrun_gym.eval.tasks import get
 
     t = get(cfg["task"])
     return t.env_id, {**t.env_kwargs, **dict(cfg.get("env_kwargs") or {})}
@@ -170,7 +170,7 @@ def run_trial(spec: Mapping[str, Any], baseline: Mapping[str, Any] | None = None
         report = evaluate.compare(run_dir, episodes, seed_base=seed_base, baseline=baseline)
         return {"run_dir": str(run_dir), "results": report["results"]}
 
-    from hexrun_gym import pretrained
+    from hexrun_gym.eval import pretrained
     from training import fast
 
     fast.train(spec["cfg"], run_dir)

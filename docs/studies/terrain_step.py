@@ -14,8 +14,8 @@ import sys
 
 import numpy as np
 
-from hexrun_gym import open_loop, pretrained
-from hexrun_gym.baseline import evaluate
+from hexrun_gym.eval import open_loop, pretrained
+from hexrun_gym.eval.evaluate import evaluate
 
 SETTINGS = [
     (0.003125, "rk4_map"),

@@ -1,16 +1,21 @@
-"""The ``hexrun`` command line.
+"""The ``hexrun`` command line: the top layer of hexrun_gym (it imports everything, nothing imports it).
 
-Subcommands live in a registry: a module adds one with the :func:`command` decorator, and modules
-named in :data:`PLUGIN_MODULES` are imported (if present) before the arguments are parsed, so
-commands such as ``hexrun paper`` and ``hexrun baseline`` plug in from their own modules::
+Subcommands live in a registry: a module adds one with the :func:`command` decorator. Before the
+arguments are parsed, the command modules of this package (:data:`BUILTIN_MODULES`) are imported,
+then the modules that installed distributions declare in the entry-point group ``hexrun.commands``
+(:data:`ENTRY_POINT_GROUP`; the repository's ``training/`` declares ``hexrun train``, ``evaluate``,
+``tune`` and ``bench --train`` so). A command registered later replaces one of the same name::
 
+    # mypackage/hexrun_commands.py, declared in mypackage's pyproject.toml as
+    #   [project.entry-points."hexrun.commands"]
+    #   mypackage = "mypackage.hexrun_commands"
     from hexrun_gym.cli import command
 
-    @command("paper", help="reproduce the paper's figures")
-    def paper(parser):
-        parser.add_argument("--out", default="paper/")
+    @command("hello", help="say hello")
+    def hello(parser):
+        parser.add_argument("--name", default="world")
         def run(args):
-            ...
+            print("hello", args.name)
             return 0
         return run
 """
@@ -19,14 +24,13 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import json
 import math
 import os
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import NoReturn
 
 from gymnasium.error import DependencyNotInstalled
 
@@ -46,21 +50,19 @@ class Command:
 #: The registered subcommands, by name.
 COMMANDS: dict[str, Command] = {}
 
-#: Modules imported before parsing so that they can register subcommands (missing ones are
-#: skipped).
-PLUGIN_MODULES: list[str] = ["hexrun_gym.paper", "hexrun_gym.baseline", "training.cli", "hexrun_gym.sweep"]
-
-#: Subcommands of the repository's ``training/`` package (``training.cli``), which the wheel does
-#: not ship: without it they are still listed, and say so in one line when run.
-REPO_COMMANDS: dict[str, str] = {
-    "train": "train a policy with stable-baselines3 (PPO or SAC) on a hexrun task",
-    "evaluate": "score a trained policy against the zero-action gait on held-out seeds",
-    "tune": "seeds x config overrides of the training tasks on Ray Tune",
-}
-_NEEDS_REPO = (
-    "needs the repository's training/ package, which the hexrun wheel does not ship: run it from the root "
-    "of a clone of the hexrun repository"
+#: The command modules of this package, imported in this order (the order of ``hexrun --help``).
+BUILTIN_MODULES: tuple[str, ...] = (
+    "hexrun_gym.cli.research",
+    "hexrun_gym.cli.bench",
+    "hexrun_gym.cli.render",
+    "hexrun_gym.cli.paper",
+    "hexrun_gym.cli.baseline",
+    "hexrun_gym.cli.evaluate",
+    "hexrun_gym.cli.sweep",
 )
+#: The entry-point group whose modules add commands (each entry point names a module; importing it
+#: registers its commands).
+ENTRY_POINT_GROUP = "hexrun.commands"
 
 
 class Unavailable(Exception):
@@ -190,166 +192,21 @@ def env_id(text: str) -> str:
     return text
 
 
-def _model_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--frequency", type=finite_float, default=0.5, help="actuation frequency ω/2π (default 0.5)")
-    p.add_argument(
-        "--phi0", type=finite_float, default=0.175 * math.pi, help="interleg phase φ0 in rad (default 0.175π)"
-    )
-    p.add_argument("--leg-damping", type=finite_float, default=0.0, help="leg damping d_l, all legs (default 0)")
-    p.add_argument("--hip-damping", type=finite_float, default=0.0, help="hip damping d_h, all legs (default 0)")
-    p.add_argument("--h", type=rk4_step, default=0.025, help="RK4 step (default 0.025)")
+def _load_commands() -> None:
+    """Imports the command modules (once: the parser may be built many times in one process)."""
+    if getattr(_load_commands, "done", False):
+        return
+    _load_commands.done = True  # type: ignore[attr-defined]
+    for name in BUILTIN_MODULES:
+        importlib.import_module(name)
+    from importlib.metadata import entry_points
 
-
-def _params(args: argparse.Namespace) -> Any:
-    from hexrun_gym import ModelParams
-
-    return ModelParams(frequency=args.frequency, phi0=args.phi0, d_l=args.leg_damping, d_h=args.hip_damping)
-
-
-@command("fixed-point", help="the apex fixed point of the gait, its Floquet multipliers and speed")
-def _fixed_point(p: argparse.ArgumentParser) -> Runner:
-    _model_args(p)
-    p.add_argument("--json", action="store_true", help="print JSON")
-
-    def run(args: argparse.Namespace) -> int:
-        from hexrun_gym import find_fixed_point
-
-        fp = find_fixed_point(_params(args), h=args.h)
-        d = fp.to_json_dict()
-        if args.json:
-            print(json.dumps(d))
-        else:
-            print(
-                "apex (xd, zd, thd, z, th, phase):",
-                ", ".join(f"{d[k]:.6f}" for k in ("xd", "zd", "thd", "z", "th", "phase")),
-            )
-            print(f"mean speed {fp.mean_speed:.6f}, half period {fp.half_period:.6f}, COT {fp.cost_of_transport:.6f}")
-            print("Floquet multipliers:", ", ".join(f"{c.real:+.4f}{c.imag:+.4f}j" for c in fp.floquet))
-            print(f"spectral radius {fp.spectral_radius:.4f} ({'stable' if fp.spectral_radius < 1 else 'unstable'})")
-        return 0
-
-    return run
-
-
-@command("simulate", help="simulate the open-loop gait and write a CSV of the samples")
-def _simulate(p: argparse.ArgumentParser) -> Runner:
-    _model_args(p)
-    p.add_argument("--t-end", type=positive_float, required=True, help="simulated time")
-    p.add_argument("--dt", type=positive_float, default=0.01, help="sampling interval (default 0.01)")
-    p.add_argument(
-        "--start",
-        default="fixed-point",
-        help="'fixed-point' (the orbit's apex) or 'z,theta,xd,zd,thd,phase' (default fixed-point)",
-    )
-    p.add_argument("--out", type=output_file(".csv"), required=True, help="CSV file to write")
-
-    def run(args: argparse.Namespace) -> int:
-        from hexrun_gym import Simulator, _hexrun, find_fixed_point
-
-        samples = args.t_end / args.dt + 1
-        if samples > _hexrun.MAX_RECORD_SAMPLES:
-            raise ValueError(
-                f"--t-end {args.t_end} / --dt {args.dt} is {samples:.3g} samples; at most "
-                f"{_hexrun.MAX_RECORD_SAMPLES:.0e}: raise --dt"
-            )
-        params = _params(args)
-        sim = Simulator(params, h=args.h)
-        if args.start == "fixed-point":
-            sim.set_state(find_fixed_point(params, h=args.h))
-        else:
-            vals = [float(v) for v in args.start.split(",")]
-            if len(vals) != 6:
-                raise ValueError("--start takes six numbers: z,theta,xd,zd,thd,phase")
-            z, th, xd, zd, thd, phase = vals
-            sim.reset(z=z, theta=th, xd=xd, zd=zd, thd=thd, phase=phase)
-        rec = sim.run(args.t_end, dt=args.dt)
-        rec.to_csv(args.out)
-        status = f"fell ({rec.failure})" if rec.failure else "ran"
-        print(f"{status}: {len(rec.time)} samples to t = {rec.time[-1]:.3f}, x = {rec.x[-1]:.3f}; wrote {args.out}")
-        return 0
-
-    return run
-
-
-@command("bench", help="throughput of the envs (beside Gymnasium's HalfCheetah-v5 if mujoco is installed)")
-def _bench(p: argparse.ArgumentParser) -> Runner:
-    p.add_argument("--steps", type=positive_int, default=200_000, help="single-env steps per measurement")
-    p.add_argument("--batch", type=batch_size, nargs="*", default=[256, 1024, 4096], help="vector env batch sizes")
-    p.add_argument("--vec-steps", type=positive_int, default=2_000_000, help="env steps per batch measurement")
-    p.add_argument("--no-mujoco", action="store_true", help="skip HalfCheetah-v5")
-    p.add_argument("--json", action="store_true", help="print JSON")
-
-    def run(args: argparse.Namespace) -> int:
-        from hexrun_gym.bench import run_bench
-
-        run_bench(args.steps, args.batch, args.vec_steps, mujoco=not args.no_mujoco, as_json=args.json)
-        return 0
-
-    return run
-
-
-def frame_size(text: str) -> tuple[int, int]:
-    """WxH in pixels, each side a :func:`pixels`."""
-    w, sep, h = text.lower().partition("x")
-    if not sep:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected WxH, e.g. 480x240")
-    return pixels(w), pixels(h)
-
-
-@command(
-    "render",
-    help="render episodes to a GIF or MP4: one env, or the paper gait, the best open-loop gait and a trained policy "
-    "side by side (--compare TASK); --bench: frames/s",
-)
-def _render(p: argparse.ArgumentParser) -> Runner:
-    p.add_argument(
-        "--out",
-        type=output_file(".gif", ".mp4", ".png"),
-        help="output .gif or .mp4 (or .png: --frames frames side by side)",
-    )
-    p.add_argument(
-        "--frames", type=positive_int, default=5, help="with a .png: frames equally spaced in time (default 5)"
-    )
-    p.add_argument(
-        "--compare",
-        choices=["terrain", "speed", "efficient"],
-        help="the paper gait, the best open-loop gait and the trained policy of the task on the same seed, stacked "
-        "(those that exist)",
-    )
-    p.add_argument(
-        "--env", type=env_id, default="HexRunTerrain-v2", help="env id without --compare (default HexRunTerrain-v2)"
-    )
-    p.add_argument(
-        "--decision",
-        choices=["fixed", "half_stride"],
-        default="half_stride",
-        help="without --compare (default half_stride)",
-    )
-    p.add_argument("--open-loop", metavar="JSON", help="an open-loop result (a constant action) to run instead")
-    p.add_argument("--seed", type=seed_int, default=0)
-    p.add_argument("--time", type=positive_float, default=12.0, help="simulated time to show (default 12)")
-    p.add_argument("--fps", type=positive_float, help="frames per simulated time unit = video frames/s (default 25)")
-    p.add_argument("--size", type=frame_size, help="WxH of each panel (default 480x480, 480x240 with --compare)")
-    p.add_argument("--bench", action="store_true", help="print frames/s of the Rust rasterizer and matplotlib")
-    p.add_argument("--no-matplotlib", action="store_true", help="--bench without the matplotlib reference")
-
-    def run(args: argparse.Namespace) -> int:
-        from hexrun_gym.rendering import render_command
-
-        return render_command(args)
-
-    return run
-
-
-def _load_plugins() -> None:
-    for name in PLUGIN_MODULES:
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
         try:
-            importlib.import_module(name)
-        except ModuleNotFoundError as e:
-            if e.name is None or not (name == e.name or name.startswith(e.name + ".")):
-                raise
-            if name == "training.cli":
-                _register_repo_placeholders()
+            ep.load()
+        except ImportError as e:
+            dist = ep.dist.name if ep.dist is not None else "?"
+            print(f"hexrun: the commands of {dist} ({ep.value}) are not available: {e}", file=sys.stderr)
 
 
 def _unavailable(name: str, why: str) -> Setup:
@@ -364,40 +221,11 @@ def _unavailable(name: str, why: str) -> Setup:
     return setup
 
 
-def _register_repo_placeholders() -> None:
-    """Without ``training/``: its subcommands say why they cannot run, and so does ``bench --train``
-    (once: the parser may be built many times in one process)."""
-    if getattr(_register_repo_placeholders, "done", False):
-        return
-    _register_repo_placeholders.done = True  # type: ignore[attr-defined]
-    for name, text in REPO_COMMANDS.items():
-        if name not in COMMANDS:
-            command(name, help=f"{text} ({_NEEDS_REPO.split(':')[0]})")(_unavailable(name, _NEEDS_REPO))
-    bench = COMMANDS.get("bench")
-    if bench is None:
-        return
-
-    def setup(p: argparse.ArgumentParser) -> Runner:
-        run_env = bench.setup(p)
-        p.add_argument("--train", action="store_true", help=f"training throughput ({_NEEDS_REPO.split(':')[0]})")
-
-        def run(args: argparse.Namespace) -> int:
-            if args.train:
-                raise Unavailable(f"--train {_NEEDS_REPO}")
-            return run_env(args)
-
-        return run
-
-    command("bench", help=bench.help)(setup)
-
-
 def _missing_module(e: ModuleNotFoundError) -> str:
     """Why a subcommand cannot be set up: the missing package, and the extra that brings it."""
     from hexrun_gym.optional import EXTRAS, missing
 
     top = (e.name or "").partition(".")[0]
-    if top == "training":
-        return _NEEDS_REPO
     if top in EXTRAS:
         return str(missing(top, "it"))
     return f"needs the {top or 'a'} package, which is not installed ({e})"
@@ -412,7 +240,7 @@ class Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    _load_plugins()
+    _load_commands()
     parser = Parser(prog="hexrun", description="The hexapod runner: analysis, simulation, RL envs.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=Parser)
     for cmd in COMMANDS.values():
@@ -434,7 +262,3 @@ def main(argv: Sequence[str] | None = None) -> int:
         msg = " ".join(str(e).split()) or type(e).__name__
         print(f"hexrun {args.command}: error: {msg}", file=sys.stderr)
         return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())

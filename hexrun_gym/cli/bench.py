@@ -1,4 +1,4 @@
-"""Throughput figures printed by ``hexrun bench`` (measured, not asserted).
+"""``hexrun bench``: throughput figures of the envs (measured, not asserted).
 
 Every env is built with ``gymnasium.make`` (so the wrappers it adds — PassiveEnvChecker,
 OrderEnforcing, TimeLimit — are included) and stepped with random actions drawn beforehand, with
@@ -15,6 +15,7 @@ shared machine wall-clock figures are noisy; CPU time per decision is less so.
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import platform
@@ -26,6 +27,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from hexrun_gym.cli import Runner, batch_size, command, positive_int
 from hexrun_gym.envs import CONTROL_DT
 
 #: The policy's time between vector steps in the paused case (a forward pass on a batch).
@@ -235,3 +237,18 @@ def run_bench(
             f"{d['events']:.2f} events, {d['rk4_steps']:.2f} RK4 steps"
         )
     return res
+
+
+@command("bench", help="throughput of the envs (beside Gymnasium's HalfCheetah-v5 if mujoco is installed)")
+def _bench(p: argparse.ArgumentParser) -> Runner:
+    p.add_argument("--steps", type=positive_int, default=200_000, help="single-env steps per measurement")
+    p.add_argument("--batch", type=batch_size, nargs="*", default=[256, 1024, 4096], help="vector env batch sizes")
+    p.add_argument("--vec-steps", type=positive_int, default=2_000_000, help="env steps per batch measurement")
+    p.add_argument("--no-mujoco", action="store_true", help="skip HalfCheetah-v5")
+    p.add_argument("--json", action="store_true", help="print JSON")
+
+    def run(args: argparse.Namespace) -> int:
+        run_bench(args.steps, args.batch, args.vec_steps, mujoco=not args.no_mujoco, as_json=args.json)
+        return 0
+
+    return run

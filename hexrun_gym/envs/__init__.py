@@ -11,9 +11,9 @@ keep working; Gymnasium warns that they are out of date.
 
 from typing import Any
 
-from hexrun_gym.envs.hexrun_v0 import HexRunEnv
-from hexrun_gym.envs.speed_v0 import HexRunSpeedEnv
-from hexrun_gym.envs.terrain_v0 import HexRunTerrainEnv
+from hexrun_gym.envs.flat import HexRunEnv
+from hexrun_gym.envs.speed import HexRunSpeedEnv
+from hexrun_gym.envs.terrain import HexRunTerrainEnv
 
 __all__ = [
     "CONTROL_DT",
@@ -72,7 +72,7 @@ def register_envs() -> None:
             register(
                 id=env_id,
                 entry_point=f"hexrun_gym.envs:{cls}",
-                vector_entry_point=f"hexrun_gym.vector:{vec}",
+                vector_entry_point=f"hexrun_gym.envs.vector:{vec}",
                 max_episode_steps=steps,
                 kwargs=dict(kwargs),
             )

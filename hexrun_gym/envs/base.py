@@ -19,12 +19,12 @@ from numpy.typing import NDArray
 from hexrun_gym import _hexrun
 
 if TYPE_CHECKING:
-    from hexrun_gym.rendering import EnvRenderer
+    from hexrun_gym.envs.rendering import EnvRenderer
 
 #: Keyword arguments that configure rendering rather than the simulation: (name, type, default,
 #: description). The simulation's settings come from the Rust settings table (``settings``).
 RENDER_ARGS: tuple[tuple[str, str, Any, str], ...] = (
-    ("render_mode", "str | None", None, '"rgb_array", "rgb_array_list" or "human" (hexrun_gym.rendering)'),
+    ("render_mode", "str | None", None, '"rgb_array", "rgb_array_list" or "human" (hexrun_gym.envs.rendering)'),
     ("width", "int", 480, "frame width (pixels)"),
     ("height", "int", 480, "frame height (pixels)"),
     ("render_fps", "float | None", None, "frames per simulated time unit in rgb_array_list and human (None: 25)"),
@@ -42,7 +42,7 @@ INFO_ARGS: tuple[tuple[str, str, Any, str], ...] = (
 #: The keyword arguments of the Python layer, not settings of the Rust env.
 PYTHON_ARGS = RENDER_ARGS + INFO_ARGS
 _PYTHON_KWARGS = tuple(r[0] for r in PYTHON_ARGS)
-#: The render modes (``hexrun_gym.rendering``).
+#: The render modes (``hexrun_gym.envs.rendering``).
 RENDER_MODES = ["human", "rgb_array", "rgb_array_list"]
 
 #: Order of the exact initial state accepted by ``reset(options={"initial_state": ...})``.
@@ -284,7 +284,7 @@ class HexRunBaseEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
         # rgb_array gives one frame per decision; the other modes frames at render_fps.
         fps: float = render_fps(core.dt)
         if render_mode is not None:
-            from hexrun_gym.rendering import DEFAULT_RENDER_FPS, EnvRenderer
+            from hexrun_gym.envs.rendering import DEFAULT_RENDER_FPS, EnvRenderer
 
             fps_arg = render.get("render_fps")
             frames_per_unit = DEFAULT_RENDER_FPS if fps_arg is None else float(fps_arg)
@@ -332,7 +332,7 @@ class HexRunBaseEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
     def render(self) -> NDArray[np.uint8] | list[NDArray[np.uint8]] | None:  # type: ignore[override]
         """``rgb_array``: the state now as an H×W×3 uint8 side view; ``rgb_array_list``: the frames
         since the last call or reset, at ``render_fps`` per simulated time unit; ``human``: plays
-        them in a window and returns None (see :mod:`hexrun_gym.rendering`)."""
+        them in a window and returns None (see :mod:`hexrun_gym.envs.rendering`)."""
         if self._renderer is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'.")
             return None

@@ -1,5 +1,6 @@
-"""Watching the runner: the envs' render modes, videos with the right frame durations, and the
-paper gait, the best open-loop gait and a trained policy side by side.
+"""Watching the runner: the envs' render modes, videos with the right frame durations, and
+episodes side by side (:func:`side_by_side`; the task comparisons of ``hexrun render --compare``,
+with the shipped gaits and policies, are :mod:`hexrun_gym.eval.videos`).
 
 Frames are drawn in Rust (``hexrun_gym._hexrun.Renderer``, the ``hexrun-render`` crate): body,
 springs (stance solid, swing dashed, slipping feet ringed), ground with steps and distance marks,
@@ -26,7 +27,6 @@ Gymnasium 1.4's ``RecordVideo`` keeps one frame per step (the last of a list);
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 import time
@@ -77,7 +77,7 @@ def _open_window(width: int, height: int) -> tuple[Any, Any, Any]:
     if why is not None:
         raise RuntimeError(
             f"render_mode='human' needs a window, but {why}. Use render_mode='rgb_array_list' "
-            "and write a video instead (hexrun_gym.rendering.RecordVideo or write_video)."
+            "and write a video instead (hexrun_gym.envs.rendering.RecordVideo or write_video)."
         )
     dpi = 100
     fig = plt.figure(figsize=(width / dpi, height / dpi), dpi=dpi)
@@ -257,93 +257,6 @@ def side_by_side(
     return [np.concatenate([r[min(k, len(r) - 1)] for r in rows], axis=0) for k in range(n)]
 
 
-def _data_file(*parts: str) -> Path | None:
-    from importlib import resources
-
-    p = Path(str(resources.files("hexrun_gym").joinpath("data", *parts)))
-    return p if p.exists() else None
-
-
-def task_env(task: str) -> tuple[str, dict[str, Any]]:
-    """The env id and settings of a training task (``hexrun_gym.tasks``)."""
-    from hexrun_gym.tasks import get
-
-    t = get(task)
-    return t.env_id, dict(t.env_kwargs)
-
-
-def open_loop_runner(doc: Mapping[str, Any] | str | os.PathLike[str], label: str = "best open loop") -> Runner:
-    """A constant action from an open-loop result (a dict, or the path of its JSON file): ``action``
-    (floats in [-1, 1] for the action components named in ``actions``), or for the speed task a
-    ``schedule`` {target_speed: [...], action: [[...], ...]} interpolated at the episode's target."""
-    d: Mapping[str, Any]
-    if isinstance(doc, Mapping):
-        d = doc
-    else:
-        with open(doc) as f:
-            d = json.load(f)
-    doc = d
-    for key in ("env_id", "actions"):
-        if key not in doc:
-            raise ValueError(f"open-loop result: missing {key!r}")
-    kwargs = dict(doc.get("env_kwargs") or {})
-    kwargs["actions"] = list(doc["actions"])
-    if "schedule" in doc:
-        from hexrun_gym.open_loop import schedule_action
-
-        schedule = doc["schedule"]
-
-        def act(obs: NDArray[np.float64], info: Mapping[str, Any]) -> NDArray[np.float32]:
-            return schedule_action(schedule, float(info["target_speed"])).astype(np.float32)
-    elif "action" in doc:
-        action = np.asarray(doc["action"], np.float32)
-
-        def act(obs: NDArray[np.float64], info: Mapping[str, Any]) -> NDArray[np.float32]:
-            return action
-    else:
-        raise ValueError("open-loop result: needs 'action' or 'schedule'")
-    return Runner(label, str(doc["env_id"]), kwargs, act)
-
-
-def policy_runner(policy: Any, label: str = "trained policy") -> Runner:
-    """A runner of an object with ``.env_id``, ``.env_kwargs`` and ``.act(obs)`` (as
-    ``hexrun_gym.pretrained.load`` returns)."""
-    return Runner(
-        label, str(policy.env_id), dict(policy.env_kwargs), lambda obs, info: np.asarray(policy.act(obs), np.float32)
-    )
-
-
-def standard_runners(
-    task: str, open_loop: str | os.PathLike[str] | None = None, policy: Any = None, notes: list[str] | None = None
-) -> list[Runner]:
-    """The paper gait, the best open-loop gait (``open_loop``, else the task's shipped result in
-    ``hexrun_gym/data/open_loop/<task>.json``) and a trained policy (``policy``, else
-    ``hexrun_gym.pretrained.load(task)``), those that exist. What is missing goes to ``notes``."""
-    notes = notes if notes is not None else []
-    rows: list[Runner] = []
-    if policy is None:
-        try:
-            from hexrun_gym import pretrained  # type: ignore[attr-defined, unused-ignore]
-
-            policy = pretrained.load(task)
-        except (ImportError, FileNotFoundError, KeyError, ValueError) as e:
-            notes.append(f"no trained policy for {task!r} ({type(e).__name__}: {e})")
-    path = open_loop if open_loop is not None else _data_file("open_loop", f"{task}.json")
-    loop = open_loop_runner(path) if path is not None else None
-    if loop is None:
-        notes.append(f"no open-loop result for {task!r} (hexrun_gym/data/open_loop/{task}.json)")
-    pol = policy_runner(policy) if policy is not None else None
-    env_id, kwargs = task_env(task)
-    # The paper gait runs in the env of the others (same terrain draws), with all actions.
-    for other in (pol, loop):
-        if other is not None:
-            env_id, kwargs = other.env_id, {k: v for k, v in other.env_kwargs.items() if k != "actions"}
-            break
-    rows.append(Runner("paper gait", env_id, kwargs, None))
-    rows += [r for r in (loop, pol) if r is not None]
-    return rows
-
-
 # ---- Benchmark -------------------------------------------------------------------------------
 
 
@@ -501,47 +414,3 @@ class MatplotlibRenderer:
         self.fig.canvas.draw()
         rgba = np.asarray(self.fig.canvas.buffer_rgba())  # type: ignore[attr-defined]
         return np.ascontiguousarray(rgba[: self.height, : self.width, :3], dtype=np.uint8)
-
-
-def render_command(args: Any) -> int:
-    """``hexrun render`` (its flags are in ``hexrun_gym.cli``; ``args.size`` is (W, H) or None,
-    ``args.fps`` None is :data:`DEFAULT_RENDER_FPS`)."""
-    if args.fps is None:
-        args.fps = DEFAULT_RENDER_FPS
-    if args.bench:
-        w, h = args.size or (480, 480)
-        res = bench(width=w, height=h, matplotlib=not args.no_matplotlib)
-        for k, v in res.items():
-            print(f"{k:>22}: {v:8.0f} frames/s at {w}x{h} (median of 5, one thread)")
-        return 0
-    if not args.out:
-        raise ValueError("--out is needed (a .gif, .mp4 or .png), or --bench")
-    w, h = args.size or (480, 240 if args.compare else 480)
-    notes: list[str] = []
-    if args.compare:
-        runners = standard_runners(args.compare, args.open_loop, notes=notes)
-    else:
-        # The paper gait from its exact periodic orbit (no reset noise).
-        env_kwargs: dict[str, Any] = {"decision": args.decision, "reset_noise_scale": 0.0}
-        runners = [open_loop_runner(args.open_loop) if args.open_loop else Runner("paper gait", args.env, env_kwargs)]
-    frames = side_by_side(runners, args.seed, args.time, args.fps, w, h)
-    if str(args.out).lower().endswith(".png"):
-        iio = require("imageio.v3", "hexrun render --out FILE.png")
-
-        picks = np.linspace(0, len(frames) - 1, max(1, args.frames)).round().astype(int)
-        path = Path(args.out)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        iio.imwrite(path, np.concatenate([frames[k] for k in picks], axis=1))
-        print(
-            f"wrote {len(picks)} frames at t = {', '.join(f'{k / args.fps:g}' for k in picks)} side by side to {path}"
-        )
-        return 0
-    path = write_video(frames, args.out, args.fps)
-    for n in notes:
-        print("note:", n)
-    rows = ", ".join(r.label for r in runners)
-    print(
-        f"wrote {len(frames)} frames ({rows}; {len(frames) / args.fps:.2f} s at {args.fps:g} frames/s) "
-        f"to {path} ({path.stat().st_size / 1e6:.2f} MB)"
-    )
-    return 0

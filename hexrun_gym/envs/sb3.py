@@ -28,11 +28,11 @@ try:
 except ModuleNotFoundError as e:  # pragma: no cover - exercised by the light venv's test
     if e.name is None or e.name.partition(".")[0] != "stable_baselines3":
         raise
-    raise missing("stable_baselines3", "hexrun_gym.sb3") from e
+    raise missing("stable_baselines3", "hexrun_gym.envs.sb3") from e
 
 from hexrun_gym import _hexrun
 from hexrun_gym.envs.base import HexRunBaseEnv
-from hexrun_gym.vector import _CONTACTS
+from hexrun_gym.envs.vector import _CONTACTS
 
 _FAILURES: dict[int, str] = dict(_hexrun.FAILURE_REASONS)
 #: The failure code's column in the scalar rows (hexrun-env's wire table).

@@ -1,9 +1,9 @@
-"""Scoring policies on the hexrun environments, and ``hexrun baseline``.
+"""Scoring policies on the hexrun environments.
 
 :func:`evaluate` is the one scoring path: the zero-action baseline (the paper's open-loop gait)
 and trained agents are scored by the same code, on the same seeds::
 
-    from hexrun_gym.baseline import evaluate
+    from hexrun_gym.eval.evaluate import evaluate
     base = evaluate(None, "HexRunTerrain-v2", episodes=100, seed=10_000)
     agent = evaluate(lambda obs: model.predict(obs, deterministic=True)[0], "HexRunTerrain-v2",
                      episodes=100, seed=10_000)
@@ -12,11 +12,12 @@ Episode ``i`` is reset with ``seed + i``. Per episode: the return (sum of reward
 (distance / simulated time), the cost of transport (positive actuator work / distance, eq. 9;
 ``info["cost_of_transport"]`` at the episode's end), survival (not terminated by a fall before
 the time limit) and the length in steps. Each metric is reported as its mean with a 95 %
-confidence interval: Student's t for the means, Wilson's score interval for the survival rate.
+confidence interval: Student's t for the means, Wilson's score interval for the survival rate
+(:mod:`hexrun_gym.eval.stats`).
 An episode whose distance is not positive has no finite COT; the COT mean is over the others
 (``n`` says how many).
 
-``hexrun baseline`` scores the zero action on every condition of :data:`CONDITIONS` (flat
+``hexrun baseline`` (:mod:`hexrun_gym.cli.baseline`) scores the zero action on every condition of :data:`CONDITIONS` (flat
 ground, rough terrain with pushes, steps only, pushes only, speed tracking; in the fixed-step mode,
 a new action every 0.05 for 1000 steps, :data:`hexrun_gym.envs.CONTROL_DT`), prints a table and
 writes ``baseline.json`` and ``baseline.png``.
@@ -24,8 +25,6 @@ writes ``baseline.json`` and ``baseline.png``.
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -34,8 +33,8 @@ from typing import Any
 
 import numpy as np
 
-from hexrun_gym.cli import command, output_dir
 from hexrun_gym.envs import CONTROL_DT
+from hexrun_gym.eval.stats import mean_ci, wilson_ci
 
 Policy = Callable[[Any], Any]
 
@@ -56,52 +55,6 @@ METRICS = ("return", "mean_speed", "cost_of_transport", "survival", "length")
 
 #: The JSON schema version of :func:`evaluate`'s result.
 SCHEMA = "hexrun.evaluation/1"
-
-# Two-sided 97.5 % quantiles of Student's t for 1..30 degrees of freedom.
-_T975 = (
-    12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
-    2.201, 2.179, 2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086,
-    2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
-)  # fmt: skip
-_Z975 = 1.959963984540054
-
-
-def t_quantile(df: int) -> float:
-    """The 97.5 % quantile of Student's t with ``df`` degrees of freedom (table to 30, then the
-    Cornish-Fisher expansion, accurate to 1e-4)."""
-    if df < 1:
-        return float("nan")
-    if df <= 30:
-        return _T975[df - 1]
-    z = _Z975
-    return z + (z**3 + z) / (4 * df) + (5 * z**5 + 16 * z**3 + 3 * z) / (96 * df**2)
-
-
-def mean_ci(values: Sequence[float]) -> dict[str, Any]:
-    """Mean, sample standard deviation and the 95 % t interval of the finite values."""
-    v = np.asarray([x for x in values if math.isfinite(x)], dtype=float)
-    n = len(v)
-    if n == 0:
-        return {"mean": None, "ci95": [None, None], "std": None, "n": 0}
-    m = float(v.mean())
-    if n == 1:
-        return {"mean": m, "ci95": [m, m], "std": 0.0, "n": 1}
-    s = float(v.std(ddof=1))
-    h = t_quantile(n - 1) * s / math.sqrt(n)
-    return {"mean": m, "ci95": [m - h, m + h], "std": s, "n": n}
-
-
-def wilson_ci(successes: int, n: int) -> dict[str, Any]:
-    """A rate with Wilson's 95 % score interval."""
-    if n == 0:
-        return {"mean": None, "ci95": [None, None], "n": 0}
-    p, z = successes / n, _Z975
-    d = 1 + z * z / n
-    c = (p + z * z / (2 * n)) / d
-    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
-    lo = 0.0 if successes == 0 else max(0.0, c - h)
-    hi = 1.0 if successes == n else min(1.0, c + h)
-    return {"mean": p, "ci95": [lo, hi], "n": n}
 
 
 def zero_policy(action_space: Any) -> Policy:
@@ -324,77 +277,3 @@ def select(env: str | None) -> dict[str, tuple[str, dict[str, Any]]]:
         return {env: CONDITIONS[env]}
     chosen = {k: v for k, v in CONDITIONS.items() if v[0] == env}
     return chosen or {env: (env, {})}
-
-
-@command("baseline", help="score the zero-action open-loop gait on the envs (mean and 95 %% CI)")
-def _baseline(p: argparse.ArgumentParser) -> Callable[[argparse.Namespace], int]:
-    p.add_argument("--env", default=None, help=f"an env id or a condition ({', '.join(CONDITIONS)}); default: all")
-    p.add_argument("--episodes", type=int, default=100, help="episodes per condition (default 100)")
-    p.add_argument("--seed", type=int, default=0, help="episode i is seeded seed + i (default 0)")
-    p.add_argument("--out", type=output_dir, default="baseline", help="directory for baseline.json and baseline.png")
-    p.add_argument("--json", action="store_true", help="print the JSON instead of the table")
-    p.add_argument("--no-plot", action="store_true", help="skip baseline.png")
-    g = p.add_argument_group("the best open-loop gait (CMA-ES over the constant action, training seeds only)")
-    g.add_argument("--optimize", metavar="TASK", help="tune the constant action of a task (terrain, speed, efficient)")
-    g.add_argument(
-        "--budget", type=int, default=300, help="candidates to score (per target speed for speed; default 300)"
-    )
-    g.add_argument("--seeds-per-candidate", type=int, default=64, help="training episodes per candidate (default 64)")
-    g.add_argument("--validation-seeds", type=int, default=256, help="episodes of the final re-scoring (default 256)")
-    g.add_argument("--actions", default=None, help="comma-separated components to tune (default all; others stay 0)")
-    g.add_argument("--sigma0", type=float, default=0.3, help="CMA-ES initial step size (default 0.3)")
-    g.add_argument(
-        "--result", default=None, help="result file, resumed if it exists (default <out>/open_loop/<task>.json)"
-    )
-
-    def run(args: argparse.Namespace) -> int:
-        if args.optimize:
-            from hexrun_gym.open_loop import optimize
-
-            result = Path(args.result) if args.result else Path(args.out) / "open_loop" / f"{args.optimize}.json"
-            subset = [a.strip() for a in args.actions.split(",")] if args.actions else None
-            doc = optimize(
-                args.optimize,
-                budget=args.budget,
-                seeds=args.seeds_per_candidate,
-                validation_seeds=args.validation_seeds,
-                subset=subset,
-                sigma0=args.sigma0,
-                out=result,
-                progress=not args.json,
-                seed=args.seed or 1,
-            )
-            if args.json:
-                print(json.dumps(doc))
-            else:
-                print(
-                    f"{args.optimize}: best constant action {doc['action']} (validation {doc.get('validation')}); "
-                    f"wrote {result}"
-                )
-            return 0
-        results = []
-        for name, (env_id, kw) in select(args.env).items():
-            results.append(evaluate(None, env_id, args.episodes, args.seed, kw, name=name, progress=not args.json))
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        doc = {"schema": SCHEMA, "results": results}
-        (out / "baseline.json").write_text(json.dumps(doc, indent=2) + "\n")
-        if not args.no_plot:
-            plot(results, out / "baseline.png")
-        if args.json:
-            print(json.dumps(doc, indent=2))
-        else:
-            print(table(results))
-            print(f"\nwrote {out / 'baseline.json'}" + ("" if args.no_plot else f" and {out / 'baseline.png'}"))
-        return 0
-
-    return run
-
-
-def _register_pretrained() -> None:
-    from hexrun_gym import pretrained
-
-    pretrained._register()
-
-
-_register_pretrained()

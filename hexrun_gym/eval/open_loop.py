@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from hexrun_gym.tasks import TASKS, Task
+from hexrun_gym.eval.tasks import TASKS, Task
 
 #: The result file's schema.
 SCHEMA = "hexrun.open_loop/1"
@@ -43,7 +43,7 @@ SEED_BASE = 2_000_000
 #: Seeds of the final re-scoring of the candidates (also training seeds).
 VALIDATION_BASE = 3_000_000
 #: Where the shipped results are.
-DATA_DIR = Path(__file__).resolve().parent / "data" / "open_loop"
+DATA_DIR = Path(__file__).resolve().parents[1] / "data" / "open_loop"
 #: Target speeds of the speed task's schedule (the task's range 0.6–1.2, every 0.05).
 SPEED_GRID = tuple(round(0.6 + 0.05 * k, 4) for k in range(13))
 #: Efficient task: the speed window around the target within which only the COT counts.
@@ -56,9 +56,9 @@ def rollout_batch(
     env_id: str, env_kwargs: Mapping[str, Any], actions: np.ndarray, seeds: Sequence[int]
 ) -> dict[str, np.ndarray]:
     """The first episode of every (action, seed) pair, all in one native batch: ``actions`` (P, A)
-    held constant, ``seeds`` (S,). Returns :func:`hexrun_gym.baseline.batch_rollout`'s arrays
+    held constant, ``seeds`` (S,). Returns :func:`hexrun_gym.eval.evaluate.batch_rollout`'s arrays
     reshaped to (P, S)."""
-    from hexrun_gym.baseline import batch_rollout
+    from hexrun_gym.eval.evaluate import batch_rollout
 
     actions = np.asarray(actions, dtype=np.float32)
     p, s = actions.shape[0], len(seeds)
@@ -232,7 +232,7 @@ def optimize(
     progress: bool = True,
     seed: int = 1,
 ) -> dict[str, Any]:
-    """Tunes the constant action of ``task_name`` (see :data:`hexrun_gym.tasks.TASKS`) with
+    """Tunes the constant action of ``task_name`` (see :data:`hexrun_gym.eval.tasks.TASKS`) with
     CMA-ES, ``budget`` candidates (per target speed for the speed task), each scored on ``seeds``
     training episodes. Writes (and resumes) the JSON result at ``out``; returns it."""
     task = TASKS[task_name] if task_name in TASKS else None

@@ -2,7 +2,7 @@
 
 ::
 
-    from hexrun_gym import pretrained
+    from hexrun_gym.eval import pretrained
     pol = pretrained.load("terrain")          # also "speed", "efficient"
     env = gymnasium.make(pol.env_id, **pol.env_kwargs)
     obs, _ = env.reset(seed=0)
@@ -14,12 +14,11 @@ action it is a residual on (the task's best open-loop gait) and the training con
 Acting is plain numpy: torch is needed to train, not to run a shipped policy.
 
 ``hexrun evaluate --pretrained TASK`` scores the paper gait, the best open-loop gait and the shipped
-policy with :func:`hexrun_gym.baseline.evaluate` on the same seeds (:func:`compare`).
+policy with :func:`hexrun_gym.eval.evaluate.evaluate` on the same seeds (:func:`compare`).
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 from collections.abc import Mapping
 from pathlib import Path
@@ -28,7 +27,7 @@ from typing import Any
 import numpy as np
 
 #: Where the shipped policies are.
-DATA_DIR = Path(__file__).resolve().parent / "data" / "pretrained"
+DATA_DIR = Path(__file__).resolve().parents[1] / "data" / "pretrained"
 #: The held-out seeds of the README tables: episode i is seeded TEST_SEED_BASE + i.
 TEST_SEED_BASE = 1_000_000
 
@@ -58,7 +57,7 @@ class Policy:
             self._std = np.sqrt(np.asarray(obs_stats[1], np.float64) + 1e-8)
         self.open_loop: Any = None
         if meta.get("open_loop"):
-            from hexrun_gym.open_loop import OpenLoopPolicy
+            from hexrun_gym.eval.open_loop import OpenLoopPolicy
 
             self.open_loop = OpenLoopPolicy(meta["open_loop"])
         self.obs_dim = self._layers[0][0].shape[1]
@@ -115,11 +114,11 @@ def compare(
     progress: bool = False,
 ) -> dict[str, Any]:
     """The paper gait (zero action), the best open-loop gait and the trained policy, each scored
-    by :func:`hexrun_gym.baseline.evaluate` on episodes seeded ``seed_base + i``. Returns
+    by :func:`hexrun_gym.eval.evaluate.evaluate` on episodes seeded ``seed_base + i``. Returns
     ``{"task", "env_id", "env_kwargs", "episodes", "seed_base", "results": {"paper_gait": M,
     "open_loop_best": M, "trained": M}}`` with M the evaluations' ``metrics``."""
-    from hexrun_gym import open_loop
-    from hexrun_gym.baseline import evaluate
+    from hexrun_gym.eval import open_loop
+    from hexrun_gym.eval.evaluate import evaluate
 
     pol = policy if policy is not None else load(task)
     ol = open_loop.load(task)
@@ -141,7 +140,7 @@ def compare(
 
 
 def _main_metric(task: str) -> str:
-    from hexrun_gym.tasks import get
+    from hexrun_gym.eval.tasks import get
 
     return get(task).metric
 
@@ -196,25 +195,3 @@ def report(task: str, episodes: int = 500, seed_base: int = TEST_SEED_BASE, as_j
         print(f"{task}: {rep['env_id']} {rep['env_kwargs'] or ''}, seeds {seed_base} + i, i < {episodes}\n")
         print(table(rep))
     return rep
-
-
-def _register() -> None:
-    """``hexrun evaluate --pretrained TASK`` for installs without the source tree's ``training``
-    package (whose ``hexrun evaluate`` replaces this one and also scores run directories)."""
-    from hexrun_gym.cli import COMMANDS, command
-
-    if "evaluate" in COMMANDS:
-        return
-
-    @command("evaluate", help="score a shipped policy against the paper gait and the best open-loop gait")
-    def _evaluate(p: argparse.ArgumentParser) -> Any:
-        p.add_argument("--pretrained", required=True, choices=["terrain", "speed", "efficient"])
-        p.add_argument("--episodes", type=int, default=500, help="held-out seeds (default 500)")
-        p.add_argument("--seed-base", type=int, default=TEST_SEED_BASE)
-        p.add_argument("--json", action="store_true", help="print one JSON object")
-
-        def run(args: argparse.Namespace) -> int:
-            report(args.pretrained, args.episodes, args.seed_base, args.json)
-            return 0
-
-        return run

@@ -1,10 +1,10 @@
 """The three training tasks, declared once: their env, their main metric and how it is ranked.
 
 The open-loop optimizer (``hexrun baseline --optimize``), the shipped policies
-(:mod:`hexrun_gym.pretrained`), ``hexrun evaluate --pretrained`` and the training configs
+(:mod:`hexrun_gym.eval.pretrained`), ``hexrun evaluate --pretrained`` and the training configs
 (``training/configs``) all read them from here::
 
-    from hexrun_gym.tasks import TASKS
+    from hexrun_gym.eval.tasks import TASKS
     TASKS["terrain"].env_id        # "HexRunTerrain-v2"
     TASKS["terrain"].metric        # "survival" (higher is better)
 
@@ -23,7 +23,7 @@ from typing import Any
 @dataclass(frozen=True)
 class Task:
     """A training task: ``env_id`` made with ``env_kwargs``, scored by ``metric`` of
-    :func:`hexrun_gym.baseline.evaluate` (``higher_is_better`` says in which direction)."""
+    :func:`hexrun_gym.eval.evaluate.evaluate` (``higher_is_better`` says in which direction)."""
 
     name: str
     env_id: str

@@ -10,7 +10,7 @@
 # std 0.1 costs 4 % of the flat episodes instead of 37 %, and the credit for a fall is 10 decisions
 # away instead of 200.
 task: efficient
-# The env (id and settings) is the task's: hexrun_gym.tasks.TASKS["efficient"] (HexRunSpeed-v3, tracking: speed).
+# The env (id and settings) is the task's: hexrun_gym.eval.tasks.TASKS["efficient"] (HexRunSpeed-v3, tracking: speed).
 algo: ppo
 total_timesteps: 1500000
 num_envs: 32

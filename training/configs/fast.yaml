@@ -1,7 +1,7 @@
 # The fast trainer (python -m training.fast): a lean batched PPO on the native batch, learning a
 # residual on top of the task's best open-loop gait (hexrun_gym/data/open_loop/<task>.json).
 # `common` applies to every task, then the task's own entry. The env is the task's
-# (hexrun_gym.tasks: the latest ids, half-stride decisions, 50 per episode); env_kwargs add to it.
+# (hexrun_gym.eval.tasks: the latest ids, half-stride decisions, 50 per episode); env_kwargs add to it.
 common:
   num_envs: 256
   n_steps: 16

@@ -8,7 +8,7 @@
 # std 0.1 costs 4 % of the flat episodes instead of 37 %, and the credit for a fall is 10 decisions
 # away instead of 200.
 task: speed
-# The env (id and settings) is the task's: hexrun_gym.tasks.TASKS["speed"] (HexRunSpeed-v3).
+# The env (id and settings) is the task's: hexrun_gym.eval.tasks.TASKS["speed"] (HexRunSpeed-v3).
 algo: ppo
 total_timesteps: 1500000
 num_envs: 32

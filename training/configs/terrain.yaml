@@ -7,7 +7,7 @@
 # std 0.1 costs 4 % of the flat episodes instead of 37 %, and the credit for a fall is 10 decisions
 # away instead of 200.
 task: terrain
-# The env (id and settings) is the task's: hexrun_gym.tasks.TASKS["terrain"] (HexRunTerrain-v2).
+# The env (id and settings) is the task's: hexrun_gym.eval.tasks.TASKS["terrain"] (HexRunTerrain-v2).
 algo: ppo
 total_timesteps: 1500000
 num_envs: 32

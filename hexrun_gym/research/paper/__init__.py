@@ -1,12 +1,12 @@
 """``hexrun paper``: every result of the paper's section III regenerated as PNG + CSV.
 
->>> from hexrun_gym.paper import run                      # doctest: +SKIP
+>>> from hexrun_gym.research.paper import run                      # doctest: +SKIP
 >>> summary = run("paper-out", only=["fig4"])             # doctest: +SKIP
 
 Figures: fig2, fig3, fig4, fig5_6, fig7, fig8, fig9, fig10, fig11 and floquet (beyond the paper).
 Each writes ``<name>.png`` and the CSVs behind it; :func:`run` also writes ``summary.json`` with
 the numbers that ``docs/paper.md`` compares with the paper. The data come from
-:mod:`hexrun_gym.paper.data`, the plots from :mod:`hexrun_gym.paper.figures`.
+:mod:`hexrun_gym.research.paper.data`, the plots from :mod:`hexrun_gym.research.paper.figures`.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from hexrun_gym.paper.data import FIGURES, Grid
+from hexrun_gym.research.paper.data import FIGURES, Grid
 
 __all__ = ["FIGURES", "Grid", "run"]
 
@@ -34,7 +34,7 @@ def run(
 
     from tqdm import tqdm
 
-    from hexrun_gym.paper.figures import make, to_json
+    from hexrun_gym.research.paper.figures import make, to_json
 
     grid = grid or Grid.paper()
     names = list(only) if only else list(FIGURES)
@@ -57,39 +57,3 @@ def run(
     summary["_run"] = {"figures": names, "seconds": round(time.perf_counter() - t_all, 3)}
     path.write_text(to_json(summary) + "\n")
     return summary
-
-
-def _register() -> None:
-    import argparse
-
-    from hexrun_gym.cli import command, output_dir
-
-    @command("paper", help="regenerate the paper's section III results as PNG + CSV")
-    def _paper(p: argparse.ArgumentParser) -> Any:
-        p.add_argument(
-            "--out", type=output_dir, default="paper-figures", help="output directory (default: paper-figures)"
-        )
-        p.add_argument(
-            "--only",
-            action="append",
-            default=None,
-            metavar="FIG",
-            help=f"only this figure (repeatable, or comma-separated): {', '.join(FIGURES)}",
-        )
-        p.add_argument("--quick", action="store_true", help="the reduced grid of the tests (seconds)")
-        p.add_argument("--no-progress", action="store_true", help="no progress bar")
-
-        def run(args: argparse.Namespace) -> int:
-            only = [n.strip() for o in args.only for n in o.split(",") if n.strip()] if args.only else None
-            t0 = time.perf_counter()
-            s = run_figures(args.out, only, Grid.quick() if args.quick else None, progress=not args.no_progress)
-            for name in s["_run"]["figures"]:
-                print(f"{name}: {', '.join(s[name]['files'])} ({s[name]['seconds']:.1f} s)")
-            print(f"wrote {args.out}/ in {time.perf_counter() - t0:.1f} s")
-            return 0
-
-        return run
-
-
-run_figures = run
-_register()

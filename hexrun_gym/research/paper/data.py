@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hexrun_gym import _hexrun
-from hexrun_gym.simulator import LEGS, FixedPoint, ModelParams, Record, Simulator, find_fixed_point
+from hexrun_gym.research.simulator import LEGS, FixedPoint, ModelParams, Record, Simulator, find_fixed_point
 
 PI = math.pi
 #: The SLIP-like interleg phase of the paper (Figs. 7-11).

@@ -1,6 +1,6 @@
 """Plots of the paper's section III figures and the CSVs behind them (``hexrun paper``).
 
-:func:`make` computes one figure's data (:mod:`hexrun_gym.paper.data`), writes each of its tables
+:func:`make` computes one figure's data (:mod:`hexrun_gym.research.paper.data`), writes each of its tables
 as ``<table>.csv`` and the plot as ``<figure>.png`` into a directory, and returns the summary.
 matplotlib is imported here only (headless ``Agg`` backend).
 """
@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from hexrun_gym.paper import data as D
+from hexrun_gym.research.paper import data as D
 
 PI = math.pi
 DPI = 100

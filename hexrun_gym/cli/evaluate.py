@@ -1,0 +1,25 @@
+"""``hexrun evaluate --pretrained TASK``: a shipped policy against the paper gait and the best
+open-loop gait (:func:`hexrun_gym.eval.pretrained.report`). The repository's ``training/``, where
+installed, replaces it with its own ``hexrun evaluate``, which also scores run directories."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from hexrun_gym.cli import command
+from hexrun_gym.eval.pretrained import TEST_SEED_BASE, report
+
+
+@command("evaluate", help="score a shipped policy against the paper gait and the best open-loop gait")
+def _evaluate(p: argparse.ArgumentParser) -> Any:
+    p.add_argument("--pretrained", required=True, choices=["terrain", "speed", "efficient"])
+    p.add_argument("--episodes", type=int, default=500, help="held-out seeds (default 500)")
+    p.add_argument("--seed-base", type=int, default=TEST_SEED_BASE)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+    def run(args: argparse.Namespace) -> int:
+        report(args.pretrained, args.episodes, args.seed_base, args.json)
+        return 0
+
+    return run
