@@ -17,9 +17,10 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import pytest
-from hexrun_gym.eval import pretrained
 
 import hexrun_gym
+from hexrun_gym.eval import pretrained
+from hexrun_gym.eval.tasks import TASKS
 
 #: Case → (id, keyword arguments): every family and decision mode, at the latest ids.
 CASES: dict[str, tuple[str, dict[str, Any]]] = {
@@ -121,8 +122,7 @@ def current() -> dict[str, str]:
     out: dict[str, str] = {}
     for name, (env_id, kw) in CASES.items():
         out[f"single/{name}"] = single_rollout(env_id, kw)
-        vec_kw = {k: v for k, v in kw.items() if k != "max_episode_steps"}
-        out[f"vector/{name}"] = vector_rollout(env_id, vec_kw)
+        out[f"vector/{name}"] = vector_rollout(env_id, kw)
     out["fixed_point"] = fixed_point()
     for task in pretrained.available():
         out[f"shipped/{task}"] = shipped_scores(task)
@@ -133,15 +133,14 @@ def current() -> dict[str, str]:
 def test_rollouts_unchanged(name: str) -> None:
     env_id, kw = CASES[name]
     assert single_rollout(env_id, kw) == EXPECTED[f"single/{name}"]
-    vec_kw = {k: v for k, v in kw.items() if k != "max_episode_steps"}
-    assert vector_rollout(env_id, vec_kw) == EXPECTED[f"vector/{name}"]
+    assert vector_rollout(env_id, kw) == EXPECTED[f"vector/{name}"]
 
 
 def test_fixed_point_unchanged() -> None:
     assert fixed_point() == EXPECTED["fixed_point"]
 
 
-@pytest.mark.parametrize("task", ["terrain", "speed", "efficient"])
+@pytest.mark.parametrize("task", list(TASKS))
 def test_shipped_scores_unchanged(task: str) -> None:
     assert shipped_scores(task) == EXPECTED[f"shipped/{task}"]
 

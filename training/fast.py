@@ -10,7 +10,7 @@ zero action), and π's mean starts near zero, so training starts from the best b
 
 A run writes ``runs/fast-<task>-<stamp>/``: ``config.json`` (settings, seeds, versions, wall time),
 ``policy.npz`` (final: actor weights, observation statistics, the open-loop base; loadable with
-:func:`hexrun_gym.pretrained.load_file`), ``best_policy.npz`` (best periodic evaluation on the
+:func:`hexrun_gym.eval.pretrained.load_file`), ``best_policy.npz`` (best periodic evaluation on the
 evaluation seeds by the task's main metric), ``progress.csv``, ``evaluations.csv``.
 
 The network is :class:`training.actor_critic.ActorCritic`: actor and critic in one flat buffer, one
@@ -50,7 +50,7 @@ if TYPE_CHECKING:
 
     import torch
 
-    from hexrun_gym.tasks import Task
+    from hexrun_gym.eval.tasks import Task
     from training.actor_critic import ActorCritic
 
 #: The fast trainer's defaults (``configs/fast.yaml`` per task overrides).
@@ -58,7 +58,7 @@ CONFIG_PATH = Path(__file__).resolve().parent / "configs" / "fast.yaml"
 
 DEFAULTS: dict[str, Any] = {
     "task": "terrain",
-    "env_kwargs": {},  # on top of the task's (hexrun_gym.tasks)
+    "env_kwargs": {},  # on top of the task's (hexrun_gym.eval.tasks)
     "train_env_kwargs": {},  # on top of those, for the training members only (not the evaluations)
     "total_timesteps": 2_000_000,
     "num_envs": 256,
@@ -93,7 +93,7 @@ DEFAULTS: dict[str, Any] = {
 
 def load_config(task: str) -> dict[str, Any]:
     """The defaults updated by ``configs/fast.yaml``'s ``common`` and ``<task>`` entries."""
-    from hexrun_gym.tasks import get
+    from hexrun_gym.eval.tasks import get
 
     get(task)
     cfg = copy.deepcopy(DEFAULTS)
@@ -142,7 +142,7 @@ def save_policy(
     env_id: str,
     env_kwargs: Mapping[str, Any],
 ) -> None:
-    """Writes the policy file read by :func:`hexrun_gym.pretrained.load_file`."""
+    """Writes the policy file read by :func:`hexrun_gym.eval.pretrained.load_file`."""
     meta = {
         "schema": "hexrun.policy/1",
         "task": cfg["task"],
@@ -166,7 +166,7 @@ class NativeBatch:
     """``n`` members of a registered hexrun id in ``parts`` native batches (Rust; same-step
     autoreset: a finished member's row is already the next episode's first observation, its last
     one is in ``final``). Member i is seeded ``seed + i`` at the first reset, as in
-    :class:`hexrun_gym.sb3.HexRunSB3VecEnv`, whatever ``parts`` is. Each part's step releases the
+    :class:`hexrun_gym.envs.sb3.HexRunSB3VecEnv`, whatever ``parts`` is. Each part's step releases the
     GIL, so one part can step in a thread while the policy runs on another."""
 
     def __init__(self, env_id: str, n: int, seed: int, parts: int = 1, **kwargs: Any) -> None:
@@ -221,7 +221,7 @@ def train(cfg: dict[str, Any], out: str | Path | None = None) -> Path:
 def _train(cfg: dict[str, Any], out: str | Path | None) -> Path:
     import torch
 
-    from hexrun_gym import open_loop
+    from hexrun_gym.eval import open_loop
 
     s = _Settings.from_config(cfg, out)
     torch.set_num_threads(s.rollout_threads)
@@ -296,7 +296,7 @@ class _Settings:
 
     @staticmethod
     def from_config(cfg: dict[str, Any], out: str | Path | None) -> _Settings:
-        from hexrun_gym.tasks import get
+        from hexrun_gym.eval.tasks import get
 
         cfg = copy.deepcopy(cfg)
         task = get(cfg["task"])
@@ -458,7 +458,7 @@ class _Rollouts:
     def __init__(self, s: _Settings, env: NativeBatch, layout: SampleLayout, base: Any, learner: _Learner) -> None:
         from concurrent.futures import Future, ThreadPoolExecutor
 
-        from hexrun_gym.vector import COL_REWARD, COL_TERMINATED, COL_TRUNCATED
+        from hexrun_gym.envs.vector import COL_REWARD, COL_TERMINATED, COL_TRUNCATED
 
         self.s, self.env, self.layout, self.base, self.learner = s, env, layout, base, learner
         self.disc_ret = np.zeros(s.n)
@@ -609,8 +609,8 @@ class _Evaluator:
         return False
 
     def evaluate(self, step: int) -> None:
-        from hexrun_gym import pretrained
-        from hexrun_gym.baseline import batch_rollout
+        from hexrun_gym.eval import pretrained
+        from hexrun_gym.eval.evaluate import batch_rollout
 
         s, agent, obs_rms = self.s, self.learner.agent, self.learner.obs_rms
         pol = pretrained.Policy(
@@ -819,7 +819,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from hexrun_gym.tasks import TASKS
+    from hexrun_gym.eval.tasks import TASKS
 
     p.add_argument("--task", default="terrain", choices=list(TASKS))
     p.add_argument("--total-timesteps", type=int)

@@ -1,4 +1,4 @@
-"""The main job of ``make run``: on rough terrain (``HexRunTerrain-v1``), score the paper's gait and
+"""The main job of ``make run``: on rough terrain (``HexRunTerrain-v2``), score the paper's gait and
 the best open-loop gait (the shipped CMA-ES result), train the fast trainer's policy on top of the
 best open-loop gait, and score it on the same held-out seeds with the evaluator of
 ``hexrun baseline``; the table ends with whether the intervals of the main metric (survival)
@@ -29,8 +29,8 @@ def separated(a: Mapping[str, Any], b: Mapping[str, Any], higher_is_better: bool
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    from hexrun_gym import pretrained
-    from hexrun_gym.tasks import TASKS, get
+    from hexrun_gym.eval import pretrained
+    from hexrun_gym.eval.tasks import TASKS, get
     from training import fast
 
     p = argparse.ArgumentParser(prog="python -m training.main", description=__doc__.split("\n\n")[0])

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 def main(argv: Sequence[str] | None = None) -> None:
     p = argparse.ArgumentParser(prog="python -m training.sb3_snippet", description=__doc__.split("\n\n")[0])
-    p.add_argument("--env", default="HexRunTerrain-v1")
+    p.add_argument("--env", default="HexRunTerrain-v2")
     p.add_argument("--steps", type=int, default=500_000)
     p.add_argument("--episodes", type=int, default=200)
     args = p.parse_args(argv)
@@ -22,9 +22,9 @@ def main(argv: Sequence[str] | None = None) -> None:
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecMonitor
 
-    from hexrun_gym.baseline import evaluate
-    from hexrun_gym.pretrained import TEST_SEED_BASE
-    from hexrun_gym.sb3 import HexRunSB3VecEnv
+    from hexrun_gym.envs.sb3 import HexRunSB3VecEnv
+    from hexrun_gym.eval.evaluate import evaluate
+    from hexrun_gym.eval.pretrained import TEST_SEED_BASE
 
     torch.set_num_threads(1)
     t = time.time()

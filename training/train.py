@@ -38,7 +38,7 @@ import numpy as np
 import yaml
 
 #: Where the per-task default configurations live: ``<task>.yaml`` for each task of the task table
-#: (``hexrun_gym.tasks.TASKS``).
+#: (``hexrun_gym.eval.tasks.TASKS``).
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 #: Seeds of the periodic evaluation during training (never the held-out test seeds).
 EVAL_SEED_BASE = 500_000
@@ -48,7 +48,7 @@ TEST_SEED_BASE = 1_000_000
 #: The defaults every configuration starts from.
 DEFAULTS: dict[str, Any] = {
     "task": "efficient",
-    # None: the task's env (hexrun_gym.tasks.TASKS[task]); env_kwargs add to the task's.
+    # None: the task's env (hexrun_gym.eval.tasks.TASKS[task]); env_kwargs add to the task's.
     "env_id": None,
     "env_kwargs": {},
     "algo": "ppo",
@@ -138,7 +138,7 @@ def load_config(task: str | None = None, path: str | os.PathLike[str] | None = N
     """The defaults, updated by a task's YAML (``task``) or by a YAML file (``path``)."""
     cfg = copy.deepcopy(DEFAULTS)
     if path is None and task is not None:
-        from hexrun_gym.tasks import TASKS
+        from hexrun_gym.eval.tasks import TASKS
 
         if task not in TASKS:
             raise ValueError(f"task {task!r}: allowed {sorted(TASKS)}")
@@ -147,7 +147,7 @@ def load_config(task: str | None = None, path: str | os.PathLike[str] | None = N
         with open(path) as f:
             cfg = deep_update(cfg, yaml.safe_load(f) or {})
     if cfg.get("env_id") is None:
-        from hexrun_gym.tasks import get
+        from hexrun_gym.eval.tasks import get
 
         t = get(cfg["task"])
         cfg["env_id"] = t.env_id
@@ -163,7 +163,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The command-line flags of training (also used by ``hexrun train``)."""
-    from hexrun_gym.tasks import TASKS
+    from hexrun_gym.eval.tasks import TASKS
 
     p.add_argument("--task", choices=sorted(TASKS), help="use configs/<task>.yaml")
     p.add_argument("--config", help="a YAML configuration (overrides --task's file)")
@@ -217,8 +217,8 @@ def config_from_args(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def make_vec_env(env_id: str, num_envs: int, seed: int, env_kwargs: Mapping[str, Any] | None = None) -> Any:
-    """The native vector env as an SB3 ``VecEnv`` (the adapter of ``hexrun_gym.sb3``), seeded."""
-    from hexrun_gym.sb3 import HexRunSB3VecEnv
+    """The native vector env as an SB3 ``VecEnv`` (the adapter of ``hexrun_gym.envs.sb3``), seeded."""
+    from hexrun_gym.envs.sb3 import HexRunSB3VecEnv
 
     return HexRunSB3VecEnv(env_id, num_envs=num_envs, seed=seed, **dict(env_kwargs or {}))
 
@@ -287,13 +287,13 @@ def versions() -> dict[str, str]:
 def _periodic_eval_callback(cfg: dict[str, Any], run_dir: Path, vecnorm_getter: Callable[[], Any]) -> Any:
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from hexrun_gym.baseline import evaluate
+    from hexrun_gym.eval.evaluate import evaluate
 
     freq = int(cfg["eval"]["freq"])
     episodes = int(cfg["eval"]["episodes"])
 
     class SharedEvalCallback(BaseCallback):
-        """Every ``freq`` env steps scores the deterministic policy with ``hexrun_gym.baseline``'s
+        """Every ``freq`` env steps scores the deterministic policy with ``hexrun_gym.eval.evaluate``'s
         evaluator on fixed seeds; logs to TensorBoard and ``evaluations.csv``; keeps the best."""
 
         def __init__(self) -> None:
@@ -344,7 +344,7 @@ def _periodic_eval_callback(cfg: dict[str, Any], run_dir: Path, vecnorm_getter: 
 
 
 def summarize(result: Mapping[str, Any]) -> dict[str, dict[str, float]]:
-    """The metrics of a ``hexrun_gym.baseline.evaluate`` result as {metric: {mean, low, high, n}}
+    """The metrics of a ``hexrun_gym.eval.evaluate.evaluate`` result as {metric: {mean, low, high, n}}
     (NaN where a metric has no finite value)."""
     out = {}
     for k, m in result["metrics"].items():

@@ -148,7 +148,7 @@ def env_of(spec: Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
     cfg = spec["cfg"]
     if spec["trainer"] == "sb3":
         return str(cfg["env_id"]), dict(cfg["env_kwargs"])
-    from hexrun_gym.tasks import get
+    from hexrun_gym.eval.tasks import get
 
     t = get(cfg["task"])
     return t.env_id, {**t.env_kwargs, **dict(cfg.get("env_kwargs") or {})}
@@ -170,7 +170,7 @@ def run_trial(spec: Mapping[str, Any], baseline: Mapping[str, Any] | None = None
         report = evaluate.compare(run_dir, episodes, seed_base=seed_base, baseline=baseline)
         return {"run_dir": str(run_dir), "results": report["results"]}
 
-    from hexrun_gym import pretrained
+    from hexrun_gym.eval import pretrained
     from training import fast
 
     fast.train(spec["cfg"], run_dir)
@@ -334,7 +334,7 @@ def summary_table(rows: Sequence[Mapping[str, Any]]) -> str:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The command-line flags of ``python -m training.tune`` (also ``hexrun tune``)."""
-    from hexrun_gym.tasks import TASKS
+    from hexrun_gym.eval.tasks import TASKS
 
     p.add_argument("--trainer", choices=sorted(TRAINERS), default="sb3", help="training.train (sb3) or training.fast")
     p.add_argument("--task", choices=list(TASKS), help="the task's configuration")

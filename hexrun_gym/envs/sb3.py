@@ -8,7 +8,7 @@ so ``VecMonitor(info_keywords=...)`` and callbacks can read them.
 
 >>> from stable_baselines3 import PPO
 >>> from stable_baselines3.common.vec_env import VecMonitor
->>> venv = VecMonitor(HexRunSB3VecEnv("HexRun-v0", num_envs=8, seed=0), info_keywords=("x_velocity",))
+>>> venv = VecMonitor(HexRunSB3VecEnv("HexRun-v2", num_envs=8, seed=0), info_keywords=("x_velocity",))
 >>> model = PPO("MlpPolicy", venv, device="cpu")  # doctest: +SKIP
 """
 
@@ -28,11 +28,11 @@ try:
 except ModuleNotFoundError as e:  # pragma: no cover - exercised by the light venv's test
     if e.name is None or e.name.partition(".")[0] != "stable_baselines3":
         raise
-    raise missing("stable_baselines3", "hexrun_gym.sb3") from e
+    raise missing("stable_baselines3", "hexrun_gym.envs.sb3") from e
 
 from hexrun_gym import _hexrun
 from hexrun_gym.envs.base import HexRunBaseEnv
-from hexrun_gym.vector import _CONTACTS, COL_EPISODE_STEP, COL_INFO, COL_REWARD, COL_TERMINATED, COL_TRUNCATED
+from hexrun_gym.envs.vector import _CONTACTS, COL_EPISODE_STEP, COL_INFO, COL_REWARD, COL_TERMINATED, COL_TRUNCATED
 
 _FAILURES: dict[int, str] = dict(_hexrun.FAILURE_REASONS)
 #: The failure code's column in the scalar rows (hexrun-env's wire table).
@@ -62,7 +62,7 @@ class HexRunSB3VecEnv(VecEnv):
 
     def __init__(
         self,
-        env_id: str = "HexRun-v0",
+        env_id: str = "HexRun-v2",
         num_envs: int = 8,
         *,
         seed: int | None = None,
