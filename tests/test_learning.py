@@ -1,6 +1,6 @@
 """Learning on top of the gait: the latest ids (half-stride decisions), the best open-loop gaits (CMA-ES, their shipped
 results), the batch rollouts, the fast trainer and the shipped policies. Nothing here checks that
-a policy learned (that takes millions of steps; the README's Training section has the runs); the
+a policy learned (that takes millions of steps; docs/training.md has the runs); the
 trainers run a few thousand steps."""
 
 from __future__ import annotations

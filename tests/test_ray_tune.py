@@ -1,5 +1,5 @@
 """``hexrun tune`` / ``training.tune``: the trials (seeds × overrides), their command lines, and
-the README's Tune grid on a real local Ray: two SB3 trials writing ``training.train`` run
+the Tune grid of docs/integrations.md on a real local Ray: two SB3 trials writing ``training.train`` run
 directories, scored on held-out seeds by ``training.evaluate``, in a summary table."""
 
 from __future__ import annotations

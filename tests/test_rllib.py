@@ -1,5 +1,5 @@
 """RLlib: the env classes take RLlib's positional ``env_config``; ``env="HexRun-v2"`` resolves in
-RLlib's env runners through Ray's worker set-up hook (the README's snippet, run as written on a
+RLlib's env runners through Ray's worker set-up hook (the snippet of docs/integrations.md, run as written on a
 fresh local Ray); an env class with its ``env_config`` trains on a real local Ray."""
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The training loop end to end: a few thousand PPO steps (and a few SAC steps) on the native
 vector env, saving, loading, evaluation against the zero action, rendering. Whether it learned is
-not checked here (that takes millions of steps; see the README's Training section)."""
+not checked here (that takes millions of steps; see docs/training.md)."""
 
 from __future__ import annotations
 

@@ -161,8 +161,8 @@ def test_autoreset_mode_argument() -> None:
     assert HexRunVectorEnv(num_envs=2).autoreset_mode is AutoresetMode.NEXT_STEP
     with pytest.raises(ValueError, match=r"autoreset_mode = 'same_step': allowed AutoresetMode\.NEXT_STEP"):
         HexRunVectorEnv(num_envs=2, autoreset_mode="same_step")
-    # Gymnasium passes no vector_kwargs to a vector entry point (the README says to use the
-    # keyword): if a Gymnasium version starts to, this fails and the README should say so.
+    # Gymnasium passes no vector_kwargs to a vector entry point (docs/envs.md says to use the
+    # keyword): if a Gymnasium version starts to, this fails and docs/envs.md should say so.
     with pytest.raises(gym.error.Error, match="vector_kwargs"):
         gym.make_vec(
             "HexRun-v2",

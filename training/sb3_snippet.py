@@ -1,4 +1,4 @@
-"""The README's stable-baselines3 snippet on a v1 id, SB3's defaults throughout, scored against the
+"""The stable-baselines3 snippet of docs/integrations.md on the terrain id, SB3's defaults throughout, scored against the
 paper gait on held-out seeds with the shared evaluator.
 
     python -m training.sb3_snippet --steps 500000 --episodes 200

@@ -1,5 +1,5 @@
 # The first setting tried: decisions every control_dt = 0.05 (decision: fixed, 1000 steps), gSDE
-# exploration. Kept for comparison (README, Training); the task's default is ../efficient.yaml.
+# exploration. Kept for comparison (docs/training.md); the task's default is ../efficient.yaml.
 #   python -m training.train --config training/configs/control_dt/efficient.yaml
 # Efficient running on flat ground: the paper gait's speed (0.902) at a lower cost of transport.
 # HexRun-v2's reward (forward·v − ctrl_cost·P⁺ + healthy) is linear in v and P⁺ and the low-power

@@ -1,5 +1,5 @@
 # The first setting tried: decisions every control_dt = 0.05 (decision: fixed, 1000 steps), gSDE
-# exploration. Kept for comparison (README, Training); the task's default is ../speed.yaml.
+# exploration. Kept for comparison (docs/training.md); the task's default is ../speed.yaml.
 #   python -m training.train --config training/configs/control_dt/speed.yaml
 # Speed tracking: a target speed v* in (0.6, 1.2) per episode, in the observation; the reward
 # adds exp(-((v - v*)/0.25)^2). Goal: run at v* (the open-loop gait runs at ~0.9 whatever v* is).

@@ -1,5 +1,5 @@
 # The first setting tried: decisions every control_dt = 0.05 (decision: fixed, 1000 steps), gSDE
-# exploration. Kept for comparison (README, Training); the task's default is ../terrain.yaml.
+# exploration. Kept for comparison (docs/training.md); the task's default is ../terrain.yaml.
 #   python -m training.train --config training/configs/control_dt/terrain.yaml
 # Rough terrain: random ±25 % step-ups/downs every 1–3 h0 and random pushes (up to 1 m g for 0.1).
 # Goal: survive and keep speed where the open-loop gait falls.

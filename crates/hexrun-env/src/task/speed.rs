@@ -5,7 +5,7 @@
 //! of each step's: the observation adds the distance lag `v*·t − (x − x_start)` behind a point
 //! moving at v* since the reset, and the tracking term is
 //! `tracking_reward_weight · exp(−|lag| / lag_scale)`. The episode's mean speed error, the metric
-//! of the README's speed task, is `|lag| / t` at its end.
+//! of the speed task (docs/training.md), is `|lag| / t` at its end.
 
 use super::logic::{table_default, TaskLogic};
 use crate::error::EnvError;
