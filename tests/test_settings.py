@@ -14,8 +14,9 @@ from ids import FLAT, fixed_step
 import hexrun_gym  # noqa: F401
 from hexrun_gym import _hexrun
 from hexrun_gym.envs import HexRunEnv, HexRunSpeedEnv, HexRunTerrainEnv
-from hexrun_gym.envs.base import NUM_ACTIONS, PYTHON_ARGS, as_params, python_default, settings, type_cell
+from hexrun_gym.envs.base import NUM_ACTIONS, PYTHON_ARGS, python_default, settings, type_cell
 from hexrun_gym.envs.vector import COL_FIRST_STEP
+from hexrun_gym.params import as_params
 
 CLASSES = {"flat": HexRunEnv, "terrain": HexRunTerrainEnv, "speed": HexRunSpeedEnv}
 

@@ -11,7 +11,7 @@ import pytest
 
 from hexrun_gym import ModelParams, _hexrun, find_fixed_point
 from hexrun_gym.cli import main
-from hexrun_gym.envs.base import h_range
+from hexrun_gym.params import h_range
 from hexrun_gym.research import sweep as S
 
 PI = math.pi

@@ -128,7 +128,7 @@ def seed_int(text: str) -> int:
 
 def rk4_step(text: str) -> float:
     """The RK4 step h, in the range of the env setting ``h``."""
-    from hexrun_gym.envs.base import h_range
+    from hexrun_gym.params import h_range
 
     v = finite_float(text)
     lo, hi, allowed = h_range()

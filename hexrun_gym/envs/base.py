@@ -17,6 +17,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from hexrun_gym import _hexrun
+from hexrun_gym.params import as_params
 
 if TYPE_CHECKING:
     from hexrun_gym.envs.rendering import EnvRenderer
@@ -79,14 +80,6 @@ def settings(task: str) -> list[dict[str, Any]]:
     """The env settings of a task from the Rust table (hexrun-env's ``settings``): dicts with
     ``name``, ``type``, ``default``, ``range``, ``doc`` and ``task_only``."""
     return [dict(s) for s in _hexrun.env_settings(task)]
-
-
-def h_range() -> tuple[float, float, str]:
-    """The RK4 steps the Python API takes (the env setting ``h``'s closed range, which the
-    binding's ``Simulator``, fixed-point search and sweeps check too): (low, high, its text)."""
-    entry = next(s for s in settings("flat") if s["name"] == "h")
-    lo, hi = (float(x) for x in entry["range"].strip("[]").split(","))
-    return lo, hi, entry["range"]
 
 
 def python_default(s: Mapping[str, Any]) -> Any:
@@ -182,18 +175,6 @@ def _signature(task: str) -> inspect.Signature:
     for n, t, d, _ in PYTHON_ARGS:
         params.append(inspect.Parameter(n, inspect.Parameter.KEYWORD_ONLY, default=d, annotation=t))
     return inspect.Signature(params, return_annotation=None)
-
-
-def as_params(params: _hexrun.ModelParams | Mapping[str, Any] | None) -> _hexrun.ModelParams:
-    """The model parameters: None is the paper's gait (Table II, f = 0.5, φ0 = 0.175π, d_l = 0);
-    a mapping overrides some of the paper gait's parameters."""
-    if params is None:
-        return _hexrun.ModelParams.paper()
-    if isinstance(params, _hexrun.ModelParams):
-        return params
-    if isinstance(params, Mapping):
-        return _hexrun.ModelParams.paper().replace(**dict(params))
-    raise TypeError(f"params must be a hexrun_gym.ModelParams, a dict of overrides or None, not {type(params)}")
 
 
 def initial_state_tuple(state: Any) -> tuple[float, float, float, float, float, float, float]:

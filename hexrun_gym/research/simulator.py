@@ -138,7 +138,7 @@ class Simulator:
         max_pitch: float = 1.2,
         event_location: str = "rk4_map",
     ) -> None:
-        from hexrun_gym.envs.base import as_params
+        from hexrun_gym.params import as_params
 
         self.params = as_params(params)
         kind, xs, zs = ("flat", None, None) if terrain is None else terrain
@@ -317,7 +317,7 @@ def find_fixed_point(
     return map, with its Floquet multipliers. ``guess`` = (ẋ, θ̇_b, z, θ_b, φ) of a start apex;
     ``h`` and ``event_location`` as for :class:`Simulator`. Raises ValueError if the gait falls or
     does not settle."""
-    from hexrun_gym.envs.base import as_params
+    from hexrun_gym.params import as_params
 
     d = _hexrun.find_fixed_point(as_params(params), h=h, guess=guess, event_location=event_location)
     floquet = np.array([complex(re, im) for re, im in d["floquet"]], dtype=np.complex128)

@@ -45,8 +45,8 @@ import numpy as np
 
 from hexrun_gym import _hexrun
 from hexrun_gym._hexrun import ModelParams
-from hexrun_gym.envs.base import h_range
 from hexrun_gym.optional import require
+from hexrun_gym.params import h_range
 
 #: Version of the output directory's layout (part of the fingerprint).
 FORMAT = "hexrun-sweep/1"
