@@ -16,8 +16,10 @@
 pub mod analysis;
 pub mod continuation;
 pub mod events;
+pub mod interval;
 pub mod isa;
 pub mod lanes;
+pub mod limits;
 pub mod model;
 pub mod params;
 pub mod record;

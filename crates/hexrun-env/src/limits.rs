@@ -1,65 +1,28 @@
-//! The limits of a state the env can step and save: velocities, position and time, and the
-//! checks of an engine state and an exact initial state against them.
+//! The limits of a state the env can step and save. They are the research API's
+//! ([`hexrun_core::limits`], one home): this module re-exports them and gives the checks the
+//! env's error type.
 
 use crate::error::EnvError;
-use hexrun_core::model::idx;
+use hexrun_core::limits::{self, LimitError};
 use hexrun_core::{BodyState, SimState};
 
-/// Observation bound on velocities (also the largest |velocity| of an initial or saved state).
-pub const V_MAX: f64 = 50.0;
-/// Largest |x| of an initial or saved state (÷ h0): beyond it steps of x lose the precision that
-/// translation invariance needs.
-pub const X_MAX: f64 = 1e6;
-/// Largest time of a saved state: far below where t + h == t.
-pub const T_MAX: f64 = 1e9;
+pub use hexrun_core::limits::{T_MAX, V_MAX, X_MAX};
 
-/// Checks that an engine state can be stepped: time within [0, [`T_MAX`]], and unless it has
-/// fallen, finite, position within [`X_MAX`], velocities within [`V_MAX`]; a valid feedforward
-/// pattern.
-pub fn check_sim_state(s: &SimState) -> Result<(), EnvError> {
-    let bad = |what: String| Err(EnvError::State(format!("invalid state: {what}")));
-    if !(s.t.is_finite() && (0.0..=T_MAX).contains(&s.t)) {
-        return bad(format!("t = {} (allowed [0, {T_MAX:e}])", s.t));
-    }
-    if s.failure.is_some() {
-        // A state that has fallen (possibly diverged: non-finite) never advances again; it is
-        // kept as it was, so that a finished episode still round-trips.
-        return s.feedforward.validate().map_err(EnvError::from);
-    }
-    if let Some(k) = s.y.iter().position(|v| !v.is_finite()) {
-        return bad(format!("component {k} of the state vector is {}", s.y[k]));
-    }
-    if s.y[idx::X].abs() > X_MAX {
-        return bad(format!("x = {} (allowed |x| <= {X_MAX:e})", s.y[idx::X]));
-    }
-    for (name, k) in [("xd", idx::XD), ("zd", idx::ZD), ("thd", idx::THD)] {
-        if s.y[k].abs() > V_MAX {
-            return bad(format!("{name} = {} (allowed |{name}| <= {V_MAX})", s.y[k]));
+impl From<LimitError> for EnvError {
+    fn from(e: LimitError) -> Self {
+        match e {
+            LimitError::Param(e) => EnvError::Param(e),
+            LimitError::Out(s) => EnvError::State(s),
         }
     }
-    if !s.foot_z.iter().chain([&s.liftoff_loss, &s.foot_ke_loss]).all(|v| v.is_finite()) {
-        return bad("foot heights or losses not finite".into());
-    }
-    s.feedforward.validate()?;
-    Ok(())
 }
 
-/// Checks an exact initial state: finite, |x| ≤ [`X_MAX`], velocities within [`V_MAX`].
+/// [`hexrun_core::limits::check_sim_state`] as an [`EnvError`].
+pub fn check_sim_state(s: &SimState) -> Result<(), EnvError> {
+    limits::check_sim_state(s).map_err(EnvError::from)
+}
+
+/// [`hexrun_core::limits::check_initial_state`] as an [`EnvError`].
 pub fn check_initial_state(b: &BodyState, phase: f64) -> Result<(), EnvError> {
-    let vals = [b.x, b.z, b.th, b.xd, b.zd, b.thd, phase];
-    if vals.iter().any(|v| !v.is_finite()) {
-        return Err(EnvError::State(format!("the initial state must be finite, got {vals:?}")));
-    }
-    if b.x.abs() > X_MAX {
-        return Err(EnvError::State(format!("initial x = {}: allowed |x| <= {X_MAX:e}", b.x)));
-    }
-    for (name, v) in [("xd", b.xd), ("zd", b.zd), ("thd", b.thd)] {
-        if v.abs() > V_MAX {
-            return Err(EnvError::State(format!("initial {name} = {v}: allowed |{name}| <= {V_MAX}")));
-        }
-    }
-    if phase.abs() > 1e6 {
-        return Err(EnvError::State(format!("initial phase = {phase}: allowed |phase| <= 1e6")));
-    }
-    Ok(())
+    limits::check_initial_state(b, phase).map_err(EnvError::from)
 }

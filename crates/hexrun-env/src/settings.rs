@@ -34,9 +34,9 @@ macro_rules! number {
     };
 }
 
-/// The time step bounds of the env's RK4 integration: below the lower bound the orbit search
-/// at construction takes seconds (h = 1e-5: 14 s) and a step millions of RK4 steps.
-pub const H_RANGE: Interval = Interval::closed(1e-3, hexrun_core::H_MAX);
+/// The time step bounds of the env's RK4 integration: the research API's
+/// ([`hexrun_core::limits::H_RANGE`]).
+pub use hexrun_core::limits::H_RANGE;
 
 /// The settings every task has.
 pub const COMMON: &[Setting<EnvConfig>] = &[

@@ -3,7 +3,7 @@
 use crate::convert::guarded;
 use crate::model_params::params_arg;
 use crate::sim_state::PySimState;
-use crate::simulator::{check_h, event_location_arg};
+use crate::simulator::event_location_arg;
 use hexrun_core::analysis::FixedPointOptions;
 use hexrun_core::continuation::orbit_with_energetics;
 use hexrun_core::{Apex, SimConfig};
@@ -30,7 +30,7 @@ fn find_fixed_point<'py>(
     event_location: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = params_arg(params)?;
-    check_h(h)?;
+    hexrun_core::limits::check_h(h).map_err(crate::convert::value_error)?;
     let opts = FixedPointOptions {
         config: SimConfig { h, events: event_location_arg(event_location)?, ..SimConfig::default() },
         guess: guess_apex(guess),

@@ -6,7 +6,6 @@
 //! result into numpy arrays.
 
 use crate::analysis::guess_apex;
-use crate::simulator::check_h;
 use hexrun_core::analysis::{canonical, find_fixed_point, FixedPointOptions, PeriodicOrbit};
 use hexrun_core::continuation::orbits_each;
 use hexrun_core::sweep::{self, OrbitPoint, SettleCriterion, MAX_ROA_STRIDES, MAX_SWEEP_POINTS};
@@ -25,7 +24,7 @@ fn sweep_params(frequency: f64, phi0: f64, d_l: f64, slip: bool) -> PyResult<Mod
 }
 
 fn options(h: f64, guess: Option<(f64, f64, f64, f64, f64)>) -> PyResult<FixedPointOptions> {
-    check_h(h)?;
+    hexrun_core::limits::check_h(h).map_err(crate::convert::value_error)?;
     Ok(FixedPointOptions {
         config: SimConfig { h, ..SimConfig::default() },
         guess: guess_apex(guess),

@@ -52,7 +52,7 @@ impl PySimState {
     #[staticmethod]
     fn from_bytes(data: &[u8]) -> PyResult<Self> {
         let inner = sim_state_from_bytes(data).map_err(value_error)?;
-        hexrun_env::limits::check_sim_state(&inner).map_err(value_error)?;
+        hexrun_core::limits::check_sim_state(&inner).map_err(value_error)?;
         Ok(PySimState { inner })
     }
     fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {

@@ -3,11 +3,10 @@
 use crate::convert::{body_tuple, events_tuple, guarded, value_error, Interrupt};
 use crate::model_params::params_arg;
 use crate::sim_state::PySimState;
+use hexrun_core::limits::{check_h, check_initial_state, check_sim_state};
 use hexrun_core::record::{record, RecordSpec};
 use hexrun_core::sim::FailureBounds;
 use hexrun_core::{BodyState, EventLocation, Feedforward, Impulse, SimConfig, Simulator, Terrain, NUM_LEGS};
-use hexrun_env::limits::check_sim_state;
-use hexrun_env::settings::H_RANGE;
 use hexrun_env::wire::contact_code;
 use hexrun_env::EnvError;
 use numpy::{PyArray1, PyArrayMethods};
@@ -33,15 +32,6 @@ pub fn event_location_arg(name: &str) -> PyResult<EventLocation> {
     [EventLocation::Rk4Map, EventLocation::DenseOutput].into_iter().find(|e| e.name() == name).ok_or_else(
         || PyValueError::new_err(format!("event_location = {name:?}: allowed 'rk4_map', 'dense_output'")),
     )
-}
-
-/// Checks the RK4 step against the env's range (the same bound as the env setting `h`).
-pub fn check_h(h: f64) -> PyResult<()> {
-    if H_RANGE.contains(h) {
-        Ok(())
-    } else {
-        Err(PyValueError::new_err(format!("h = {}: allowed {H_RANGE}", hexrun_env::settings::fmt_num(h))))
-    }
 }
 
 /// The engine: one hexapod, stepped in fixed RK4 steps with located events.
@@ -80,7 +70,7 @@ impl PySimulator {
         event_location: &str,
     ) -> PyResult<Self> {
         let p = params_arg(params)?;
-        check_h(h)?;
+        check_h(h).map_err(value_error)?;
         let cfg = SimConfig {
             h,
             bounds: FailureBounds { min_height, max_height, max_pitch },
@@ -95,7 +85,7 @@ impl PySimulator {
     fn reset(&mut self, body: (f64, f64, f64, f64, f64, f64), phase: f64) -> PyResult<()> {
         let (x, z, th, xd, zd, thd) = body;
         let b = BodyState { x, z, th, xd, zd, thd };
-        hexrun_env::limits::check_initial_state(&b, phase).map_err(value_error)?;
+        check_initial_state(&b, phase).map_err(value_error)?;
         self.inner.reset(b, phase);
         Ok(())
     }

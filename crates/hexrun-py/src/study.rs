@@ -5,7 +5,6 @@
 
 use crate::model_params::PyModelParams;
 use crate::paper::orbit_points;
-use crate::simulator::check_h;
 use hexrun_core::analysis::FixedPointOptions;
 use hexrun_core::study::{check_chunk, pool, study_on, Start, StudyPoint};
 use hexrun_core::sweep::SettleCriterion;
@@ -33,7 +32,7 @@ fn study_chunk<'py>(
     max_strides: usize,
     threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    check_h(h)?;
+    hexrun_core::limits::check_h(h).map_err(crate::convert::value_error)?;
     let crit = SettleCriterion { tol, max_strides };
     check_chunk(params.len(), starts.as_ref().map(Vec::len), crit, threads).map_err(PyValueError::new_err)?;
     let starts: Vec<Option<Start>> = match starts {
