@@ -10,7 +10,8 @@ use crate::analysis::FixedPointOptions;
 use crate::params::ModelParams;
 use crate::sim::BodyState;
 use crate::sweep::{
-    orbits, strides_to_settle, OrbitPoint, SettleCriterion, Transient, MAX_ROA_STRIDES, MAX_SWEEP_POINTS,
+    orbit_columns, orbits, strides_to_settle, Column, Columns, OrbitPoint, SettleCriterion, Transient,
+    MAX_ROA_STRIDES, MAX_SWEEP_POINTS,
 };
 use rayon::prelude::*;
 use rayon::{ThreadPool, ThreadPoolBuilder};
@@ -171,6 +172,24 @@ pub fn study_on(
         None => study(points, opts, crit),
         Some(p) => p.install(|| study(points, opts, crit)),
     }
+}
+
+/// The columns of a study's results, in order: [`orbit_columns`] of the orbits, then
+/// `residual` (NaN where there is no orbit), `newton`, and `strides` ([`Transient::code`]; -3
+/// where there is no transient).
+pub fn study_columns(results: &[StudyResult]) -> Columns {
+    let orbits: Vec<OrbitPoint> = results.iter().map(|r| r.orbit.clone()).collect();
+    let mut cols = orbit_columns(&orbits);
+    let nan = f64::NAN;
+    let residual = orbits.iter().map(|p| p.orbit.as_ref().map_or(nan, |o| o.residual)).collect();
+    let newton = orbits.iter().map(|p| p.orbit.as_ref().is_ok_and(|o| o.newton)).collect();
+    let strides = results.iter().map(|r| r.transient.map_or(-3, |t| t.code())).collect();
+    cols.extend([
+        ("residual", Column::Float(residual)),
+        ("newton", Column::Bool(newton)),
+        ("strides", Column::Int(strides)),
+    ]);
+    cols
 }
 
 #[cfg(test)]

@@ -52,6 +52,115 @@ pub fn orbits(params: &[ModelParams], opts: &FixedPointOptions) -> Vec<OrbitPoin
         .collect()
 }
 
+/// One column of a sweep's or study's table, one entry per point: what `hexrun_gym` receives as a
+/// numpy array (or, for `Pairs` and `Text`, a list).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Column {
+    /// Flags.
+    Bool(Vec<bool>),
+    /// Integers (codes such as [`Transient::code`]).
+    Int(Vec<i64>),
+    /// Numbers (NaN where a point has none).
+    Float(Vec<f64>),
+    /// Rows of `width` numbers each, row-major.
+    Rows(Vec<f64>, usize),
+    /// A list of (re, im) pairs per point.
+    Pairs(Vec<Vec<(f64, f64)>>),
+    /// A text or none per point.
+    Text(Vec<Option<String>>),
+}
+
+/// A table of named columns, in order.
+pub type Columns = Vec<(&'static str, Column)>;
+
+/// The columns of orbit-sweep points, in order: `ok`, `apex` (rows of SPEC §9's (xd, zd, thd,
+/// z, th, phase)), `mean_speed`, `half_period`, `half_stride_length`, `spectral_radius`,
+/// `cost_of_transport`, `body_energy_fluctuation`, `positive_work_ratio` (NaN where there is
+/// no orbit), `floquet` (the multipliers; empty where none) and `error` (why there is no orbit).
+pub fn orbit_columns(points: &[OrbitPoint]) -> Columns {
+    let n = points.len();
+    let nan = f64::NAN;
+    let mut ok = Vec::with_capacity(n);
+    let mut apex = Vec::with_capacity(6 * n);
+    let (mut speed, mut period, mut length, mut radius) = (vec![], vec![], vec![], vec![]);
+    let (mut cot, mut fluct, mut work) = (vec![], vec![], vec![]);
+    let mut floquet = Vec::with_capacity(n);
+    let mut errors = Vec::with_capacity(n);
+    for p in points {
+        match &p.orbit {
+            Ok(o) => {
+                ok.push(true);
+                apex.extend(o.apex.as_spec_tuple());
+                speed.push(o.mean_speed);
+                period.push(o.half_period);
+                length.push(o.half_stride_length);
+                radius.push(if o.floquet.is_empty() { nan } else { o.spectral_radius() });
+                floquet.push(o.floquet.clone());
+                errors.push(None);
+            }
+            Err(e) => {
+                ok.push(false);
+                apex.extend([nan; 6]);
+                for v in [&mut speed, &mut period, &mut length, &mut radius] {
+                    v.push(nan);
+                }
+                floquet.push(vec![]);
+                errors.push(Some(e.clone()));
+            }
+        }
+        let en = p.energetics;
+        cot.push(en.map_or(nan, |e| e.cost_of_transport));
+        fluct.push(en.map_or(nan, |e| e.body_energy_fluctuation));
+        work.push(en.map_or(nan, |e| e.positive_work_ratio));
+    }
+    vec![
+        ("ok", Column::Bool(ok)),
+        ("apex", Column::Rows(apex, 6)),
+        ("mean_speed", Column::Float(speed)),
+        ("half_period", Column::Float(period)),
+        ("half_stride_length", Column::Float(length)),
+        ("spectral_radius", Column::Float(radius)),
+        ("cost_of_transport", Column::Float(cot)),
+        ("body_energy_fluctuation", Column::Float(fluct)),
+        ("positive_work_ratio", Column::Float(work)),
+        ("floquet", Column::Pairs(floquet)),
+        ("error", Column::Text(errors)),
+    ]
+}
+
+/// Distances ([`Apex::distance`], largest coordinate difference, phase mod the tripod swap) of
+/// apex samples to `target`: `body` rows x, z, θ_b, ẋ, ż, θ̇_b, `phase`, and `ground` the
+/// terrain height under each COM (the state is taken relative to it), with the model `params`.
+pub fn apex_distances(
+    params: ModelParams,
+    body: &[[f64; 6]],
+    phase: &[f64],
+    ground: &[f64],
+    target: &Apex,
+) -> Result<Vec<f64>, String> {
+    if phase.len() != body.len() || ground.len() != body.len() {
+        return Err("body, phase and ground must have the same length".into());
+    }
+    let mut sim = Simulator::new(params).map_err(|e| e.to_string())?;
+    Ok(body
+        .iter()
+        .zip(phase)
+        .zip(ground)
+        .map(|((b, &ph), &zg)| {
+            let (x, z, th, xd, zd, thd) = (b[0], b[1], b[2], b[3], b[4], b[5]);
+            sim.reset(BodyState { x, z: z - zg, th, xd, zd, thd }, ph);
+            Apex::of(&canonical(sim.state())).distance(target)
+        })
+        .collect())
+}
+
+/// How the apexes at `distances` from the orbit's ended ([`settled`], the one definition): the
+/// last one farther than `tol` decides.
+pub fn settled_within(distances: &[f64], tol: f64) -> Transient {
+    let last_off = distances.iter().rposition(|d| *d > tol);
+    settled(last_off, distances.len())
+}
+
 /// How a transient from an initial state ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Transient {
@@ -166,6 +275,35 @@ pub fn region_of_attraction(
 mod tests {
     use super::*;
     use std::f64::consts::PI;
+
+    #[test]
+    fn orbit_columns_are_one_entry_per_point_in_schema_order() {
+        let names = |c: &Columns| c.iter().map(|(n, _)| *n).collect::<Vec<_>>();
+        let empty = orbit_columns(&[]);
+        assert_eq!(names(&empty)[..3], ["ok", "apex", "mean_speed"]);
+        assert_eq!(names(&empty).last(), Some(&"error"));
+        let p = ModelParams::with(0.5, 0.175 * PI, 0.0);
+        let pts = orbits(&[p], &FixedPointOptions::default());
+        for (name, c) in orbit_columns(&pts) {
+            let n = match c {
+                Column::Bool(v) => v.len(),
+                Column::Int(v) => v.len(),
+                Column::Float(v) => v.len(),
+                Column::Rows(v, w) => v.len() / w,
+                Column::Pairs(v) => v.len(),
+                Column::Text(v) => v.len(),
+            };
+            assert_eq!(n, 1, "{name}");
+        }
+    }
+
+    #[test]
+    fn settled_within_is_settled_of_the_last_apex_off() {
+        assert_eq!(settled_within(&[], 1e-3), Transient::Settled(0));
+        let mut d = vec![1.0; 5];
+        d.extend([0.0; 20]);
+        assert_eq!(settled_within(&d, 1e-3), settled(Some(4), 25));
+    }
 
     #[test]
     fn orbits_are_in_input_order_and_deterministic() {

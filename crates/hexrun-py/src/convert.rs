@@ -1,19 +1,46 @@
 //! Conversions shared by the classes: errors, events, body tuples, drawing data.
 
 use hexrun_core::model::{idx, StateVec};
+use hexrun_core::sweep::Column;
 use hexrun_core::{Event, Leg, Simulator, NUM_LEGS};
 use hexrun_env::wire::{contact_code, event_kind_name};
 use hexrun_env::EnvError;
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyTuple};
+use pyo3::types::{PyDict, PyList, PyTuple};
 use std::fmt::Display;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// A `ValueError` with the error's message.
 pub fn value_error(e: impl Display) -> PyErr {
     PyValueError::new_err(e.to_string())
+}
+
+/// A table of columns (`hexrun_core::sweep::Columns`) as a dict, in order: numpy arrays, and
+/// lists for `Pairs` (a list of (re, im) tuples per entry) and `Text` (str or None).
+pub fn columns_dict<'py>(py: Python<'py>, columns: Vec<(&str, Column)>) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (name, column) in columns {
+        match column {
+            Column::Bool(v) => d.set_item(name, PyArray1::from_vec(py, v))?,
+            Column::Int(v) => d.set_item(name, PyArray1::from_vec(py, v))?,
+            Column::Float(v) => d.set_item(name, PyArray1::from_vec(py, v))?,
+            Column::Rows(v, width) => {
+                let n = v.len() / width;
+                d.set_item(name, PyArray1::from_vec(py, v).reshape([n, width])?)?
+            }
+            Column::Pairs(v) => {
+                let list = PyList::empty(py);
+                for pairs in v {
+                    list.append(PyList::new(py, pairs)?)?;
+                }
+                d.set_item(name, list)?
+            }
+            Column::Text(v) => d.set_item(name, PyList::new(py, v)?)?,
+        }
+    }
+    Ok(d)
 }
 
 /// Runs `f`, turning a panic into `RuntimeError` (a panic is a bug; it must not abort Python).

@@ -6,14 +6,15 @@
 //! result into numpy arrays.
 
 use crate::analysis::guess_apex;
-use hexrun_core::analysis::{canonical, find_fixed_point, FixedPointOptions, PeriodicOrbit};
+use crate::convert::columns_dict;
+use hexrun_core::analysis::{find_fixed_point, FixedPointOptions, PeriodicOrbit};
 use hexrun_core::continuation::orbits_each;
-use hexrun_core::sweep::{self, OrbitPoint, SettleCriterion, MAX_ROA_STRIDES, MAX_SWEEP_POINTS};
-use hexrun_core::{Apex, ModelParams, SimConfig};
+use hexrun_core::sweep::{self, SettleCriterion, MAX_ROA_STRIDES, MAX_SWEEP_POINTS};
+use hexrun_core::{ModelParams, SimConfig};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::PyDict;
 
 /// Table II with the swept parameters of section III (frequency, φ0, leg damping of all legs).
 fn sweep_params(frequency: f64, phi0: f64, d_l: f64, slip: bool) -> PyResult<ModelParams> {
@@ -70,64 +71,7 @@ fn orbit_sweep<'py>(
             py.detach(|| orbits_each(&jobs))
         }
     };
-    orbit_points(py, &points)
-}
-
-/// The columns of orbit-sweep points (`orbit_sweep`'s dict; `hexrun sweep` adds its own), one
-/// entry per point: numpy arrays, and lists for `floquet` and `error`.
-pub fn orbit_points<'py>(py: Python<'py>, points: &[OrbitPoint]) -> PyResult<Bound<'py, PyDict>> {
-    let n = points.len();
-    let nan = f64::NAN;
-    let mut ok = Vec::with_capacity(n);
-    let mut apex = Vec::with_capacity(6 * n);
-    let (mut speed, mut period, mut length, mut radius) = (vec![], vec![], vec![], vec![]);
-    let (mut cot, mut fluct, mut work) = (vec![], vec![], vec![]);
-    let floquet = PyList::empty(py);
-    let errors = PyList::empty(py);
-    for p in points {
-        match &p.orbit {
-            Ok(o) => {
-                ok.push(true);
-                apex.extend(o.apex.as_spec_tuple());
-                speed.push(o.mean_speed);
-                period.push(o.half_period);
-                length.push(o.half_stride_length);
-                radius.push(if o.floquet.is_empty() { nan } else { o.spectral_radius() });
-                floquet.append(PyList::new(py, o.floquet.iter().copied())?)?;
-                errors.append(py.None())?;
-            }
-            Err(e) => {
-                ok.push(false);
-                apex.extend([nan; 6]);
-                for v in [&mut speed, &mut period, &mut length, &mut radius] {
-                    v.push(nan);
-                }
-                floquet.append(PyList::empty(py))?;
-                errors.append(e)?;
-            }
-        }
-        let en = p.energetics;
-        cot.push(en.map_or(nan, |e| e.cost_of_transport));
-        fluct.push(en.map_or(nan, |e| e.body_energy_fluctuation));
-        work.push(en.map_or(nan, |e| e.positive_work_ratio));
-    }
-    let d = PyDict::new(py);
-    d.set_item("ok", PyArray1::from_vec(py, ok))?;
-    d.set_item("apex", PyArray1::from_vec(py, apex).reshape([n, 6])?)?;
-    for (k, v) in [
-        ("mean_speed", speed),
-        ("half_period", period),
-        ("half_stride_length", length),
-        ("spectral_radius", radius),
-        ("cost_of_transport", cot),
-        ("body_energy_fluctuation", fluct),
-        ("positive_work_ratio", work),
-    ] {
-        d.set_item(k, PyArray1::from_vec(py, v))?;
-    }
-    d.set_item("floquet", floquet)?;
-    d.set_item("error", errors)?;
-    Ok(d)
+    columns_dict(py, sweep::orbit_columns(&points))
 }
 
 /// A periodic orbit of the section III gait family, kept on the Rust side so that the
@@ -240,22 +184,9 @@ fn apex_distances<'py>(
     ground: Vec<f64>,
     apex: (f64, f64, f64, f64, f64),
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    if phase.len() != body.len() || ground.len() != body.len() {
-        return Err(PyValueError::new_err("body, phase and ground must have the same length"));
-    }
     let target = guess_apex(Some(apex)).unwrap_or_default();
-    let mut sim = hexrun_core::Simulator::new(hexrun_env::orbit::paper_params())
-        .map_err(crate::convert::value_error)?;
-    let d: Vec<f64> = body
-        .iter()
-        .zip(&phase)
-        .zip(&ground)
-        .map(|((b, &ph), &zg)| {
-            let (x, z, th, xd, zd, thd) = (b[0], b[1], b[2], b[3], b[4], b[5]);
-            sim.reset(hexrun_core::BodyState { x, z: z - zg, th, xd, zd, thd }, ph);
-            Apex::of(&canonical(sim.state())).distance(&target)
-        })
-        .collect();
+    let d = sweep::apex_distances(hexrun_env::orbit::paper_params(), &body, &phase, &ground, &target)
+        .map_err(PyValueError::new_err)?;
     Ok(PyArray1::from_vec(py, d))
 }
 
@@ -263,8 +194,7 @@ fn apex_distances<'py>(
 /// successive apexes to the orbit's; None if not settled.
 #[pyfunction]
 fn strides_to_settle(distances: Vec<f64>, tol: f64) -> Option<i64> {
-    let last_off = distances.iter().rposition(|d| *d > tol);
-    match sweep::settled(last_off, distances.len()) {
+    match sweep::settled_within(&distances, tol) {
         sweep::Transient::Settled(n) => Some(n as i64),
         _ => None,
     }

@@ -3,13 +3,12 @@
 //! in-process backend and every Ray worker call this same function, so the numbers do not depend
 //! on the backend.
 
+use crate::convert::columns_dict;
 use crate::model_params::PyModelParams;
-use crate::paper::orbit_points;
 use hexrun_core::analysis::FixedPointOptions;
-use hexrun_core::study::{check_chunk, pool, study_on, Start, StudyPoint};
+use hexrun_core::study::{check_chunk, pool, study_columns, study_on, Start, StudyPoint};
 use hexrun_core::sweep::SettleCriterion;
 use hexrun_core::SimConfig;
-use numpy::PyArray1;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -49,16 +48,7 @@ fn study_chunk<'py>(
         FixedPointOptions { config: SimConfig { h, ..SimConfig::default() }, ..FixedPointOptions::default() };
     let pool = threads.map(pool).transpose().map_err(PyValueError::new_err)?;
     let results = py.detach(|| study_on(&points, &opts, crit, pool.as_deref()));
-    let orbits: Vec<_> = results.iter().map(|r| r.orbit.clone()).collect();
-    let d = orbit_points(py, &orbits)?;
-    let nan = f64::NAN;
-    let residual: Vec<f64> = orbits.iter().map(|p| p.orbit.as_ref().map_or(nan, |o| o.residual)).collect();
-    let newton: Vec<bool> = orbits.iter().map(|p| p.orbit.as_ref().is_ok_and(|o| o.newton)).collect();
-    let strides: Vec<i64> = results.iter().map(|r| r.transient.map_or(-3, |t| t.code())).collect();
-    d.set_item("residual", PyArray1::from_vec(py, residual))?;
-    d.set_item("newton", PyArray1::from_vec(py, newton))?;
-    d.set_item("strides", PyArray1::from_vec(py, strides))?;
-    Ok(d)
+    columns_dict(py, study_columns(&results))
 }
 
 /// Adds the function.
