@@ -136,153 +136,138 @@ impl PyModelParams {
     }
 }
 
-#[pymethods]
-impl PyModelParams {
-    #[new]
-    #[pyo3(signature = (**overrides))]
-    fn new(overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let mut inner = ModelParams::default();
-        apply_overrides(&mut inner, overrides)?;
-        Ok(PyModelParams { inner })
-    }
-
-    /// The paper's running gait: Table II with frequency 0.5, phi0 = 0.175 pi, d_l = 0.
-    #[staticmethod]
-    fn paper() -> Self {
-        PyModelParams { inner: hexrun_env::orbit::paper_params() }
-    }
-
-    /// A copy with some parameters changed.
-    #[pyo3(signature = (**overrides))]
-    fn replace(&self, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let mut inner = self.inner;
-        apply_overrides(&mut inner, overrides)?;
-        Ok(PyModelParams { inner })
-    }
-
-    /// All parameters as a dict (per-leg ones as (front, middle, hind) tuples).
-    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let d = PyDict::new(py);
-        for f in FIELDS {
-            d.set_item(f.name, self.get_field(py, f.name)?)?;
+/// The `#[pymethods]` of [`PyModelParams`] with its field properties generated from one table:
+/// each row `/// doc` + `name` declares the getter `name`, read through the field table
+/// (`get_field(py, "name")`). pyo3 allows one `#[pymethods]` block per class, so the other
+/// methods go through the macro too, in their order (before the getters, and after).
+macro_rules! field_getters {
+    (
+        impl $ty:ident { $($before:tt)* }
+        getters { $( $(#[doc = $doc:literal])* $name:ident ),* $(,)? }
+        { $($after:tt)* }
+    ) => {
+        #[pymethods]
+        impl $ty {
+            $($before)*
+            $(
+                $(#[doc = $doc])*
+                #[getter]
+                fn $name<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+                    self.get_field(py, stringify!($name))
+                }
+            )*
+            $($after)*
         }
-        Ok(d)
-    }
+    };
+}
 
-    /// The names of all parameters (the field table).
-    #[staticmethod]
-    fn field_names() -> Vec<&'static str> {
-        FIELDS.iter().map(|f| f.name).collect()
-    }
+field_getters! {
+    impl PyModelParams {
+        #[new]
+        #[pyo3(signature = (**overrides))]
+        fn new(overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+            let mut inner = ModelParams::default();
+            apply_overrides(&mut inner, overrides)?;
+            Ok(PyModelParams { inner })
+        }
 
-    /// The fixed rest lengths l0 = h0 / sin(theta0) (front, middle, hind).
-    #[getter]
-    fn l0(&self) -> (f64, f64, f64) {
-        let l = self.inner.legs.map(|l| l.l0());
-        (l[0], l[1], l[2])
-    }
-    // One-line accessors over the field table (properties, so that the stubs can type them).
-    #[getter]
-    fn j<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        self.get_field(py, "j")
-    }
-    #[getter]
-    fn frequency<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        self.get_field(py, "frequency")
-    }
-    #[getter]
-    fn phi0<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        self.get_field(py, "phi0")
-    }
-    #[getter]
-    fn slip<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        self.get_field(py, "slip")
-    }
-    /// Per position (front, middle, hind).
-    #[getter]
-    fn r_h<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        self.get_field(py, "r_h")
-    }
-    /// Per position (front, middle, hind).
-    #[getter]
-    fn theta0<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        self.get_field(py, "theta0")
-    }
-    /// Per position (front, middle, hind).
-    #[getter]
-    fn delta_l0<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        self.get_field(py, "delta_l0")
-    }
-    /// Per position (front, middle, hind).
-    #[getter]
-    fn delta_theta0<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        self.get_field(py, "delta_theta0")
-    }
-    /// Per position (front, middle, hind).
-    #[getter]
-    fn k_l<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        self.get_field(py, "k_l")
-    }
-    /// Per position (front, middle, hind).
-    #[getter]
-    fn d_l<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        self.get_field(py, "d_l")
-    }
-    /// Per position (front, middle, hind).
-    #[getter]
-    fn k_h<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        self.get_field(py, "k_h")
-    }
-    /// Per position (front, middle, hind).
-    #[getter]
-    fn d_h<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        self.get_field(py, "d_h")
-    }
-    /// Slip model parameter.
-    #[getter]
-    fn foot_mass<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        self.get_field(py, "foot_mass")
-    }
-    /// Slip model parameter.
-    #[getter]
-    fn mu_static<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        self.get_field(py, "mu_static")
-    }
-    /// Slip model parameter.
-    #[getter]
-    fn mu_kinetic<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        self.get_field(py, "mu_kinetic")
-    }
+        /// The paper's running gait: Table II with frequency 0.5, phi0 = 0.175 pi, d_l = 0.
+        #[staticmethod]
+        fn paper() -> Self {
+            PyModelParams { inner: hexrun_env::orbit::paper_params() }
+        }
 
-    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
-        other.cast::<PyModelParams>().is_ok_and(|o| o.get().inner == self.inner)
-    }
+        /// A copy with some parameters changed.
+        #[pyo3(signature = (**overrides))]
+        fn replace(&self, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+            let mut inner = self.inner;
+            apply_overrides(&mut inner, overrides)?;
+            Ok(PyModelParams { inner })
+        }
 
-    fn __hash__(&self) -> u64 {
-        // FNV-1a over every field of the table.
-        let p = &self.inner;
-        let mut h: u64 = 1469598103934665603;
-        for f in FIELDS {
-            let n = if f.kind == Kind::PerPosition { 3 } else { 1 };
-            for i in 0..n {
-                h ^= (f.get)(p, i).to_bits();
-                h = h.wrapping_mul(1099511628211);
+        /// All parameters as a dict (per-leg ones as (front, middle, hind) tuples).
+        fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+            let d = PyDict::new(py);
+            for f in FIELDS {
+                d.set_item(f.name, self.get_field(py, f.name)?)?;
             }
+            Ok(d)
         }
-        h
-    }
 
-    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
-        let d = self.to_dict(py)?;
-        let items: Vec<String> =
-            d.iter().map(|(k, v)| Ok(format!("{}={}", k.str()?, v.repr()?))).collect::<PyResult<_>>()?;
-        Ok(format!("ModelParams({})", items.join(", ")))
-    }
+        /// The names of all parameters (the field table).
+        #[staticmethod]
+        fn field_names() -> Vec<&'static str> {
+            FIELDS.iter().map(|f| f.name).collect()
+        }
 
-    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyDict>,))> {
-        let py = slf.py();
-        let f = py.import("hexrun_gym._hexrun")?.getattr("_model_params_from_dict")?;
-        Ok((f, (slf.get().to_dict(py)?,)))
+        /// The fixed rest lengths l0 = h0 / sin(theta0) (front, middle, hind).
+        #[getter]
+        fn l0(&self) -> (f64, f64, f64) {
+            let l = self.inner.legs.map(|l| l.l0());
+            (l[0], l[1], l[2])
+        }
+    }
+    // One property per row, read through the field table (properties, so that the stubs can
+    // type them).
+    getters {
+        j,
+        frequency,
+        phi0,
+        slip,
+        /// Per position (front, middle, hind).
+        r_h,
+        /// Per position (front, middle, hind).
+        theta0,
+        /// Per position (front, middle, hind).
+        delta_l0,
+        /// Per position (front, middle, hind).
+        delta_theta0,
+        /// Per position (front, middle, hind).
+        k_l,
+        /// Per position (front, middle, hind).
+        d_l,
+        /// Per position (front, middle, hind).
+        k_h,
+        /// Per position (front, middle, hind).
+        d_h,
+        /// Slip model parameter.
+        foot_mass,
+        /// Slip model parameter.
+        mu_static,
+        /// Slip model parameter.
+        mu_kinetic,
+    }
+    {
+        fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+            other.cast::<PyModelParams>().is_ok_and(|o| o.get().inner == self.inner)
+        }
+
+        fn __hash__(&self) -> u64 {
+            // FNV-1a over every field of the table.
+            let p = &self.inner;
+            let mut h: u64 = 1469598103934665603;
+            for f in FIELDS {
+                let n = if f.kind == Kind::PerPosition { 3 } else { 1 };
+                for i in 0..n {
+                    h ^= (f.get)(p, i).to_bits();
+                    h = h.wrapping_mul(1099511628211);
+                }
+            }
+            h
+        }
+
+        fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+            let d = self.to_dict(py)?;
+            let items: Vec<String> =
+                d.iter().map(|(k, v)| Ok(format!("{}={}", k.str()?, v.repr()?))).collect::<PyResult<_>>()?;
+            Ok(format!("ModelParams({})", items.join(", ")))
+        }
+
+        fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyDict>,))> {
+            let py = slf.py();
+            let f = py.import("hexrun_gym._hexrun")?.getattr("_model_params_from_dict")?;
+            Ok((f, (slf.get().to_dict(py)?,)))
+        }
     }
 }
 
