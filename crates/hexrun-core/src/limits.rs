@@ -54,6 +54,42 @@ pub fn check_h(h: f64) -> Result<(), LimitError> {
     }
 }
 
+/// The most RK4 steps one `step` or `run_to_apex` call of the research API may take (about a
+/// second of work; a single engine call cannot be interrupted, so longer ones must be split by
+/// the caller).
+pub const MAX_STEPS_PER_CALL: f64 = 1e7;
+
+/// Checks that advancing by `span` (named `what` in the message) in RK4 steps of `h` takes at
+/// most [`MAX_STEPS_PER_CALL`] steps.
+pub fn check_span(what: &str, span: f64, h: f64) -> Result<(), LimitError> {
+    let steps = span / h;
+    if steps > MAX_STEPS_PER_CALL {
+        return Err(LimitError::Out(format!(
+            "{what} = {span} is {steps:.3e} RK4 steps; at most {MAX_STEPS_PER_CALL:e} per call (split it, or use \
+             run(), which can be interrupted)"
+        )));
+    }
+    Ok(())
+}
+
+/// Checks a step duration: finite and ≥ 0.
+pub fn check_dt(dt: f64) -> Result<(), LimitError> {
+    if dt.is_finite() && dt >= 0.0 {
+        Ok(())
+    } else {
+        Err(LimitError::Out(format!("dt = {dt}: allowed [0, inf)")))
+    }
+}
+
+/// Checks the end time of a run to the next apex: finite.
+pub fn check_t_max(t_max: f64) -> Result<(), LimitError> {
+    if t_max.is_finite() {
+        Ok(())
+    } else {
+        Err(LimitError::Out("t_max must be finite".into()))
+    }
+}
+
 /// Checks that an engine state can be stepped: time within [0, [`T_MAX`]], and unless it has
 /// fallen, finite, position within [`X_MAX`], velocities within [`V_MAX`]; a valid feedforward
 /// pattern.

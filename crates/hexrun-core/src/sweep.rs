@@ -27,6 +27,27 @@ impl SettleCriterion {
     }
 }
 
+/// Checks a region-of-attraction grid (`xd` × `zd` cells, z shifted by `z_offset`) and its
+/// criterion before the work: finite values, [`SettleCriterion::check`], and at most
+/// [`MAX_ROA_STRIDES`] cells × strides in one call.
+pub fn check_roa_grid(xd: &[f64], zd: &[f64], z_offset: f64, crit: SettleCriterion) -> Result<(), String> {
+    if !xd.iter().chain(zd).chain([&z_offset]).all(|v| v.is_finite()) {
+        return Err("initial velocities and z_offset must be finite".into());
+    }
+    crit.check()?;
+    let cells = xd.len().saturating_mul(zd.len());
+    if cells.saturating_mul(crit.max_strides) > MAX_ROA_STRIDES {
+        return Err(format!(
+            "a {} x {} grid of {cells} cells x {} strides: at most {MAX_ROA_STRIDES} cells x strides per call \
+             (split the grid)",
+            zd.len(),
+            xd.len(),
+            crit.max_strides
+        ));
+    }
+    Ok(())
+}
+
 /// One point of an orbit sweep.
 #[derive(Clone, Debug)]
 pub struct OrbitPoint {

@@ -1,10 +1,13 @@
 //! The compiled module `hexrun_gym._hexrun`: thin newtypes over `hexrun-core` and `hexrun-env`,
 //! one module per exposed class.
 //!
-//! No physics, no task logic, no schemas and no loops live here: every method converts its
-//! arguments, calls the Rust crates once, and converts the result. Errors become `ValueError`
-//! (bad values) or `TypeError` (wrong types); a panic (a bug) is caught at the boundary and
-//! becomes `RuntimeError`. The GIL is released around long calls, which check for Ctrl-C.
+//! Conversions and the GIL only: no physics, no task logic, no limits, no schemas and no
+//! per-sample loops live here (they are the crates': `hexrun_core::limits`, the column tables of
+//! `hexrun_core::sweep` and `hexrun_core::study`, `hexrun_env::settings`, ...). Every method
+//! converts its arguments, calls the Rust crates, and converts the result. Errors become
+//! `ValueError` (bad values) or `TypeError` (wrong types); a panic (a bug) is caught at the
+//! boundary and becomes `RuntimeError`. The GIL is released around long calls, which check for
+//! Ctrl-C.
 #![warn(missing_docs)]
 
 mod analysis;

@@ -9,7 +9,7 @@ use crate::analysis::guess_apex;
 use crate::convert::columns_dict;
 use hexrun_core::analysis::{find_fixed_point, FixedPointOptions, PeriodicOrbit};
 use hexrun_core::continuation::orbits_each;
-use hexrun_core::sweep::{self, SettleCriterion, MAX_ROA_STRIDES, MAX_SWEEP_POINTS};
+use hexrun_core::sweep::{self, SettleCriterion, MAX_SWEEP_POINTS};
 use hexrun_core::{ModelParams, SimConfig};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::PyValueError;
@@ -140,20 +140,8 @@ impl PyPaperOrbit {
         tol: f64,
         max_strides: usize,
     ) -> PyResult<Bound<'py, numpy::PyArray2<i64>>> {
-        if !xd.iter().chain(&zd).chain([&z_offset]).all(|v| v.is_finite()) {
-            return Err(PyValueError::new_err("initial velocities and z_offset must be finite"));
-        }
         let crit = SettleCriterion { tol, max_strides };
-        crit.check().map_err(PyValueError::new_err)?;
-        let cells = xd.len().saturating_mul(zd.len());
-        if cells.saturating_mul(max_strides) > MAX_ROA_STRIDES {
-            return Err(PyValueError::new_err(format!(
-                "a {} x {} grid of {cells} cells x {max_strides} strides: at most {MAX_ROA_STRIDES} cells x strides \
-                 per call (split the grid)",
-                zd.len(),
-                xd.len()
-            )));
-        }
+        sweep::check_roa_grid(&xd, &zd, z_offset, crit).map_err(PyValueError::new_err)?;
         let modify = move |b: &mut hexrun_core::BodyState| {
             b.z += z_offset;
             if let Some(v) = th {

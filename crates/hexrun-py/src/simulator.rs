@@ -3,7 +3,7 @@
 use crate::convert::{body_tuple, events_tuple, guarded, value_error, Interrupt};
 use crate::model_params::params_arg;
 use crate::sim_state::PySimState;
-use hexrun_core::limits::{check_h, check_initial_state, check_sim_state};
+use hexrun_core::limits::{check_dt, check_h, check_initial_state, check_sim_state, check_span, check_t_max};
 use hexrun_core::record::{record, RecordSpec};
 use hexrun_core::sim::FailureBounds;
 use hexrun_core::{BodyState, EventLocation, Feedforward, Impulse, SimConfig, Simulator, Terrain, NUM_LEGS};
@@ -13,10 +13,6 @@ use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
-
-/// The most RK4 steps one `step` or `run_to_apex` call may take (about a second of work; a
-/// single engine call cannot be interrupted, so longer ones must be split by the caller).
-pub const MAX_STEPS_PER_CALL: f64 = 1e7;
 
 fn terrain_arg(kind: &str, xs: Option<Vec<f64>>, zs: Option<Vec<f64>>) -> PyResult<Terrain> {
     match kind {
@@ -42,14 +38,7 @@ pub struct PySimulator {
 
 impl PySimulator {
     fn check_span(&self, what: &str, span: f64) -> PyResult<()> {
-        let steps = span / self.inner.config().h;
-        if steps > MAX_STEPS_PER_CALL {
-            return Err(PyValueError::new_err(format!(
-                "{what} = {span} is {steps:.3e} RK4 steps; at most {MAX_STEPS_PER_CALL:e} per call (split it, or \
-                 use run(), which can be interrupted)"
-            )));
-        }
-        Ok(())
+        check_span(what, span, self.inner.config().h).map_err(value_error)
     }
 }
 
@@ -142,18 +131,14 @@ impl PySimulator {
     }
     /// Advances by dt >= 0; returns the failure reason if the body fell, else None.
     fn step(&mut self, py: Python<'_>, dt: f64) -> PyResult<Option<&'static str>> {
-        if !(dt.is_finite() && dt >= 0.0) {
-            return Err(PyValueError::new_err(format!("dt = {dt}: allowed [0, inf)")));
-        }
+        check_dt(dt).map_err(value_error)?;
         self.check_span("dt", dt)?;
         let sim = &mut self.inner;
         py.detach(|| guarded(|| Ok(sim.step(dt).map(|f| f.reason()))))
     }
     /// Runs to the next apex or t_max; returns whether an apex was reached.
     fn run_to_apex(&mut self, py: Python<'_>, t_max: f64) -> PyResult<bool> {
-        if !t_max.is_finite() {
-            return Err(PyValueError::new_err("t_max must be finite"));
-        }
+        check_t_max(t_max).map_err(value_error)?;
         self.check_span("t_max - time", t_max - self.inner.time())?;
         let sim = &mut self.inner;
         py.detach(|| guarded(|| Ok(sim.run_to_apex(t_max))))
