@@ -281,3 +281,81 @@ def test_fuzz_cli(tmp_path: Path, command: str, args: list[str]) -> None:
         code = e.code  # argparse: bad arguments (2), --help (0)
     event(f"exit {code}")
     assert code in (0, 2, None)
+
+
+# ---- rough-terrain settings near their bounds, and state geometry --------------------------------
+
+
+@st.composite
+def rough_terrain(draw: st.DrawFn) -> dict[str, Any]:
+    """Terrain settings at and near the ends of their ranges (the first edge at the start, the
+    largest steps), with tight and loose fall bounds and reset noise."""
+    gap = sorted(draw(st.tuples(st.floats(0.1, 3.0), st.floats(0.1, 3.0))))
+    return {
+        "flat_start": draw(st.one_of(st.sampled_from([0.0, 0.5, 0.84, 100.0]), st.floats(0.0, 2.0))),
+        "max_step_height": draw(st.one_of(st.sampled_from([0.0, 0.25, 1.0]), st.floats(0.0, 1.0))),
+        "max_level": draw(st.one_of(st.sampled_from([0.0, 1.0, 10.0]), st.floats(0.0, 10.0))),
+        "step_gap": (gap[0], gap[1]),
+        "reset_noise_scale": draw(st.sampled_from([0.0, 0.01, 0.1, 0.3])),
+        "healthy_z_range": draw(st.sampled_from([(0.2, 10.0), (0.5, 1.6), (0.05, 2.5)])),
+    }
+
+
+@_settings(150)
+@given(rough_terrain(), st.integers(min_value=0, max_value=2**32))
+def test_fuzz_rough_terrain_settings_never_start_fallen(kw: dict[str, Any], seed: int) -> None:
+    """Settings are refused at build, or every reset and autoreset succeeds."""
+    try:
+        env = gym.make("HexRunTerrain-v2", **kw)
+    except ValueError as e:
+        event(f"refused: {str(e).split()[0]}")
+        return
+    event("built")
+    for s in range(seed, seed + 20):
+        env.reset(seed=s)
+    v = gym.make_vec("HexRunTerrain-v2", num_envs=2, autoreset_mode=gym.vector.AutoresetMode.SAME_STEP, **kw)
+    v.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    for _ in range(10):
+        v.step(rng.uniform(-1, 1, (2, NUM_ACTIONS)).astype(np.float32))
+
+
+#: Offsets in an env state's bytes: a 16-byte header, time, the engine's state vector (46
+#: numbers: x, z, θ_b, …, foot x at 7..12), the six contact codes, the six stance foot heights.
+_Y, _CONTACT = 24, 24 + 46 * 8
+_GEOMETRY = {
+    "z": [_Y + 8],
+    "theta": [_Y + 16],
+    "foot_x": [_Y + 8 * (7 + i) for i in range(6)],
+    "foot_z": [_CONTACT + 6 + 8 * i for i in range(6)],
+}
+
+
+@_settings(600)
+@given(st.data())
+def test_fuzz_state_geometry(saved_state: tuple[Any, bytes, bytes], data: st.DataObject) -> None:
+    """A saved state whose body, feet or contact modes are changed is rejected (and changes
+    nothing) or is one the env can step: never accepted and then "terminated" without a fall."""
+    env, good, _ = saved_state
+    bad = good
+    for _ in range(data.draw(st.integers(1, 3))):
+        what = data.draw(st.sampled_from([*_GEOMETRY, "contact"]))
+        if what == "contact":
+            k = _CONTACT + data.draw(st.integers(0, 5))
+            bad = bad[:k] + bytes([data.draw(st.integers(0, 3))]) + bad[k + 1 :]
+        else:
+            k = data.draw(st.sampled_from(_GEOMETRY[what]))
+            (v,) = struct.unpack_from("<d", bad, k)
+            v = data.draw(st.one_of(numbers.map(float), st.floats(-2.0, 2.0).map(lambda d, v=v: v + d)))
+            bad = bad[:k] + struct.pack("<d", v) + bad[k + 8 :]
+    env.set_state(good)
+    try:
+        env.set_state(bad)
+    except ALLOWED:
+        event("rejected")
+        assert env.get_state() == good
+        return
+    event("accepted")
+    obs, r, *_ = env.step(np.zeros(NUM_ACTIONS, np.float32))
+    _finite_obs(obs)
+    assert math.isfinite(float(r))

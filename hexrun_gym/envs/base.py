@@ -7,9 +7,10 @@ it a Gymnasium ``Env``. One step is one call into Rust.
 
 from __future__ import annotations
 
+import functools
 import inspect
-from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any, ClassVar, SupportsFloat
+from collections.abc import Callable, Mapping
+from typing import TYPE_CHECKING, Any, ClassVar, SupportsFloat, TypeVar
 
 import gymnasium as gym
 import numpy as np
@@ -21,6 +22,8 @@ from hexrun_gym.params import as_params
 
 if TYPE_CHECKING:
     from hexrun_gym.envs.rendering import EnvRenderer
+
+F = TypeVar("F", bound=Callable[..., Any])
 
 #: Keyword arguments that configure rendering rather than the simulation: (name, type, default,
 #: description). The simulation's settings come from the Rust settings table (``settings``).
@@ -218,6 +221,35 @@ def _pixels(name: str, v: Any) -> int:
     return int(v)
 
 
+def serialized(method: F) -> F:
+    """Runs ``method`` holding the object's ``_lock``: a native batch releases the GIL while it
+    steps, and a second thread's call on the same batch (a ``get_state`` during a ``step``, two
+    threads stepping it) then waits for the first instead of failing."""
+
+    @functools.wraps(method)
+    def locked(self: Any, *args: Any, **kwargs: Any) -> Any:
+        with self._lock:
+            return method(self, *args, **kwargs)
+
+    return locked  # type: ignore[return-value]
+
+
+class RandomSnapshot:
+    """The random state of an env (``np_random``, its seed, whether it was seeded) before a call
+    that may be rejected; :meth:`restore` puts it back, the generator's position included."""
+
+    def __init__(self, env: Any) -> None:
+        self.rng: np.random.Generator | None = env._np_random
+        self.seed = env._np_random_seed
+        self.seeded: bool = env._seeded
+        self.position = None if self.rng is None else self.rng.bit_generator.state
+
+    def restore(self, env: Any) -> None:
+        if self.rng is not None:
+            self.rng.bit_generator.state = self.position
+        env._np_random, env._np_random_seed, env._seeded = self.rng, self.seed, self.seeded
+
+
 class HexRunBaseEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
     """Base class; see :class:`hexrun_gym.envs.HexRunEnv` for the documentation. A subclass sets
     ``task``; its constructor's keyword arguments, their defaults and the docstring's Arguments
@@ -310,15 +342,21 @@ class HexRunBaseEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
         """Starts an episode. ``options={"initial_state": {"z": …, "theta": …, "xd": …, "zd": …,
         "thd": …, "phase": …}}`` starts from that exact state (no noise)."""
         seed = check_seed(seed)
-        super().reset(seed=seed)
-        if seed is None and not self._seeded:
-            # No seed ever given: take one from Gymnasium's entropy-seeded generator.
-            seed = int(self.np_random.integers(2**63))
-        self._seeded = True
         init = None
         if options and options.get("initial_state") is not None:
             init = initial_state_tuple(options["initial_state"])
-        obs, info = self._core.reset(seed, init)
+        # A rejected reset changes nothing: not the generator, not whether the env was seeded.
+        saved = RandomSnapshot(self)
+        try:
+            super().reset(seed=seed)
+            if seed is None and not self._seeded:
+                # No seed ever given: take one from Gymnasium's entropy-seeded generator.
+                seed = int(self.np_random.integers(2**63))
+            obs, info = self._core.reset(seed, init)
+        except BaseException:
+            saved.restore(self)
+            raise
+        self._seeded = True
         if self.render_mode == "human":
             self.render()
         return obs, info

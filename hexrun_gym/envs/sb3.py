@@ -14,6 +14,7 @@ so ``VecMonitor(info_keywords=...)`` and callbacks can read them.
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Iterable, Sequence
 from typing import Any
 
@@ -31,7 +32,7 @@ except ModuleNotFoundError as e:  # pragma: no cover - exercised by the light ve
     raise missing("stable_baselines3", "hexrun_gym.envs.sb3") from e
 
 from hexrun_gym import _hexrun
-from hexrun_gym.envs.base import HexRunBaseEnv
+from hexrun_gym.envs.base import HexRunBaseEnv, serialized
 from hexrun_gym.envs.vector import _CONTACTS, COL_EPISODE_STEP, COL_INFO, COL_REWARD, COL_TERMINATED, COL_TRUNCATED
 
 _FAILURES: dict[int, str] = dict(_hexrun.FAILURE_REASONS)
@@ -88,6 +89,7 @@ class HexRunSB3VecEnv(VecEnv):
         self._scalars = np.zeros((num_envs, _hexrun.SCALAR_FIELDS), np.float64)
         self._actions: NDArray[np.float32] | None = None
         self._renderers: list[Any] = []
+        self._lock = threading.Lock()
         # The scalar rows' info columns (hexrun-env's wire table) by kind: floats as they are,
         # bools and counts converted; then episode_step and termination_reason.
         shown = set(_hexrun.TASK_INFO_FIELDS[config["task"]])
@@ -104,12 +106,13 @@ class HexRunSB3VecEnv(VecEnv):
         if seed is not None:
             self.seed(seed)
 
+    @serialized
     def reset(self) -> NDArray[np.float64]:
         seeds = [None if s is None else int(s) for s in self._seeds]
         if all(s is None for s in seeds) and not getattr(self, "_seeded", False):
             seeds = [int(s) for s in np.random.SeedSequence().generate_state(self.num_envs, np.uint64) >> 1]
-        self._seeded = True
         self._core.reset(self._obs, self._scalars, seeds, None)
+        self._seeded = True
         self._reset_seeds()
         self._reset_options()
         self.reset_infos = [{} for _ in range(self.num_envs)]
@@ -119,6 +122,7 @@ class HexRunSB3VecEnv(VecEnv):
         a = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
         self._actions = np.ascontiguousarray(a)
 
+    @serialized
     def step_wait(self) -> VecEnvStepReturn:
         assert self._actions is not None, "step_async() first"
         s = self._scalars
@@ -154,6 +158,7 @@ class HexRunSB3VecEnv(VecEnv):
     def close(self) -> None:
         self._renderers = []
 
+    @serialized
     def get_images(self) -> Sequence[NDArray[np.uint8] | None]:
         if not self._renderers:
             self._renderers.append(_hexrun.Renderer(*self._size))
@@ -169,6 +174,7 @@ class HexRunSB3VecEnv(VecEnv):
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
         raise AttributeError("the members are Rust envs sharing one configuration; their attributes are fixed")
 
+    @serialized
     def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **kw: Any) -> list[Any]:
         """``get_state`` and ``set_state`` act on each member; other methods run on the template."""
         idx: Iterable[int] = self._get_indices(indices)

@@ -18,6 +18,7 @@ gives, in each of Gymnasium's autoreset modes (``autoreset_mode=``, as a keyword
 
 from __future__ import annotations
 
+import threading
 from typing import Any, ClassVar
 
 import numpy as np
@@ -28,7 +29,16 @@ from numpy.typing import NDArray
 
 from hexrun_gym import _hexrun
 from hexrun_gym.envs import HexRunEnv, HexRunSpeedEnv, HexRunTerrainEnv
-from hexrun_gym.envs.base import OBS_SLICES, SEED_LIMIT, HexRunBaseEnv, check_seed, info_events_flag, render_fps
+from hexrun_gym.envs.base import (
+    OBS_SLICES,
+    SEED_LIMIT,
+    HexRunBaseEnv,
+    RandomSnapshot,
+    check_seed,
+    info_events_flag,
+    render_fps,
+    serialized,
+)
 
 #: The scalar row the Rust batch writes per member and step (hexrun-env's ``SCALAR_FIELDS``
 #: columns): reward, terminated, truncated, the INFO_FIELDS, the episode step, first-of-episode.
@@ -137,9 +147,11 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
             if name not in _SKIPPED_INFO and not (optional and name not in shown)
         ]
         self._seeded = False
+        self._lock = threading.Lock()
 
     # ---- Gymnasium VectorEnv API ------------------------------------------------------------------
 
+    @serialized
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float64], dict[str, Any]]:
@@ -147,6 +159,10 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
         (num_envs,); info then masks the others out). An int seed s seeds member i with s + i;
         a list gives one seed (or None) per member."""
         seeds: list[int | None] | None
+        # Everything is checked before anything changes: a rejected reset changes nothing (not the
+        # generator, not whether the batch was seeded, no member).
+        saved = RandomSnapshot(self)
+        new_rng = None
         if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
             first = check_seed(seed)
             assert first is not None
@@ -154,29 +170,35 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
                 raise ValueError(
                     f"seed = {seed}: member seeds seed + i must stay below 2**64 (num_envs = {self.num_envs})"
                 )
-            self._np_random, self._np_random_seed = _seeding(first)
+            new_rng = _seeding(first)
             seeds = [first + i for i in range(self.num_envs)]
         elif seed is None:
-            if not self._seeded:
-                seeds = [int(s) for s in self.np_random.integers(2**63, size=self.num_envs)]
-            else:
-                seeds = None
+            seeds = None
         elif isinstance(seed, (list, tuple)):
             seeds = [check_seed(s, "seed[i]") for s in seed]
             if len(seeds) != self.num_envs:
                 raise ValueError(f"seed list has {len(seeds)} entries, expected {self.num_envs}")
         else:
             raise TypeError(f"seed must be an int, a list of ints or None, not {type(seed).__name__}")
-        self._seeded = True
         mask = self._all
         if options and options.get("reset_mask") is not None:
             mask = np.asarray(options["reset_mask"], dtype=bool)
             if mask.shape != (self.num_envs,):
                 raise ValueError(f"reset_mask must have shape ({self.num_envs},)")
-        self._core.reset(self._obs, self._scalars, seeds, None if mask is self._all else mask.tolist())
+        try:
+            if new_rng is not None:
+                self._np_random, self._np_random_seed = new_rng
+            elif seed is None and not self._seeded:
+                seeds = [int(s) for s in self.np_random.integers(2**63, size=self.num_envs)]
+            self._core.reset(self._obs, self._scalars, seeds, None if mask is self._all else mask.tolist())
+        except BaseException:
+            saved.restore(self)
+            raise
+        self._seeded = True
         obs = self._obs.copy() if self.copy else self._obs
         return obs, self._info(obs, self._scalars, mask.copy())
 
+    @serialized
     def step(self, actions: NDArray[np.float32]) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
         """Steps every member (one call into Rust, the GIL released)."""
         a = np.asarray(actions)
@@ -238,6 +260,7 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
         return info
 
     # The ignore: gymnasium 1.2 types VectorEnv.render with an unbound TypeVar (1.4: a union).
+    @serialized
     def render(self) -> tuple[NDArray[np.uint8], ...] | None:  # type: ignore[override]
         """One rgb_array frame per member (render_mode="rgb_array")."""
         if self.render_mode is None:
@@ -251,14 +274,17 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
 
     # ---- Extras ------------------------------------------------------------------------------------
 
+    @serialized
     def events(self, i: int) -> tuple[tuple[float, str, str | None], ...]:
         """The engine events of member i's last step: (t, kind, leg)."""
         return self._core.events(i)
 
+    @serialized
     def get_state(self, i: int) -> bytes:
         """Member i's state (as :meth:`hexrun_gym.envs.HexRunEnv.get_state`)."""
         return bytes(self._core.get_state(i))
 
+    @serialized
     def set_state(self, i: int, state: bytes) -> None:
         """Restores member i from a single env's or a member's :meth:`get_state`."""
         self._core.set_state(i, state)

@@ -195,6 +195,8 @@ pub(crate) fn check(
 pub mod ranges {
     /// Upper bound on stiffness and damping constants.
     pub const MAX_GAIN: f64 = 1e3;
+    /// Upper bound on the rest length l0 (÷ h0), overridden or derived as 1/sin θ0.
+    pub const MAX_L0: f64 = 5.0;
     /// Upper bound on the actuation frequency ω/2π.
     pub const MAX_FREQUENCY: f64 = 5.0;
 }
@@ -274,8 +276,15 @@ impl ModelParams {
             let name = |s: &str| format!("legs.{}.{}", pos.name(), s);
             check(|| name("r_h"), leg.r_h, leg.r_h.abs() <= 5.0, "[-5, 5]")?;
             check(|| name("theta0"), leg.theta0, leg.theta0 > 0.0 && leg.theta0 < PI, "(0, pi)")?;
-            if let Some(l0) = leg.l0_override {
-                check(|| name("l0_override"), l0, l0 > 0.0 && l0 <= 5.0, "(0, 5]")?;
+            match leg.l0_override {
+                Some(l0) => check(|| name("l0_override"), l0, l0 > 0.0 && l0 <= ranges::MAX_L0, "(0, 5]")?,
+                // The derived rest length 1/sin θ0 in the same range as an override.
+                None => check(
+                    || name("theta0"),
+                    leg.theta0,
+                    leg.theta0.sin() * ranges::MAX_L0 >= 1.0,
+                    "[asin(1/5), pi - asin(1/5)] = [0.2014, 2.9402] (l0 = 1/sin theta0 <= 5; or set l0_override)",
+                )?,
             }
             let g = ranges::MAX_GAIN;
             check(|| name("k_l"), leg.k_l, leg.k_l > 0.0 && leg.k_l <= g, "(0, 1000]")?;
@@ -389,6 +398,14 @@ mod tests {
         let mut p = ModelParams::default();
         p.legs[2].theta0 = 4.0;
         assert_eq!(p.validate().unwrap_err().field, "legs.hind.theta0");
+        // The derived rest length 1/sin θ0 stays within (0, 5].
+        for th in [1e-300, 0.2, PI - 0.2, PI - 1e-15] {
+            p.legs[2].theta0 = th;
+            assert_eq!(p.validate().unwrap_err().field, "legs.hind.theta0", "{th}");
+        }
+        // With a fixed rest length, θ0 is only the rest angle.
+        p.legs[2].l0_override = Some(1.0);
+        assert!(p.validate().is_ok());
         let mut p = ModelParams::table_ii_rounded();
         p.legs[0].l0_override = Some(0.0);
         assert_eq!(p.validate().unwrap_err().field, "legs.front.l0_override");

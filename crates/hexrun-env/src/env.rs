@@ -8,7 +8,7 @@ use crate::action::{self, FeedforwardVec};
 use crate::config::{Decision, EnvConfig, BASE_OBS, MAX_DECISION_PERIODS};
 use crate::error::EnvError;
 use crate::info::StepInfo;
-use crate::limits::{check_initial_state, check_sim_state};
+use crate::limits::{check_geometry, check_initial_state, check_sim_state};
 use crate::orbit;
 use crate::rng::SplitMix64;
 use crate::task::{Task, TaskState};
@@ -120,34 +120,49 @@ impl HexEnv {
         Ok(env)
     }
 
-    /// Rejects bounds that the start state with the reset noise can violate: every reset would
-    /// otherwise risk an "already fallen" error. The fall checks depend on z and θ_b only, and
-    /// monotonically, so the four corners of the noise box decide.
+    /// Rejects settings under which a reset can start fallen: every such reset would be an
+    /// "already fallen" error (in a batch, out of an autoreset). The bounds with the reset noise
+    /// on flat ground, then the task's grounds near the start ([`Task::start_grounds`]). The fall
+    /// checks depend on z and θ_b only, and monotonically (also in the ground height), so the
+    /// four corners of the noise box on the extreme grounds decide.
     fn check_start_bounds(&mut self) -> Result<(), EnvError> {
         let n = self.cfg.reset_noise_scale;
-        for dz in [-n, n] {
-            for dth in [-n, n] {
-                let mut s = (*self.start).clone();
-                s.y[idx::Z] += dz;
-                s.y[idx::TH] += dth;
-                self.sim.restore(&s);
-                if let Some(f) = self.sim.failure() {
-                    let b = &self.cfg.sim.bounds;
-                    return Err(EnvError::Config(format!(
-                        "healthy_z_range = ({}, {}), max_pitch = {} and reset_noise_scale = {n}: the start \
-                         state (z = {:.4}, θ_b = {:.4}) with the reset noise can start fallen ({}); widen the \
-                         bounds or lower reset_noise_scale",
-                        b.min_height,
-                        b.max_height,
-                        b.max_pitch,
-                        self.start.y[idx::Z],
-                        self.start.y[idx::TH],
-                        f.reason()
-                    )));
+        let x0 = self.start.y[idx::X];
+        let reach = self.cfg.params.legs.iter().map(|l| l.r_h.abs()).fold(0.0, f64::max);
+        let (grounds, why) = self.cfg.task.start_grounds(x0, reach).unwrap_or_default();
+        let mut result = Ok(());
+        'grounds: for (k, ground) in std::iter::once(Terrain::Flat).chain(grounds).enumerate() {
+            self.sim.set_terrain(ground)?;
+            for dz in [-n, n] {
+                for dth in [-n, n] {
+                    let mut s = (*self.start).clone();
+                    s.y[idx::Z] += dz;
+                    s.y[idx::TH] += dth;
+                    self.sim.restore(&s);
+                    if let Some(f) = self.sim.failure() {
+                        let b = &self.cfg.sim.bounds;
+                        result = Err(EnvError::Config(if k == 0 {
+                            format!(
+                                "healthy_z_range = ({}, {}), max_pitch = {} and reset_noise_scale = {n}: the \
+                                 start state (z = {:.4}, θ_b = {:.4}) with the reset noise can start fallen ({}); \
+                                 widen the bounds or lower reset_noise_scale",
+                                b.min_height,
+                                b.max_height,
+                                b.max_pitch,
+                                self.start.y[idx::Z],
+                                self.start.y[idx::TH],
+                                f.reason()
+                            )
+                        } else {
+                            format!("{why} ({}, with reset_noise_scale = {n})", f.reason())
+                        }));
+                        break 'grounds;
+                    }
                 }
             }
         }
-        Ok(())
+        self.sim.set_terrain(Terrain::Flat)?;
+        result
     }
 
     /// The configuration.
@@ -217,11 +232,21 @@ impl HexEnv {
     /// exact body state and phase (no noise; legs whose rest foot is below ground start in
     /// stance), else the start is the orbit's apex plus uniform noise of `reset_noise_scale` on
     /// z, θ_b, ẋ, ż and θ̇_b. The task draws (target speed, ground, impulses) come first. A bad
-    /// `init` is rejected before anything changes.
+    /// `init` is rejected before anything changes; a reset that fails later (an `init` that has
+    /// already fallen) is undone, so that a failed reset changes nothing.
     pub fn reset(&mut self, seed: Option<u64>, init: Option<(BodyState, f64)>) -> Result<(), EnvError> {
         if let Some((body, phase)) = init {
             check_initial_state(&body, phase)?;
         }
+        let before = self.clone();
+        let r = self.reset_checked(seed, init);
+        if r.is_err() {
+            *self = before;
+        }
+        r
+    }
+
+    fn reset_checked(&mut self, seed: Option<u64>, init: Option<(BodyState, f64)>) -> Result<(), EnvError> {
         if let Some(s) = seed {
             self.rng = SplitMix64::new(s);
         }
@@ -428,6 +453,9 @@ impl HexEnv {
         let mut sim = self.sim.clone();
         self.cfg.task.restore(&s.task, &mut sim)?;
         sim.restore(&s.sim);
+        if s.sim.failure.is_none() {
+            check_geometry(&self.cfg.params, &sim)?;
+        }
         self.sim = sim;
         self.rng = s.rng;
         self.ff = s.ff;
@@ -582,6 +610,34 @@ mod tests {
     }
 
     #[test]
+    fn a_failed_reset_changes_nothing() {
+        let mut e = env(Task::Terrain(TerrainTask::default()));
+        e.reset(Some(7), None).unwrap();
+        e.step(&[0.0f64; 8]).unwrap();
+        let before = e.get_state_bytes();
+        let fallen = BodyState { z: 0.05, ..Default::default() };
+        assert!(e.reset(Some(3), Some((fallen, 0.0))).is_err());
+        assert_eq!(e.get_state_bytes(), before);
+    }
+
+    #[test]
+    fn terrain_that_can_start_fallen_is_refused_and_the_rest_always_resets() {
+        let rough = TerrainTask { flat_start: 0.0, max_step_height: 1.0, max_level: 1.0, ..TerrainTask::default() };
+        let e = HexEnv::new(EnvConfig::new(paper_params(), Task::Terrain(rough.clone()))).unwrap_err();
+        assert!(matches!(e, EnvError::Config(_)) && e.to_string().contains("flat_start > "), "{e}");
+        // Edges beyond the hips' reach, or steps too low to matter: every reset succeeds.
+        for t in [
+            TerrainTask { flat_start: 0.9, ..rough.clone() },
+            TerrainTask { flat_start: 0.0, ..TerrainTask::default() },
+        ] {
+            let mut e = env(Task::Terrain(t));
+            for s in 0..300 {
+                e.reset(Some(s), None).unwrap();
+            }
+        }
+    }
+
+    #[test]
     fn initial_state_and_errors() {
         let mut e = env(Task::Speed(SpeedTask::default()));
         let body = BodyState { z: 1.05, xd: 0.9, ..Default::default() };
@@ -597,3 +653,4 @@ mod tests {
         let _ = PI;
     }
 }
+

@@ -38,6 +38,12 @@ macro_rules! number {
 /// at construction takes seconds (h = 1e-5: 14 s) and a step millions of RK4 steps.
 pub const H_RANGE: Interval = Interval::closed(1e-3, hexrun_core::H_MAX);
 
+/// The largest |reward weight| (every weight of the reward, the task's included): the weighted
+/// terms of a step then add up to a finite reward (a sum that overflowed would be reported as 0).
+pub const MAX_REWARD_WEIGHT: f64 = 1e6;
+/// The range of a reward weight.
+pub const REWARD_WEIGHT: Interval = Interval::closed(-MAX_REWARD_WEIGHT, MAX_REWARD_WEIGHT);
+
 /// The settings every task has.
 pub const COMMON: &[Setting<EnvConfig>] = &[
     Setting {
@@ -108,18 +114,18 @@ pub const COMMON: &[Setting<EnvConfig>] = &[
     number!(
         "forward_reward_weight",
         1.0,
-        Interval::FINITE,
+        REWARD_WEIGHT,
         "weight of the mean forward speed",
         reward.forward
     ),
     number!(
         "ctrl_cost_weight",
         0.5,
-        Interval::FINITE,
+        REWARD_WEIGHT,
         "weight of the mean positive actuator power",
         reward.ctrl_cost
     ),
-    number!("healthy_reward", 1.0, Interval::FINITE, "reward per step while not fallen", reward.healthy),
+    number!("healthy_reward", 1.0, REWARD_WEIGHT, "reward per step while not fallen", reward.healthy),
     number!(
         "reset_noise_scale",
         0.01,

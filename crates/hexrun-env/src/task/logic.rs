@@ -28,6 +28,13 @@ pub trait TaskLogic: Sized + 'static {
     fn validate(&self) -> Result<(), EnvError> {
         Ok(())
     }
+    /// The grounds an episode can start on that the flat start check does not cover, as the
+    /// extremes of every draw within `reach` of the start x `x0` (the checks of a fallen start are
+    /// monotone in the ground height, so the highest and the lowest ground decide), with the
+    /// settings that allow them and what is allowed instead (the message of the refusal).
+    fn start_grounds(&self, _x0: f64, _reach: f64) -> Option<(Vec<Terrain>, String)> {
+        None
+    }
     /// Extra observation components after the base ones: (name, low, high).
     fn observations(&self) -> Vec<(String, f64, f64)> {
         Vec::new()

@@ -147,6 +147,12 @@ macro_rules! tasks {
                     $(Task::$V(t) => t.validate(),)+
                 }
             }
+            /// See [`TaskLogic::start_grounds`].
+            pub fn start_grounds(&self, x0: f64, reach: f64) -> Option<(Vec<hexrun_core::Terrain>, String)> {
+                match self {
+                    $(Task::$V(t) => t.start_grounds(x0, reach),)+
+                }
+            }
             /// See [`TaskLogic::observations`].
             pub fn observations(&self) -> Vec<(String, f64, f64)> {
                 match self {

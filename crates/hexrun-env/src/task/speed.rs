@@ -111,7 +111,7 @@ impl TaskLogic for SpeedTask {
         speed_number!(
             "tracking_reward_weight",
             1.0,
-            Interval::FINITE,
+            crate::settings::REWARD_WEIGHT,
             "weight of the tracking term",
             tracking_reward_weight
         ),

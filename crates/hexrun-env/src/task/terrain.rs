@@ -226,6 +226,31 @@ impl TaskLogic for TerrainTask {
         }
         Ok(())
     }
+    fn start_grounds(&self, x0: f64, reach: f64) -> Option<(Vec<Terrain>, String)> {
+        let first = x0 + self.flat_start;
+        let rise = self.max_step_height.min(self.max_level);
+        if first > x0 + reach || rise == 0.0 {
+            return None;
+        }
+        // The highest ground: a rise of max_step_height at every edge, the edges as close as
+        // step_gap allows, capped at max_level; the lowest is its mirror image.
+        let gap = self.step_gap.0;
+        let n = ((x0 + reach - first) / gap).floor().min(64.0) as usize + 1;
+        let edges: Vec<f64> = (0..n).map(|k| first + k as f64 * gap).collect();
+        let up: Vec<f64> = (1..=n).map(|k| (k as f64 * self.max_step_height).min(self.max_level)).collect();
+        let down = up.iter().map(|h| -h).collect();
+        let grounds = vec![
+            Terrain::Steps { edges: edges.clone(), heights: up },
+            Terrain::Steps { edges, heights: down },
+        ];
+        let why = format!(
+            "flat_start = {}, max_step_height = {}, max_level = {} (step_gap low = {gap}) put step edges of up to \
+             ±{rise} within the hips' reach ({reach}) of the start, where the start state can begin fallen; \
+             allowed: flat_start > {reach}, or a lower max_step_height or max_level",
+            self.flat_start, self.max_step_height, self.max_level
+        );
+        Some((grounds, why))
+    }
     fn observations(&self) -> Vec<(String, f64, f64)> {
         // Flat ground (max_level = 0) scans only zeros; a Box needs high > low all the same.
         let m = if self.max_level > 0.0 { 2.0 * self.max_level } else { 1.0 };
