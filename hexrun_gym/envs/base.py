@@ -242,7 +242,7 @@ class RandomSnapshot:
         self.rng: np.random.Generator | None = env._np_random
         self.seed = env._np_random_seed
         self.seeded: bool = env._seeded
-        self.position = None if self.rng is None else self.rng.bit_generator.state
+        self.position: dict[str, Any] = {} if self.rng is None else self.rng.bit_generator.state
 
     def restore(self, env: Any) -> None:
         if self.rng is not None:

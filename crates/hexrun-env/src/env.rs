@@ -622,7 +622,8 @@ mod tests {
 
     #[test]
     fn terrain_that_can_start_fallen_is_refused_and_the_rest_always_resets() {
-        let rough = TerrainTask { flat_start: 0.0, max_step_height: 1.0, max_level: 1.0, ..TerrainTask::default() };
+        let rough =
+            TerrainTask { flat_start: 0.0, max_step_height: 1.0, max_level: 1.0, ..TerrainTask::default() };
         let e = HexEnv::new(EnvConfig::new(paper_params(), Task::Terrain(rough.clone()))).unwrap_err();
         assert!(matches!(e, EnvError::Config(_)) && e.to_string().contains("flat_start > "), "{e}");
         // Edges beyond the hips' reach, or steps too low to matter: every reset succeeds.
@@ -653,4 +654,3 @@ mod tests {
         let _ = PI;
     }
 }
-

@@ -111,13 +111,7 @@ pub const COMMON: &[Setting<EnvConfig>] = &[
         },
         set: |_, _| true, // applied by EnvConfig::from_settings
     },
-    number!(
-        "forward_reward_weight",
-        1.0,
-        REWARD_WEIGHT,
-        "weight of the mean forward speed",
-        reward.forward
-    ),
+    number!("forward_reward_weight", 1.0, REWARD_WEIGHT, "weight of the mean forward speed", reward.forward),
     number!(
         "ctrl_cost_weight",
         0.5,
