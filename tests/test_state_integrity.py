@@ -37,6 +37,11 @@ def test_terrain_settings_that_can_start_fallen_are_refused_at_build() -> None:
     for mode in AutoresetMode:
         with pytest.raises(ValueError, match="flat_start"):
             gym.make_vec("HexRunTerrain-v2", num_envs=2, autoreset_mode=mode, **ROUGH_START)
+    pytest.importorskip("stable_baselines3")
+    from hexrun_gym.envs.sb3 import HexRunSB3VecEnv
+
+    with pytest.raises(ValueError, match="flat_start"):
+        HexRunSB3VecEnv("HexRunTerrain-v2", num_envs=2, **ROUGH_START)
 
 
 @pytest.mark.parametrize(
@@ -145,6 +150,19 @@ def test_a_batch_shared_between_threads_waits_instead_of_failing() -> None:
             v.unwrapped.events(1)
 
     assert _in_threads(steps, reads, steps) == []
+
+
+def test_a_single_env_stepped_from_two_threads_does_not_fail() -> None:
+    env = _unwrapped()  # the open-loop gait on flat ground: no episode ends
+    env.reset(seed=0)
+    zero = np.zeros(NUM_ACTIONS, np.float32)
+
+    def steps() -> None:
+        for _ in range(300):
+            env.step(zero)
+            env.get_state()
+
+    assert _in_threads(steps, steps) == []
 
 
 def test_the_sb3_adapter_shared_between_threads_waits_instead_of_failing() -> None:

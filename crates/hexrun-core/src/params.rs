@@ -171,7 +171,14 @@ pub struct ParamError {
 
 impl fmt::Display for ParamError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "parameter {} = {} is out of range: allowed {}", self.field, self.value, self.allowed)
+        let v = self.value;
+        // Tiny and huge values in exponent form (1e-300, not three hundred digits).
+        let value = if v != 0.0 && v.is_finite() && !(1e-4..1e16).contains(&v.abs()) {
+            format!("{v:e}")
+        } else {
+            format!("{v}")
+        };
+        write!(f, "parameter {} = {value} is out of range: allowed {}", self.field, self.allowed)
     }
 }
 
@@ -283,7 +290,7 @@ impl ModelParams {
                     || name("theta0"),
                     leg.theta0,
                     leg.theta0.sin() * ranges::MAX_L0 >= 1.0,
-                    "[asin(1/5), pi - asin(1/5)] = [0.2014, 2.9402] (l0 = 1/sin theta0 <= 5; or set l0_override)",
+                    "[asin(1/5), pi - asin(1/5)] = [0.2014, 2.9402] (the rest length l0 = 1/sin theta0 within (0, 5])",
                 )?,
             }
             let g = ranges::MAX_GAIN;
@@ -392,6 +399,8 @@ mod tests {
         let e = p.validate().unwrap_err();
         assert_eq!(e.field, "frequency");
         assert!(e.to_string().contains("(0, 5]"));
+        let e = ModelParams { frequency: 1e-300, ..Default::default() }.validate().unwrap_err();
+        assert!(e.to_string().contains("frequency = 1e-300 "), "{e}");
         let mut p = ModelParams::default();
         p.slip.mu_kinetic = 2.0;
         assert_eq!(p.validate().unwrap_err().field, "slip.mu_kinetic");
