@@ -1,7 +1,8 @@
 //! Recording a run for analysis and plots: the state, leg forces, actuator powers, contacts and
 //! energy every `dt`, and the apex states of half strides. The loop of the research API's
 //! `Simulator.run`; its size is checked before it starts and a caller's `interrupted` hook runs
-//! between samples, so no call is unbounded.
+//! between bounded engine calls, so no call is unbounded. Samples come from the steps' dense
+//! output: the sampling interval does not change the integration.
 
 use crate::model::{idx, Contact};
 use crate::sim::{Event, Failure, Simulator};
@@ -77,7 +78,8 @@ impl Recording {
         let y = &sim.state().y;
         self.t.push(sim.time());
         self.body.extend([y[idx::X], y[idx::Z], y[idx::TH], y[idx::XD], y[idx::ZD], y[idx::THD]]);
-        self.phase.push(y[idx::PHI]);
+        // A state inside a run (a dense-output sample) may carry φ unwrapped.
+        self.phase.push(y[idx::PHI].rem_euclid(std::f64::consts::TAU));
         for (lf, c) in sim.leg_forces().iter().zip(sim.contacts()) {
             self.force.extend([lf.f.x, lf.f.y]);
             self.f_r.push(lf.f_r);
@@ -160,8 +162,18 @@ impl RecordSpec {
     }
 }
 
-/// Records a run of `sim` (see [`RecordSpec`]); `interrupted` is asked between samples and ends
-/// the recording early (with `stop = None`) when it returns true.
+/// Most RK4 grid steps per engine call of a recording (the `interrupted` hook runs between
+/// calls); fewer when `dt` is short, so one call holds at most about this many samples.
+pub const STEPS_PER_CALL: u64 = 4096;
+
+/// Records a run of `sim` (see [`RecordSpec`]); `interrupted` is asked between bounded engine
+/// calls and ends the recording early (with `stop = None`) when it returns true.
+///
+/// Sampling does not change the dynamics: the run integrates on the RK4 grid of `h` as one
+/// [`Simulator::step`] call to the end would (with half strides, as [`Simulator::run_to_apex`]
+/// calls from apex to apex), and the samples every `dt` come from the steps' dense output, as
+/// the renderer's frames do; the last sample (the end, a fall) and the apexes are the engine's
+/// own states. Frame recording the caller had on is restarted at the end.
 pub fn record(
     sim: &mut Simulator,
     spec: RecordSpec,
@@ -169,12 +181,20 @@ pub fn record(
 ) -> Result<Recording, RecordError> {
     let t0 = sim.time();
     spec.check(t0, sim.params().frequency)?;
+    let frames_before = sim.frame_interval();
+    // The read-outs (leg forces, energy) of a sampled state come from a copy set to it.
+    let mut probe = sim.clone();
+    let set = |sim: &mut Simulator, every: Option<f64>| {
+        sim.record_frames(every).map_err(|e| RecordError(e.to_string()))
+    };
+    set(&mut probe, None)?;
+    set(sim, Some(spec.dt))?;
+    sim.take_frames(); // the grid's first frame: the current state, sampled next
     let mut rec = Recording::default();
     rec.sample(sim, false);
-    let mut k: u64 = 0;
     let mut apexes = 0;
     let t_stop = spec.time_limit(t0, sim.params().frequency);
-    let dt = spec.dt;
+    let steps_per_call = ((STEPS_PER_CALL as f64 * spec.dt / sim.config().h) as u64).clamp(1, STEPS_PER_CALL);
     loop {
         if sim.failure().is_some() {
             rec.stop = Some(Stop::Fell);
@@ -190,25 +210,27 @@ pub fn record(
             break;
         }
         if interrupted() {
+            sim.wrap_phase();
             break;
         }
-        let next = (t0 + (k + 1) as f64 * dt).min(t_stop);
-        if spec.half_strides.is_some() {
-            let reached = sim.run_to_apex(next);
-            rec.events.extend_from_slice(sim.events());
-            if reached {
-                apexes += 1;
-                rec.sample(sim, true);
-                continue;
+        let apex = sim.advance_steps(t_stop, steps_per_call, spec.half_strides.is_some());
+        rec.events.extend_from_slice(sim.events());
+        for f in sim.take_frames() {
+            // A frame at the end is the state there, sampled below as the engine has it.
+            if f.state.t < t_stop {
+                probe.restore(&f.state);
+                rec.sample(&probe, false);
             }
-        } else {
-            sim.step(next - sim.time());
-            rec.events.extend_from_slice(sim.events());
         }
-        k += 1;
-        rec.sample(sim, false);
+        if apex {
+            apexes += 1;
+            rec.sample(sim, true);
+        } else if sim.time() >= t_stop || sim.failure().is_some() {
+            rec.sample(sim, false);
+        }
     }
     rec.failure = sim.failure();
+    set(sim, frames_before)?;
     Ok(rec)
 }
 
@@ -256,6 +278,31 @@ mod tests {
         })
         .unwrap();
         assert_eq!(r.stop, None);
-        assert_eq!(r.len(), 6);
+        assert!(r.len() > 6 && s.time() < 1e3);
+        assert!(s.phase() >= 0.0 && s.phase() < std::f64::consts::TAU);
+    }
+
+    #[test]
+    fn sampling_does_not_change_the_dynamics() {
+        // One step call to the end is the reference; every dt samples it (and h matters).
+        let mut a = sim();
+        a.step(3.0);
+        for dt in [0.001, 0.01, 0.1, 0.7, 3.0] {
+            let mut s = sim();
+            let r = record(&mut s, RecordSpec { dt, t_end: Some(3.0), half_strides: None }, &mut || false).unwrap();
+            assert_eq!(s.state(), a.state(), "dt = {dt}");
+            let b = a.body();
+            assert_eq!(r.body[r.body.len() - 6..], [b.x, b.z, b.th, b.xd, b.zd, b.thd]);
+            assert!(r.t.windows(2).all(|w| w[0] < w[1]));
+        }
+        let mut coarse =
+            Simulator::with_config(*sim().params(), crate::terrain::Terrain::Flat, crate::sim::SimConfig {
+                h: 0.1,
+                ..Default::default()
+            })
+            .unwrap();
+        coarse.reset(BodyState { z: 1.05, th: -0.1, xd: 0.9, ..Default::default() }, 2.5);
+        record(&mut coarse, RecordSpec { dt: 0.001, t_end: Some(3.0), half_strides: None }, &mut || false).unwrap();
+        assert_ne!(coarse.state().y, a.state().y);
     }
 }

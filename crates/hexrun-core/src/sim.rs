@@ -125,6 +125,8 @@ impl EventLocation {
 pub const H_MIN: f64 = 1e-4;
 /// The largest RK4 step accepted (4 steps per stance phase of the fastest gaits).
 pub const H_MAX: f64 = 0.1;
+/// [`H_MIN`] and [`H_MAX`] as the error message writes them (a test holds them together).
+const H_ALLOWED: &str = "[1e-4, 0.1]";
 
 impl Default for SimConfig {
     fn default() -> Self {
@@ -271,7 +273,7 @@ impl Simulator {
     pub fn with_config(params: ModelParams, terrain: Terrain, config: SimConfig) -> Result<Self, ParamError> {
         params.validate()?;
         terrain.validate()?;
-        check(|| "h".into(), config.h, (H_MIN..=H_MAX).contains(&config.h), "[1e-4, 0.1]")?;
+        check(|| "h".into(), config.h, (H_MIN..=H_MAX).contains(&config.h), H_ALLOWED)?;
         let b = config.bounds;
         check(|| "bounds.min_height".into(), b.min_height, b.min_height >= 0.0, "[0, max_height)")?;
         check(|| "bounds.max_height".into(), b.max_height, b.max_height > b.min_height, "(min_height, inf)")?;
@@ -659,9 +661,26 @@ impl Simulator {
             self.events.clear();
         }
         if dt > 0.0 {
-            self.advance(self.state.t + dt, false);
+            self.advance(self.state.t + dt, false, u64::MAX);
         }
         self.state.failure
+    }
+
+    /// Integrates towards `t_end` (absolute time) as one [`Simulator::step`] call to `t_end` would,
+    /// but returns early, at a point of the step grid, once `max_steps` grid steps are done,
+    /// without wrapping the phase: calling it again from there continues bit for bit as the one
+    /// call would have (so a long run can be split into bounded calls). With `stop_at_apex` it
+    /// also stops at the first apex (as [`Simulator::run_to_apex`]) and returns true.
+    pub fn advance_steps(&mut self, t_end: f64, max_steps: u64, stop_at_apex: bool) -> bool {
+        if !std::mem::take(&mut self.keep_events) {
+            self.events.clear();
+        }
+        self.advance(t_end, stop_at_apex, max_steps.max(1))
+    }
+
+    /// The interval of frame recording, if on ([`Simulator::record_frames`]).
+    pub fn frame_interval(&self) -> Option<f64> {
+        self.frames.as_deref().map(|g| g.every)
     }
 
     /// Runs until the next apex (ż crossing zero from above) or `t_max`; returns whether an apex
@@ -670,7 +689,7 @@ impl Simulator {
         if !std::mem::take(&mut self.keep_events) {
             self.events.clear();
         }
-        self.advance(t_max, true)
+        self.advance(t_max, true, u64::MAX)
     }
 
     pub(crate) fn ext_force(&self, t: f64) -> Vector2<f64> {
@@ -790,12 +809,14 @@ impl Simulator {
 
     dispatched! {
         /// Integrates to `t_end`. With `stop_at_apex`, stops at the first apex and returns true.
+        /// Returns early, at a grid point and with the phase unwrapped, after `max_steps` grid
+        /// steps ([`Simulator::advance_steps`]).
         /// Compiled for the CPU: the loop's own checks (crossings, failure bounds) vectorise too.
-        fn advance(&mut self, t_end: f64, stop_at_apex: bool) -> bool => advance_impl
+        fn advance(&mut self, t_end: f64, stop_at_apex: bool, max_steps: u64) -> bool => advance_impl
     }
 
     #[inline(always)]
-    fn advance_impl(&mut self, t_end: f64, stop_at_apex: bool) -> bool {
+    fn advance_impl(&mut self, t_end: f64, stop_at_apex: bool, max_steps: u64) -> bool {
         let h = self.config.h;
         // Step boundaries stay on the grid t0 + k h of this call, also after events (with
         // EventLocation::DenseOutput, the grid restarts at each event).
@@ -803,6 +824,7 @@ impl Simulator {
         // Events located since the last grid point: Zeno behaviour is many events in one RK4
         // step, not many in one (possibly long) call.
         let mut events_in_step = 0;
+        let mut grid_steps: u64 = 0;
         loop {
             let t = self.state.t;
             if self.state.failure.is_some() {
@@ -854,13 +876,20 @@ impl Simulator {
             if !Self::any_crossed(&g0, &st.g1) {
                 self.sample_frames(t, s, &st, t_next, ext);
                 self.accept(&st, t_next, tb);
-                if t_next >= grid_next {
+                let on_grid = t_next >= grid_next;
+                if on_grid {
                     grid_next = (grid_next + h).min(t_end);
                     events_in_step = 0;
+                    grid_steps += 1;
                 }
                 self.check_failure_with(Some((st.trig1.st, st.trig1.ct)));
                 if self.state.failure.is_some() {
                     break;
+                }
+                if on_grid && grid_steps >= max_steps && self.state.t < t_end {
+                    // Split here: the next call's grid starts at t + h, as this one's goes on
+                    // (and the phase is left unwrapped, as this call would leave it).
+                    return false;
                 }
                 continue;
             }
@@ -959,7 +988,7 @@ impl Simulator {
         }
     }
 
-    fn wrap_phase(&mut self) {
+    pub(crate) fn wrap_phase(&mut self) {
         let phi = &mut self.state.y[idx::PHI];
         if *phi >= TAU || *phi < 0.0 {
             *phi = phi.rem_euclid(TAU);
@@ -1233,6 +1262,7 @@ mod tests {
             let e = Simulator::with_config(ModelParams::default(), Terrain::Flat, cfg).unwrap_err();
             assert_eq!(e.field, "h");
             assert!(e.to_string().contains("[1e-4, 0.1]"), "{e}");
+            assert_eq!(H_ALLOWED, format!("[{H_MIN:e}, {H_MAX}]"));
         }
         for h in [H_MIN, 0.025, H_MAX] {
             Simulator::with_config(

@@ -158,5 +158,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
         colours.set_item(name, (c[0], c[1], c[2]))?;
     }
     m.add("RENDER_COLOURS", colours)?;
+    m.add("RENDER_SIZE_RANGE", hexrun_render::SIZE_RANGE)?;
     Ok(())
 }
