@@ -21,6 +21,7 @@ __all__ = [
     "POSITION_NAMES",
     "PaperOrbit",
     "RENDER_COLOURS",
+    "RENDER_SIZE_RANGE",
     "Renderer",
     "SCALAR_FIELDS",
     "SimState",
@@ -312,6 +313,8 @@ def study_chunk(
 ) -> dict[str, Any]: ...
 
 RENDER_COLOURS: dict[str, tuple[int, int, int]]
+#: The smallest and largest frame side a Renderer takes (pixels), closed.
+RENDER_SIZE_RANGE: tuple[int, int]
 
 @final
 class Renderer:

@@ -18,7 +18,12 @@ def as_params(params: _hexrun.ModelParams | Mapping[str, Any] | None) -> _hexrun
     if isinstance(params, _hexrun.ModelParams):
         return params
     if isinstance(params, Mapping):
-        return _hexrun.ModelParams.paper().replace(**dict(params))
+        # numpy bools as Python bools: a number refuses them (numpy's converts to 0.0 or 1.0).
+        import numpy as np
+
+        return _hexrun.ModelParams.paper().replace(
+            **{k: bool(v) if isinstance(v, np.bool_) else v for k, v in params.items()}
+        )
     raise TypeError(f"params must be a hexrun_gym.ModelParams, a dict of overrides or None, not {type(params)}")
 
 

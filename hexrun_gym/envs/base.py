@@ -7,6 +7,7 @@ it a Gymnasium ``Env``. One step is one call into Rust.
 
 from __future__ import annotations
 
+import difflib
 import inspect
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any, ClassVar, SupportsFloat
@@ -22,12 +23,15 @@ from hexrun_gym.params import as_params
 if TYPE_CHECKING:
     from hexrun_gym.envs.rendering import EnvRenderer
 
+#: The frame sides the renderer takes (pixels, closed): the Rust renderer's own range.
+PIXEL_RANGE: tuple[int, int] = tuple(_hexrun.RENDER_SIZE_RANGE)  # type: ignore[assignment]
+_PIXELS = f"[{PIXEL_RANGE[0]}, {PIXEL_RANGE[1]}]"
 #: Keyword arguments that configure rendering rather than the simulation: (name, type, default,
 #: description). The simulation's settings come from the Rust settings table (``settings``).
 RENDER_ARGS: tuple[tuple[str, str, Any, str], ...] = (
     ("render_mode", "str | None", None, '"rgb_array", "rgb_array_list" or "human" (hexrun_gym.envs.rendering)'),
-    ("width", "int", 480, "frame width (pixels)"),
-    ("height", "int", 480, "frame height (pixels)"),
+    ("width", "int", 480, f"frame width (pixels, {_PIXELS})"),
+    ("height", "int", 480, f"frame height (pixels, {_PIXELS})"),
     ("render_fps", "float | None", None, "frames per simulated time unit in rgb_array_list and human (None: 25)"),
 )
 #: Keyword arguments that shape ``info`` (same layout as :data:`RENDER_ARGS`).
@@ -177,6 +181,62 @@ def _signature(task: str) -> inspect.Signature:
     return inspect.Signature(params, return_annotation=None)
 
 
+def bind_kwargs(sig: inspect.Signature, kwargs: Mapping[str, Any]) -> inspect.BoundArguments:
+    """Binds keyword arguments to a constructor's signature. An unknown name raises TypeError
+    naming it, the closest valid name and all valid names (as ``gymnasium.make`` passes them on)."""
+    names = [n for n, p in sig.parameters.items() if p.kind is inspect.Parameter.KEYWORD_ONLY]
+    unknown = [k for k in kwargs if k not in names]
+    if unknown:
+        close = difflib.get_close_matches(unknown[0], names, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise TypeError(f"unknown keyword argument {unknown[0]!r}{hint}; allowed: {', '.join(names)}")
+    return sig.bind(None, **kwargs)
+
+
+def plain_bools(kwargs: Mapping[str, Any]) -> dict[str, Any]:
+    """``kwargs`` with numpy bools as Python bools, so that a setting that takes a number refuses
+    them as it refuses ``True`` (numpy's bool converts to a float silently)."""
+    return {k: bool(v) if isinstance(v, np.bool_) else v for k, v in kwargs.items()}
+
+
+def check_options(options: Any, allowed: tuple[str, ...], elsewhere: Mapping[str, str] | None = None) -> dict[str, Any]:
+    """A ``reset(options=...)`` mapping whose keys are all in ``allowed`` (ValueError naming an
+    unknown key, e.g. a typo, and the allowed ones; ``elsewhere`` says where a key another env
+    takes belongs)."""
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise TypeError(f"options must be a dict or None, not {type(options).__name__}")
+    for k in options:
+        if k not in allowed:
+            if elsewhere and k in elsewhere:
+                raise ValueError(f"reset options: {k!r} {elsewhere[k]}")
+            close = difflib.get_close_matches(str(k), allowed, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ValueError(f"reset options: unknown key {k!r}{hint}; allowed: {', '.join(allowed)}")
+    return dict(options)
+
+
+def batch_actions(actions: Any, shape: tuple[int, int]) -> NDArray[Any]:
+    """A batch of actions as the native batch takes it (float32 or float64, C-contiguous): real
+    numbers only, as the single env's ``step`` takes them. Bool, complex, string, bytes and object
+    arrays, and bools in a nested list, raise TypeError instead of being converted."""
+    if isinstance(actions, (str, bytes)):
+        raise TypeError(f"actions must be real numbers (an array of shape {shape}), not {type(actions).__name__}")
+    a = np.asarray(actions)
+    if a.dtype.kind not in "iuf":
+        raise TypeError(f"actions must be real numbers (an array of shape {shape}), not dtype {a.dtype}")
+    if not isinstance(actions, np.ndarray) and any(
+        isinstance(v, (bool, np.bool_)) for v in np.asarray(actions, dtype=object).flat
+    ):
+        raise TypeError("action components must be numbers, not bools")
+    if a.dtype != np.float32 and a.dtype != np.float64:
+        a = a.astype(np.float32)
+    if not a.flags.c_contiguous:
+        a = np.ascontiguousarray(a)
+    return a
+
+
 def initial_state_tuple(state: Any) -> tuple[float, float, float, float, float, float, float]:
     """Reads an exact initial state: a mapping with keys z, theta, xd, zd, thd, phase (and
     optionally x, default 0); a :class:`hexrun_gym.FixedPoint`'s apex works too."""
@@ -210,11 +270,12 @@ def info_events_flag(v: Any) -> bool:
     return bool(v)
 
 
-def _pixels(name: str, v: Any) -> int:
+def pixels_arg(name: str, v: Any) -> int:
+    """A frame side: an int in :data:`PIXEL_RANGE`."""
     if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
         raise TypeError(f"{name} must be an int, not {type(v).__name__}")
-    if not 1 <= int(v) <= 8192:
-        raise ValueError(f"{name} = {v}: allowed [1, 8192]")
+    if not PIXEL_RANGE[0] <= int(v) <= PIXEL_RANGE[1]:
+        raise ValueError(f"{name} = {v}: allowed {_PIXELS}")
     return int(v)
 
 
@@ -233,7 +294,7 @@ class HexRunBaseEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
 
         def __init__(self: HexRunBaseEnv, env_config: Mapping[str, Any] | None = None, /, **kw: Any) -> None:
             kw = env_config_kwargs(sig, env_config, kw)
-            sig.bind(self, **kw)  # TypeError for unknown names, as a plain signature would raise
+            bind_kwargs(sig, kw)  # TypeError for unknown names, naming the valid ones
             self._setup(kw)
 
         __init__.__signature__ = sig  # type: ignore[attr-defined]
@@ -251,7 +312,7 @@ class HexRunBaseEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
     def __init__(self, env_config: Mapping[str, Any] | None = None, /, **kwargs: Any) -> None:
         sig = _signature(self.task)
         kwargs = env_config_kwargs(sig, env_config, kwargs)
-        sig.bind(self, **kwargs)
+        bind_kwargs(sig, kwargs)
         self._setup(kwargs)
 
     @classmethod
@@ -260,7 +321,7 @@ class HexRunBaseEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
         them into the Rust env configuration and the Python layer's arguments (rendering,
         ``info_events``). Unknown names raise TypeError, as a call of the constructor would."""
         sig = _signature(cls.task)
-        bound = sig.bind(None, **kwargs)
+        bound = bind_kwargs(sig, plain_bools(kwargs))
         bound.apply_defaults()
         args = dict(bound.arguments)
         args.pop("self")
@@ -282,8 +343,8 @@ class HexRunBaseEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise ValueError(f"render_mode {render_mode!r}: allowed {RENDER_MODES}")
         self.render_mode = render_mode
-        width = _pixels("width", render.get("width", 480))
-        height = _pixels("height", render.get("height", 480))
+        width = pixels_arg("width", render.get("width", 480))
+        height = pixels_arg("height", render.get("height", 480))
         self._renderer: EnvRenderer | None = None
         # rgb_array gives one frame per decision; the other modes frames at render_fps.
         fps: float = render_fps(core.dt)
@@ -310,6 +371,9 @@ class HexRunBaseEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
         """Starts an episode. ``options={"initial_state": {"z": …, "theta": …, "xd": …, "zd": …,
         "thd": …, "phase": …}}`` starts from that exact state (no noise)."""
         seed = check_seed(seed)
+        options = check_options(
+            options, ("initial_state",), {"reset_mask": "is an option of the vector envs (one env has no mask)"}
+        )
         super().reset(seed=seed)
         if seed is None and not self._seeded:
             # No seed ever given: take one from Gymnasium's entropy-seeded generator.

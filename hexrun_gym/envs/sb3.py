@@ -31,7 +31,7 @@ except ModuleNotFoundError as e:  # pragma: no cover - exercised by the light ve
     raise missing("stable_baselines3", "hexrun_gym.envs.sb3") from e
 
 from hexrun_gym import _hexrun
-from hexrun_gym.envs.base import HexRunBaseEnv
+from hexrun_gym.envs.base import HexRunBaseEnv, batch_actions, pixels_arg
 from hexrun_gym.envs.vector import _CONTACTS, COL_EPISODE_STEP, COL_INFO, COL_REWARD, COL_TERMINATED, COL_TRUNCATED
 
 _FAILURES: dict[int, str] = dict(_hexrun.FAILURE_REASONS)
@@ -79,7 +79,7 @@ class HexRunSB3VecEnv(VecEnv):
         config, render = cls.split_kwargs(**kwargs)
         self.env_id = env_id
         self.render_mode: str | None = render.get("render_mode")
-        self._size = (int(render.get("width", 480)), int(render.get("height", 480)))
+        self._size = (pixels_arg("width", render.get("width", 480)), pixels_arg("height", render.get("height", 480)))
         self._template = cls(**kwargs)
         self._core = _hexrun.VecEnv(config, int(num_envs), "same_step", max_episode_steps)
         od = self._template.observation_space.shape[0]  # type: ignore[index]
@@ -116,8 +116,8 @@ class HexRunSB3VecEnv(VecEnv):
         return self._obs.copy()
 
     def step_async(self, actions: NDArray[Any]) -> None:
-        a = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
-        self._actions = np.ascontiguousarray(a)
+        a = batch_actions(actions, (self.num_envs, self.action_space.shape[0]))  # type: ignore[index]
+        self._actions = np.ascontiguousarray(a, dtype=np.float32).reshape(self.num_envs, -1)
 
     def step_wait(self) -> VecEnvStepReturn:
         assert self._actions is not None, "step_async() first"

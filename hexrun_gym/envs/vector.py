@@ -28,7 +28,17 @@ from numpy.typing import NDArray
 
 from hexrun_gym import _hexrun
 from hexrun_gym.envs import HexRunEnv, HexRunSpeedEnv, HexRunTerrainEnv
-from hexrun_gym.envs.base import OBS_SLICES, SEED_LIMIT, HexRunBaseEnv, check_seed, info_events_flag, render_fps
+from hexrun_gym.envs.base import (
+    OBS_SLICES,
+    SEED_LIMIT,
+    HexRunBaseEnv,
+    batch_actions,
+    check_options,
+    check_seed,
+    info_events_flag,
+    pixels_arg,
+    render_fps,
+)
 
 #: The scalar row the Rust batch writes per member and step (hexrun-env's ``SCALAR_FIELDS``
 #: columns): reward, terminated, truncated, the INFO_FIELDS, the episode step, first-of-episode.
@@ -123,7 +133,7 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
         self.render_mode = render.get("render_mode")
         if self.render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode {self.render_mode!r}: the vector env renders 'rgb_array' only")
-        self._size = (int(render.get("width", 480)), int(render.get("height", 480)))
+        self._size = (pixels_arg("width", render.get("width", 480)), pixels_arg("height", render.get("height", 480)))
         self._renderers: list[Any] = []
         self._obs = np.zeros((self.num_envs, template.obs_dim), np.float64)
         self._scalars = np.zeros((self.num_envs, _hexrun.SCALAR_FIELDS), np.float64)
@@ -146,6 +156,14 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
         """Resets all members (or those of ``options["reset_mask"]``, a bool array of shape
         (num_envs,); info then masks the others out). An int seed s seeds member i with s + i;
         a list gives one seed (or None) per member."""
+        options = check_options(
+            options,
+            ("reset_mask",),
+            {
+                "initial_state": "is a single env's option: the vector env resets members from seeds "
+                "(set_state(i, state) puts member i in an exact state, e.g. a single env's get_state())"
+            },
+        )
         seeds: list[int | None] | None
         if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
             first = check_seed(seed)
@@ -179,11 +197,7 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
 
     def step(self, actions: NDArray[np.float32]) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
         """Steps every member (one call into Rust, the GIL released)."""
-        a = np.asarray(actions)
-        if a.dtype != np.float32 and a.dtype != np.float64:
-            a = a.astype(np.float32)
-        if not a.flags.c_contiguous:
-            a = np.ascontiguousarray(a)
+        a = batch_actions(actions, (self.num_envs, self.single_action_space.shape[0]))  # type: ignore[index]
         s = self._scalars
         self._core.step(a, self._obs, s)
         rewards = s[:, COL_REWARD].copy()

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import csv
 import math
+import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -121,6 +122,20 @@ class Record:
                 w.writerow(row)
 
 
+def _real(name: str, v: Any) -> float:
+    """A real-number argument as a float: bools, numpy bools, strings and complex numbers raise
+    TypeError (``float()`` would take ``True`` as 1.0 and ``"2"`` as 2.0)."""
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
+        raise TypeError(f"{name} must be a real number, not {type(v).__name__}")
+    return float(v)
+
+
+def _reals(name: str, vs: Any) -> list[float]:
+    if isinstance(vs, (str, bytes)) or not isinstance(vs, (Sequence, np.ndarray)):
+        raise TypeError(f"{name} must be a sequence of real numbers, not {type(vs).__name__}")
+    return [_real(f"{name}[{k}]", v) for k, v in enumerate(vs)]
+
+
 class Simulator:
     """One hexapod in the engine. ``terrain`` is None (flat), ``("steps", edges, heights)`` or
     ``("profile", xs, zs)``; ``h`` is the RK4 step; the bounds say when the body has fallen;
@@ -141,16 +156,18 @@ class Simulator:
         from hexrun_gym.params import as_params
 
         self.params = as_params(params)
+        if terrain is not None and not (isinstance(terrain, tuple) and len(terrain) == 3):
+            raise TypeError("terrain must be None or a tuple (kind, xs, zs)")
         kind, xs, zs = ("flat", None, None) if terrain is None else terrain
         self._sim = _hexrun.Simulator(
             self.params,
-            h=h,
-            min_height=min_height,
-            max_height=max_height,
-            max_pitch=max_pitch,
+            h=_real("h", h),
+            min_height=_real("min_height", min_height),
+            max_height=_real("max_height", max_height),
+            max_pitch=_real("max_pitch", max_pitch),
             terrain=kind,
-            terrain_x=None if xs is None else [float(v) for v in xs],
-            terrain_z=None if zs is None else [float(v) for v in zs],
+            terrain_x=None if xs is None else _reals("terrain xs", xs),
+            terrain_z=None if zs is None else _reals("terrain zs", zs),
             event_location=event_location,
         )
 
@@ -167,7 +184,9 @@ class Simulator:
     ) -> None:
         """Sets the body state and phase at t = 0 (legs whose rest foot is below ground start in
         stance) and clears the work integrals."""
-        self._sim.reset((x, z, theta, xd, zd, thd), phase)
+        r = _real
+        body = (r("x", x), r("z", z), r("theta", theta), r("xd", xd), r("zd", zd), r("thd", thd))
+        self._sim.reset(body, r("phase", phase))
 
     def set_state(self, state: SimState | FixedPoint) -> None:
         """Restores a full state (e.g. ``find_fixed_point(...).state``)."""
@@ -192,13 +211,22 @@ class Simulator:
     def step(self, dt: float) -> str | None:
         """Advances by dt >= 0; returns the failure reason if the body fell. One call takes at
         most 1e7 RK4 steps (ValueError beyond; use :meth:`run` for long runs)."""
-        return self._sim.step(dt)
+        return self._sim.step(_real("dt", dt))
 
     def run(self, t: float | None = None, *, half_strides: int | None = None, dt: float = 0.01) -> Record:
         """Runs for time ``t`` or ``half_strides`` apex-to-apex half strides (whichever ends first
-        if both are given), sampling every ``dt``; stops early on a fall."""
+        if both are given), sampling every ``dt``; stops early on a fall.
+
+        ``dt`` is the sampling interval only: the run integrates in RK4 steps of ``h`` as one
+        :meth:`step` call to the end would (with half strides, as from apex to apex), and the
+        samples between steps come from the steps' dense output (as the renderer's frames do); the
+        last sample and the apexes are the engine's own states. Successive :meth:`step` calls
+        differ: each call starts the step grid anew (the envs' control intervals)."""
         if t is None and half_strides is None:
             raise ValueError("give a duration t or a number of half_strides")
+        dt = _real("dt", dt)
+        if t is not None:
+            t = _real("t", t)
         if half_strides is not None:
             if isinstance(half_strides, bool) or not isinstance(half_strides, (int, np.integer)):
                 raise TypeError(f"half_strides must be an int, not {type(half_strides).__name__}")
@@ -218,16 +246,21 @@ class Simulator:
         delta_theta0: Sequence[float],
     ) -> None:
         """Changes the feedforward pattern; the phase stays continuous."""
-        dl = tuple(float(v) for v in delta_l0)
-        dt = tuple(float(v) for v in delta_theta0)
+        dl = tuple(_reals("delta_l0", delta_l0))
+        dt = tuple(_reals("delta_theta0", delta_theta0))
         if len(dl) != 3 or len(dt) != 3:
             raise ValueError("delta_l0 and delta_theta0 take three values (front, middle, hind)")
-        self._sim.set_feedforward(frequency, phi0, dl, dt)  # type: ignore[arg-type]
+        self._sim.set_feedforward(_real("frequency", frequency), _real("phi0", phi0), dl, dt)  # type: ignore[arg-type]
 
     def add_impulse(self, magnitude: float, direction: float, start: float, duration: float) -> None:
         """Schedules a force impulse on the COM (magnitude in m g, direction in rad from +x
         towards +z, absolute start time)."""
-        self._sim.add_impulse(magnitude, direction, start, duration)
+        self._sim.add_impulse(
+            _real("magnitude", magnitude),
+            _real("direction", direction),
+            _real("start", start),
+            _real("duration", duration),
+        )
 
     def clear_impulses(self) -> None:
         self._sim.clear_impulses()
@@ -319,6 +352,9 @@ def find_fixed_point(
     does not settle."""
     from hexrun_gym.params import as_params
 
+    h = _real("h", h)
+    if guess is not None:
+        guess = tuple(_reals("guess", guess))  # type: ignore[assignment]
     d = _hexrun.find_fixed_point(as_params(params), h=h, guess=guess, event_location=event_location)
     floquet = np.array([complex(re, im) for re, im in d["floquet"]], dtype=np.complex128)
     return FixedPoint(
