@@ -17,7 +17,11 @@ def _train(p: argparse.ArgumentParser) -> Callable[[argparse.Namespace], int]:
     train.add_arguments(p)
 
     def run(args: argparse.Namespace) -> int:
-        train.train(train.config_from_args(args), args.out)
+        try:
+            cfg = train.config_from_args(args)
+        except ValueError as e:
+            p.error(str(e))
+        train.train(cfg, args.out)
         return 0
 
     return run
@@ -30,6 +34,10 @@ def _evaluate(p: argparse.ArgumentParser) -> Callable[[argparse.Namespace], int]
     evaluate.add_arguments(p)
 
     def run(args: argparse.Namespace) -> int:
+        try:
+            evaluate.check_args(args)
+        except ValueError as e:
+            p.error(str(e))
         evaluate.run(args)
         return 0
 

@@ -216,6 +216,7 @@ def render_strip(
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The command-line flags of the evaluation (also used by ``hexrun evaluate``)."""
+    from hexrun_gym.cli import positive_int, seed_int
     from hexrun_gym.eval.tasks import TASKS
 
     p.add_argument("run_dir", nargs="?", help="a run directory of training.train (or use --pretrained)")
@@ -225,8 +226,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="score the shipped policy of a task against the paper gait and the best open-loop gait",
     )
     p.add_argument("--json", action="store_true", help="with --pretrained: print one JSON object")
-    p.add_argument("--episodes", type=int, default=None, help="held-out seeds (default 100; 500 with --pretrained)")
-    p.add_argument("--seed-base", type=int, default=TEST_SEED_BASE)
+    p.add_argument(
+        "--episodes", type=positive_int, default=None, help="held-out seeds (default 100; 500 with --pretrained)"
+    )
+    p.add_argument("--seed-base", type=seed_int, default=TEST_SEED_BASE)
     p.add_argument("--which", default="model", help="model (final) or best_model")
     p.add_argument("--out", help="where to write comparison.json/.md (default: the run directory)")
     p.add_argument("--gif", help="render one episode of the trained policy to this GIF")
@@ -255,12 +258,42 @@ def run_pretrained(task: str, episodes: int, seed_base: int, as_json: bool) -> d
     return pretrained.report(task, episodes, seed_base, as_json)
 
 
+#: The flags that act on a run directory (none of them applies to ``--pretrained``), by attribute.
+_RUN_DIR_FLAGS = {
+    "run_dir": "a run directory",
+    "out": "--out",
+    "gif": "--gif",
+    "mp4": "--mp4",
+    "png": "--png",
+    "env_set": "--env-set",
+    "render_zero": "--render-zero",
+    "compare": "--compare",
+}
+
+
+def check_args(args: argparse.Namespace) -> None:
+    """Refuses flags that the chosen mode would ignore (ValueError): run-directory flags with
+    ``--pretrained``, ``--json`` without it, ``--which`` other than the default with it."""
+    if args.pretrained:
+        given = [flag for attr, flag in _RUN_DIR_FLAGS.items() if getattr(args, attr, None)]
+        if args.which != "model":
+            given.append("--which")
+        if given:
+            raise ValueError(
+                f"{', '.join(given)}: not with --pretrained (they act on a run directory, --pretrained on a shipped policy)"
+            )
+        return
+    if args.run_dir is None:
+        raise ValueError("give a run directory or --pretrained TASK")
+    if args.json:
+        raise ValueError("--json goes with --pretrained (a run directory's comparison is written to --out)")
+
+
 def run(args: argparse.Namespace) -> None:
+    check_args(args)
     if args.pretrained:
         run_pretrained(args.pretrained, args.episodes or 500, args.seed_base, args.json)
         return
-    if args.run_dir is None:
-        raise SystemExit("evaluate: give a run directory or --pretrained TASK")
     args.episodes = args.episodes or 100
     overrides: dict[str, Any] = {}
     for item in args.env_set:
@@ -284,7 +317,12 @@ def run(args: argparse.Namespace) -> None:
 def main(argv: Sequence[str] | None = None) -> None:
     p = argparse.ArgumentParser(prog="python -m training.evaluate", description=__doc__.split("\n\n")[0])
     add_arguments(p)
-    run(p.parse_args(argv))
+    args = p.parse_args(argv)
+    try:
+        check_args(args)
+    except ValueError as e:
+        p.error(str(e))
+    run(args)
 
 
 if __name__ == "__main__":

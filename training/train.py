@@ -145,7 +145,15 @@ def load_config(task: str | None = None, path: str | os.PathLike[str] | None = N
         path = CONFIG_DIR / f"{task}.yaml"
     if path is not None:
         with open(path) as f:
-            cfg = deep_update(cfg, yaml.safe_load(f) or {})
+            try:
+                loaded = yaml.safe_load(f)
+            except yaml.YAMLError as e:
+                raise ValueError(f"--config {path}: not valid YAML ({' '.join(str(e).split())})") from None
+        if loaded is not None and not isinstance(loaded, Mapping):
+            raise ValueError(
+                f"--config {path}: a configuration is a YAML mapping (key: value lines), not a {type(loaded).__name__}"
+            )
+        cfg = deep_update(cfg, loaded or {})
     if cfg.get("env_id") is None:
         from hexrun_gym.eval.tasks import get
 
@@ -153,6 +161,31 @@ def load_config(task: str | None = None, path: str | os.PathLike[str] | None = N
         cfg["env_id"] = t.env_id
         cfg["env_kwargs"] = {**t.env_kwargs, **dict(cfg.get("env_kwargs") or {})}
     return cfg
+
+
+#: The configuration's integer entries and their lowest allowed values (``eval.*``: in ``eval``).
+_INT_ENTRIES: dict[str, int] = {
+    "total_timesteps": 1,
+    "num_envs": 1,
+    "seed": 0,
+    "threads": 1,
+    "checkpoint_freq": 0,
+    "eval.freq": 0,
+    "eval.episodes": 1,
+}
+
+
+def check_config(cfg: Mapping[str, Any]) -> None:
+    """Refuses a configuration that would not train as asked (before any work): the integer
+    entries of :data:`_INT_ENTRIES` must be integers at or above their lowest value."""
+    for key, lo in _INT_ENTRIES.items():
+        node: Any = cfg
+        for part in key.split("."):
+            node = node.get(part) if isinstance(node, Mapping) else None
+        if isinstance(node, bool) or not isinstance(node, (int, np.integer)) or node < lo:
+            raise ValueError(f"{key} = {node!r}: allowed an integer >= {lo}")
+    if cfg.get("algo", "ppo") not in ("ppo", "sac"):
+        raise ValueError(f"algo {cfg.get('algo')!r}: allowed 'ppo', 'sac'")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -163,19 +196,20 @@ def build_parser() -> argparse.ArgumentParser:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The command-line flags of training (also used by ``hexrun train``)."""
+    from hexrun_gym.cli import batch_size, nonnegative_int, positive_int
     from hexrun_gym.eval.tasks import TASKS
 
     p.add_argument("--task", choices=sorted(TASKS), help="use configs/<task>.yaml")
     p.add_argument("--config", help="a YAML configuration (overrides --task's file)")
     p.add_argument("--algo", choices=["ppo", "sac"])
-    p.add_argument("--total-timesteps", type=int)
-    p.add_argument("--num-envs", type=int)
-    p.add_argument("--seed", type=int)
+    p.add_argument("--total-timesteps", type=positive_int)
+    p.add_argument("--num-envs", type=batch_size)
+    p.add_argument("--seed", type=nonnegative_int)
     p.add_argument("--device", choices=["auto", "cpu", "cuda"])
-    p.add_argument("--threads", type=int, help="torch intra-op threads (default 1: 2-core machines)")
-    p.add_argument("--eval-freq", type=int, help="env steps between evaluations (0: none)")
-    p.add_argument("--eval-episodes", type=int)
-    p.add_argument("--checkpoint-freq", type=int, help="env steps between checkpoints (0: none)")
+    p.add_argument("--threads", type=positive_int, help="torch intra-op threads (default 1: 2-core machines)")
+    p.add_argument("--eval-freq", type=nonnegative_int, help="env steps between evaluations (0: none)")
+    p.add_argument("--eval-episodes", type=positive_int)
+    p.add_argument("--checkpoint-freq", type=nonnegative_int, help="env steps between checkpoints (0: none)")
     p.add_argument("--normalize", action=argparse.BooleanOptionalAction, default=None)
     p.add_argument("--progress-bar", action=argparse.BooleanOptionalAction, default=None)
     p.add_argument("--runs-dir", help="parent of the run directory (default runs/)")
@@ -210,6 +244,7 @@ def config_from_args(args: argparse.Namespace) -> dict[str, Any]:
         cfg["eval"]["episodes"] = args.eval_episodes
     for s in args.set:
         set_dotted(cfg, s)
+    check_config(cfg)
     return cfg
 
 
@@ -378,6 +413,7 @@ def train(cfg: dict[str, Any], out: str | os.PathLike[str] | None = None) -> Pat
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     cfg = copy.deepcopy(cfg)
+    check_config(cfg)
     algo = cfg["algo"].lower()
     if algo not in ("ppo", "sac"):
         raise ValueError(f"algo {algo!r}: allowed 'ppo', 'sac'")
@@ -496,8 +532,12 @@ def load_run(run_dir: str | os.PathLike[str], which: str = "model") -> tuple[Any
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    args = build_parser().parse_args(argv)
-    cfg = config_from_args(args)
+    p = build_parser()
+    args = p.parse_args(argv)
+    try:
+        cfg = config_from_args(args)
+    except (ValueError, OSError) as e:
+        p.error(str(e))
     train(cfg, args.out)
 
 

@@ -121,6 +121,10 @@ def trial_specs(
                 set_dotted(c, f"{k}={json.dumps(v)}")
             c["seed"] = int(seed)
             c["progress_bar"] = False
+            if trainer == "sb3":
+                from training import train
+
+                train.check_config(c)  # a trial that cannot train fails here, before Ray starts
             name = f"seed{seed}" + (f"-{_slug(overrides)}" if overrides else "")
             run_dir = str((out / name).resolve())
             sets = [f"--set={k}={json.dumps(v)}" for k, v in overrides.items()]
@@ -334,12 +338,13 @@ def summary_table(rows: Sequence[Mapping[str, Any]]) -> str:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The command-line flags of ``python -m training.tune`` (also ``hexrun tune``)."""
+    from hexrun_gym.cli import positive_float, positive_int, seed_int
     from hexrun_gym.eval.tasks import TASKS
 
     p.add_argument("--trainer", choices=sorted(TRAINERS), default="sb3", help="training.train (sb3) or training.fast")
     p.add_argument("--task", choices=list(TASKS), help="the task's configuration")
     p.add_argument("--config", help="a YAML configuration of training.train (sb3 trainer)")
-    p.add_argument("--seeds", type=int, nargs="+", default=[1], help="training seeds (default 1)")
+    p.add_argument("--seeds", type=seed_int, nargs="+", default=[1], help="training seeds (default 1)")
     p.add_argument(
         "--grid",
         action="append",
@@ -354,12 +359,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="KEY=VALUE",
         help="a config entry fixed for every trial, e.g. total_timesteps=200000",
     )
-    p.add_argument("--episodes", type=int, default=100, help="held-out seeds per trial (default 100)")
-    p.add_argument("--seed-base", type=int, default=TEST_SEED_BASE, help="first held-out seed")
+    p.add_argument("--episodes", type=positive_int, default=100, help="held-out seeds per trial (default 100)")
+    p.add_argument("--seed-base", type=seed_int, default=TEST_SEED_BASE, help="first held-out seed")
     p.add_argument("--out", help="experiment directory (default runs/tune-<task>-<timestamp>)")
     p.add_argument("--address", help="a Ray cluster (host:port or auto); default RAY_ADDRESS, else Ray embedded here")
-    p.add_argument("--num-cpus", type=int, help="embedded Ray: CPUs for the trials (default all)")
-    p.add_argument("--cpus-per-trial", type=float, default=1.0, help="CPUs each trial reserves (default 1)")
+    p.add_argument("--num-cpus", type=positive_int, help="embedded Ray: CPUs for the trials (default all)")
+    p.add_argument("--cpus-per-trial", type=positive_float, default=1.0, help="CPUs each trial reserves (default 1)")
 
 
 def run(args: argparse.Namespace) -> list[dict[str, Any]]:

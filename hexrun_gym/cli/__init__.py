@@ -151,14 +151,26 @@ def output_file(*suffixes: str) -> Callable[[str], Path]:
             raise argparse.ArgumentTypeError(f"{text}: directory {parent} does not exist")
         if not os.access(parent, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
             raise argparse.ArgumentTypeError(f"{text}: not writable")
+        # Permissions do not say everything (a read-only or special file system): open it, before
+        # any work, and leave no file behind.
+        existed = path.exists()
+        try:
+            with open(path, "ab"):
+                pass
+        except OSError as e:
+            raise argparse.ArgumentTypeError(f"{text}: not writable ({e.strerror or e})") from None
+        if not existed:
+            path.unlink(missing_ok=True)
         return path
 
     return check
 
 
 def pixels(text: str) -> int:
-    """A frame size in pixels, [1, 8192]."""
-    return _int(text, 1, 8192)
+    """A frame side in pixels, in the renderer's range (``hexrun_gym.envs.base.PIXEL_RANGE``)."""
+    from hexrun_gym.envs.base import PIXEL_RANGE
+
+    return _int(text, *PIXEL_RANGE)
 
 
 def batch_size(text: str) -> int:
@@ -190,6 +202,21 @@ def env_id(text: str) -> str:
         ids = ", ".join(k for k in gym.registry if k.startswith("HexRun"))
         raise argparse.ArgumentTypeError(f"unknown env id {text!r}; hexrun ids: {ids}")
     return text
+
+
+def env_or_condition(conditions: Sequence[str]) -> Callable[[str], str]:
+    """A registered env id or one of ``conditions`` (names of env settings, e.g. ``hexrun
+    baseline``'s)."""
+
+    def check(text: str) -> str:
+        if text in conditions:
+            return text
+        try:
+            return env_id(text)
+        except argparse.ArgumentTypeError as e:
+            raise argparse.ArgumentTypeError(f"{e}; conditions: {', '.join(conditions)}") from None
+
+    return check
 
 
 def _load_commands() -> None:

@@ -8,28 +8,46 @@ import json
 from collections.abc import Callable
 from pathlib import Path
 
-from hexrun_gym.cli import command, output_dir
+from hexrun_gym.cli import command, env_or_condition, output_dir, positive_float, positive_int, seed_int
 from hexrun_gym.eval.evaluate import CONDITIONS, SCHEMA, evaluate, plot, select, table
 from hexrun_gym.eval.tasks import TASKS
 
 
 @command("baseline", help="score the zero-action open-loop gait on the envs (mean and 95 %% CI)")
 def _baseline(p: argparse.ArgumentParser) -> Callable[[argparse.Namespace], int]:
-    p.add_argument("--env", default=None, help=f"an env id or a condition ({', '.join(CONDITIONS)}); default: all")
-    p.add_argument("--episodes", type=int, default=100, help="episodes per condition (default 100)")
-    p.add_argument("--seed", type=int, default=0, help="episode i is seeded seed + i (default 0)")
+    p.add_argument(
+        "--env",
+        type=env_or_condition(list(CONDITIONS)),
+        default=None,
+        help=f"an env id or a condition ({', '.join(CONDITIONS)}); default: all",
+    )
+    p.add_argument("--episodes", type=positive_int, default=100, help="episodes per condition (default 100)")
+    p.add_argument("--seed", type=seed_int, default=0, help="episode i is seeded seed + i (default 0)")
     p.add_argument("--out", type=output_dir, default="baseline", help="directory for baseline.json and baseline.png")
     p.add_argument("--json", action="store_true", help="print the JSON instead of the table")
     p.add_argument("--no-plot", action="store_true", help="skip baseline.png")
     g = p.add_argument_group("the best open-loop gait (CMA-ES over the constant action, training seeds only)")
-    g.add_argument("--optimize", metavar="TASK", help=f"tune the constant action of a task ({', '.join(TASKS)})")
     g.add_argument(
-        "--budget", type=int, default=300, help="candidates to score (per target speed for speed; default 300)"
+        "--optimize",
+        metavar="TASK",
+        choices=list(TASKS),
+        help=f"tune the constant action of a task ({', '.join(TASKS)})",
     )
-    g.add_argument("--seeds-per-candidate", type=int, default=64, help="training episodes per candidate (default 64)")
-    g.add_argument("--validation-seeds", type=int, default=256, help="episodes of the final re-scoring (default 256)")
+    g.add_argument(
+        "--budget",
+        type=positive_int,
+        default=300,
+        help="candidates to score (per target speed for speed; whole CMA-ES generations: at least one, of "
+        "4 + 3 ln n candidates for n components, 10 for all 8; default 300)",
+    )
+    g.add_argument(
+        "--seeds-per-candidate", type=positive_int, default=64, help="training episodes per candidate (default 64)"
+    )
+    g.add_argument(
+        "--validation-seeds", type=positive_int, default=256, help="episodes of the final re-scoring (default 256)"
+    )
     g.add_argument("--actions", default=None, help="comma-separated components to tune (default all; others stay 0)")
-    g.add_argument("--sigma0", type=float, default=0.3, help="CMA-ES initial step size (default 0.3)")
+    g.add_argument("--sigma0", type=positive_float, default=0.3, help="CMA-ES initial step size, > 0 (default 0.3)")
     g.add_argument(
         "--result", default=None, help="result file, resumed if it exists (default <out>/open_loop/<task>.json)"
     )

@@ -7,7 +7,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from hexrun_gym.cli import command
+from hexrun_gym.cli import command, positive_int, seed_int
 from hexrun_gym.eval.pretrained import TEST_SEED_BASE, report
 from hexrun_gym.eval.tasks import TASKS
 
@@ -15,8 +15,8 @@ from hexrun_gym.eval.tasks import TASKS
 @command("evaluate", help="score a shipped policy against the paper gait and the best open-loop gait")
 def _evaluate(p: argparse.ArgumentParser) -> Any:
     p.add_argument("--pretrained", required=True, choices=list(TASKS))
-    p.add_argument("--episodes", type=int, default=500, help="held-out seeds (default 500)")
-    p.add_argument("--seed-base", type=int, default=TEST_SEED_BASE)
+    p.add_argument("--episodes", type=positive_int, default=500, help="held-out seeds (default 500)")
+    p.add_argument("--seed-base", type=seed_int, default=TEST_SEED_BASE)
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
     def run(args: argparse.Namespace) -> int:

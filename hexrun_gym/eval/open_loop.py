@@ -250,6 +250,11 @@ def cma_search(
     score = _Scorer(task, env_kwargs, space, max_steps, target)
     es, best = _start_or_resume(cma.CMAEvolutionStrategy, state_path, label, space, sigma0, seed, budget)
     es.opts.set({"maxfevals": budget})
+    if budget < es.popsize:
+        raise ValueError(
+            f"budget = {budget}: allowed >= {es.popsize} (one CMA-ES generation of {len(space.idx)} components; "
+            "the budget is spent in whole generations)"
+        )
     bar: Any = None
     if progress:
         from tqdm import tqdm
@@ -276,10 +281,12 @@ def cma_search(
     return _final_choice(es, best, score, validation_seeds)
 
 
-def _check_optimize_args(task_name: str, budget: int, seeds: int, validation_seeds: int) -> Task:
+def _check_optimize_args(task_name: str, budget: int, seeds: int, validation_seeds: int, sigma0: float) -> Task:
     task = TASKS[task_name] if task_name in TASKS else None
     if task is None:
         raise ValueError(f"task {task_name!r}: allowed {', '.join(TASKS)}")
+    if isinstance(sigma0, bool) or not isinstance(sigma0, (int, float)) or not (math.isfinite(sigma0) and sigma0 > 0):
+        raise ValueError(f"sigma0 = {sigma0!r}: allowed (0, inf), finite")
     if budget < 1:
         raise ValueError(f"budget = {budget}: allowed >= 1")
     if not 1 <= seeds <= 1000 or validation_seeds < 1:
@@ -355,7 +362,7 @@ def optimize(
     """Tunes the constant action of ``task_name`` (see :data:`hexrun_gym.eval.tasks.TASKS`) with
     CMA-ES, ``budget`` candidates (per target speed for the speed task), each scored on ``seeds``
     training episodes. Writes (and resumes) the JSON result at ``out``; returns it."""
-    task = _check_optimize_args(task_name, budget, seeds, validation_seeds)
+    task = _check_optimize_args(task_name, budget, seeds, validation_seeds, sigma0)
     path = Path(out) if out is not None else Path(f"{task_name}.json")
     path.parent.mkdir(parents=True, exist_ok=True)
     state = path.with_name(path.name + ".cma.pkl")
