@@ -281,3 +281,110 @@ def test_fuzz_cli(tmp_path: Path, command: str, args: list[str]) -> None:
         code = e.code  # argparse: bad arguments (2), --help (0)
     event(f"exit {code}")
     assert code in (0, 2, None)
+
+
+# ---- issue 25: the vector env takes the actions the single env takes, CLI numbers ---------------
+
+EXAMPLES.update({"vector_actions": 600, "cli_numbers": 600})
+
+
+@pytest.fixture(scope="module")
+def fuzz_pair() -> tuple[Any, Any]:
+    env = gym.make("HexRun-v2").unwrapped
+    venv = gym.make_vec("HexRun-v2", num_envs=2, vectorization_mode="vector_entry_point").unwrapped
+    return env, venv
+
+
+@_settings(EXAMPLES["vector_actions"])
+@given(actions)
+def test_fuzz_vector_actions_match_the_single_env(fuzz_pair: tuple[Any, Any], row: Any) -> None:
+    env, venv = fuzz_pair
+    env.reset(seed=0)
+    venv.reset(seed=0)
+    try:
+        env.step(row)
+        single = None
+    except ALLOWED as e:
+        single = type(e)
+    batch = np.stack([row, row]) if isinstance(row, np.ndarray) else [row, row]
+    before = venv.get_state(0)
+    try:
+        venv.step(batch)
+        vector = None
+    except ALLOWED as e:
+        vector = type(e)
+        assert venv.get_state(0) == before  # a rejected batch changes nothing
+    try:
+        one_row = np.asarray(row, dtype=object).shape == (NUM_ACTIONS,)
+    except ValueError:
+        one_row = False
+    if one_row:
+        # A row the single env takes, two of them the batch takes; one it refuses, the batch too.
+        event(f"row: single {single and single.__name__}, vector {vector and vector.__name__}")
+        assert (single is None) == (vector is None), (row, single, vector)
+
+
+#: Numeric flags of the commands and what an accepted value must satisfy (parse only: no work).
+_POS_INT = ("int", 1, None)
+_NONNEG_INT = ("int", 0, None)
+_SEED = ("int", 0, 2**64 - 1)
+_POS_FLOAT = ("float", 0.0, None)
+CLI_NUMBERS: dict[tuple[str, str], tuple[str, float, float | None]] = {
+    ("baseline", "--episodes"): _POS_INT,
+    ("baseline", "--seed"): _SEED,
+    ("baseline", "--budget"): _POS_INT,
+    ("baseline", "--seeds-per-candidate"): _POS_INT,
+    ("baseline", "--validation-seeds"): _POS_INT,
+    ("baseline", "--sigma0"): _POS_FLOAT,
+    ("render", "--time"): _POS_FLOAT,
+    ("render", "--fps"): _POS_FLOAT,
+    ("render", "--frames"): _POS_INT,
+    ("render", "--seed"): _SEED,
+    ("evaluate", "--episodes"): _POS_INT,
+    ("evaluate", "--seed-base"): _SEED,
+    ("train", "--total-timesteps"): _POS_INT,
+    ("train", "--num-envs"): ("int", 1, 65536),
+    ("train", "--seed"): _NONNEG_INT,
+    ("train", "--threads"): _POS_INT,
+    ("train", "--eval-freq"): _NONNEG_INT,
+    ("train", "--eval-episodes"): _POS_INT,
+    ("train", "--checkpoint-freq"): _NONNEG_INT,
+    ("tune", "--cpus-per-trial"): _POS_FLOAT,
+    ("tune", "--num-cpus"): _POS_INT,
+    ("tune", "--episodes"): _POS_INT,
+    ("tune", "--seeds"): _SEED,
+    ("tune", "--seed-base"): _SEED,
+}
+number_texts = st.one_of(
+    st.sampled_from(["0", "-0", "-1", "1", "2", "0.5", "1e-300", "1e309", "nan", "inf", "-inf", "x", "", "0x10"]),
+    st.integers(min_value=-(2**70), max_value=2**70).map(str),
+    st.floats(allow_nan=True, allow_infinity=True).map(repr),
+)
+
+
+@_settings(EXAMPLES["cli_numbers"])
+@given(st.sampled_from(sorted(CLI_NUMBERS)), number_texts)
+def test_fuzz_cli_numbers(capsys: pytest.CaptureFixture[str], flag: tuple[str, str], text: str) -> None:
+    from hexrun_gym.cli import COMMANDS, build_parser
+
+    parser = build_parser()
+    command, name = flag
+    if command not in COMMANDS:
+        return  # the training commands are not installed here
+    extra = ["--pretrained", "terrain"] if command == "evaluate" and name == "--episodes" else []
+    capsys.readouterr()
+    try:
+        args = parser.parse_args([command, *extra, f"{name}={text}"])
+    except SystemExit as e:
+        err = capsys.readouterr().err.strip()
+        event("refused")
+        assert e.code == 2 and len(err.splitlines()) == 1, err  # one line, no traceback
+        return
+    event("accepted")
+    kind, lo, hi = CLI_NUMBERS[flag]
+    v = getattr(args, name.lstrip("-").replace("-", "_"))
+    v = v[0] if isinstance(v, list) else v
+    if kind == "int":
+        assert isinstance(v, int) and v >= lo and (hi is None or v <= hi), (text, v)
+    else:
+        assert isinstance(v, float) and math.isfinite(v) and v > lo, (text, v)

@@ -85,7 +85,7 @@ def test_rgb_array_is_one_frame_per_decision() -> None:
 
     with pytest.raises(ValueError, match="render_mode"):
         HexRunEnv(render_mode="ansi")
-    with pytest.raises(ValueError, match=r"width and height must be in \[16, 4096\]"):
+    with pytest.raises(ValueError, match=r"width = 8: allowed \[16, 4096\]"):
         HexRunEnv(render_mode="rgb_array", width=8)
     with pytest.raises(ValueError, match="render_fps"):
         HexRunEnv(render_mode="rgb_array_list", render_fps=0.0)

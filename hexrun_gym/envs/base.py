@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import difflib
 import inspect
+import numbers
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any, ClassVar, SupportsFloat
 
@@ -224,12 +225,15 @@ def batch_actions(actions: Any, shape: tuple[int, int]) -> NDArray[Any]:
     if isinstance(actions, (str, bytes)):
         raise TypeError(f"actions must be real numbers (an array of shape {shape}), not {type(actions).__name__}")
     a = np.asarray(actions)
+    if a.dtype.kind == "O" or (not isinstance(actions, np.ndarray) and a.dtype.kind in "iuf"):
+        # Python objects (ints beyond 64 bits, mixed sequences): each must be a real number.
+        for v in np.asarray(actions, dtype=object).flat:
+            if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
+                raise TypeError(f"action components must be real numbers, not {type(v).__name__}")
+        if a.dtype.kind == "O":
+            a = np.asarray(actions, dtype=np.float64)
     if a.dtype.kind not in "iuf":
         raise TypeError(f"actions must be real numbers (an array of shape {shape}), not dtype {a.dtype}")
-    if not isinstance(actions, np.ndarray) and any(
-        isinstance(v, (bool, np.bool_)) for v in np.asarray(actions, dtype=object).flat
-    ):
-        raise TypeError("action components must be numbers, not bools")
     if a.dtype != np.float32 and a.dtype != np.float64:
         a = a.astype(np.float32)
     if not a.flags.c_contiguous:
