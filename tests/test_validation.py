@@ -162,10 +162,28 @@ def test_research_api_refuses_bools_and_strings(call: Any) -> None:
     assert sim.get_state().to_bytes() == state
 
 
-@pytest.mark.parametrize("kw", [{"healthy_reward": np.True_}, {"params": {"d_l": np.True_}}])
+def test_sb3_adapter_refuses_reset_options() -> None:
+    pytest.importorskip("stable_baselines3")
+    from hexrun_gym.envs.sb3 import HexRunSB3VecEnv
+
+    venv = HexRunSB3VecEnv("HexRun-v2", num_envs=2, seed=0)
+    venv.reset()
+    venv.set_options({"initial_state": find_fixed_point().initial_state()})
+    with pytest.raises(ValueError, match="initial_state"):
+        venv.reset()
+    venv.reset()  # the refused options are gone
+
+
+@pytest.mark.parametrize(
+    "kw",
+    [{"healthy_reward": np.True_}, {"params": {"d_l": np.True_}}, {"healthy_z_range": (np.True_, 5.0)}],
+)
 def test_numpy_bools_are_not_numbers_in_env_settings(kw: dict[str, Any]) -> None:
     # As True is refused (TypeError or ValueError: the message the setting gives a bool).
-    plain = {k: ({kk: True for kk in v} if isinstance(v, dict) else True) for k, v in kw.items()}
+    plain = {
+        k: {kk: True for kk in v} if isinstance(v, dict) else (True, *v[1:]) if isinstance(v, tuple) else True
+        for k, v in kw.items()
+    }
     with pytest.raises((TypeError, ValueError)) as want:
         gym.make("HexRun-v2", **plain)
     with pytest.raises(want.type, match=re.escape(str(want.value).split(" was raised")[0])):

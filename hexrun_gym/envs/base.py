@@ -197,7 +197,15 @@ def bind_kwargs(sig: inspect.Signature, kwargs: Mapping[str, Any]) -> inspect.Bo
 def plain_bools(kwargs: Mapping[str, Any]) -> dict[str, Any]:
     """``kwargs`` with numpy bools as Python bools, so that a setting that takes a number refuses
     them as it refuses ``True`` (numpy's bool converts to a float silently)."""
-    return {k: bool(v) if isinstance(v, np.bool_) else v for k, v in kwargs.items()}
+
+    def plain(v: Any) -> Any:
+        if isinstance(v, np.bool_):
+            return bool(v)
+        if isinstance(v, (tuple, list)):
+            return type(v)(plain(x) for x in v)
+        return v
+
+    return {k: plain(v) for k, v in kwargs.items()}
 
 
 def check_options(options: Any, allowed: tuple[str, ...], elsewhere: Mapping[str, str] | None = None) -> dict[str, Any]:

@@ -105,6 +105,11 @@ class HexRunSB3VecEnv(VecEnv):
             self.seed(seed)
 
     def reset(self) -> NDArray[np.float64]:
+        given = sorted({k for o in self._options for k in (o or {})})
+        if given:
+            # Refused, not ignored: the members reset from seeds (set_state puts one in a state).
+            self._reset_options()
+            raise ValueError(f"reset options {given}: HexRunSB3VecEnv takes none (env_method('set_state', ...) does)")
         seeds = [None if s is None else int(s) for s in self._seeds]
         if all(s is None for s in seeds) and not getattr(self, "_seeded", False):
             seeds = [int(s) for s in np.random.SeedSequence().generate_state(self.num_envs, np.uint64) >> 1]

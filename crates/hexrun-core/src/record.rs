@@ -289,20 +289,22 @@ mod tests {
         a.step(3.0);
         for dt in [0.001, 0.01, 0.1, 0.7, 3.0] {
             let mut s = sim();
-            let r = record(&mut s, RecordSpec { dt, t_end: Some(3.0), half_strides: None }, &mut || false).unwrap();
+            let r = record(&mut s, RecordSpec { dt, t_end: Some(3.0), half_strides: None }, &mut || false)
+                .unwrap();
             assert_eq!(s.state(), a.state(), "dt = {dt}");
             let b = a.body();
             assert_eq!(r.body[r.body.len() - 6..], [b.x, b.z, b.th, b.xd, b.zd, b.thd]);
             assert!(r.t.windows(2).all(|w| w[0] < w[1]));
         }
-        let mut coarse =
-            Simulator::with_config(*sim().params(), crate::terrain::Terrain::Flat, crate::sim::SimConfig {
-                h: 0.1,
-                ..Default::default()
-            })
-            .unwrap();
+        let mut coarse = Simulator::with_config(
+            *sim().params(),
+            crate::terrain::Terrain::Flat,
+            crate::sim::SimConfig { h: 0.1, ..Default::default() },
+        )
+        .unwrap();
         coarse.reset(BodyState { z: 1.05, th: -0.1, xd: 0.9, ..Default::default() }, 2.5);
-        record(&mut coarse, RecordSpec { dt: 0.001, t_end: Some(3.0), half_strides: None }, &mut || false).unwrap();
+        record(&mut coarse, RecordSpec { dt: 0.001, t_end: Some(3.0), half_strides: None }, &mut || false)
+            .unwrap();
         assert_ne!(coarse.state().y, a.state().y);
     }
 }
