@@ -71,6 +71,14 @@ def test_run_with_slip_does_not_depend_on_dt() -> None:
     np.testing.assert_array_equal(a.body[-1], b.body[-1])
 
 
+def test_run_takes_a_sampling_interval_longer_than_an_engine_call() -> None:
+    # dt no longer sizes an engine call (main refused dt beyond 1e7 RK4 steps as "per call").
+    sim = Simulator(h=0.1)
+    sim.reset(z=1.05, zd=-5.0)  # falls within two steps
+    rec = sim.run(2e6, dt=2e6)
+    assert rec.stop == "fell" and len(rec.time) == 2
+
+
 def test_half_strides_sampling_does_not_change_the_apexes(apex: Any) -> None:
     recs = []
     for dt in (0.002, 0.05):

@@ -228,8 +228,9 @@ def check_options(options: Any, allowed: tuple[str, ...], elsewhere: Mapping[str
 
 def batch_actions(actions: Any, shape: tuple[int, int]) -> NDArray[Any]:
     """A batch of actions as the native batch takes it (float32 or float64, C-contiguous): real
-    numbers only, as the single env's ``step`` takes them. Bool, complex, string, bytes and object
-    arrays, and bools in a nested list, raise TypeError instead of being converted."""
+    numbers only, as the single env's ``step`` takes them. Bool, complex, string and bytes arrays,
+    and anything but real numbers in a sequence or object array (bools included), raise TypeError
+    instead of being converted."""
     if isinstance(actions, (str, bytes)):
         raise TypeError(f"actions must be real numbers (an array of shape {shape}), not {type(actions).__name__}")
     a = np.asarray(actions)

@@ -227,7 +227,6 @@ impl PySimulator {
     ) -> PyResult<Bound<'py, PyDict>> {
         let spec = RecordSpec { dt, t_end, half_strides };
         spec.check(self.inner.time(), self.inner.params().frequency).map_err(value_error)?;
-        self.check_span("dt", dt.min(t_end.map_or(dt, |t| t - self.inner.time())))?;
         let sim = &mut self.inner;
         let mut stop = Interrupt::new(64);
         let rec = py.detach(|| {
