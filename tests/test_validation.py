@@ -202,7 +202,10 @@ def test_numpy_bools_are_not_numbers_in_env_settings(kw: dict[str, Any]) -> None
 
 
 def test_unknown_keyword_names_the_valid_ones() -> None:
-    with pytest.raises(TypeError, match=r"healty_reward.*did you mean 'healthy_reward'.*allowed: .*ctrl_cost_weight"):
+    # Python's wording stays (torchrl matches "unexpected keyword argument 'frameskip'").
+    with pytest.raises(
+        TypeError, match=r"unexpected keyword argument 'healty_reward'.*did you mean 'healthy_reward'.*allowed: .*ctrl"
+    ):
         gym.make("HexRun-v2", healty_reward=2)
     with pytest.raises(TypeError, match="did you mean 'healthy_reward'"):
         gym.make_vec("HexRun-v2", num_envs=2, vectorization_mode="vector_entry_point", healty_reward=2)

@@ -190,7 +190,8 @@ def bind_kwargs(sig: inspect.Signature, kwargs: Mapping[str, Any]) -> inspect.Bo
     if unknown:
         close = difflib.get_close_matches(unknown[0], names, n=1)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
-        raise TypeError(f"unknown keyword argument {unknown[0]!r}{hint}; allowed: {', '.join(names)}")
+        # Python's own wording first: clients match it (torchrl probes gymnasium.make(id, frameskip=...)).
+        raise TypeError(f"got an unexpected keyword argument {unknown[0]!r}{hint}; allowed: {', '.join(names)}")
     return sig.bind(None, **kwargs)
 
 

@@ -156,8 +156,8 @@ class Simulator:
         from hexrun_gym.params import as_params
 
         self.params = as_params(params)
-        if terrain is not None and not (isinstance(terrain, tuple) and len(terrain) == 3):
-            raise TypeError("terrain must be None or a tuple (kind, xs, zs)")
+        if terrain is not None and not (isinstance(terrain, (tuple, list)) and len(terrain) == 3):
+            raise TypeError(f"terrain must be None or a tuple (kind, xs, zs), not {type(terrain).__name__}")
         kind, xs, zs = ("flat", None, None) if terrain is None else terrain
         self._sim = _hexrun.Simulator(
             self.params,
