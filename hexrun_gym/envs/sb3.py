@@ -32,7 +32,7 @@ except ModuleNotFoundError as e:  # pragma: no cover - exercised by the light ve
     raise missing("stable_baselines3", "hexrun_gym.envs.sb3") from e
 
 from hexrun_gym import _hexrun
-from hexrun_gym.envs.base import HexRunBaseEnv, serialized
+from hexrun_gym.envs.base import HexRunBaseEnv, batch_actions, pixels_arg, serialized
 from hexrun_gym.envs.vector import _CONTACTS, COL_EPISODE_STEP, COL_INFO, COL_REWARD, COL_TERMINATED, COL_TRUNCATED
 
 _FAILURES: dict[int, str] = dict(_hexrun.FAILURE_REASONS)
@@ -80,7 +80,7 @@ class HexRunSB3VecEnv(VecEnv):
         config, render = cls.split_kwargs(**kwargs)
         self.env_id = env_id
         self.render_mode: str | None = render.get("render_mode")
-        self._size = (int(render.get("width", 480)), int(render.get("height", 480)))
+        self._size = (pixels_arg("width", render.get("width", 480)), pixels_arg("height", render.get("height", 480)))
         self._template = cls(**kwargs)
         self._core = _hexrun.VecEnv(config, int(num_envs), "same_step", max_episode_steps)
         od = self._template.observation_space.shape[0]  # type: ignore[index]
@@ -108,6 +108,11 @@ class HexRunSB3VecEnv(VecEnv):
 
     @serialized
     def reset(self) -> NDArray[np.float64]:
+        given = sorted({k for o in self._options for k in (o or {})})
+        if given:
+            # Refused, not ignored: the members reset from seeds (set_state puts one in a state).
+            self._reset_options()
+            raise ValueError(f"reset options {given}: HexRunSB3VecEnv takes none (env_method('set_state', ...) does)")
         seeds = [None if s is None else int(s) for s in self._seeds]
         if all(s is None for s in seeds) and not getattr(self, "_seeded", False):
             seeds = [int(s) for s in np.random.SeedSequence().generate_state(self.num_envs, np.uint64) >> 1]
@@ -119,8 +124,8 @@ class HexRunSB3VecEnv(VecEnv):
         return self._obs.copy()
 
     def step_async(self, actions: NDArray[Any]) -> None:
-        a = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
-        self._actions = np.ascontiguousarray(a)
+        a = batch_actions(actions, (self.num_envs, self.action_space.shape[0]))  # type: ignore[index]
+        self._actions = np.ascontiguousarray(a, dtype=np.float32).reshape(self.num_envs, -1)
 
     @serialized
     def step_wait(self) -> VecEnvStepReturn:
