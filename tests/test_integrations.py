@@ -152,3 +152,24 @@ def test_skrl_stores_no_junk_transitions_in_same_step_mode() -> None:
     np.testing.assert_array_equal(junk[1:], ends[:-1])  # one junk transition right after each end
     rewards, ends = _skrl_rewards(AutoresetMode.SAME_STEP)
     assert ends.sum() >= 4 and not (rewards == 0.0).any()
+
+
+def test_skrl_auto_wrapper_recognises_every_env_class() -> None:
+    # skrl's wrap_env(env) (wrapper "auto") reads the kind of env from its class's direct bases
+    # only: every vector env class and every env class must name Gymnasium's among them.
+    pytest.importorskip("skrl")
+    from skrl.envs.wrappers.torch import wrap_env
+    from skrl.envs.wrappers.torch.gymnasium_envs import GymnasiumWrapper
+
+    from hexrun_gym.envs import LATEST_IDS
+
+    for env_id in LATEST_IDS:
+        for env in (
+            gym.make_vec(env_id, num_envs=2, autoreset_mode=AutoresetMode.SAME_STEP),
+            gym.make(env_id),
+            gym.make(env_id).unwrapped,
+        ):
+            wrapped = wrap_env(env, verbose=False)
+            assert isinstance(wrapped, GymnasiumWrapper), f"{env_id}: {type(env).__name__}"
+            wrapped.reset()
+            env.close()

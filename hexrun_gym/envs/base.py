@@ -221,7 +221,9 @@ def _pixels(name: str, v: Any) -> int:
 class HexRunBaseEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
     """Base class; see :class:`hexrun_gym.envs.HexRunEnv` for the documentation. A subclass sets
     ``task``; its constructor's keyword arguments, their defaults and the docstring's Arguments
-    table (``{arguments}`` in the class docstring) come from the Rust settings table."""
+    table (``{arguments}`` in the class docstring) come from the Rust settings table. A subclass
+    also names ``gymnasium.Env`` among its direct bases: clients that tell the kind of an env from
+    its class's direct bases (skrl's ``wrap_env(env)``, wrapper "auto") then recognise it."""
 
     metadata: dict[str, Any] = {"render_modes": RENDER_MODES, "render_fps": 20}  # noqa: RUF012
     #: The Rust task: one of ``_hexrun.TASKS``.

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import gymnasium as gym
+
 from hexrun_gym.envs.base import HexRunBaseEnv
 
 
-class HexRunEnv(HexRunBaseEnv):
+class HexRunEnv(HexRunBaseEnv, gym.Env):  # gym.Env a direct base: see HexRunBaseEnv
     r"""
     ## Description
     The sagittal-plane hexapedal running model of "A robust sagittal plane hexapedal running

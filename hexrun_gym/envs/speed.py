@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import gymnasium as gym
+
 from hexrun_gym.envs.base import HexRunBaseEnv
 
 
-class HexRunSpeedEnv(HexRunBaseEnv):
+class HexRunSpeedEnv(HexRunBaseEnv, gym.Env):  # gym.Env a direct base: see HexRunBaseEnv
     r"""
     ## Description
     HexRun-v2 (see :class:`hexrun_gym.envs.HexRunEnv`) with a target speed v*, drawn per episode

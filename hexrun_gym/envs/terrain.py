@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import gymnasium as gym
+
 from hexrun_gym.envs.base import HexRunBaseEnv
 
 
-class HexRunTerrainEnv(HexRunBaseEnv):
+class HexRunTerrainEnv(HexRunBaseEnv, gym.Env):  # gym.Env a direct base: see HexRunBaseEnv
     r"""
     ## Description
     HexRun-v2 (see :class:`hexrun_gym.envs.HexRunEnv`) on rough ground: after `flat_start` of

@@ -270,13 +270,15 @@ def _seeding(seed: int) -> tuple[np.random.Generator, int]:
     return seeding.np_random(seed)
 
 
-class HexRunTerrainVectorEnv(HexRunVectorEnv):
+# Each class names Gymnasium's VectorEnv among its direct bases: clients that tell the kind of an
+# env from its class's direct bases (skrl's ``wrap_env(env)``, wrapper "auto") recognise every one.
+class HexRunTerrainVectorEnv(HexRunVectorEnv, VectorEnv):
     """A native batch of :class:`hexrun_gym.envs.HexRunTerrainEnv`."""
 
     env_class = HexRunTerrainEnv
 
 
-class HexRunSpeedVectorEnv(HexRunVectorEnv):
+class HexRunSpeedVectorEnv(HexRunVectorEnv, VectorEnv):
     """A native batch of :class:`hexrun_gym.envs.HexRunSpeedEnv`."""
 
     env_class = HexRunSpeedEnv
