@@ -6,7 +6,7 @@ import os
 
 import pytest
 
-# Never open windows in the tests (human render mode then raises, saying why).
+# Never open windows in the tests (human render mode then warns once and shows nothing).
 os.environ.pop("DISPLAY", None)
 os.environ.pop("WAYLAND_DISPLAY", None)
 os.environ.setdefault("MPLBACKEND", "Agg")

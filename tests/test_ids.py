@@ -18,17 +18,26 @@ _OUT_OF_DATE = r"is out of date\. You should consider upgrading to version"
 
 
 @pytest.mark.parametrize("env_id", LATEST_IDS)
-def test_check_env_passes_on_every_latest_id_with_warnings_as_errors(env_id: str) -> None:
-    with warnings.catch_warnings():
+def test_check_env_passes_on_every_latest_id_with_warnings_as_errors(
+    env_id: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Gymnasium's check_env with its defaults, on a headless machine: the render check makes every
+    # render mode, "human" too, which then warns once that it shows nothing (and raises nothing).
+    from hexrun_gym.envs.rendering import NoWindowWarning
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("error")
+        warnings.simplefilter("always", NoWindowWarning)
         env = gym.make(env_id)
-        # The render check makes every render mode, "human" too, which needs a display: the render
-        # modes are checked in tests/test_render.py.
-        check_env(env.unwrapped, skip_render_check=True)
+        check_env(env.unwrapped)
         env.close()
         venv = gym.make_vec(env_id, num_envs=2)
         venv.reset(seed=0)
         venv.close()
+    assert [w.category for w in caught] == [NoWindowWarning]
+    assert "render_mode='human' shows nothing here: no display" in str(caught[0].message)
 
 
 def test_every_id_is_latest_or_out_of_date() -> None:

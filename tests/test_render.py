@@ -11,12 +11,14 @@ import os
 import shutil
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
 import pytest
+from gymnasium.utils.env_checker import data_equivalence
 from ids import fixed_step
 
 from hexrun_gym import _hexrun
@@ -293,15 +295,35 @@ def test_render_command_writes_a_gif(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert main(["render", "--time", "1"]) == 2, "--out is needed"
 
 
-def test_human_mode_says_why_not_without_a_display(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_human_mode_without_a_window_warns_once_and_runs(monkeypatch: pytest.MonkeyPatch) -> None:
+    # No display: construction warns once, saying why, and the env runs as an unrendered one.
+    from hexrun_gym.envs.rendering import NoWindowWarning
+
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    with pytest.raises(RuntimeError, match="DISPLAY nor WAYLAND_DISPLAY"):
-        gym.make("HexRun-v2", **fixed_step("HexRun-v2", render_mode="human"))
+    plain = gym.make("HexRun-v2", **fixed_step("HexRun-v2"))
+    with pytest.warns(NoWindowWarning, match="DISPLAY nor WAYLAND_DISPLAY") as caught:
+        env = gym.make("HexRun-v2", **fixed_step("HexRun-v2", render_mode="human"))
+        a = np.full(env.action_space.shape, 0.2, np.float32)
+        assert data_equivalence(env.reset(seed=4), plain.reset(seed=4), exact=True)
+        for _ in range(5):
+            assert data_equivalence(env.step(a), plain.step(a), exact=True)
+        assert env.render() is None
+        env.close()
+    assert len(caught) == 1
     pytest.importorskip("matplotlib")
+    # A display but a backend that opens no windows (MPLBACKEND=Agg in the tests): the window
+    # would open at the first render(), which warns once instead.
     monkeypatch.setenv("DISPLAY", ":99")
-    with pytest.raises(RuntimeError, match="backend is 'agg'"):  # MPLBACKEND=Agg in the tests
-        gym.make("HexRun-v2", **fixed_step("HexRun-v2", render_mode="human"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        env = gym.make("HexRun-v2", **fixed_step("HexRun-v2", render_mode="human"))
+    with pytest.warns(NoWindowWarning, match="backend is 'agg'") as caught:
+        env.reset(seed=0)
+        env.step(np.zeros(env.action_space.shape, np.float32))
+        assert env.render() is None
+    assert len(caught) == 1
+    env.close()
 
 
 def test_vector_env_members_render() -> None:

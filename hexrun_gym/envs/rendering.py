@@ -16,7 +16,9 @@ Render modes (``render_mode=``):
   metadata's ``render_fps`` is one frame per decision (1/dt), for per-step recorders.
 - ``"rgb_array_list"``: ``render()`` returns the frames since the last call (or reset), at
   ``render_fps`` of simulated time whatever the decision interval.
-- ``"human"``: plays the frames in a matplotlib window at ``render_fps`` (needs a display).
+- ``"human"``: plays the frames in a matplotlib window at ``render_fps``, opened at the first
+  ``render()``. Where no window can open (no display, or a matplotlib backend without windows)
+  the env warns once (:class:`NoWindowWarning`) and runs without showing anything.
 
 Gymnasium 1.4's ``RecordVideo`` keeps one frame per step (the last of a list);
 :class:`RecordVideo` here keeps all of them, so a half-stride episode plays at real speed.
@@ -30,6 +32,7 @@ from __future__ import annotations
 import os
 import sys
 import time
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -54,6 +57,11 @@ COLOURS: Mapping[str, tuple[int, int, int]] = _hexrun.RENDER_COLOURS
 Frame = NDArray[np.uint8]
 
 
+class NoWindowWarning(UserWarning):
+    """``render_mode="human"`` where no window can open (no display, or a matplotlib backend that
+    draws no windows): the env runs as it would, ``render()`` returns None and shows nothing."""
+
+
 def _display() -> str | None:
     """Why no window can open here, or None if one can."""
     if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
@@ -61,24 +69,30 @@ def _display() -> str | None:
     return None
 
 
-def _open_window(width: int, height: int) -> tuple[Any, Any, Any]:
-    """A matplotlib window for frames; RuntimeError saying why if none can open."""
-    why = _display()
-    if why is None:
-        matplotlib = require("matplotlib", 'render_mode="human"')
-        import matplotlib.pyplot as plt
+def _no_window(why: str) -> None:
+    warnings.warn(
+        f"render_mode='human' shows nothing here: {why}. The env runs as it would and render() returns "
+        "None. To see the runner, use render_mode='rgb_array_list' and write a video "
+        "(hexrun_gym.envs.rendering.RecordVideo or write_video).",
+        NoWindowWarning,
+        stacklevel=4,
+    )
 
-        backend = matplotlib.get_backend().lower()
-        if backend in {"agg", "pdf", "ps", "svg", "cairo", "template", "pgf"}:
-            why = (
-                f"matplotlib's backend is {backend!r}, which cannot open windows (set MPLBACKEND to an "
-                "interactive one such as TkAgg or QtAgg, with its toolkit installed)"
-            )
+
+def _open_window(width: int, height: int) -> tuple[Any, Any, Any] | str:
+    """A matplotlib window for frames, or why none can open."""
+    why = _display()
     if why is not None:
-        raise RuntimeError(
-            f"render_mode='human' needs a window, but {why}. Use render_mode='rgb_array_list' "
-            "and write a video instead (hexrun_gym.envs.rendering.RecordVideo or write_video)."
+        return why
+    matplotlib = require("matplotlib", 'render_mode="human"')
+    backend = matplotlib.get_backend().lower()
+    if backend in {"agg", "pdf", "ps", "svg", "cairo", "template", "pgf"}:
+        return (
+            f"matplotlib's backend is {backend!r}, which cannot open windows (set MPLBACKEND to an "
+            "interactive one such as TkAgg or QtAgg, with its toolkit installed)"
         )
+    import matplotlib.pyplot as plt
+
     dpi = 100
     fig = plt.figure(figsize=(width / dpi, height / dpi), dpi=dpi)
     ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))
@@ -107,17 +121,37 @@ class EnvRenderer:
         self.mode = mode
         self.fps = float(fps)
         self.label = label
+        self._size = (int(width), int(height))
         self._window: tuple[Any, Any, Any] | None = None
-        self._renderer = _hexrun.Renderer(int(width), int(height))
+        #: Human mode where no window can open: why (warned once); the frames are then not drawn.
+        self._no_window: str | None = None
+        self._renderer = _hexrun.Renderer(*self._size)
         if mode == "human":
-            self._window = _open_window(int(width), int(height))
-        if mode in ("rgb_array_list", "human"):
+            # The window opens at the first render(); without a display, human mode shows nothing
+            # (one warning) instead of failing the construction (Gymnasium's check_env makes
+            # every render mode, headless too).
+            self._no_window = _display()
+            if self._no_window is not None:
+                _no_window(self._no_window)
+            else:
+                require("matplotlib", 'render_mode="human"')
+        if mode == "rgb_array_list" or (mode == "human" and self._no_window is None):
             _hexrun.Renderer.record(core, self.fps)
         self._shown_at = 0.0
 
     def render(self) -> Frame | list[Frame] | None:
         if self.mode == "rgb_array":
             return self._renderer.draw(self.core, self.label)
+        if self._no_window is not None:
+            return None
+        if self.mode == "human" and self._window is None:
+            window = _open_window(*self._size)
+            if isinstance(window, str):
+                self._no_window = window
+                _no_window(window)
+                _hexrun.Renderer.record(self.core, None)  # nothing will draw the frames
+                return None
+            self._window = window
         frames = self._renderer.draw_recorded(self.core, self.label)
         if self.mode == "rgb_array_list":
             return list(frames)
