@@ -17,6 +17,7 @@ import hexrun_gym
 from hexrun_gym import ModelParams, Simulator
 from hexrun_gym.envs import LATEST_IDS
 from hexrun_gym.envs.base import NUM_ACTIONS, OBS_INDEX, OBS_SLICES
+from hexrun_gym.envs.rendering import NoWindowWarning
 
 HEIGHT, PITCH, X_VELOCITY = (OBS_INDEX[n] for n in ("height", "pitch", "x_velocity"))
 
@@ -242,7 +243,7 @@ def test_info_keys_in_order_with_their_types(env_id: str) -> None:
     floats = ["reward_forward", *(["reward_tracking"] if speed else []), "reward_ctrl", "reward_healthy"]
     floats += ["x_position", "x_velocity", "actuator_power", "cost_of_transport", "duration", "time"]
     floats += ["target_speed"] if speed else []
-    keys = [*floats, "slip", "num_events", "contacts"]
+    keys = [*floats, "slip", "num_events", "episode_step", "contacts"]
     env = gym.make(env_id, **fixed_step(env_id, info_events=False))
     _, info = env.reset(seed=0)
     for k in range(3):
@@ -250,6 +251,7 @@ def test_info_keys_in_order_with_their_types(env_id: str) -> None:
         assert all(type(info[f]) is float for f in floats)
         assert type(info["slip"]) is bool and type(info["num_events"]) is int
         assert type(info["contacts"]) is np.ndarray and info["contacts"].dtype == bool
+        assert type(info["episode_step"]) is int and info["episode_step"] == k
         env.unwrapped._core.info_events = k == 1
         *_, info = env.step(np.zeros(NUM_ACTIONS, np.float32))
         if k == 1:
@@ -260,7 +262,7 @@ def test_info_keys_in_order_with_their_types(env_id: str) -> None:
     te = False
     while not te:
         *_, te, _, info = env.step(np.zeros(NUM_ACTIONS, np.float32))
-    assert list(info) == [*keys, "events", "termination_reason"] and type(info["termination_reason"]) is str
+    assert list(info) == [*keys, "events", "termination_reason"] and info["termination_reason"] in _FALLS
 
 
 def test_a_subclass_step_is_the_one_called() -> None:
@@ -283,7 +285,7 @@ def test_a_subclass_step_is_the_one_called() -> None:
 
 def test_info_values_have_fixed_shapes_by_default(env_id: str) -> None:
     # Without info_events every info value is a number or a fixed-shape array, step after step
-    # (what torchrl's spec readers need); termination_reason (a str) only on falls.
+    # (what torchrl's spec readers need); termination_reason (a str) only where an episode ends.
     env = gym.make(env_id, **fixed_step(env_id))
     _, info0 = env.reset(seed=0)
     shapes = {k: np.shape(v) for k, v in info0.items()}
@@ -297,6 +299,10 @@ def test_info_values_have_fixed_shapes_by_default(env_id: str) -> None:
         gym.make(env_id, **fixed_step(env_id, info_events=1))
 
 
+#: The values of info["termination_reason"] on a fall.
+_FALLS = {"height_out_of_bounds", "pitch_out_of_bounds", "hip_below_ground"}
+
+
 def test_fall_terminates_with_reason() -> None:
     env = gym.make("HexRun-v2", **FLAT)
     env.reset(seed=0, options={"initial_state": {"z": 0.8, "theta": 0.5, "xd": 0, "zd": -1, "thd": 3, "phase": 0}})
@@ -304,7 +310,7 @@ def test_fall_terminates_with_reason() -> None:
         _, _r, te, _tr, info = env.step(np.zeros(NUM_ACTIONS, np.float32))
         if te:
             break
-    assert te and info["termination_reason"] in {"height_out_of_bounds", "pitch_out_of_bounds", "hip_below_ground"}
+    assert te and info["termination_reason"] in _FALLS
     assert info["reward_healthy"] == 0.0
     with pytest.raises(ValueError, match="terminated"):
         env.unwrapped.step(np.zeros(NUM_ACTIONS, np.float32))
@@ -384,6 +390,6 @@ def test_rendering_shape(env_id: str) -> None:
     assert frame.shape == (240, 320, 3) and frame.dtype == np.uint8
     assert frame.min() < 100 and frame.max() == 255
     env.close()
-    with pytest.raises(RuntimeError, match="DISPLAY"):  # no display in the tests (conftest)
+    with pytest.warns(NoWindowWarning, match="DISPLAY"):  # no display in the tests (conftest)
         gym.make(env_id, **fixed_step(env_id, render_mode="human"))
     assert gym.make(env_id, **fixed_step(env_id)).metadata["render_fps"] == 20

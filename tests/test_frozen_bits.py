@@ -67,9 +67,16 @@ def _digest(*arrays: Any) -> str:
     return h.hexdigest()[:16]
 
 
+#: Info keys added after the digests were recorded (no result changed: the single env's info
+#: gained the vector env's episode_step, the keys of both are now the same).
+_NEWER_INFO_KEYS = ("episode_step",)
+
+
 def _info_numbers(info: dict[str, Any]) -> list[float]:
     out: list[float] = []
     for key in sorted(info):
+        if key in _NEWER_INFO_KEYS:
+            continue
         v = info[key]
         if isinstance(v, bool | int | float | np.floating | np.integer):
             out.append(float(v))

@@ -4,6 +4,7 @@ transitions). Each test skips, saying which, where its library is not installed.
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import re
 import subprocess
@@ -173,3 +174,89 @@ def test_skrl_auto_wrapper_recognises_every_env_class() -> None:
             assert isinstance(wrapped, GymnasiumWrapper), f"{env_id}: {type(env).__name__}"
             wrapped.reset()
             env.close()
+
+
+#: Keys of a client's own protocol, not of a step's info: Gymnasium's vector masks (``_key``) and
+#: same-step finals, SB3's terminal observation and time-out flag; and termination_reason, which
+#: comes with falls (checked apart).
+_PROTOCOL_KEYS = {"final_obs", "final_info", "terminal_observation", "TimeLimit.truncated", "termination_reason"}
+
+
+def _keys(info: dict) -> set[str]:
+    return {k for k in info if not k.startswith("_") and k not in _PROTOCOL_KEYS}
+
+
+@pytest.mark.parametrize("info_events", [False, True])
+def test_info_keys_are_the_same_in_single_vector_and_sb3_envs_every_step(env_id: str, info_events: bool) -> None:
+    # Short episodes with falls and time-outs: every step and reset of the single env, the vector
+    # env in each autoreset mode and the SB3 adapter has the same info keys (the final infos
+    # too); termination_reason comes with a fall (in the SB3 adapter with every episode end, ""
+    # at a time-out, as VecMonitor(info_keywords=...) needs).
+    n, steps = 3, 40
+    kw = {"max_episode_steps": 8, "max_pitch": 0.15, "info_events": info_events}  # half strides
+    single = gym.make(env_id, **kw)
+    _, info = single.reset(seed=0)
+    keys = _keys(info)
+    assert {"duration", "episode_step", "contacts"} <= keys and "termination_reason" not in info
+    rng = np.random.default_rng(0)
+    actions = [rng.uniform(-1, 1, (n, *single.action_space.shape)).astype(np.float32) for _ in range(steps)]
+    ends = falls = 0
+    for k in range(steps):
+        *_, te, tr, info = single.step(actions[k][0])
+        assert _keys(info) == keys and ("termination_reason" in info) == te, f"single env, step {k}"
+        if te or tr:
+            ends, falls = ends + 1, falls + int(te)
+            assert _keys(single.reset()[1]) == keys
+    assert ends > falls >= 1, (ends, falls)  # time-outs and falls
+    for mode in AutoresetMode:
+        venv = gym.make_vec(env_id, **{**kw, "num_envs": n, "autoreset_mode": mode})
+        _, info = venv.reset(seed=0)
+        assert _keys(info) == keys, f"{mode} reset"
+        for k in range(steps):
+            *_, te, tr, info = venv.step(actions[k])
+            assert _keys(info) == keys, f"{mode}, step {k}"
+            last = info.get("final_info", info)  # SAME_STEP: the ended episodes' last info
+            assert _keys(last) == keys, f"{mode}, step {k}: final_info"
+            assert ("termination_reason" in last) == te.any(), f"{mode}, step {k}"
+            if te.any():
+                np.testing.assert_array_equal(last["_termination_reason"], te)
+            if mode == AutoresetMode.DISABLED and (te | tr).any():
+                assert _keys(venv.reset(options={"reset_mask": te | tr})[1]) == keys
+        venv.close()
+    if importlib.util.find_spec("stable_baselines3") is None:
+        return
+    from hexrun_gym.envs.sb3 import HexRunSB3VecEnv
+
+    if info_events:
+        # The SB3 adapter has no events (its same-step reset clears them): it says so.
+        with pytest.raises(ValueError, match="info_events = True: not available in the SB3 adapter"):
+            HexRunSB3VecEnv(env_id, num_envs=n, seed=0, **kw)
+        return
+    sb3 = HexRunSB3VecEnv(env_id, num_envs=n, seed=0, **kw)
+    sb3.reset()
+    for k in range(steps):
+        *_, dones, infos = sb3.step(actions[k])
+        for i, d in zip(infos, dones):
+            assert _keys(i) == keys and ("termination_reason" in i) == d, f"SB3 adapter, step {k}"
+
+
+def test_cleanrl_example_runs_and_handles_the_autoreset() -> None:
+    # examples/cleanrl_ppo.py as a file, a few thousand steps: it logs every episode (NEXT_STEP
+    # fills no final_info) and masks one reset step per episode end out of the loss.
+    pytest.importorskip("torch")
+    script = Path(__file__).resolve().parents[1] / "examples" / "cleanrl_ppo.py"
+    env = {**os.environ, "PYTHONWARNINGS": "error"}
+    args = ["--total-timesteps", "2048", "--num-envs", "4", "--num-steps", "128", "--update-epochs", "2"]
+    r = subprocess.run([sys.executable, str(script), *args], capture_output=True, text=True, timeout=900, env=env)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    rows = re.findall(
+        r"^iteration (\d+)/4: .* masked_resets=(\d+) episodes=(\d+) mean_return=(\S+) max_length=(\d+)", r.stdout, re.M
+    )
+    assert [int(x[0]) for x in rows] == [1, 2, 3, 4], r.stdout
+    episodes = sum(int(x[2]) for x in rows)
+    masked = sum(int(x[1]) for x in rows)
+    # 50-decision episodes: 4 members x 512 steps end at least 40 episodes (falls end them sooner).
+    assert episodes >= 40 and all(int(x[4]) <= 50 for x in rows), r.stdout
+    # One masked reset step follows each end, but for ends in the very last step.
+    assert episodes - 4 <= masked <= episodes, r.stdout
+    assert all(np.isfinite(float(x[3])) for x in rows), r.stdout

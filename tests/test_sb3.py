@@ -84,7 +84,7 @@ def test_sb3_infos_are_the_single_envs_and_feed_vec_monitor() -> None:
                     np.testing.assert_array_equal(got[key], value)
                 else:
                     assert got[key] == value, key
-            assert got["termination_reason"] == info.get("termination_reason", "")
+            assert set(got) - {"terminal_observation", "TimeLimit.truncated", "episode"} == set(info)
             if te or tr:
                 episodes.append(got["episode"])
                 e.reset()

@@ -90,10 +90,9 @@ def test_vector_partial_reset_and_errors() -> None:
 
 
 def _assert_infos_equal(a: dict, b: dict, where: str) -> None:
-    # Every key of the native info is in the sync one and equal where its mask says so
-    # (episode_step is the native env's own).
+    # Every key of the native info is in the sync one and equal where its mask says so.
     for key, value in a.items():
-        if key.startswith("_") or key == "episode_step":
+        if key.startswith("_"):
             continue
         assert key in b, f"{where}: {key}"
         if isinstance(value, dict):

@@ -74,8 +74,8 @@ class HexRunEnv(HexRunBaseEnv, gym.Env):  # gym.Env a direct base: see HexRunBas
     inf until the body has moved forward), `time`, `contacts` (6 booleans), `num_events` (the engine
     events of the step; with `info_events=True` also `events`, tuples (t, kind, leg) with kind in
     touchdown, liftoff, slip_start, slip_stop, slip_reverse, apex, which `env.unwrapped.events()`
-    lists in any case), `slip` (a foot slipped in the step) and, on a fall,
-    `termination_reason`.
+    lists in any case), `slip` (a foot slipped in the step), `duration` (the step's simulated
+    time: `dt` is only its nominal length), `episode_step` and, on a fall, `termination_reason`.
 
     ## Starting State
     The apex of the gait's periodic orbit (found once with Newton's method on the apex return map;

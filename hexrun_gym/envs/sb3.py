@@ -3,8 +3,8 @@ envs). Episodes reset in the same step they end (SB3's convention): the returned
 finished member is the new episode's first, the last one is in
 ``infos[i]["terminal_observation"]`` and ``infos[i]["TimeLimit.truncated"]`` marks time-outs.
 Every step's ``infos[i]`` carries the single env's info terms (of the episode's last step where
-one ended), ``episode_step`` and ``termination_reason`` ("" unless the member fell in the step),
-so ``VecMonitor(info_keywords=...)`` and callbacks can read them.
+one ended) and ``episode_step``; where an episode ended, ``termination_reason`` (the fall's reason,
+or "" at the time limit), so ``VecMonitor(info_keywords=...)`` and callbacks can read them.
 
 >>> from stable_baselines3 import PPO
 >>> from stable_baselines3.common.vec_env import VecMonitor
@@ -77,6 +77,13 @@ class HexRunSB3VecEnv(VecEnv):
             max_episode_steps = spec.max_episode_steps
         kwargs = {**spec.kwargs, **kwargs}  # the id's settings (as gymnasium.make), then the caller's
         config, render = cls.split_kwargs(**kwargs)
+        if render.get("info_events"):
+            # The batch resets a finished member in the step it ends, which clears the events of
+            # that episode's last step: they would be missing exactly where an episode ends.
+            raise ValueError(
+                "info_events = True: not available in the SB3 adapter (a finished member's last events are "
+                "gone at its same-step reset); use gymnasium.make_vec(..., info_events=True) or the single env"
+            )
         self.env_id = env_id
         self.render_mode: str | None = render.get("render_mode")
         self._size = (int(render.get("width", 480)), int(render.get("height", 480)))
@@ -89,7 +96,7 @@ class HexRunSB3VecEnv(VecEnv):
         self._actions: NDArray[np.float32] | None = None
         self._renderers: list[Any] = []
         # The scalar rows' info columns (hexrun-env's wire table) by kind: floats as they are,
-        # bools and counts converted; then episode_step and termination_reason.
+        # bools and counts converted; then episode_step.
         shown = set(_hexrun.TASK_INFO_FIELDS[config["task"]])
         cols = [
             (name, kind, COL_INFO[name])
@@ -98,7 +105,7 @@ class HexRunSB3VecEnv(VecEnv):
         ] + [("episode_step", "int", COL_EPISODE_STEP)]
         by_kind = [[c for c in cols if c[1] == kind] for kind in ("float", "bool", "int")]
         self._info_cols = tuple([c[2] for c in group] for group in by_kind)
-        self._info_names = [c[0] for group in by_kind for c in group] + ["termination_reason"]
+        self._info_names = [c[0] for group in by_kind for c in group]
         super().__init__(int(num_envs), self._template.observation_space, self._template.action_space)
         self.metadata = self._template.metadata
         if seed is not None:
@@ -126,7 +133,7 @@ class HexRunSB3VecEnv(VecEnv):
         terminated = s[:, COL_TERMINATED] != 0.0
         truncated = s[:, COL_TRUNCATED] != 0.0
         dones = terminated | truncated
-        infos = self._step_infos(s)
+        infos = self._step_infos(s, dones)
         contacts = np.where(dones[:, None], self._final[:, _CONTACTS], self._obs[:, _CONTACTS]) > 0.5
         for info, c in zip(infos, contacts):
             info["contacts"] = c
@@ -135,21 +142,23 @@ class HexRunSB3VecEnv(VecEnv):
             infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
         return self._obs.copy(), s[:, COL_REWARD].astype(np.float32), dones, infos
 
-    def _step_infos(self, s: NDArray[np.float64]) -> list[dict[str, Any]]:
+    def _step_infos(self, s: NDArray[np.float64], dones: NDArray[np.bool_]) -> list[dict[str, Any]]:
         """Each member's info of the step (of the episode's last step where one ended): the
         single env's info terms as Python scalars (``contacts`` is added by the caller),
-        ``episode_step`` and ``termination_reason`` (the fall's reason, or "" when the member
-        did not fall in this step: the key is always there, as ``VecMonitor(info_keywords=...)``
-        needs)."""
+        ``episode_step`` and, where the episode ended, ``termination_reason`` (the fall's reason,
+        or "" at the time limit), as the single env's info has them."""
         f, b, i = self._info_cols
         cols: list[list[Any]] = [
             *s[:, f].T.tolist(),
             *(s[:, b].T != 0.0).tolist(),
             *s[:, i].T.astype(np.int64).tolist(),
         ]
-        cols.append([_FAILURES.get(c, "") for c in s[:, _COL_FAILURE].astype(np.int64).tolist()])
         names = self._info_names
-        return [dict(zip(names, row)) for row in zip(*cols)]
+        infos = [dict(zip(names, row)) for row in zip(*cols)]
+        codes = s[:, _COL_FAILURE].astype(np.int64)
+        for k in np.flatnonzero(dones):
+            infos[k]["termination_reason"] = _FAILURES.get(int(codes[k]), "")
+        return infos
 
     def close(self) -> None:
         self._renderers = []

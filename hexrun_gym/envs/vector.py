@@ -41,8 +41,8 @@ COL_EPISODE_STEP = COL_TRUNCATED + 1 + len(_hexrun.INFO_FIELDS)
 COL_FIRST_STEP = COL_EPISODE_STEP + 1
 _FAILURES: dict[int, str] = dict(_hexrun.FAILURE_REASONS)
 _CONTACTS = OBS_SLICES["contacts"]
-#: Columns that are not per-step info of the vector env (the duration is the single env's).
-_SKIPPED_INFO = ("duration", "failure_code")
+#: Columns that are not info keys themselves (the failure code becomes termination_reason).
+_SKIPPED_INFO = ("failure_code",)
 
 
 #: The Rust batch's name of each autoreset mode.
@@ -77,8 +77,9 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
 
     ``info`` holds arrays of shape (num_envs,) with Gymnasium's ``_key`` masks: reward_forward,
     reward_ctrl, reward_healthy (and reward_tracking, target_speed for the speed task),
-    x_position, x_velocity, actuator_power, cost_of_transport, time, slip, num_events,
-    episode_step, contacts (num_envs, 6), and termination_reason (str, masked by terminated).
+    x_position, x_velocity, actuator_power, cost_of_transport, duration, time, slip, num_events,
+    episode_step, contacts (num_envs, 6) (the keys of the single env's info, every step) and
+    termination_reason (str, masked to the members that fell in the step, as the single env's).
     In SAME_STEP mode ``final_obs`` and ``final_info`` carry the last observation and info of
     the episodes that ended. Per-member engine events are available from :meth:`events`
     (and as ``info["events"]``, an object array of tuples, with ``info_events=True``).
@@ -221,6 +222,7 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
         info["_episode_step"] = m
         info["contacts"] = obs[:, _CONTACTS] > 0.5
         info["_contacts"] = m
+        # A fall's reason, as the single env's info has it (masked to the members that fell).
         codes = cols[COL_INFO["failure_code"]]
         failed = (codes != 0.0) & m
         if failed.any():

@@ -84,8 +84,8 @@ fn info_keys(py: Python<'_>) -> &'static [Py<PyString>] {
 }
 
 /// The `info` dict of a step or reset: the info fields of the table (the optional ones when the
-/// task lists them), contacts, slip, the events when `events` is set (tuples: the one value of no
-/// fixed shape) and, on a fall, the reason.
+/// task lists them), the episode's step count (as the vector envs' infos), contacts, the events
+/// when `events` is set (tuples: the one value of no fixed shape) and, on a fall, the reason.
 ///
 /// Built by copying a template that holds the fixed keys in their order (a copy of a dict's key
 /// table is one block copy) and replacing its values: no key is inserted, no table grows.
@@ -109,6 +109,7 @@ impl InfoDict {
         for (_, k) in &fields {
             template.set_item(k.bind(py), py.None())?;
         }
+        template.set_item(intern!(py, "episode_step"), py.None())?;
         template.set_item(intern!(py, "contacts"), py.None())?;
         Ok(InfoDict { template: template.unbind(), fields })
     }
@@ -132,6 +133,7 @@ impl InfoDict {
                 InfoKind::Failure => {}
             }
         }
+        d.set_item(intern!(py, "episode_step"), env.episode_steps())?;
         let contacts: [bool; NUM_LEGS] = env.sim().contacts().map(|c| c.in_stance());
         d.set_item(intern!(py, "contacts"), PyArray1::from_slice(py, &contacts))?;
         if events {
