@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 from typing import Any
 
@@ -64,6 +65,27 @@ def _render(p: argparse.ArgumentParser) -> Runner:
     return run
 
 
+def check_render_size(args: Any, rows: int, width: int, height: int) -> None:
+    """ValueError before any frame is drawn if the video (``--time`` × ``--fps`` frames of
+    ``rows`` panels) or the .png strip (``--frames`` frames side by side) would take more than
+    the renderer's limit of one call (``_hexrun.MAX_FRAMES_BYTES``)."""
+    from hexrun_gym import _hexrun
+
+    limit = _hexrun.MAX_FRAMES_BYTES
+    frame = rows * width * height * 3
+    n_video = math.floor(args.time * args.fps + 1e-9) + 1
+    if n_video * frame > limit:
+        raise ValueError(
+            f"--time {args.time:g} x --fps {args.fps:g} is {n_video} frames of {rows} x {width}x{height} pixels "
+            f"({n_video * frame / 1e9:.3g} GB): at most {limit / 1e9:.3g} GB ({limit // frame} frames at this size)"
+        )
+    if str(args.out).lower().endswith(".png") and args.frames * frame > limit:
+        raise ValueError(
+            f"--frames {args.frames}: {args.frames} frames of {rows} x {width}x{height} pixels side by side are "
+            f"{args.frames * frame / 1e9:.3g} GB: at most {limit // frame} frames at this size"
+        )
+
+
 def render_command(args: Any) -> int:
     """``hexrun render`` (its flags are in ``hexrun_gym.cli``; ``args.size`` is (W, H) or None,
     ``args.fps`` None is the envs' default, 25)."""
@@ -89,6 +111,7 @@ def render_command(args: Any) -> int:
         # The paper gait from its exact periodic orbit (no reset noise).
         env_kwargs: dict[str, Any] = {"decision": args.decision, "reset_noise_scale": 0.0}
         runners = [open_loop_runner(args.open_loop) if args.open_loop else Row("paper gait", args.env, env_kwargs)]
+    check_render_size(args, len(runners), w, h)
     frames = side_by_side(runners, args.seed, args.time, args.fps, w, h)
     if str(args.out).lower().endswith(".png"):
         iio = require("imageio.v3", "hexrun render --out FILE.png")

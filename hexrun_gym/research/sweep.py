@@ -151,6 +151,10 @@ def _value(name: str, text: str) -> float | bool:
     return _number(name, text)
 
 
+#: Most points of a grid (and values of one axis), checked before any is made.
+MAX_POINTS = 10_000_000
+
+
 @dataclass(frozen=True)
 class Axis:
     """One grid axis: a parameter name and its values."""
@@ -179,6 +183,9 @@ class Axis:
                 raise ValueError(f"grid axis {name}: N = {parts[2]!r} is not an integer") from None
             if n < 1 or (n == 1 and lo != hi):
                 raise ValueError(f"grid axis {name}: N = {n}: allowed >= 2 (or 1 with LO = HI)")
+            if n > MAX_POINTS:
+                # Before the values exist: 5e8 of them would take gigabytes.
+                raise ValueError(f"grid axis {name}: N = {n}: allowed at most {MAX_POINTS} (a grid's points)")
             values: tuple[float | bool, ...] = tuple(float(v) for v in np.linspace(lo, hi, n))
         else:
             values = tuple(_value(name, v) for v in spec.split(","))
@@ -309,8 +316,8 @@ class SweepSpec:
             raise ValueError(f"max_strides = {self.max_strides}: allowed [1, 10000]")
         if not 1 <= self.chunk <= 1024:
             raise ValueError(f"chunk = {self.chunk}: allowed [1, 1024] points")
-        if self.n_points > 10_000_000:
-            raise ValueError(f"{self.n_points} points: at most 10000000")
+        if self.n_points > MAX_POINTS:
+            raise ValueError(f"{self.n_points} points: at most {MAX_POINTS}")
 
     def _validate_points(self) -> None:
         """Valid model parameters at every grid point."""

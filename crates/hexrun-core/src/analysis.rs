@@ -3,6 +3,7 @@
 
 use crate::model::{idx, Contact, NUM_LEGS};
 use crate::params::{ModelParams, ParamError};
+use crate::pool::{never, Cancel};
 use crate::sim::{BodyState, SimConfig, SimState, Simulator};
 use crate::terrain::Terrain;
 use nalgebra::{DMatrix, DVector};
@@ -62,8 +63,10 @@ pub enum AnalysisError {
         /// The failure's reason.
         reason: &'static str,
     },
-    /// No apex within the time limit of a half stride.
+    /// No apex within the time limit of a half stride ([`apex_wait_limit`]).
     NoApex,
+    /// The caller's cancellation hook stopped the search.
+    Cancelled,
     /// The gait did not settle within the allowed number of half strides.
     NotSettled {
         /// The last apex-to-apex distance.
@@ -79,6 +82,7 @@ impl fmt::Display for AnalysisError {
                 write!(f, "the body fell ({reason}) after {half_strides} half strides")
             }
             AnalysisError::NoApex => write!(f, "no apex within a half stride's time limit"),
+            AnalysisError::Cancelled => write!(f, "cancelled"),
             AnalysisError::NotSettled { residual } => {
                 write!(f, "the gait did not settle (last apex-to-apex distance {residual:.3e})")
             }
@@ -119,15 +123,24 @@ pub fn canonical(state: &SimState) -> SimState {
     }
 }
 
+/// The longest wait for an apex, in time units, whatever the frequency: a body that has come to
+/// rest on damped legs has no apex, and at a low frequency five half strides would take hours of
+/// work to tell (f = 1e-4: 25,000 time units). Twenty times the paper gait's wait.
+pub const MAX_APEX_WAIT: f64 = 100.0;
+
 /// Time limit when searching for the next apex: five half-stride periods (a transient can skip
-/// an apex: ż may dip towards zero without crossing it).
-fn half_stride_limit(params: &ModelParams) -> f64 {
-    2.5 / params.frequency
+/// an apex: ż may dip towards zero without crossing it), at most [`MAX_APEX_WAIT`].
+pub fn apex_wait_limit(params: &ModelParams) -> f64 {
+    (2.5 / params.frequency).min(MAX_APEX_WAIT)
 }
 
-/// Runs `sim` to its next apex; fails if the body falls or no apex comes.
-fn next_apex(sim: &mut Simulator, half_strides: usize) -> Result<(), AnalysisError> {
-    let t_max = sim.time() + half_stride_limit(sim.params());
+/// Runs `sim` to its next apex; fails if the body falls or no apex comes, or if `cancel` says
+/// so first.
+fn next_apex(sim: &mut Simulator, half_strides: usize, cancel: Cancel<'_>) -> Result<(), AnalysisError> {
+    if cancel() {
+        return Err(AnalysisError::Cancelled);
+    }
+    let t_max = sim.time() + apex_wait_limit(sim.params());
     let reached = sim.run_to_apex(t_max);
     if let Some(f) = sim.failure() {
         return Err(AnalysisError::Fell { half_strides, reason: f.reason() });
@@ -158,12 +171,24 @@ pub fn settle(
     window: usize,
     max_half_strides: usize,
 ) -> Result<Settled, AnalysisError> {
+    settle_with(sim, start, tol, window, max_half_strides, &never)
+}
+
+/// [`settle`], asking `cancel` before each half stride.
+pub fn settle_with(
+    sim: &mut Simulator,
+    start: &SimState,
+    tol: f64,
+    window: usize,
+    max_half_strides: usize,
+    cancel: Cancel<'_>,
+) -> Result<Settled, AnalysisError> {
     sim.restore(start);
     let mut prev = Apex::of(&canonical(sim.state()));
     let mut calm = 0;
     let mut residual = f64::INFINITY;
     for n in 1..=max_half_strides {
-        next_apex(sim, n - 1)?;
+        next_apex(sim, n - 1, cancel)?;
         let now = Apex::of(&canonical(sim.state()));
         residual = now.distance(&prev);
         prev = now;
@@ -216,9 +241,14 @@ fn from_coords(c: &DVector<f64>, base: &SimState) -> SimState {
 
 /// The return map on section coordinates: one half stride, then the tripod swap. `None` when the
 /// body falls or the contact modes at the next apex differ from `base`'s.
-fn return_map(sim: &mut Simulator, c: &DVector<f64>, base: &SimState) -> Option<DVector<f64>> {
+fn return_map(
+    sim: &mut Simulator,
+    c: &DVector<f64>,
+    base: &SimState,
+    cancel: Cancel<'_>,
+) -> Option<DVector<f64>> {
     sim.restore(&from_coords(c, base));
-    next_apex(sim, 0).ok()?;
+    next_apex(sim, 0, cancel).ok()?;
     let m = mirror(sim.state());
     if m.contact.map(|c| c.in_stance()) != base.contact.map(|c| c.in_stance())
         || m.contact.iter().any(|c| matches!(c, Contact::Slip { .. }))
@@ -232,17 +262,22 @@ fn return_map(sim: &mut Simulator, c: &DVector<f64>, base: &SimState) -> Option<
 }
 
 /// Jacobian of the return map by central differences.
-fn jacobian(sim: &mut Simulator, c: &DVector<f64>, base: &SimState) -> Option<DMatrix<f64>> {
+fn jacobian(
+    sim: &mut Simulator,
+    c: &DVector<f64>,
+    base: &SimState,
+    cancel: Cancel<'_>,
+) -> Option<DMatrix<f64>> {
     let n = c.len();
     let mut jac = DMatrix::zeros(n, n);
     for k in 0..n {
         let e = 1e-6 * c[k].abs().max(1.0);
         let mut cp = c.clone();
         cp[k] += e;
-        let fp = return_map(sim, &cp, base)?;
+        let fp = return_map(sim, &cp, base, cancel)?;
         let mut cm = c.clone();
         cm[k] -= e;
-        let fm = return_map(sim, &cm, base)?;
+        let fm = return_map(sim, &cm, base, cancel)?;
         jac.set_column(k, &((fp - fm) / (2.0 * e)));
     }
     Some(jac)
@@ -319,24 +354,34 @@ pub fn find_fixed_point(
     params: &ModelParams,
     opts: &FixedPointOptions,
 ) -> Result<PeriodicOrbit, AnalysisError> {
+    find_fixed_point_with(params, opts, &never)
+}
+
+/// [`find_fixed_point`], asking `cancel` before each half stride it simulates
+/// ([`AnalysisError::Cancelled`] once it says so).
+pub fn find_fixed_point_with(
+    params: &ModelParams,
+    opts: &FixedPointOptions,
+    cancel: Cancel<'_>,
+) -> Result<PeriodicOrbit, AnalysisError> {
     let mut sim = Simulator::with_config(*params, opts.terrain.clone(), opts.config)?;
     let guess = opts.guess.unwrap_or(Apex { xd: 0.9, thd: 0.0, z: 1.05, th: -0.1, phase: 2.5 });
     sim.reset(guess.body(), guess.phase);
     let start = sim.snapshot();
-    let settled = settle(&mut sim, &start, opts.settle_tol, 3, opts.max_half_strides)?;
+    let settled = settle_with(&mut sim, &start, opts.settle_tol, 3, opts.max_half_strides, cancel)?;
     let base = settled.state.clone();
     let mut c = coords(&base);
     let mut newton = false;
     let mut residual = f64::INFINITY;
     for _ in 0..20 {
-        let Some(pc) = return_map(&mut sim, &c, &base) else { break };
+        let Some(pc) = return_map(&mut sim, &c, &base, cancel) else { break };
         let r = &pc - &c;
         residual = r.amax();
         if residual < opts.newton_tol {
             newton = true;
             break;
         }
-        let Some(jac) = jacobian(&mut sim, &c, &base) else { break };
+        let Some(jac) = jacobian(&mut sim, &c, &base, cancel) else { break };
         let n = c.len();
         let Some(delta) = (jac - DMatrix::identity(n, n)).lu().solve(&r) else { break };
         c -= delta;
@@ -345,7 +390,7 @@ pub fn find_fixed_point(
         from_coords(&c, &base)
     } else {
         // Fallback: the gait as simulation leaves it.
-        let s = settle(&mut sim, &base, opts.newton_tol.max(1e-12), 3, opts.max_half_strides)?;
+        let s = settle_with(&mut sim, &base, opts.newton_tol.max(1e-12), 3, opts.max_half_strides, cancel)?;
         residual = s.residual;
         let mut st = s.state;
         c = coords(&st);
@@ -354,16 +399,19 @@ pub fn find_fixed_point(
     };
     // One half stride for period, length and speed.
     sim.restore(&state);
-    next_apex(&mut sim, 0)?;
+    next_apex(&mut sim, 0, cancel)?;
     let half_period = sim.time();
     let half_stride_length = sim.body().x;
-    let floquet = jacobian(&mut sim, &c, &state)
+    let floquet = jacobian(&mut sim, &c, &state, cancel)
         .map(|jac| {
             let mut ev: Vec<(f64, f64)> = jac.complex_eigenvalues().iter().map(|z| (z.re, z.im)).collect();
             ev.sort_by(|a, b| b.0.hypot(b.1).total_cmp(&a.0.hypot(a.1)));
             ev
         })
         .unwrap_or_default();
+    if cancel() {
+        return Err(AnalysisError::Cancelled);
+    }
     Ok(PeriodicOrbit {
         apex: Apex::of(&state),
         state,

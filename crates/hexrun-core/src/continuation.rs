@@ -3,10 +3,11 @@
 //! research API asks for, beside [`crate::sweep::orbits`].
 
 use crate::analysis::{
-    find_fixed_point, half_stride_energetics, FixedPointOptions, HalfStrideEnergetics, PeriodicOrbit,
+    find_fixed_point_with, half_stride_energetics, FixedPointOptions, HalfStrideEnergetics, PeriodicOrbit,
 };
 use crate::params::ModelParams;
-use crate::sweep::OrbitPoint;
+use crate::pool::{self, never, Cancel};
+use crate::sweep::{orbit_point, OrbitPoint};
 use rayon::prelude::*;
 
 /// Sample interval of the half-stride energetics (as [`crate::sweep::orbits`]).
@@ -16,8 +17,9 @@ pub const ENERGETICS_DT: f64 = 1e-3;
 pub fn orbit_with_energetics(
     params: &ModelParams,
     opts: &FixedPointOptions,
+    cancel: Cancel<'_>,
 ) -> Result<(PeriodicOrbit, HalfStrideEnergetics), String> {
-    let orbit = find_fixed_point(params, opts).map_err(|e| e.to_string())?;
+    let orbit = find_fixed_point_with(params, opts, cancel).map_err(|e| e.to_string())?;
     let en = half_stride_energetics(params, &orbit, opts.config, ENERGETICS_DT).map_err(|e| e.to_string())?;
     Ok((orbit, en))
 }
@@ -25,7 +27,13 @@ pub fn orbit_with_energetics(
 /// Like [`crate::sweep::orbits`], with options (a start apex) per point; in parallel, results
 /// in input order.
 pub fn orbits_each(jobs: &[(ModelParams, FixedPointOptions)]) -> Vec<OrbitPoint> {
-    jobs.par_iter().map(|(p, o)| crate::sweep::orbits(std::slice::from_ref(p), o).remove(0)).collect()
+    orbits_each_with(jobs, &never)
+}
+
+/// [`orbits_each`] on this process's pool, asking `cancel` between half strides (as
+/// [`crate::sweep::orbits_with`]).
+pub fn orbits_each_with(jobs: &[(ModelParams, FixedPointOptions)], cancel: Cancel<'_>) -> Vec<OrbitPoint> {
+    pool::run(None, cancel, || jobs.par_iter().map(|(p, o)| orbit_point(p, o, cancel)).collect())
 }
 
 #[cfg(test)]
@@ -45,7 +53,7 @@ mod tests {
         for (x, y) in a.iter().zip(&b) {
             assert_eq!(x.orbit.as_ref().unwrap().apex, y.orbit.as_ref().unwrap().apex);
         }
-        let (o, e) = orbit_with_energetics(&ps[0], &opts).unwrap();
+        let (o, e) = orbit_with_energetics(&ps[0], &opts, &never).unwrap();
         assert_eq!(o.apex, a[0].orbit.as_ref().unwrap().apex);
         assert_eq!(Some(e), a[0].energetics);
     }

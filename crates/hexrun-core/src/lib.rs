@@ -22,6 +22,7 @@ pub mod lanes;
 pub mod limits;
 pub mod model;
 pub mod params;
+pub mod pool;
 pub mod record;
 pub mod sim;
 pub mod study;

@@ -8,15 +8,16 @@
 
 use crate::analysis::FixedPointOptions;
 use crate::params::ModelParams;
+use crate::pool::{self, never, Cancel};
 use crate::sim::BodyState;
 use crate::sweep::{
-    orbit_columns, orbits, strides_to_settle, Column, Columns, OrbitPoint, SettleCriterion, Transient,
-    MAX_ROA_STRIDES, MAX_SWEEP_POINTS,
+    orbit_columns, orbit_point, strides_to_settle_with, Column, Columns, OrbitPoint, SettleCriterion,
+    Transient, MAX_ROA_STRIDES, MAX_SWEEP_POINTS,
 };
 use rayon::prelude::*;
-use rayon::{ThreadPool, ThreadPoolBuilder};
+use rayon::ThreadPool;
 use std::collections::HashMap;
-use std::sync::{Arc, Mutex, OnceLock, PoisonError};
+use std::sync::Arc;
 
 /// The initial condition of a transient, relative to the orbit's apex: each coordinate given
 /// replaces the apex's (as Fig. 8 replaces ẋ and ż, and sets θ_b or θ̇_b), and `dz` is added to
@@ -98,21 +99,31 @@ pub struct StudyResult {
 
 /// One point: its orbit, then the transient from its start against that orbit.
 pub fn study_point(point: &StudyPoint, opts: &FixedPointOptions, crit: SettleCriterion) -> StudyResult {
-    let orbit = orbits(std::slice::from_ref(&point.params), opts).remove(0);
+    study_point_with(point, opts, crit, &never)
+}
+
+/// [`study_point`], asking `cancel` between half strides.
+pub fn study_point_with(
+    point: &StudyPoint,
+    opts: &FixedPointOptions,
+    crit: SettleCriterion,
+    cancel: Cancel<'_>,
+) -> StudyResult {
+    let orbit = orbit_point(&point.params, opts, cancel);
     let transient = match (&orbit.orbit, &point.start) {
         (Ok(o), Some(s)) => {
             let (body, phase) = s.apply(&o.apex);
-            Some(strides_to_settle(&point.params, opts.config, o, body, phase, crit))
+            Some(strides_to_settle_with(&point.params, opts.config, o, body, phase, crit, cancel))
         }
         _ => None,
     };
     StudyResult { orbit, transient }
 }
 
-/// Every point, in parallel over the current rayon pool; results in input order, independent of
+/// Every point, in parallel over this process's pool; results in input order, independent of
 /// the number of threads and of how a grid is split into calls.
 pub fn study(points: &[StudyPoint], opts: &FixedPointOptions, crit: SettleCriterion) -> Vec<StudyResult> {
-    points.par_iter().map(|p| study_point(p, opts, crit)).collect()
+    study_on(points, opts, crit, None, &never)
 }
 
 /// Checks the size of one call (`hexrun sweep`'s chunk) before any work: `n` points (with
@@ -142,36 +153,22 @@ pub fn check_chunk(
     Ok(())
 }
 
-/// The rayon pool of `threads` threads, built once per count and kept (a chunk of a sweep is a
-/// call: building a pool per call would start its threads every time).
+/// The pool of `threads` threads of this process ([`crate::pool::pool`]).
 pub fn pool(threads: usize) -> Result<Arc<ThreadPool>, String> {
-    static POOLS: OnceLock<Mutex<HashMap<usize, Arc<ThreadPool>>>> = OnceLock::new();
-    let mut pools = POOLS.get_or_init(Default::default).lock().unwrap_or_else(PoisonError::into_inner);
-    if let Some(p) = pools.get(&threads) {
-        return Ok(p.clone());
-    }
-    let p = Arc::new(
-        ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .map_err(|e| format!("cannot start {threads} threads: {e}"))?,
-    );
-    pools.insert(threads, p.clone());
-    Ok(p)
+    pool::pool(threads)
 }
 
-/// [`study`] on a pool of `threads` threads ([`pool`]; None: the current pool). The numbers do
-/// not depend on `threads`.
+/// [`study`] on a pool of `threads` threads ([`pool`]; None: this process's default pool),
+/// asking `cancel` between half strides (points cut short by it are incomplete: the caller
+/// discards the results). The numbers do not depend on `threads`.
 pub fn study_on(
     points: &[StudyPoint],
     opts: &FixedPointOptions,
     crit: SettleCriterion,
     pool: Option<&ThreadPool>,
+    cancel: Cancel<'_>,
 ) -> Vec<StudyResult> {
-    match pool {
-        None => study(points, opts, crit),
-        Some(p) => p.install(|| study(points, opts, crit)),
-    }
+    pool::run(pool, cancel, || points.par_iter().map(|p| study_point_with(p, opts, crit, cancel)).collect())
 }
 
 /// The columns of a study's results, in order: [`orbit_columns`] of the orbits, then

@@ -2,17 +2,18 @@
 //! of parameters (Figs. 3, 4, 11, and the Floquet maps) and regions of attraction (Fig. 8).
 
 use crate::analysis::{
-    canonical, find_fixed_point, half_stride_energetics, Apex, FixedPointOptions, HalfStrideEnergetics,
-    PeriodicOrbit,
+    apex_wait_limit, canonical, find_fixed_point_with, half_stride_energetics, Apex, FixedPointOptions,
+    HalfStrideEnergetics, PeriodicOrbit,
 };
 use crate::params::ModelParams;
+use crate::pool::{self, never, Cancel};
 use crate::sim::{BodyState, SimConfig, Simulator};
 use crate::terrain::Terrain;
 use rayon::prelude::*;
 
 /// Most strides (cells × max_strides) of one region-of-attraction or study call, a few minutes
-/// of work on two cores: a call cannot be interrupted, so larger maps go in chunks, as `hexrun
-/// paper` and `hexrun sweep` do.
+/// of work on two cores (the calls take a cancellation hook; larger maps go in chunks, as
+/// `hexrun paper` and `hexrun sweep` do, so that progress shows).
 pub const MAX_ROA_STRIDES: usize = 4_000_000;
 /// Most points of one orbit sweep or study call (each an orbit search of up to a second).
 pub const MAX_SWEEP_POINTS: usize = 4096;
@@ -62,15 +63,20 @@ pub struct OrbitPoint {
 /// Finds the periodic orbit (and its energetics) for each parameter set, in parallel.
 /// Results are in input order and independent of the number of threads.
 pub fn orbits(params: &[ModelParams], opts: &FixedPointOptions) -> Vec<OrbitPoint> {
-    params
-        .par_iter()
-        .map(|p| {
-            let orbit = find_fixed_point(p, opts).map_err(|e| e.to_string());
-            let energetics =
-                orbit.as_ref().ok().and_then(|o| half_stride_energetics(p, o, opts.config, 1e-3).ok());
-            OrbitPoint { params: *p, orbit, energetics }
-        })
-        .collect()
+    orbits_with(params, opts, &never)
+}
+
+/// [`orbits`] on this process's pool ([`pool::run`]), asking `cancel` between half strides
+/// (points cut short by it have the error "cancelled").
+pub fn orbits_with(params: &[ModelParams], opts: &FixedPointOptions, cancel: Cancel<'_>) -> Vec<OrbitPoint> {
+    pool::run(None, cancel, || params.par_iter().map(|p| orbit_point(p, opts, cancel)).collect())
+}
+
+/// The orbit of one point and its energetics, on the calling thread.
+pub fn orbit_point(p: &ModelParams, opts: &FixedPointOptions, cancel: Cancel<'_>) -> OrbitPoint {
+    let orbit = find_fixed_point_with(p, opts, cancel).map_err(|e| e.to_string());
+    let energetics = orbit.as_ref().ok().and_then(|o| half_stride_energetics(p, o, opts.config, 1e-3).ok());
+    OrbitPoint { params: *p, orbit, energetics }
 }
 
 /// One column of a sweep's or study's table, one entry per point: what `hexrun_gym` receives as a
@@ -230,14 +236,31 @@ pub fn strides_to_settle(
     phase: f64,
     crit: SettleCriterion,
 ) -> Transient {
+    strides_to_settle_with(params, config, orbit, start, phase, crit, &never)
+}
+
+/// [`strides_to_settle`], asking `cancel` before each half stride (once it says so, the
+/// transient counts as not settled).
+pub fn strides_to_settle_with(
+    params: &ModelParams,
+    config: SimConfig,
+    orbit: &PeriodicOrbit,
+    start: BodyState,
+    phase: f64,
+    crit: SettleCriterion,
+    cancel: Cancel<'_>,
+) -> Transient {
     let Ok(mut sim) = Simulator::with_config(*params, Terrain::Flat, config) else {
         return Transient::Fell;
     };
     sim.reset(start, phase);
-    let limit = 2.5 / params.frequency;
+    let limit = apex_wait_limit(params);
     // Index of the last half stride whose apex was off the orbit.
     let mut last_off: Option<usize> = None;
     for k in 0..2 * crit.max_strides {
+        if cancel() {
+            return Transient::NotSettled;
+        }
         let reached = sim.run_to_apex(sim.time() + limit);
         if sim.failure().is_some() {
             return Transient::Fell;
@@ -270,6 +293,9 @@ pub const SETTLED_HALF_STRIDES: usize = 10;
 /// A region-of-attraction map (Fig. 8): strides to settle from the orbit's apex with the initial
 /// horizontal and vertical velocities replaced by each pair of `xd` × `zd`, after `modify`
 /// changes the other initial states. Row-major in `zd` (outer) and `xd` (inner), in parallel.
+/// On this process's pool ([`pool::run`]), asking `cancel` before each half stride (cells cut
+/// short by it count as not settled).
+#[allow(clippy::too_many_arguments)]
 pub fn region_of_attraction(
     params: &ModelParams,
     config: SimConfig,
@@ -278,18 +304,21 @@ pub fn region_of_attraction(
     zd: &[f64],
     modify: impl Fn(&mut BodyState) + Sync,
     crit: SettleCriterion,
+    cancel: Cancel<'_>,
 ) -> Vec<Transient> {
     let cells: Vec<(f64, f64)> = zd.iter().flat_map(|&v| xd.iter().map(move |&u| (u, v))).collect();
-    cells
-        .par_iter()
-        .map(|&(u, v)| {
-            let mut b = orbit.apex.body();
-            modify(&mut b);
-            b.xd = u;
-            b.zd = v;
-            strides_to_settle(params, config, orbit, b, orbit.apex.phase, crit)
-        })
-        .collect()
+    pool::run(None, cancel, || {
+        cells
+            .par_iter()
+            .map(|&(u, v)| {
+                let mut b = orbit.apex.body();
+                modify(&mut b);
+                b.xd = u;
+                b.zd = v;
+                strides_to_settle_with(params, config, orbit, b, orbit.apex.phase, crit, cancel)
+            })
+            .collect()
+    })
 }
 
 #[cfg(test)]

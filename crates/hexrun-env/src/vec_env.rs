@@ -6,7 +6,7 @@ use crate::config::{Decision, EnvConfig, MAX_DECISION_PERIODS};
 use crate::env::HexEnv;
 use crate::error::EnvError;
 use crate::info::INFO_FIELDS;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, PoisonError};
 
 /// How the batch resets a finished member (Gymnasium's `AutoresetMode`).
@@ -72,6 +72,9 @@ struct Member {
 /// fewer RK4 steps are taken several at once): a take costs a lock, about a tenth of an RK4 step.
 const CLAIM_STEPS: usize = 8;
 
+/// Members stepped between two asks of a batch step's cancellation hook ([`VecEnv::step_with`]).
+pub const CANCEL_EVERY: usize = 16;
+
 /// RK4 steps of a whole batch step below which the batch runs on the calling thread: waking
 /// rayon's threads costs tens of microseconds (about 70 µs on the 2-core machine), more than
 /// sharing a batch that small saves.
@@ -87,18 +90,13 @@ enum Split {
     Shared(usize),
 }
 
-/// The threads that share batch steps with the calling thread: one fewer than rayon's global
-/// pool has (`RAYON_NUM_THREADS` or the cores), so that the batch runs on as many threads as
-/// there are cores, the caller one of them.
-fn helpers() -> &'static rayon::ThreadPool {
-    static HELPERS: std::sync::OnceLock<rayon::ThreadPool> = std::sync::OnceLock::new();
-    HELPERS.get_or_init(|| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads((rayon::current_num_threads() - 1).max(1))
-            .thread_name(|i| format!("hexrun-batch-{i}"))
-            .build()
-            .expect("a thread pool")
-    })
+/// The threads that share batch steps with the calling thread: one fewer than the process's
+/// default pool has (`RAYON_NUM_THREADS` or the cores), so that the batch runs on as many threads
+/// as there are cores, the caller one of them. Kept per process (`hexrun_core::pool::pool`): a
+/// `fork`ed child that steps a batch builds its own.
+fn helpers() -> std::sync::Arc<rayon::ThreadPool> {
+    let n = (hexrun_core::pool::default_threads() - 1).max(1);
+    hexrun_core::pool::pool(n).or_else(|_| hexrun_core::pool::pool(1)).expect("a thread pool")
 }
 
 /// Runs `body` on every item of `items` (a batch's members, with their index, in batch order)
@@ -198,7 +196,7 @@ macro_rules! for_members {
 /// member, eight `control_dt` members), and at least two takes per thread.
 fn split(cfg: &EnvConfig, n: usize) -> Split {
     let steps_per_member = (cfg.dt() / cfg.sim.h).ceil().max(1.0);
-    let threads = rayon::current_num_threads();
+    let threads = hexrun_core::pool::default_threads();
     if threads <= 1 || n as f64 * steps_per_member < SERIAL_BELOW_STEPS {
         return Split::Serial;
     }
@@ -347,6 +345,21 @@ impl VecEnv {
         scalars: &mut [f64],
         final_obs: Option<&mut [f64]>,
     ) -> Result<(), EnvError> {
+        self.step_with(actions, obs, scalars, final_obs, &hexrun_core::pool::never)
+    }
+
+    /// [`VecEnv::step`], asking `cancel` before the members' steps (every
+    /// [`CANCEL_EVERY`] members, on each thread): once it says so, the members not stepped yet
+    /// are left as they are and the call returns an error. The batch is then part-stepped (each
+    /// member consistent on its own, the buffers part-written): reset it.
+    pub fn step_with<A: Copy + Into<f64> + Send + Sync>(
+        &mut self,
+        actions: &[A],
+        obs: &mut [f64],
+        scalars: &mut [f64],
+        final_obs: Option<&mut [f64]>,
+        cancel: hexrun_core::pool::Cancel<'_>,
+    ) -> Result<(), EnvError> {
         let n = self.envs.len();
         let (od, ad) = (self.obs_dim(), self.act_dim());
         check_len("actions", actions.len(), n * ad)?;
@@ -392,11 +405,18 @@ impl VecEnv {
         }
         // Nothing is allocated per member: member i's action row is sliced in place (an empty row
         // when there are no actions) and the results fold into the first error.
+        let stopped = AtomicBool::new(false);
         for_members!(
             self.split,
             self.envs,
             [obs => od, scalars => SCALAR_FIELDS, final_obs => od],
-            |(i, (((m, o), s), f))| step_member(m, &actions[i * ad..(i + 1) * ad], o, s, f, mode, max_steps)
+            |(i, (((m, o), s), f))| {
+                if stopped.load(Ordering::Relaxed) || (i % CANCEL_EVERY == 0 && cancel()) {
+                    stopped.store(true, Ordering::Relaxed);
+                    return Err(EnvError::State("the batch step was interrupted".into()));
+                }
+                step_member(m, &actions[i * ad..(i + 1) * ad], o, s, f, mode, max_steps)
+            }
         )
     }
 }

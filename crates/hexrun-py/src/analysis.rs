@@ -36,7 +36,12 @@ fn find_fixed_point<'py>(
         guess: guess_apex(guess),
         ..FixedPointOptions::default()
     };
-    let (orbit, en) = py.detach(|| guarded(|| orbit_with_energetics(&p, &opts).map_err(EnvError::State)))?;
+    let sig = crate::convert::Signals::new();
+    let found = py.detach(|| {
+        guarded(|| orbit_with_energetics(&p, &opts, &|| sig.cancelled()).map_err(EnvError::State))
+    });
+    sig.finish(py)?;
+    let (orbit, en) = found?;
     let d = PyDict::new(py);
     let a = orbit.apex;
     for (k, v) in [("xd", a.xd), ("zd", 0.0), ("thd", a.thd), ("z", a.z), ("th", a.th), ("phase", a.phase)] {

@@ -138,6 +138,63 @@ impl Interrupt {
     }
 }
 
+/// The cancellation hook (`hexrun_core::pool::Cancel`) of a long call made with the GIL released:
+/// on the thread that made the call, it asks Python for pending signals (Ctrl-C) at most every
+/// [`Signals::EVERY_MS`] ms; on every thread it is true once a signal handler raised. The call's
+/// threads stop at their next check, and [`Signals::finish`] raises the handler's exception
+/// (KeyboardInterrupt) after the call, before any result is converted.
+pub struct Signals {
+    caller: std::thread::ThreadId,
+    start: std::time::Instant,
+    last_ms: std::sync::atomic::AtomicU64,
+    stop: std::sync::atomic::AtomicBool,
+    error: std::sync::Mutex<Option<PyErr>>,
+}
+
+impl Signals {
+    /// Milliseconds between two checks on the calling thread.
+    pub const EVERY_MS: u64 = 10;
+
+    /// A hook for a call made on this thread.
+    #[allow(clippy::new_without_default)]
+    pub fn new() -> Self {
+        Signals {
+            caller: std::thread::current().id(),
+            start: std::time::Instant::now(),
+            last_ms: Default::default(),
+            stop: Default::default(),
+            error: Default::default(),
+        }
+    }
+
+    /// True if the call should stop.
+    pub fn cancelled(&self) -> bool {
+        use std::sync::atomic::Ordering::Relaxed;
+        if self.stop.load(Relaxed) {
+            return true;
+        }
+        if std::thread::current().id() == self.caller {
+            let now = self.start.elapsed().as_millis() as u64;
+            if now >= self.last_ms.load(Relaxed) + Self::EVERY_MS {
+                self.last_ms.store(now, Relaxed);
+                if let Err(e) = Python::attach(|py| py.check_signals()) {
+                    *self.error.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Some(e);
+                    self.stop.store(true, Relaxed);
+                }
+            }
+        }
+        self.stop.load(Relaxed)
+    }
+
+    /// The exception a signal handler raised during the call, else any signal pending now.
+    pub fn finish(self, py: Python<'_>) -> PyResult<()> {
+        match self.error.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner) {
+            Some(e) => Err(e),
+            None => py.check_signals(),
+        }
+    }
+}
+
 /// A `TypeError` unless `obj` is a real number (not a bool, str or complex).
 pub fn real(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<f64> {
     if obj.is_instance_of::<pyo3::types::PyBool>() {

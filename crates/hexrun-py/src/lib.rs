@@ -27,6 +27,9 @@ use pyo3::prelude::*;
 /// The compiled module.
 #[pymodule]
 fn _hexrun(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    // Loads numpy's C API now: loading it later runs Python code, which a pending Ctrl-C would
+    // interrupt halfway (the numpy crate then panics instead of raising KeyboardInterrupt).
+    numpy::PyArray1::<f64>::zeros(m.py(), 0, false);
     model_params::register(m)?;
     sim_state::register(m)?;
     simulator::register(m)?;

@@ -6,9 +6,9 @@
 //! result into numpy arrays.
 
 use crate::analysis::guess_apex;
-use crate::convert::columns_dict;
-use hexrun_core::analysis::{find_fixed_point, FixedPointOptions, PeriodicOrbit};
-use hexrun_core::continuation::orbits_each;
+use crate::convert::{columns_dict, guarded, Signals};
+use hexrun_core::analysis::{find_fixed_point_with, AnalysisError, FixedPointOptions, PeriodicOrbit};
+use hexrun_core::continuation::orbits_each_with;
 use hexrun_core::sweep::{self, SettleCriterion, MAX_SWEEP_POINTS};
 use hexrun_core::{ModelParams, SimConfig};
 use numpy::{PyArray1, PyArrayMethods};
@@ -63,14 +63,16 @@ fn orbit_sweep<'py>(
     let params =
         (0..n).map(|k| sweep_params(frequency[k], phi0[k], d_l[k], slip)).collect::<PyResult<Vec<_>>>()?;
     let opts = options(h, guess)?;
+    let sig = Signals::new();
     let points = match guesses {
-        None => py.detach(|| sweep::orbits(&params, &opts)),
+        None => py.detach(|| guarded(|| Ok(sweep::orbits_with(&params, &opts, &|| sig.cancelled()))))?,
         Some(g) => {
             let per_point = g.iter().map(|&gk| options(h, gk.or(guess))).collect::<PyResult<Vec<_>>>()?;
             let jobs: Vec<(ModelParams, FixedPointOptions)> = params.into_iter().zip(per_point).collect();
-            py.detach(|| orbits_each(&jobs))
+            py.detach(|| guarded(|| Ok(orbits_each_with(&jobs, &|| sig.cancelled()))))?
         }
     };
+    sig.finish(py)?;
     columns_dict(py, sweep::orbit_columns(&points))
 }
 
@@ -99,9 +101,13 @@ impl PyPaperOrbit {
     ) -> PyResult<Self> {
         let params = sweep_params(frequency, phi0, d_l, slip)?;
         let opts = options(h, guess)?;
-        let orbit = py
-            .detach(|| find_fixed_point(&params, &opts))
-            .map_err(|e| PyValueError::new_err(format!("no periodic orbit: {e}")))?;
+        let sig = Signals::new();
+        let orbit = py.detach(|| find_fixed_point_with(&params, &opts, &|| sig.cancelled()));
+        sig.finish(py)?;
+        let orbit = orbit.map_err(|e| match e {
+            AnalysisError::Cancelled => pyo3::exceptions::PyKeyboardInterrupt::new_err(()),
+            e => PyValueError::new_err(format!("no periodic orbit: {e}")),
+        })?;
         Ok(PyPaperOrbit { params, config: opts.config, orbit })
     }
 
@@ -151,12 +157,26 @@ impl PyPaperOrbit {
                 b.thd = v;
             }
         };
+        let sig = Signals::new();
         let codes: Vec<i64> = py.detach(|| {
-            sweep::region_of_attraction(&self.params, self.config, &self.orbit, &xd, &zd, modify, crit)
+            guarded(|| {
+                let cancel = || sig.cancelled();
+                Ok(sweep::region_of_attraction(
+                    &self.params,
+                    self.config,
+                    &self.orbit,
+                    &xd,
+                    &zd,
+                    modify,
+                    crit,
+                    &cancel,
+                )
                 .iter()
                 .map(|t| t.code())
-                .collect()
-        });
+                .collect())
+            })
+        })?;
+        sig.finish(py)?;
         PyArray1::from_vec(py, codes).reshape([zd.len(), xd.len()])
     }
 }

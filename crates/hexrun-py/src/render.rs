@@ -81,7 +81,8 @@ impl PyRenderer {
     }
 
     /// The frames the env recorded since the last call (see `record`): an (n, height, width, 3)
-    /// uint8 array, n ≥ 0.
+    /// uint8 array, n ≥ 0. MemoryError (nothing allocated, the frames dropped) if they would
+    /// take more than `hexrun_render::MAX_FRAMES_BYTES`.
     #[pyo3(signature = (env, label=""))]
     fn draw_recorded<'py>(
         &mut self,
@@ -90,6 +91,10 @@ impl PyRenderer {
         label: &str,
     ) -> PyResult<Bound<'py, PyAny>> {
         let frames = env.inner.take_frames();
+        // Sizes first: a long step at a high render_fps can record more frames than memory holds
+        // (they are dropped: drawn later they would still not fit).
+        hexrun_render::check_frames(frames.len(), self.inner.width(), self.inner.height())
+            .map_err(pyo3::exceptions::PyMemoryError::new_err)?;
         let env = &*env;
         let overlay = Overlay { label, scan: scan(&env.inner) };
         let n = self.frame_len();
@@ -140,6 +145,7 @@ impl PyRenderer {
 
 /// Adds `Renderer` and `RENDER_COLOURS` (name → (r, g, b) of what the frames show).
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("MAX_FRAMES_BYTES", hexrun_render::MAX_FRAMES_BYTES)?;
     m.add_class::<PyRenderer>()?;
     let colours = PyDict::new(m.py());
     let named: [(&str, Rgb); 10] = [

@@ -3,7 +3,7 @@
 //! in-process backend and every Ray worker call this same function, so the numbers do not depend
 //! on the backend.
 
-use crate::convert::columns_dict;
+use crate::convert::{columns_dict, guarded, Signals};
 use crate::model_params::PyModelParams;
 use hexrun_core::analysis::FixedPointOptions;
 use hexrun_core::study::{check_chunk, pool, study_columns, study_on, Start, StudyPoint};
@@ -47,7 +47,10 @@ fn study_chunk<'py>(
     let opts =
         FixedPointOptions { config: SimConfig { h, ..SimConfig::default() }, ..FixedPointOptions::default() };
     let pool = threads.map(pool).transpose().map_err(PyValueError::new_err)?;
-    let results = py.detach(|| study_on(&points, &opts, crit, pool.as_deref()));
+    let sig = Signals::new();
+    let results =
+        py.detach(|| guarded(|| Ok(study_on(&points, &opts, crit, pool.as_deref(), &|| sig.cancelled()))))?;
+    sig.finish(py)?;
     columns_dict(py, study_columns(&results))
 }
 

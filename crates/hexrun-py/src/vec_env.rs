@@ -1,6 +1,6 @@
 //! `VecEnv`: a batch of environments stepped in parallel in Rust, into caller-owned buffers.
 
-use crate::convert::{events_tuple, guarded, render_data, value_error};
+use crate::convert::{events_tuple, guarded, render_data, value_error, Signals};
 use crate::settings::env_config;
 use hexrun_env::{Autoreset, HexEnv, VecEnv};
 use numpy::{PyArray2, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
@@ -101,17 +101,22 @@ impl PyVecEnv {
             None => None,
         };
         let inner = &mut self.inner;
-        if let Ok(a) = actions.cast::<PyArray2<f32>>() {
+        // Ctrl-C stops a long batch step (KeyboardInterrupt; the batch is then part-stepped).
+        let sig = Signals::new();
+        let cancel = || sig.cancelled();
+        let r = if let Ok(a) = actions.cast::<PyArray2<f32>>() {
             let ro = a.try_readonly().map_err(|_| PyValueError::new_err("actions are being written"))?;
             let a = ro.as_slice().map_err(|_| PyValueError::new_err("actions must be C-contiguous"))?;
-            py.detach(|| guarded(|| inner.step(a, o, s, f)))
+            py.detach(|| guarded(|| inner.step_with(a, o, s, f, &cancel)))
         } else if let Ok(a) = actions.cast::<PyArray2<f64>>() {
             let ro = a.try_readonly().map_err(|_| PyValueError::new_err("actions are being written"))?;
             let a = ro.as_slice().map_err(|_| PyValueError::new_err("actions must be C-contiguous"))?;
-            py.detach(|| guarded(|| inner.step(a, o, s, f)))
+            py.detach(|| guarded(|| inner.step_with(a, o, s, f, &cancel)))
         } else {
             Err(PyValueError::new_err("actions must have dtype float32 or float64"))
-        }
+        };
+        sig.finish(py)?;
+        r
     }
 
     /// Number of members.

@@ -64,6 +64,25 @@ pub const BODY_ACROSS: f64 = 0.45;
 /// Smallest and largest frame side (pixels).
 pub const SIZE_RANGE: (u32, u32) = (16, 4096);
 
+/// Most bytes of RGB frames one call draws at once (2 GiB): more frames than this fit are refused
+/// before anything is allocated ([`check_frames`]).
+pub const MAX_FRAMES_BYTES: usize = 1 << 31;
+
+/// Checks that `n` frames of `width`×`height` RGB fit in [`MAX_FRAMES_BYTES`]; returns their
+/// size in bytes, or a message with the numbers.
+pub fn check_frames(n: usize, width: u32, height: u32) -> Result<usize, String> {
+    let frame = width as usize * height as usize * 3;
+    match n.checked_mul(frame) {
+        Some(bytes) if bytes <= MAX_FRAMES_BYTES => Ok(bytes),
+        _ => Err(format!(
+            "{n} frames of {width}x{height} RGB are {:.3e} bytes, more than the {MAX_FRAMES_BYTES} bytes one call may \
+             draw (at most {} frames at this size): lower render_fps or the frame size, or render more often",
+            n as f64 * frame as f64,
+            MAX_FRAMES_BYTES / frame.max(1)
+        )),
+    }
+}
+
 /// What a frame shows besides the engine's state: parts of the task the engine does not know.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Overlay<'a> {
@@ -573,5 +592,18 @@ impl Renderer {
             draw_text(pixmap, msg, x, y, scale_text, colour);
             row += 1;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frame_batches_are_checked_before_allocating() {
+        assert_eq!(check_frames(10, 16, 16), Ok(10 * 16 * 16 * 3));
+        let e = check_frames(100_001, 4096, 4096).unwrap_err();
+        assert!(e.contains("100001 frames of 4096x4096"), "{e}");
+        assert!(check_frames(usize::MAX, 4096, 4096).is_err());
     }
 }
