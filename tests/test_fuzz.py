@@ -360,6 +360,7 @@ def test_fuzz_state_geometry(saved_state: tuple[Any, bytes, bytes], data: st.Dat
     _finite_obs(obs)
     assert math.isfinite(float(r))
 
+
 # ---- issue 25: the vector env takes the actions the single env takes, CLI numbers ---------------
 
 EXAMPLES.update({"vector_actions": 600, "cli_numbers": 600})

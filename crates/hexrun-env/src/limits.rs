@@ -72,4 +72,3 @@ pub fn check_geometry(params: &ModelParams, sim: &Simulator) -> Result<(), EnvEr
     }
     Ok(())
 }
-
