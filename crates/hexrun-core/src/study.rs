@@ -193,6 +193,7 @@ pub fn study_columns(results: &[StudyResult]) -> Columns {
 mod tests {
     use super::*;
     use crate::analysis::find_fixed_point;
+    use crate::sweep::strides_to_settle;
     use std::f64::consts::PI;
 
     #[test]

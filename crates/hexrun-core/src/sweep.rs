@@ -324,6 +324,7 @@ pub fn region_of_attraction(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::analysis::find_fixed_point;
     use std::f64::consts::PI;
 
     #[test]
