@@ -158,7 +158,7 @@ pub fn pool(threads: usize) -> Result<Arc<ThreadPool>, String> {
     pool::pool(threads)
 }
 
-/// [`study`] on a pool of `threads` threads ([`pool`]; None: this process's default pool),
+/// [`study`] on a pool of `threads` threads ([`pool()`]; None: this process's default pool),
 /// asking `cancel` between half strides (points cut short by it are incomplete: the caller
 /// discards the results). The numbers do not depend on `threads`.
 pub fn study_on(
