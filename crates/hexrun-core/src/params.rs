@@ -399,8 +399,8 @@ mod tests {
         let e = p.validate().unwrap_err();
         assert_eq!(e.field, "frequency");
         assert!(e.to_string().contains("(0, 5]"));
-        let e = ModelParams { frequency: 1e-300, ..Default::default() }.validate().unwrap_err();
-        assert!(e.to_string().contains("frequency = 1e-300 "), "{e}");
+        let e = ModelParams { frequency: -1e-300, ..Default::default() }.validate().unwrap_err();
+        assert!(e.to_string().contains("frequency = -1e-300 "), "{e}");
         let mut p = ModelParams::default();
         p.slip.mu_kinetic = 2.0;
         assert_eq!(p.validate().unwrap_err().field, "slip.mu_kinetic");
