@@ -16,6 +16,7 @@ __all__ = [
     "INFO_FIELDS",
     "INFO_FIELD_KINDS",
     "LEG_NAMES",
+    "MAX_FRAMES_BYTES",
     "MAX_RECORD_SAMPLES",
     "ModelParams",
     "POSITION_NAMES",
@@ -312,6 +313,8 @@ def study_chunk(
     threads: int | None = None,
 ) -> dict[str, Any]: ...
 
+#: The most bytes of frames one draw may allocate (frames x width x height x 3).
+MAX_FRAMES_BYTES: int
 RENDER_COLOURS: dict[str, tuple[int, int, int]]
 #: The smallest and largest frame side a Renderer takes (pixels), closed.
 RENDER_SIZE_RANGE: tuple[int, int]

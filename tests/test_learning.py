@@ -95,7 +95,7 @@ def test_optimize_writes_and_resumes(tmp_path) -> None:
     pytest.importorskip("cma")
     out = tmp_path / "efficient.json"
     doc = open_loop.optimize(
-        "efficient", budget=4, seeds=2, validation_seeds=2, subset=["frequency", "phi0"], out=out, progress=False
+        "efficient", budget=6, seeds=2, validation_seeds=2, subset=["frequency", "phi0"], out=out, progress=False
     )
     assert out.exists() and doc["env_id"] == "HexRunSpeed-v3" and len(doc["action"]) == NUM_ACTIONS
     assert doc["action"][2:] == [0.0] * 6  # only the chosen components move
@@ -103,7 +103,7 @@ def test_optimize_writes_and_resumes(tmp_path) -> None:
     assert n >= 1 and json.loads(out.read_text())["action"] == doc["action"]
     # The same settings again: already finished, nothing re-run.
     again = open_loop.optimize(
-        "efficient", budget=4, seeds=2, validation_seeds=2, subset=["frequency", "phi0"], out=out, progress=False
+        "efficient", budget=6, seeds=2, validation_seeds=2, subset=["frequency", "phi0"], out=out, progress=False
     )
     assert len(again["log"]) == n
     with pytest.raises(ValueError, match="budget"):

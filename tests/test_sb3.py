@@ -84,7 +84,10 @@ def test_sb3_infos_are_the_single_envs_and_feed_vec_monitor() -> None:
                     np.testing.assert_array_equal(got[key], value)
                 else:
                     assert got[key] == value, key
-            assert set(got) - {"terminal_observation", "TimeLimit.truncated", "episode"} == set(info)
+            # At a time-out the adapter adds termination_reason "" (TimeLimit is outside the
+            # single env, whose info has the key only on a fall).
+            timeout = {"termination_reason"} if tr and not te else set()
+            assert set(got) - {"terminal_observation", "TimeLimit.truncated", "episode"} == set(info) | timeout
             if te or tr:
                 episodes.append(got["episode"])
                 e.reset()
