@@ -16,7 +16,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 from ids import TERRAIN, fixed_step
 
@@ -466,3 +466,58 @@ def test_fuzz_cli_numbers(capsys: pytest.CaptureFixture[str], flag: tuple[str, s
         assert isinstance(v, int) and v >= lo and (hi is None or v <= hi), (text, v)
     else:
         assert isinstance(v, float) and math.isfinite(v) and v > lo, (text, v)
+
+
+# ---- issue 25: render sizes -----------------------------------------------------------------------
+
+
+#: The largest render_fps the envs take.
+MAX_RENDER_FPS = 1e4
+
+
+@st.composite
+def render_case(draw: st.DrawFn) -> dict[str, Any]:
+    """Frame sizes (in and out of the renderer's range), frame rates (up to and beyond the largest) and
+    step lengths whose
+    frames per render range from one to billions."""
+    side = st.one_of(st.sampled_from([1, 15, 16, 17, 64, 4096, 4097, 2**31]), st.integers(16, 96))
+    return {
+        "width": draw(side),
+        "height": draw(side),
+        "render_fps": draw(st.one_of(st.sampled_from([1.0, 25.0, 9999.0, 1e4, 1e6]), st.floats(0.5, 200.0))),
+        "control_dt": draw(st.sampled_from([0.05, 0.5, 2.0, 10.0])),
+    }
+
+
+@_settings(100)
+@given(case=render_case())
+def test_fuzz_render_sizes_never_abort(case: dict[str, Any]) -> None:
+    # rgb_array_list over one fixed step: a frame list that fits is drawn, with the size asked
+    # for; one that would not fit is a MemoryError before anything is allocated (it aborted the
+    # process); sizes out of range are refused when the env is built.
+    kw = {"decision": "fixed", "render_mode": "rgb_array_list", **case}
+    w, h = case["width"], case["height"]
+    lo, hi = _hexrun.RENDER_SIZE_RANGE
+    if not (lo <= w <= hi and lo <= h <= hi and case["render_fps"] <= MAX_RENDER_FPS):
+        event("size or rate out of range")
+        with pytest.raises(ValueError, match=r"width|height|render_fps"):
+            gym.make("HexRun-v2", **kw)
+        return
+    frames = math.floor(case["control_dt"] * case["render_fps"] + 1e-9) + 1  # about: the step's frames
+    size = frames * w * h * 3
+    # Drawing a list that fits but is large takes seconds: fuzz the two ends, not the middle.
+    assume(size <= 2e7 or size > 1.5 * _hexrun.MAX_FRAMES_BYTES)
+    env = gym.make("HexRun-v2", **kw)
+    env.reset(seed=0)
+    env.step(np.zeros(NUM_ACTIONS, np.float32))
+    if size > 1.5 * _hexrun.MAX_FRAMES_BYTES:
+        event("refused")
+        with pytest.raises(MemoryError, match="frames"):
+            env.render()
+    else:
+        event("drawn")
+        out = env.render()
+        assert out and all(f.shape == (h, w, 3) and f.dtype == np.uint8 for f in out)
+        assert len(out) * w * h * 3 <= _hexrun.MAX_FRAMES_BYTES
+    env.step(np.zeros(NUM_ACTIONS, np.float32))  # the env goes on
+    env.close()
