@@ -230,6 +230,7 @@ class VecEnv:
         scalars: NDArray[np.float64],
         seeds: list[int | None] | None = None,
         mask: list[bool] | None = None,
+        terrain: list[tuple[float, float] | None] | None = None,
     ) -> None: ...
     def step(
         self,

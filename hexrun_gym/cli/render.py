@@ -47,7 +47,7 @@ def _render(p: argparse.ArgumentParser) -> Runner:
     )
     p.add_argument(
         "--decision",
-        choices=["fixed", "half_stride"],
+        choices=["fixed", "half_stride", "touchdown"],
         default="half_stride",
         help="without --compare (default half_stride)",
     )

@@ -20,6 +20,8 @@ __all__ = [
     "ENV_IDS",
     "LATEST_IDS",
     "OUT_OF_DATE_IDS",
+    "TERRAIN_TOUCHDOWN",
+    "TOUCHDOWN",
     "HexRunEnv",
     "HexRunSpeedEnv",
     "HexRunTerrainEnv",
@@ -31,6 +33,18 @@ _HALF_STRIDE: dict[str, Any] = {"decision": "half_stride"}
 #: The fixed-step mode (MuJoCo style): a new action every ``control_dt`` = 0.05, 1000 steps
 #: (50 time units) per episode. ``gymnasium.make("HexRun-v2", **CONTROL_DT)``.
 CONTROL_DT: dict[str, Any] = {"decision": "fixed", "max_episode_steps": 1000}
+
+#: Decisions at events (every id): a step runs to the next touchdown of either tripod or the next
+#: apex, on the ``control_dt`` time grid (a constant action then runs the same trajectory in every
+#: decision mode), 100 decisions per episode (about 50 time units of the paper gait, as the half
+#: stride's 50). ``gymnasium.make("HexRun-v2", **TOUCHDOWN)``.
+TOUCHDOWN: dict[str, Any] = {"decision": "touchdown", "time_grid": "control_dt", "max_episode_steps": 100}
+
+#: The terrain task with decisions at touchdowns and what a policy needs to react to them: the
+#: ground and the pushes each from its own stream (the same episodes in every decision mode), and
+#: the observation's landing components (``observation="touchdown"``; docs/envs.md).
+#: ``gymnasium.make("HexRunTerrain-v2", **TERRAIN_TOUCHDOWN)``.
+TERRAIN_TOUCHDOWN: dict[str, Any] = {**TOUCHDOWN, "streams": "split", "observation": "touchdown"}
 
 #: Every registered id: id → (env class, vector env class, max_episode_steps, keyword arguments).
 #: The latest ids first; then the out-of-date ids, each with the settings it has always named.

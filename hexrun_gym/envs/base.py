@@ -469,7 +469,8 @@ class HexRunBaseEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
 
     @property
     def dt(self) -> float:
-        """Simulated time per step (``control_dt``, or the nominal half stride 1/(2f))."""
+        """Simulated time per step (``control_dt``, the nominal half stride 1/(2f), or with
+        ``decision="touchdown"`` the nominal quarter stride 1/(4f))."""
         return float(self._core.dt)
 
     def events(self) -> tuple[tuple[float, str, str | None], ...]:

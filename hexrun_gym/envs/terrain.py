@@ -15,8 +15,9 @@ class HexRunTerrainEnv(HexRunBaseEnv, gym.Env):  # gym.Env a direct base: see He
     amount in ±`max_step_height` (±25 % of h0 by default, the disturbance of the paper's Fig. 9;
     the level stays within ±`max_level`), and the body is pushed by force impulses of uniform
     magnitude in [0, `impulse_force`) m·g, uniform direction and `impulse_duration`, every
-    `impulse_interval` (uniform). Ground and pushes are drawn from the episode's seeded stream:
-    equal seeds give equal episodes. The paper's open-loop gait with d_l = 0 does not always
+    `impulse_interval` (uniform). Ground and pushes are drawn from the episode's seeded stream
+    (with `streams="split"`, each from its own stream seeded from it, so the ground does not
+    depend on when steps end): equal seeds give equal episodes. The paper's open-loop gait with d_l = 0 does not always
     survive this; a policy has to adapt the pattern.
 
     ## Action Space
@@ -31,7 +32,11 @@ class HexRunTerrainEnv(HexRunBaseEnv, gym.Env):  # gym.Env a direct base: see He
     | {base_obs}  | as HexRun-v2                                                |       |      |      |
     | {task_obs} | z_g(x + d) − z_g(x) at d = 0.2, 0.4, …, 2.0 (`terrain_scan`) | -1.5  | 1.5  | h0   |
 
-    (The scan bounds are ±2·`max_level`.)
+    (The scan bounds are ±2·`max_level`.) With `observation="touchdown"` 16 components follow
+    the scan: per leg the height of the point where its foot last landed relative to the ground
+    under the COM (±2·`max_level`), per leg its compression l0 − l (0 in swing), per tripod the
+    time since it last landed, and whether the step ended at a tripod's touchdown or at an apex
+    (`hexrun_gym.envs.TERRAIN_TOUCHDOWN`; docs/envs.md).
 
     ## Rewards
     As HexRun-v2: `forward_reward_weight · ẋ̄ − ctrl_cost_weight · P⁺ + healthy_reward`, every term

@@ -161,10 +161,13 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
     ) -> tuple[NDArray[np.float64], dict[str, Any]]:
         """Resets all members (or those of ``options["reset_mask"]``, a bool array of shape
         (num_envs,); info then masks the others out). An int seed s seeds member i with s + i;
-        a list gives one seed (or None) per member."""
+        a list gives one seed (or None) per member. Terrain task: ``options["terrain"]``, a list
+        with per member None or a pair ``(max_step_height, max_level)``, gives the members those
+        settings from this reset on, autoresets included (a member then runs as the single env
+        made with them; its ``max_level`` at most the batch's, whose observation space it keeps)."""
         options = check_options(
             options,
-            ("reset_mask",),
+            ("reset_mask", "terrain"),
             {
                 "initial_state": "is a single env's option: the vector env resets members from seeds "
                 "(set_state(i, state) puts member i in an exact state, e.g. a single env's get_state())"
@@ -202,7 +205,14 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
                 self._np_random, self._np_random_seed = new_rng
             elif seed is None and not self._seeded:
                 seeds = [int(s) for s in self.np_random.integers(2**63, size=self.num_envs)]
-            self._core.reset(self._obs, self._scalars, seeds, None if mask is self._all else mask.tolist())
+            terrain = options.get("terrain") if options else None
+            self._core.reset(
+                self._obs,
+                self._scalars,
+                seeds,
+                None if mask is self._all else mask.tolist(),
+                None if terrain is None else list(terrain),
+            )
         except BaseException:
             saved.restore(self)
             raise

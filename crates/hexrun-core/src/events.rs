@@ -38,6 +38,9 @@ pub struct Event {
     pub kind: EventKind,
     /// The leg concerned (None for `Apex`).
     pub leg: Option<Leg>,
+    /// The leg's foot (x, z) just after the event (None for `Apex`): at a touchdown, the point
+    /// where it landed.
+    pub foot: Option<(f64, f64)>,
 }
 
 /// The guards the engine watches. Each is a function of the state in the current mode that

@@ -34,6 +34,6 @@ pub use model::{Contact, Leg, LegForce, NUM_LEGS};
 pub use params::{Feedforward, LegParams, LegPosition, ModelParams, ParamError, PhysicalScale, SlipParams};
 pub use sim::{
     BodyState, EnergyAccount, Event, EventKind, EventLocation, Failure, Frame, Impulse, SimConfig, SimState,
-    Simulator, WorkCounters, H_MAX, H_MIN,
+    Simulator, StopAt, WorkCounters, H_MAX, H_MIN,
 };
 pub use terrain::{RiserContact, Terrain};

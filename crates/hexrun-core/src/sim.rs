@@ -119,6 +119,40 @@ impl EventLocation {
     }
 }
 
+/// The events at which [`Simulator::run_to_event`] stops early.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct StopAt {
+    /// At an apex (ż crossing zero from above).
+    pub apex: bool,
+    /// At the touchdown of a tripod: a leg touches down (and stays down: not a touch and go)
+    /// while no other leg of its tripod is in stance, i.e. the tripod's first foot lands.
+    pub tripod_touchdown: bool,
+    /// Whether the phase is wrapped into [0, 2π) at the stop (as [`Simulator::run_to_apex`]
+    /// does; [`Simulator::run_to_event`] never does).
+    pub wrap: bool,
+}
+
+impl StopAt {
+    /// No early stop.
+    pub const NONE: StopAt = StopAt { apex: false, tripod_touchdown: false, wrap: true };
+    /// At the next apex (as [`Simulator::run_to_apex`]).
+    pub const APEX: StopAt = StopAt { apex: true, ..StopAt::NONE };
+    /// At the next apex or tripod touchdown, whichever comes first.
+    pub const APEX_OR_TOUCHDOWN: StopAt = StopAt { apex: true, tripod_touchdown: true, wrap: false };
+
+    /// Whether an event of `kind` of `leg`, with the contacts after it, ends the call.
+    #[inline]
+    fn stops_at(&self, kind: EventKind, leg: Option<Leg>, contact: &[Contact; NUM_LEGS]) -> bool {
+        match (kind, leg) {
+            (EventKind::Apex, _) => self.apex,
+            (EventKind::Touchdown, Some(leg)) if self.tripod_touchdown => Leg::ALL
+                .iter()
+                .all(|&l| l == leg || l.tripod() != leg.tripod() || !contact[l.index()].in_stance()),
+            _ => false,
+        }
+    }
+}
+
 /// The smallest RK4 step accepted: 10,000 steps per half stride of the paper gait, far below what
 /// any accuracy asks (SPEC §9's fixed points are within 1e-9 of their h → 0 limit at h ≈ 0.01);
 /// a smaller step only makes every call slower (a fixed-point search at 1e-4 takes about a second).
@@ -549,7 +583,8 @@ impl Simulator {
                 continue;
             };
             self.invalidate();
-            self.events.push(Event { t: self.state.t, kind, leg: Some(leg) });
+            let foot = Some(self.foot_of(leg.index()));
+            self.events.push(Event { t: self.state.t, kind, leg: Some(leg), foot });
         }
     }
 
@@ -661,9 +696,22 @@ impl Simulator {
             self.events.clear();
         }
         if dt > 0.0 {
-            self.advance(self.state.t + dt, false, u64::MAX);
+            self.advance(self.state.t + dt, StopAt::NONE, u64::MAX);
         }
         self.state.failure
+    }
+
+    /// Integrates towards `t_end` (absolute time) as one [`Simulator::step`] call to `t_end` would,
+    /// but stops at the first event that `stop` names and returns true (the event is the last of
+    /// [`Simulator::events`]). The phase is not wrapped at such a stop (it is when `t_end` is
+    /// reached, as [`Simulator::step`] does): with [`EventLocation::DenseOutput`], whose RK4 grid
+    /// restarts at every event anyway, a call from the stop on continues bit for bit as the run
+    /// without the stop would have.
+    pub fn run_to_event(&mut self, t_end: f64, stop: StopAt) -> bool {
+        if !std::mem::take(&mut self.keep_events) {
+            self.events.clear();
+        }
+        self.advance(t_end, StopAt { wrap: false, ..stop }, u64::MAX)
     }
 
     /// Integrates towards `t_end` (absolute time) as one [`Simulator::step`] call to `t_end` would,
@@ -675,7 +723,7 @@ impl Simulator {
         if !std::mem::take(&mut self.keep_events) {
             self.events.clear();
         }
-        self.advance(t_end, stop_at_apex, max_steps.max(1))
+        self.advance(t_end, StopAt { apex: stop_at_apex, ..StopAt::NONE }, max_steps.max(1))
     }
 
     /// The interval of frame recording, if on ([`Simulator::record_frames`]).
@@ -689,7 +737,7 @@ impl Simulator {
         if !std::mem::take(&mut self.keep_events) {
             self.events.clear();
         }
-        self.advance(t_max, true, u64::MAX)
+        self.advance(t_max, StopAt::APEX, u64::MAX)
     }
 
     pub(crate) fn ext_force(&self, t: f64) -> Vector2<f64> {
@@ -808,15 +856,15 @@ impl Simulator {
     }
 
     dispatched! {
-        /// Integrates to `t_end`. With `stop_at_apex`, stops at the first apex and returns true.
+        /// Integrates to `t_end`. Stops at the first event `stop` names and returns true.
         /// Returns early, at a grid point and with the phase unwrapped, after `max_steps` grid
         /// steps ([`Simulator::advance_steps`]).
         /// Compiled for the CPU: the loop's own checks (crossings, failure bounds) vectorise too.
-        fn advance(&mut self, t_end: f64, stop_at_apex: bool, max_steps: u64) -> bool => advance_impl
+        fn advance(&mut self, t_end: f64, stop: StopAt, max_steps: u64) -> bool => advance_impl
     }
 
     #[inline(always)]
-    fn advance_impl(&mut self, t_end: f64, stop_at_apex: bool, max_steps: u64) -> bool {
+    fn advance_impl(&mut self, t_end: f64, stop: StopAt, max_steps: u64) -> bool {
         let h = self.config.h;
         // Step boundaries stay on the grid t0 + k h of this call, also after events (with
         // EventLocation::DenseOutput, the grid restarts at each event).
@@ -932,8 +980,10 @@ impl Simulator {
             if !self.record_event(kind, ev.guard.leg(), &mut events_in_step) {
                 break;
             }
-            if stop_at_apex && kind == EventKind::Apex {
-                self.wrap_phase();
+            if stop.stops_at(kind, ev.guard.leg(), &self.state.contact) {
+                if stop.wrap {
+                    self.wrap_phase();
+                }
                 return true;
             }
         }
@@ -962,9 +1012,15 @@ impl Simulator {
 
     /// Records an event at the current time and checks the state after it; false if the
     /// simulation must stop (a fall, or too many events in one RK4 step).
+    /// Leg i's foot (x, z) as the state holds it (stance: the contact point).
+    fn foot_of(&self, i: usize) -> (f64, f64) {
+        (self.state.y[idx::FOOT_X + i], self.state.foot_z[i])
+    }
+
     fn record_event(&mut self, kind: EventKind, leg: Option<Leg>, events_in_step: &mut usize) -> bool {
         self.counters.events += 1;
-        self.events.push(Event { t: self.state.t, kind, leg });
+        let foot = leg.map(|l| self.foot_of(l.index()));
+        self.events.push(Event { t: self.state.t, kind, leg, foot });
         *events_in_step += 1;
         if !self.finite_and_healthy() {
             return false;
@@ -1240,6 +1296,48 @@ mod tests {
         assert!(sim.state().foot_z[leg].abs() < 1e-9, "foot z {}", sim.state().foot_z[leg]);
         assert!(lf.dl.abs() < 1e-3 && lf.dth.abs() < 1e-3, "{lf:?}");
         assert!(td.t > sim.time() - 1e-4 - 1e-12 && td.t <= sim.time());
+    }
+
+    #[test]
+    fn stops_at_events_continue_bit_for_bit() {
+        // With the dense output's events the RK4 grid restarts at every event, and a stop does not
+        // wrap the phase: stopping at every apex and tripod touchdown and going on from there is
+        // the run without the stops, bit for bit, events and all.
+        let cfg = SimConfig { h: 0.05, events: EventLocation::DenseOutput, ..Default::default() };
+        let terrain = Terrain::Steps { edges: vec![1.5, 3.0, 4.2], heights: vec![0.2, -0.1, 0.15] };
+        let mut one = Simulator::with_config(ModelParams::default(), terrain, cfg).unwrap();
+        one.reset(BodyState { z: 1.05, xd: 0.9, ..Default::default() }, 2.5);
+        let mut stopped = one.clone();
+        one.step(8.0);
+        let all: Vec<Event> = one.events().to_vec();
+        let mut seen = Vec::new();
+        let mut stops = Vec::new();
+        while stopped.run_to_event(8.0, StopAt::APEX_OR_TOUCHDOWN) {
+            seen.extend_from_slice(stopped.events());
+            let e = *seen.last().unwrap();
+            if e.kind == EventKind::Touchdown {
+                // The tripod's first foot down: the others of its tripod are in the air.
+                let leg = e.leg.unwrap();
+                let down = Leg::ALL
+                    .iter()
+                    .filter(|l| l.tripod() == leg.tripod() && stopped.contacts()[l.index()].in_stance());
+                assert_eq!(down.count(), 1, "{e:?}");
+                assert_eq!(
+                    e.foot,
+                    Some((stopped.state().y[idx::FOOT_X + leg.index()], stopped.state().foot_z[leg.index()]))
+                );
+            }
+            stops.push(e.kind);
+        }
+        seen.extend_from_slice(stopped.events());
+        assert_eq!(stopped.snapshot(), one.snapshot());
+        assert_eq!(seen, all);
+        let count = |k| stops.iter().filter(|&&s| s == k).count();
+        assert!(count(EventKind::Apex) >= 3 && count(EventKind::Touchdown) >= 6, "{stops:?}");
+        // Every touchdown stop is one of its tripod's, and no other event stops.
+        assert!(stops.iter().all(|k| matches!(k, EventKind::Apex | EventKind::Touchdown)));
+        let tds = all.iter().filter(|e| e.kind == EventKind::Touchdown).count();
+        assert!(tds > count(EventKind::Touchdown), "{tds}");
     }
 
     #[test]

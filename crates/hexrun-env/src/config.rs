@@ -17,14 +17,50 @@ pub enum Decision {
     /// at most one stride period 1/f and never longer than [`MAX_DECISION_PERIODS`] nominal
     /// periods (a pattern that stands still has no apex).
     HalfStride,
+    /// At events: each step runs to the next touchdown of either tripod (the first foot of a
+    /// tripod that lands while none of its feet is on the ground) or the next apex, whichever
+    /// comes first, within the half stride's bounds (an apex in the first eighth of a stride
+    /// period is passed, as in [`Decision::HalfStride`]; at most one stride period 1/f and
+    /// [`MAX_DECISION_PERIODS`] nominal periods).
+    Touchdown,
 }
 
 impl Decision {
+    /// Every mode, in the order of the setting's choices.
+    pub const ALL: [Decision; 3] = [Decision::Fixed, Decision::HalfStride, Decision::Touchdown];
+
     /// The setting's value.
     pub fn name(self) -> &'static str {
         match self {
             Decision::Fixed => "fixed",
             Decision::HalfStride => "half_stride",
+            Decision::Touchdown => "touchdown",
+        }
+    }
+}
+
+/// Where the RK4 integration of a step may cut its steps (the `time_grid` setting).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TimeGrid {
+    /// Each env step is one engine call from where the step starts (the RK4 grid restarts there).
+    /// A half-stride or touchdown step then cuts no RK4 step at multiples of `control_dt`, so a
+    /// constant action's trajectory differs between decision modes by the integration error.
+    PerStep,
+    /// The RK4 steps of every decision mode end at the ticks t_k = t_{k-1} + `control_dt` from
+    /// the reset (where the fixed mode's steps end), the phase is wrapped and the task's
+    /// per-step draws (ground ahead, pushes) are made only there; steps that end at events stop
+    /// on the engine's event without wrapping, where the RK4 grid restarts anyway (with
+    /// `event_location = "dense_output"`). A constant action then runs bit for bit the same
+    /// trajectory in every decision mode.
+    ControlDt,
+}
+
+impl TimeGrid {
+    /// The setting's value.
+    pub fn name(self) -> &'static str {
+        match self {
+            TimeGrid::PerStep => "per_step",
+            TimeGrid::ControlDt => "control_dt",
         }
     }
 }
@@ -61,6 +97,8 @@ pub struct EnvConfig {
     pub control_dt: f64,
     /// When the agent decides.
     pub decision: Decision,
+    /// Where a step's integration may cut RK4 steps.
+    pub time_grid: TimeGrid,
     /// Which feedforward parameters the action sets, and their ranges.
     pub actions: ActionSpec,
     /// Reward weights.
@@ -79,6 +117,7 @@ impl EnvConfig {
             sim: SimConfig::default(),
             control_dt: 0.0,
             decision: Decision::Fixed,
+            time_grid: TimeGrid::PerStep,
             actions: ActionSpec::all(&params),
             reward: RewardWeights { forward: 0.0, ctrl_cost: 0.0, healthy: 0.0 },
             reset_noise_scale: 0.0,
@@ -127,11 +166,28 @@ impl EnvConfig {
         (lo, hi)
     }
 
-    /// The nominal duration of a step: `control_dt`, or a half stride 1/(2 f) of the nominal gait.
+    /// The nominal duration of a step: `control_dt`, a half stride 1/(2 f) of the nominal gait,
+    /// or (touchdown mode: a touchdown and an apex per half stride) a quarter stride 1/(4 f).
     pub fn dt(&self) -> f64 {
         match self.decision {
             Decision::Fixed => self.control_dt,
             Decision::HalfStride => 0.5 / self.params.frequency,
+            Decision::Touchdown => 0.25 / self.params.frequency,
+        }
+    }
+
+    /// The longest step: `control_dt`, or in an event mode [`MAX_DECISION_PERIODS`] nominal
+    /// periods (with the control_dt grid: to the first tick after it).
+    pub fn max_step_time(&self) -> f64 {
+        match self.decision {
+            Decision::Fixed => self.control_dt,
+            Decision::HalfStride | Decision::Touchdown => {
+                let bound = MAX_DECISION_PERIODS / self.params.frequency;
+                match self.time_grid {
+                    TimeGrid::PerStep => bound,
+                    TimeGrid::ControlDt => bound + self.control_dt,
+                }
+            }
         }
     }
 }

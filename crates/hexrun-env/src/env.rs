@@ -5,17 +5,17 @@
 //! code, so equal seeds give bit-identical rollouts.
 
 use crate::action::{self, FeedforwardVec};
-use crate::config::{Decision, EnvConfig, BASE_OBS, MAX_DECISION_PERIODS};
+use crate::config::{Decision, EnvConfig, TimeGrid, BASE_OBS, MAX_DECISION_PERIODS};
 use crate::error::EnvError;
-use crate::info::StepInfo;
+use crate::info::{StepEnd, StepInfo};
 use crate::limits::{check_geometry, check_initial_state, check_sim_state};
 use crate::orbit;
 use crate::rng::SplitMix64;
-use crate::task::{Task, TaskState};
+use crate::task::TaskState;
 use crate::wire::{self, Fields};
 use hexrun_core::model::idx;
 use hexrun_core::terrain::TerrainHint;
-use hexrun_core::{BodyState, Contact, Event, SimState, Simulator, Terrain, NUM_LEGS};
+use hexrun_core::{BodyState, Contact, Event, EventKind, SimState, Simulator, StopAt, Terrain, NUM_LEGS};
 use std::sync::Arc;
 
 /// The saved state of an environment (see [`HexEnv::get_state`]).
@@ -29,6 +29,8 @@ pub struct EnvState {
     x_start: f64,
     work_start: f64,
     steps: u64,
+    /// The last control_dt tick passed (the control_dt time grid's; saved only with that grid).
+    tick: f64,
     task: TaskState,
     last: StepInfo,
 }
@@ -44,7 +46,8 @@ impl EnvState {
     }
 
     /// The fields in order: the one list that writing and reading share.
-    fn fields(&mut self, task: &Task, f: &mut dyn Fields, bad: &mut Option<String>) {
+    fn fields(&mut self, cfg: &EnvConfig, f: &mut dyn Fields, bad: &mut Option<String>) {
+        let task = &cfg.task;
         wire::sim_state_fields(&mut self.sim, f, bad);
         let mut r = self.rng.state();
         f.u64(&mut r);
@@ -55,6 +58,9 @@ impl EnvState {
         f.f64(&mut self.x_start);
         f.f64(&mut self.work_start);
         f.u64(&mut self.steps);
+        if cfg.time_grid == TimeGrid::ControlDt {
+            f.f64(&mut self.tick);
+        }
         task.fields(&mut self.task, f);
         crate::info::info_fields(&mut self.last, f);
     }
@@ -75,6 +81,8 @@ pub struct HexEnv {
     x_start: f64,
     work_start: f64,
     steps: u64,
+    /// The last control_dt tick passed ([`TimeGrid::ControlDt`]).
+    tick: f64,
     task: TaskState,
     last: StepInfo,
     events: Vec<Event>,
@@ -109,6 +117,7 @@ impl HexEnv {
             x_start: 0.0,
             work_start: 0.0,
             steps: 0,
+            tick: 0.0,
             task: cfg.task.new_state(),
             last: StepInfo::default(),
             events: Vec::with_capacity(64),
@@ -271,6 +280,8 @@ impl HexEnv {
         }
         self.events.clear();
         self.steps = 0;
+        self.tick = self.sim.time();
+        cfg.task.after_step(&mut self.task, &self.sim, &[], None);
         let b = self.sim.body();
         self.x_start = b.x;
         self.work_start = self.positive_work();
@@ -288,6 +299,36 @@ impl HexEnv {
             return Err(EnvError::State(format!("the initial state has already fallen ({})", f.reason())));
         }
         Ok(())
+    }
+
+    /// Changes the configuration to `cfg`, which may differ from the env's in the task's settings
+    /// only, with an observation of the same length, and resets with `seed` (as
+    /// [`HexEnv::reset`]): from here on the env is the one built with `cfg`, bit for bit. On an
+    /// error (settings that can start fallen, a reset that fails) nothing changes.
+    pub fn reset_with_config(&mut self, cfg: EnvConfig, seed: Option<u64>) -> Result<(), EnvError> {
+        cfg.validate()?;
+        let same_but_task = EnvConfig { task: self.cfg.task.clone(), ..cfg.clone() } == *self.cfg;
+        if !same_but_task || cfg.task.kind() != self.cfg.task.kind() {
+            return Err(EnvError::Config("only the task's own settings may change".into()));
+        }
+        let (lo, hi) = cfg.obs_bounds();
+        if lo.len() != self.low.len() {
+            return Err(EnvError::Config(format!(
+                "the settings change the observation's length ({} instead of {})",
+                lo.len(),
+                self.low.len()
+            )));
+        }
+        let before = self.clone();
+        self.fingerprint = cfg.fingerprint();
+        self.low = lo.into();
+        self.high = hi.into();
+        self.cfg = Arc::new(cfg);
+        let r = self.check_start_bounds().and_then(|()| self.reset_checked(seed, None));
+        if r.is_err() {
+            *self = before;
+        }
+        r
     }
 
     /// Applies an action and advances one decision interval. Errors on a wrong length, a
@@ -310,27 +351,74 @@ impl HexEnv {
         let b0 = self.sim.body();
         let t0 = self.sim.time();
         let w0 = self.positive_work();
-        cfg.task.before_step(&mut self.task, &mut self.rng, &mut self.sim)?;
         self.events.clear();
-        match cfg.decision {
-            Decision::Fixed => {
+        // An event mode's step: to the next apex (or tripod touchdown) but not an apex in the first
+        // eighth of a stride period (a reset with noise on ż can put an apex just ahead), within
+        // one stride period, and within MAX_DECISION_PERIODS nominal periods.
+        let period = (1.0 / ff[0]).min(MAX_DECISION_PERIODS / cfg.params.frequency);
+        let stop = match cfg.decision {
+            Decision::Touchdown => StopAt::APEX_OR_TOUCHDOWN,
+            _ => StopAt { wrap: false, ..StopAt::APEX },
+        };
+        let end = match (cfg.decision, cfg.time_grid) {
+            (Decision::Fixed, _) => {
+                cfg.task.before_step(&mut self.task, &mut self.rng, &mut self.sim)?;
                 self.sim.step(cfg.control_dt);
                 self.events.extend_from_slice(self.sim.events());
+                self.tick = self.sim.time();
+                StepEnd::Time
             }
-            Decision::HalfStride => {
-                // To the next apex at least a quarter of a half stride away (a reset with noise on
-                // ż can put an apex just ahead), within one stride period, and within
-                // MAX_DECISION_PERIODS nominal periods.
-                let period = (1.0 / ff[0]).min(MAX_DECISION_PERIODS / cfg.params.frequency);
+            (Decision::HalfStride, TimeGrid::PerStep) => {
+                cfg.task.before_step(&mut self.task, &mut self.rng, &mut self.sim)?;
                 loop {
                     let reached = self.sim.run_to_apex(t0 + period);
                     self.events.extend_from_slice(self.sim.events());
-                    if !reached || self.sim.failure().is_some() || self.sim.time() - t0 >= 0.125 * period {
-                        break;
+                    if !reached || self.sim.failure().is_some() {
+                        break StepEnd::Time;
+                    }
+                    if self.sim.time() - t0 >= 0.125 * period {
+                        break StepEnd::Apex;
                     }
                 }
             }
-        }
+            (_, TimeGrid::PerStep) => {
+                cfg.task.before_step(&mut self.task, &mut self.rng, &mut self.sim)?;
+                loop {
+                    let stopped = self.sim.run_to_event(t0 + period, stop);
+                    self.events.extend_from_slice(self.sim.events());
+                    if !stopped || self.sim.failure().is_some() {
+                        break StepEnd::Time;
+                    }
+                    if let Some(end) = decision_end(self.events.last(), self.sim.time() - t0, period) {
+                        break end;
+                    }
+                }
+            }
+            (_, TimeGrid::ControlDt) => loop {
+                // The task's draws at the ticks only, as the fixed mode makes them.
+                if self.sim.time() == self.tick {
+                    cfg.task.before_step(&mut self.task, &mut self.rng, &mut self.sim)?;
+                }
+                let next = self.tick + cfg.control_dt;
+                let stopped = self.sim.run_to_event(next, stop);
+                self.events.extend_from_slice(self.sim.events());
+                if self.sim.failure().is_some() {
+                    break StepEnd::Time;
+                }
+                if stopped {
+                    if let Some(end) = decision_end(self.events.last(), self.sim.time() - t0, period) {
+                        break end;
+                    }
+                    continue;
+                }
+                self.tick = next;
+                if self.sim.time() - t0 >= period {
+                    break StepEnd::Time;
+                }
+            },
+        };
+        let end = if self.sim.failure().is_some() { StepEnd::Fall } else { end };
+        cfg.task.after_step(&mut self.task, &self.sim, &self.events, Some(end));
         self.steps += 1;
         let b1 = self.sim.body();
         let t1 = self.sim.time();
@@ -424,6 +512,7 @@ impl HexEnv {
             x_start: self.x_start,
             work_start: self.work_start,
             steps: self.steps,
+            tick: self.tick,
             task: self.task.clone(),
             last: self.last,
         }
@@ -448,6 +537,11 @@ impl HexEnv {
         if !(s.x_start.is_finite() && s.work_start.is_finite()) {
             return Err(EnvError::State("invalid state: episode totals not finite".into()));
         }
+        if self.cfg.time_grid == TimeGrid::ControlDt
+            && !(s.tick <= s.sim.t && s.sim.t - s.tick <= self.cfg.control_dt)
+        {
+            return Err(EnvError::State("invalid state: its time and control_dt tick disagree".into()));
+        }
         self.cfg.task.check_state(&s.task)?;
         // Apply to a copy of the engine, then commit: nothing changes if a step fails.
         let mut sim = self.sim.clone();
@@ -462,6 +556,7 @@ impl HexEnv {
         self.x_start = s.x_start;
         self.work_start = s.work_start;
         self.steps = s.steps;
+        self.tick = s.tick;
         self.task = s.task.clone();
         self.last = s.last;
         self.events.clear();
@@ -474,7 +569,7 @@ impl HexEnv {
         wire::write_header(&mut out, wire::ENV_STATE_MAGIC, wire::ENV_STATE_VERSION);
         out.extend_from_slice(&s.fingerprint.to_le_bytes());
         let mut w = wire::Writer(out);
-        s.clone().fields(&self.cfg.task, &mut w, &mut None);
+        s.clone().fields(&self.cfg, &mut w, &mut None);
         w.0
     }
 
@@ -489,7 +584,7 @@ impl HexEnv {
         let mut s = self.get_state();
         let mut r = wire::Reader::new(&body[8..]);
         let mut bad = None;
-        s.fields(&self.cfg.task, &mut r, &mut bad);
+        s.fields(&self.cfg, &mut r, &mut bad);
         r.finish()?;
         if let Some(e) = bad {
             return Err(EnvError::State(e));
@@ -509,12 +604,25 @@ impl HexEnv {
     }
 }
 
+/// What an event mode's stop at `last` (the step's last event, `elapsed` after its start) makes
+/// of the step: its end, or None for an apex in the first eighth of the stride `period`, which
+/// the step passes.
+fn decision_end(last: Option<&Event>, elapsed: f64, period: f64) -> Option<StepEnd> {
+    match last {
+        Some(Event { kind: EventKind::Touchdown, leg: Some(leg), .. }) => {
+            Some(StepEnd::Touchdown(leg.tripod() as u8))
+        }
+        Some(Event { kind: EventKind::Apex, .. }) if elapsed < 0.125 * period => None,
+        _ => Some(StepEnd::Apex),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::orbit::paper_params;
-    use crate::task::{FlatTask, SpeedTask, Task, TerrainTask};
-    use hexrun_core::Simulator;
+    use crate::task::{FlatTask, SpeedTask, Streams, Task, TerrainObservation, TerrainTask};
+    use hexrun_core::{Leg, Simulator};
     use std::f64::consts::PI;
 
     fn env(task: Task) -> HexEnv {
@@ -592,6 +700,150 @@ mod tests {
             assert!((info.duration - 1.0).abs() < 0.05, "{}", info.duration);
             assert!(e.sim().body().zd <= 0.0 && e.sim().body().zd > -1e-6);
         }
+    }
+
+    /// A zero-action run of `time` in decision mode `d` on the control_dt grid: every event, the
+    /// frames every 0.05, the state at every step end, and the final task state.
+    fn zero_action_run(
+        task: &Task,
+        d: Decision,
+        time: f64,
+    ) -> (Vec<Event>, Vec<hexrun_core::Frame>, Vec<SimState>, TaskState) {
+        let mut cfg = EnvConfig::new(paper_params(), task.clone());
+        cfg.decision = d;
+        cfg.time_grid = TimeGrid::ControlDt;
+        let mut e = HexEnv::new(cfg).unwrap();
+        e.reset(Some(21), None).unwrap();
+        e.record_frames(Some(0.05)).unwrap();
+        let (mut events, mut frames, mut ends) = (Vec::new(), Vec::new(), Vec::new());
+        while e.sim().time() < time {
+            let info = *e.step(&[0.0f64; 8]).unwrap();
+            events.extend_from_slice(e.events());
+            frames.extend(e.take_frames());
+            ends.push(e.sim().snapshot());
+            if info.terminated {
+                break;
+            }
+        }
+        (events, frames, ends, e.task.clone())
+    }
+
+    #[test]
+    fn a_constant_action_runs_the_same_trajectory_in_every_decision_mode() {
+        let pushed =
+            TerrainTask { streams: Streams::Split, impulse_interval: (1.0, 3.0), ..TerrainTask::default() };
+        for task in [Task::Flat(FlatTask), Task::Terrain(pushed)] {
+            let runs: Vec<_> = Decision::ALL.iter().map(|&d| zero_action_run(&task, d, 40.0)).collect();
+            let (events, frames, ends, ground) = &runs[0];
+            assert!(frames.len() > 700, "{}", frames.len());
+            for (d, (ev, fr, en, gr)) in Decision::ALL.iter().zip(&runs).skip(1) {
+                let n = ev.len().min(events.len());
+                assert!(n > 200, "{d:?}: {n} events");
+                assert_eq!(ev[..n], events[..n], "{d:?}: events");
+                let n = fr.len().min(frames.len());
+                for (a, b) in fr[..n].iter().zip(&frames[..n]) {
+                    assert_eq!(a.state, b.state, "{d:?}: the frame at {}", a.state.t);
+                }
+                // The step ends of the event modes are on the fixed mode's trajectory: each is an
+                // event of it, and the fixed mode's steps end at the ticks the others pass.
+                assert!(en.len() < ends.len() / 4, "{d:?}: {} steps", en.len());
+                if let (TaskState::Terrain(a), TaskState::Terrain(b)) = (gr, ground) {
+                    let k = a.edges.len().min(b.edges.len());
+                    assert!(k > 20 && a.edges[..k] == b.edges[..k] && a.heights[..k] == b.heights[..k]);
+                    assert!(a.impulse.is_some());
+                }
+            }
+            // Touchdown steps end at the apexes and at the landings between.
+            let (hs, td) = (runs[1].2.len(), runs[2].2.len());
+            assert!(td > hs * 3 / 2, "{hs} half-stride steps, {td} touchdown steps");
+        }
+    }
+
+    #[test]
+    fn touchdown_decisions_end_at_a_tripods_first_touchdown_or_an_apex() {
+        let mut cfg = EnvConfig::new(paper_params(), Task::Flat(FlatTask));
+        cfg.decision = Decision::Touchdown;
+        for grid in [TimeGrid::PerStep, TimeGrid::ControlDt] {
+            cfg.time_grid = grid;
+            let mut e = HexEnv::new(cfg.clone()).unwrap();
+            let (mut apexes, mut landings) = (0, [0; 2]);
+            for _ in 0..40 {
+                let info = *e.step(&[0.0f64; 8]).unwrap();
+                assert!(info.duration > 0.05 && info.duration < 1.0, "{grid:?}: {}", info.duration);
+                let last = *e.events().last().unwrap();
+                match last.kind {
+                    EventKind::Apex => apexes += 1,
+                    EventKind::Touchdown => {
+                        let leg = last.leg.unwrap();
+                        landings[leg.tripod()] += 1;
+                        let down = e.sim().contacts();
+                        let tripod = Leg::ALL.iter().filter(|l| l.tripod() == leg.tripod());
+                        assert_eq!(tripod.filter(|l| down[l.index()].in_stance()).count(), 1);
+                    }
+                    k => panic!("{grid:?}: a step ended at {k:?}"),
+                }
+            }
+            // Two decisions per half stride: the apex and the other tripod's landing.
+            assert_eq!(apexes, 20, "{grid:?}");
+            assert_eq!(landings, [10, 10], "{grid:?}");
+        }
+    }
+
+    #[test]
+    fn the_touchdown_observation_reports_where_the_feet_landed() {
+        let t = TerrainTask {
+            observation: TerrainObservation::Touchdown,
+            streams: Streams::Split,
+            ..TerrainTask::default()
+        };
+        let mut cfg = EnvConfig::new(paper_params(), Task::Terrain(t.clone()));
+        cfg.decision = Decision::Touchdown;
+        cfg.time_grid = TimeGrid::ControlDt;
+        let mut e = HexEnv::new(cfg).unwrap();
+        let names = e.config().observation_names();
+        assert_eq!(names.len(), BASE_OBS + t.terrain_scan.len() + 16);
+        let k = BASE_OBS + t.terrain_scan.len();
+        assert_eq!(names[k], "landed_LF");
+        assert_eq!(names[k + 6], "compression_LF");
+        assert_eq!(
+            names[k + 12..],
+            ["since_landing_left", "since_landing_right", "ended_at_touchdown", "ended_at_apex"]
+        );
+        let mut o = vec![0.0; e.obs_dim()];
+        let mut off_level = false;
+        for _ in 0..120 {
+            let info = *e.step(&[0.0f64; 8]).unwrap();
+            if info.terminated {
+                break;
+            }
+            e.write_obs(&mut o);
+            let last = *e.events().last().unwrap();
+            let zg = e.sim().terrain().height(e.sim().body().x);
+            if last.kind == EventKind::Touchdown {
+                let leg = last.leg.unwrap();
+                let (_, z) = last.foot.unwrap();
+                assert_eq!(o[k + leg.index()], z - zg);
+                assert_eq!(o[k + 12 + leg.tripod()], 0.0);
+                assert_eq!((o[k + 14], o[k + 15]), (1.0, 0.0));
+                off_level |= (z - zg).abs() > 0.05;
+            } else {
+                assert_eq!((o[k + 14], o[k + 15]), (0.0, 1.0));
+            }
+            let down = e.sim().contacts();
+            for i in 0..NUM_LEGS {
+                if down[i].in_stance() {
+                    assert_eq!(o[k + i], e.sim().state().foot_z[i] - zg, "a stance foot is where it landed");
+                    assert!(o[k + 6 + i] > -0.05, "compression {}", o[k + 6 + i]);
+                } else {
+                    assert_eq!(o[k + 6 + i], 0.0);
+                }
+            }
+        }
+        assert!(off_level, "no foot landed off the level under the body");
+        // Saved states carry the landings and the streams.
+        let s = e.get_state();
+        let b = e.state_from_bytes(&e.state_to_bytes(&s)).unwrap();
+        assert_eq!(b, s);
     }
 
     #[test]

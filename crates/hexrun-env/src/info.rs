@@ -5,6 +5,20 @@
 use crate::wire::{failure_code, failure_from_code, Fields};
 use hexrun_core::Failure;
 
+/// What ended a step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum StepEnd {
+    /// Its time: `control_dt` in the fixed mode, or the time bound of an event mode.
+    #[default]
+    Time,
+    /// An apex.
+    Apex,
+    /// The touchdown of a tripod (0: left, LF RM LH; 1: right).
+    Touchdown(u8),
+    /// A fall.
+    Fall,
+}
+
 /// What a step (or reset) reports besides the observation: every reward term and the
 /// quantities of the `info` dict.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

@@ -32,10 +32,10 @@ pub mod vec_env;
 pub mod wire;
 
 pub use action::{ActionError, ActionSpec, FEEDFORWARD_NAMES, NUM_FEEDFORWARD};
-pub use config::{Decision, EnvConfig, RewardWeights};
+pub use config::{Decision, EnvConfig, RewardWeights, TimeGrid};
 pub use env::{EnvState, HexEnv};
 pub use error::EnvError;
-pub use info::{StepInfo, INFO_FIELDS};
+pub use info::{StepEnd, StepInfo, INFO_FIELDS};
 pub use rng::SplitMix64;
 pub use settings::{Setting, Value};
 pub use task::{FlatTask, SpeedTask, Task, TaskKind, TaskLogic, TerrainTask};

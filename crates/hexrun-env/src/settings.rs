@@ -8,7 +8,7 @@
 //! the struct cannot drift apart silently: `tests` round-trip every entry.
 
 use crate::action::{self, ActionSpec};
-use crate::config::{Decision, EnvConfig};
+use crate::config::{Decision, EnvConfig, TimeGrid};
 use crate::error::EnvError;
 use crate::orbit::paper_params;
 use crate::task::{KindVisitor, Registered, Task, TaskKind};
@@ -70,12 +70,31 @@ pub const COMMON: &[Setting<EnvConfig>] = &[
     Setting {
         name: "decision",
         default: Init::Str("fixed"),
-        range: Range::Choice(&["fixed", "half_stride"]),
-        doc: "\"half_stride\": one step per half stride (to the next apex, within a bounded time)",
+        range: Range::Choice(&["fixed", "half_stride", "touchdown"]),
+        doc: "\"half_stride\": one step per half stride (to the next apex, within a bounded time); \
+              \"touchdown\": to the next touchdown of either tripod or apex, whichever comes first",
         get: |c| Some(Value::Str(c.decision.name().into())),
         set: |c, v| {
             if let Value::Str(s) = v {
-                c.decision = if s == "half_stride" { Decision::HalfStride } else { Decision::Fixed };
+                if let Some(d) = Decision::ALL.into_iter().find(|d| d.name() == s) {
+                    c.decision = d;
+                }
+            }
+            true
+        },
+    },
+    Setting {
+        name: "time_grid",
+        default: Init::Str("per_step"),
+        range: Range::Choice(&["per_step", "control_dt"]),
+        doc:
+            "\"control_dt\": every decision mode cuts the RK4 steps at the multiples of control_dt from the \
+              reset, so a constant action runs the same trajectory in every mode; \"per_step\": each step \
+              integrates from its start",
+        get: |c| Some(Value::Str(c.time_grid.name().into())),
+        set: |c, v| {
+            if let Value::Str(s) = v {
+                c.time_grid = if s == "control_dt" { TimeGrid::ControlDt } else { TimeGrid::PerStep };
             }
             true
         },
@@ -310,6 +329,27 @@ impl EnvConfig {
             let nr: Vec<&str> = names.iter().map(String::as_str).collect();
             let rr: Vec<(&str, f64)> = ranges.iter().map(|(k, v)| (k.as_str(), *v)).collect();
             cfg.actions = ActionSpec::new(&cfg.params, &nr, &rr)?;
+        }
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// This configuration with some of its task's own settings changed (as [`EnvConfig::from_settings`]
+    /// checks them); a common setting, or one the task does not have, is an error naming it.
+    pub fn with_task_settings(&self, values: &[(String, Value)]) -> Result<Self, EnvError> {
+        let kind = self.task.kind();
+        let mut cfg = self.clone();
+        for (k, v) in values {
+            let s = find(kind, k).filter(|s| s.task_only).ok_or_else(|| {
+                let own: Vec<&str> = all(kind).filter(|s| s.task_only).map(|s| s.name).collect();
+                EnvError::Config(format!(
+                    "{k:?} is not a setting of the {} task's own (allowed: {})",
+                    kind.name(),
+                    own.join(", ")
+                ))
+            })?;
+            s.range.check(k, v).map_err(EnvError::Config)?;
+            s.set(&mut cfg, v);
         }
         cfg.validate()?;
         Ok(cfg)

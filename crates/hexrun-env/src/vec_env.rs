@@ -2,7 +2,7 @@
 //! automatic resets inside the batch. Each member is a [`HexEnv`]: a batch member seeded with s
 //! gives exactly the rollout of a single env seeded with s.
 
-use crate::config::{Decision, EnvConfig, MAX_DECISION_PERIODS};
+use crate::config::EnvConfig;
 use crate::env::HexEnv;
 use crate::error::EnvError;
 use crate::info::INFO_FIELDS;
@@ -213,10 +213,7 @@ impl VecEnv {
         if num_envs > MAX_ENVS {
             return Err(EnvError::Config(format!("num_envs = {num_envs}: allowed [1, {MAX_ENVS}]")));
         }
-        let per_member = match cfg.decision {
-            Decision::Fixed => cfg.control_dt,
-            Decision::HalfStride => MAX_DECISION_PERIODS / cfg.params.frequency,
-        } / cfg.sim.h;
+        let per_member = cfg.max_step_time() / cfg.sim.h;
         let work = per_member * num_envs as f64;
         if work > MAX_STEPS_PER_BATCH_CALL {
             return Err(EnvError::Config(format!(
@@ -332,6 +329,75 @@ impl VecEnv {
         for_members!(self.split, self.envs, [obs => od, scalars => SCALAR_FIELDS], |(i, ((m, o), s))| {
             reset(i, m, o, s)
         })
+    }
+
+    /// [`VecEnv::reset`], member i also taking the task settings `task_settings[i]` if given (its
+    /// configuration from this reset on, its autoresets included, until set again:
+    /// [`HexEnv::reset_with_config`] on the batch's configuration with them changed). The member
+    /// then runs bit for bit as a single env built with those settings. Its observation must stay
+    /// within the batch's bounds (the batch's observation space); errors name `what[i]` and
+    /// change nothing.
+    pub fn reset_with_task_settings(
+        &mut self,
+        seeds: Option<&[Option<u64>]>,
+        mask: Option<&[bool]>,
+        task_settings: &[Option<Vec<(String, crate::settings::Value)>>],
+        what: &str,
+        obs: &mut [f64],
+        scalars: &mut [f64],
+    ) -> Result<(), EnvError> {
+        let n = self.envs.len();
+        let od = self.obs_dim();
+        check_len("obs", obs.len(), n * od)?;
+        check_len("scalars", scalars.len(), n * SCALAR_FIELDS)?;
+        check_len(what, task_settings.len(), n)?;
+        if let Some(s) = seeds {
+            check_len("seeds", s.len(), n)?;
+        }
+        if let Some(m) = mask {
+            check_len("reset mask", m.len(), n)?;
+        }
+        let (blo, bhi) = self.cfg.obs_bounds();
+        let mut fresh = Vec::new();
+        for (i, values) in task_settings.iter().enumerate() {
+            let Some(values) = values else { continue };
+            let label = |e: EnvError| EnvError::Config(format!("{what}[{i}]: {e}"));
+            if mask.is_some_and(|m| !m[i]) {
+                return Err(EnvError::Config(format!(
+                    "{what}[{i}] is given for a member the mask does not reset"
+                )));
+            }
+            let cfg = self.cfg.with_task_settings(values).map_err(label)?;
+            let (lo, hi) = cfg.obs_bounds();
+            let names = cfg.observation_names();
+            if let Some(k) = (0..lo.len()).find(|&k| k >= blo.len() || lo[k] < blo[k] || hi[k] > bhi[k]) {
+                return Err(label(EnvError::Config(format!(
+                    "observation {} would range over [{}, {}], outside the batch's [{}, {}] (the observation space)",
+                    names.get(k).map_or("?", String::as_str),
+                    lo[k],
+                    hi[k],
+                    blo.get(k).copied().unwrap_or(f64::NAN),
+                    bhi.get(k).copied().unwrap_or(f64::NAN)
+                ))));
+            }
+            let mut env = self.envs[i].env.clone();
+            env.reset_with_config(cfg, seeds.and_then(|s| s[i])).map_err(label)?;
+            fresh.push((i, env));
+        }
+        let mut rest: Vec<bool> = (0..n).map(|i| mask.is_none_or(|m| m[i])).collect();
+        for (i, _) in &fresh {
+            rest[*i] = false;
+        }
+        self.reset(seeds, Some(&rest), obs, scalars)?;
+        for (i, env) in fresh {
+            let m = &mut self.envs[i];
+            m.env = env;
+            m.steps = 0;
+            m.done = false;
+            m.env.write_obs(&mut obs[i * od..(i + 1) * od]);
+            write_scalars(m, &mut scalars[i * SCALAR_FIELDS..(i + 1) * SCALAR_FIELDS], false, false, true);
+        }
+        Ok(())
     }
 
     /// Steps every member with its row of `actions` (length n × act_dim) and writes the
@@ -542,6 +608,71 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn a_member_with_its_own_terrain_level_is_the_single_env_with_it() {
+        use crate::settings::Value;
+        let level = |h: f64| TerrainTask {
+            max_step_height: h,
+            max_level: (3.0 * h).max(0.75),
+            ..TerrainTask::default()
+        };
+        let cfg = EnvConfig::new(paper_params(), Task::Terrain(level(0.55)));
+        let n = 3;
+        let mut v = VecEnv::new(cfg.clone(), n, Autoreset::SameStep, Some(30)).unwrap();
+        let (od, ad) = (v.obs_dim(), v.act_dim());
+        let mut obs = vec![0.0; n * od];
+        let mut sc = vec![0.0; n * SCALAR_FIELDS];
+        let mut fin = vec![0.0; n * od];
+        let pair = |h: f64, l: f64| {
+            Some(vec![
+                ("max_step_height".to_string(), Value::Float(h)),
+                ("max_level".to_string(), Value::Float(l)),
+            ])
+        };
+        let seeds = [Some(4), Some(5), Some(6)];
+        let settings = [pair(0.25, 0.75), None, pair(0.45, 1.35)];
+        v.reset_with_task_settings(Some(&seeds), None, &settings, "terrain", &mut obs, &mut sc).unwrap();
+        let mut singles: Vec<HexEnv> =
+            [level(0.25), level(0.55), TerrainTask { max_level: 1.35, ..level(0.45) }]
+                .into_iter()
+                .zip(seeds)
+                .map(|(t, s)| {
+                    let mut e = HexEnv::new(EnvConfig { task: Task::Terrain(t), ..cfg.clone() }).unwrap();
+                    e.reset(s, None).unwrap();
+                    e
+                })
+                .collect();
+        let mut rng = SplitMix64::new(1);
+        let mut o1 = vec![0.0; od];
+        let mut steps = [0; 3];
+        for _ in 0..120 {
+            let acts: Vec<f64> = (0..n * ad).map(|_| rng.range(-1.0, 1.0)).collect();
+            v.step(&acts, &mut obs, &mut sc, Some(&mut fin)).unwrap();
+            for (i, e) in singles.iter_mut().enumerate() {
+                let info = *e.step(&acts[i * ad..(i + 1) * ad]).unwrap();
+                steps[i] += 1;
+                if info.terminated || steps[i] == 30 {
+                    e.reset(None, None).unwrap(); // the member's autoreset keeps its level
+                    steps[i] = 0;
+                }
+                e.write_obs(&mut o1);
+                assert_eq!(&obs[i * od..(i + 1) * od], &o1[..]);
+            }
+        }
+        // Refused levels name the member and change nothing.
+        let before: Vec<_> = (0..n).map(|i| v.env(i).unwrap().get_state_bytes()).collect();
+        for (bad, msg) in [
+            ([None, pair(0.5, 2.0), None], "terrain[1]: observation terrain_0.20 would range over [-4, 4]"),
+            ([pair(1.5, 1.5), None, None], "terrain[0]: max_step_height = 1.5: allowed [0, 1]"),
+            ([None, None, pair(0.3, 0.2)], "terrain[2]: max_level = 0.2 must be >= max_step_height = 0.3"),
+        ] {
+            let e = v.reset_with_task_settings(None, None, &bad, "terrain", &mut obs, &mut sc).unwrap_err();
+            assert!(e.to_string().contains(msg), "{e}");
+        }
+        let after: Vec<_> = (0..n).map(|i| v.env(i).unwrap().get_state_bytes()).collect();
+        assert_eq!(before, after);
     }
 
     #[test]

@@ -260,7 +260,7 @@ impl PyEnv {
     fn obs_high<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_slice(py, self.inner.obs_bounds().1)
     }
-    /// The nominal step duration (control_dt, or a half stride).
+    /// The nominal step duration (control_dt, a half stride, or a quarter stride at touchdowns).
     #[getter]
     fn dt(&self) -> f64 {
         self.inner.config().dt()

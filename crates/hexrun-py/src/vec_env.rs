@@ -2,7 +2,7 @@
 
 use crate::convert::{events_tuple, guarded, render_data, value_error, Signals};
 use crate::settings::env_config;
-use hexrun_env::{Autoreset, HexEnv, VecEnv};
+use hexrun_env::{Autoreset, HexEnv, TaskKind, Value, VecEnv};
 use numpy::{PyArray2, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -51,8 +51,10 @@ impl PyVecEnv {
     }
 
     /// Resets members (all, or where `mask` is true), seeding member i with seeds[i] if given,
-    /// into `obs` (n, obs_dim) float64 and `scalars` (n, SCALAR_FIELDS) float64.
-    #[pyo3(signature = (obs, scalars, seeds=None, mask=None))]
+    /// into `obs` (n, obs_dim) float64 and `scalars` (n, SCALAR_FIELDS) float64. Terrain task:
+    /// `terrain[i]`, a pair (max_step_height, max_level), gives member i those settings from this
+    /// reset on (None: keep its own); its max_level may not exceed the batch's.
+    #[pyo3(signature = (obs, scalars, seeds=None, mask=None, terrain=None))]
     fn reset(
         &mut self,
         py: Python<'_>,
@@ -60,12 +62,34 @@ impl PyVecEnv {
         scalars: &Bound<'_, PyAny>,
         seeds: Option<Vec<Option<u64>>>,
         mask: Option<Vec<bool>>,
+        terrain: Option<Vec<Option<(f64, f64)>>>,
     ) -> PyResult<()> {
         let mut o = out_array::<f64>(obs, "obs")?;
         let mut s = out_array::<f64>(scalars, "scalars")?;
         let (o, s) = (rw_slice(&mut o, "obs")?, rw_slice(&mut s, "scalars")?);
         let inner = &mut self.inner;
-        py.detach(|| guarded(|| inner.reset(seeds.as_deref(), mask.as_deref(), o, s)))
+        let Some(terrain) = terrain else {
+            return py.detach(|| guarded(|| inner.reset(seeds.as_deref(), mask.as_deref(), o, s)));
+        };
+        if inner.config().task.kind() != TaskKind::Terrain {
+            return Err(PyValueError::new_err("terrain: only the terrain task has step heights"));
+        }
+        let settings: Vec<_> = terrain
+            .iter()
+            .map(|t| {
+                t.map(|(h, l)| {
+                    vec![
+                        ("max_step_height".to_string(), Value::Float(h)),
+                        ("max_level".to_string(), Value::Float(l)),
+                    ]
+                })
+            })
+            .collect();
+        py.detach(|| {
+            guarded(|| {
+                inner.reset_with_task_settings(seeds.as_deref(), mask.as_deref(), &settings, "terrain", o, s)
+            })
+        })
     }
 
     /// Steps all members with `actions` (n, act_dim) float32 or float64, writing `obs`,

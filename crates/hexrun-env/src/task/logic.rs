@@ -2,10 +2,11 @@
 //! A task module implements it once; [`crate::task`]'s registry lists the task.
 
 use crate::error::EnvError;
+use crate::info::StepEnd;
 use crate::rng::SplitMix64;
 use crate::setting::{Init, Setting};
 use crate::wire::Fields;
-use hexrun_core::{Simulator, Terrain};
+use hexrun_core::{Event, Simulator, Terrain};
 use std::fmt::Debug;
 
 /// What a task adds to the running model.
@@ -79,8 +80,19 @@ pub trait TaskLogic: Sized + 'static {
         sim.clear_impulses();
         Ok(())
     }
+    /// After each step (`end` says what ended it; `events` are its engine events in time order)
+    /// and after a reset (`end` None, no events), with the engine at the step's end: what the
+    /// task observes of the step.
+    fn after_step(
+        &self,
+        _state: &mut Self::State,
+        _sim: &Simulator,
+        _events: &[Event],
+        _end: Option<StepEnd>,
+    ) {
+    }
     /// The saved state's fields, in order (one list for writing and reading).
-    fn fields(_state: &mut Self::State, _f: &mut dyn Fields) {}
+    fn fields(&self, _state: &mut Self::State, _f: &mut dyn Fields) {}
 }
 
 /// A task's defaults: every entry of its table applied to [`TaskLogic::blank`] (what

@@ -14,7 +14,7 @@ pub mod terrain;
 pub use flat::FlatTask;
 pub use logic::{table_default, TaskLogic};
 pub use speed::{SpeedState, SpeedTask, Tracking};
-pub use terrain::{TerrainState, TerrainTask};
+pub use terrain::{Streams, TerrainObservation, TerrainState, TerrainTask};
 
 use crate::error::EnvError;
 use crate::rng::SplitMix64;
@@ -226,10 +226,24 @@ macro_rules! tasks {
                     _ => Err(mismatch()),
                 }
             }
+            /// See [`TaskLogic::after_step`].
+            pub fn after_step(
+                &self,
+                state: &mut TaskState,
+                sim: &Simulator,
+                events: &[hexrun_core::Event],
+                end: Option<crate::info::StepEnd>,
+            ) {
+                match (self, state) {
+                    $((Task::$V(t), TaskState::$V(s)) => t.after_step(s, sim, events, end),)+
+                    #[allow(unreachable_patterns)]
+                    _ => (),
+                }
+            }
             /// See [`TaskLogic::fields`].
             pub fn fields(&self, state: &mut TaskState, f: &mut dyn Fields) {
                 match (self, state) {
-                    $((Task::$V(_), TaskState::$V(s)) => <$T as TaskLogic>::fields(s, f),)+
+                    $((Task::$V(t), TaskState::$V(s)) => t.fields(s, f),)+
                     #[allow(unreachable_patterns)]
                     _ => (),
                 }

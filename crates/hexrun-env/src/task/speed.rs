@@ -209,7 +209,7 @@ impl TaskLogic for SpeedTask {
         }
         Ok(())
     }
-    fn fields(state: &mut SpeedState, f: &mut dyn Fields) {
+    fn fields(&self, state: &mut SpeedState, f: &mut dyn Fields) {
         f.f64(&mut state.target_speed);
         f.f64(&mut state.x_start);
     }

@@ -5,11 +5,12 @@
 
 use super::logic::{table_default, TaskLogic};
 use crate::error::EnvError;
+use crate::info::StepEnd;
 use crate::rng::SplitMix64;
 use crate::setting::{num, pair, Init, Interval, Range, Setting, Value};
 use crate::wire::Fields;
 use hexrun_core::terrain::TerrainHint;
-use hexrun_core::{Impulse, Simulator, Terrain};
+use hexrun_core::{Contact, Event, EventKind, Impulse, Leg, Simulator, Terrain, NUM_LEGS};
 use std::f64::consts::TAU;
 
 /// The terrain task's settings.
@@ -32,6 +33,32 @@ pub struct TerrainTask {
     pub impulse_interval: (f64, f64),
     /// Horizontal offsets ahead of the COM where the observation samples the ground (÷ h0).
     pub terrain_scan: Vec<f64>,
+    /// Where the ground and the pushes are drawn from.
+    pub streams: Streams,
+    /// What the observation adds after the base components.
+    pub observation: TerrainObservation,
+}
+
+/// Where the terrain task draws its ground and pushes from (the `streams` setting).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Streams {
+    /// The env's one stream, ground and pushes interleaved as the steps ask for them: when a step
+    /// ends changes which draw comes first, so the ground depends on the decision mode.
+    Shared,
+    /// Each its own stream, seeded at reset from the env's stream (two draws): the ground and the
+    /// pushes of an episode are the same whatever the decision mode.
+    Split,
+}
+
+/// What the terrain task's observation adds (the `observation` setting).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TerrainObservation {
+    /// The height scan ahead.
+    Scan,
+    /// The scan, then what a policy needs to react at a touchdown: per leg the height of the
+    /// point where its foot last landed and its compression, per tripod the time since it last
+    /// landed, and which event ended the step ([`TerrainTask::observations`]).
+    Touchdown,
 }
 
 /// The generated ground and the pending impulse.
@@ -47,6 +74,21 @@ pub struct TerrainState {
     pub level: f64,
     /// The scheduled push, if any.
     pub impulse: Option<Impulse>,
+    /// The ground's stream ([`Streams::Split`]).
+    pub ground_rng: Option<SplitMix64>,
+    /// The pushes' stream ([`Streams::Split`]).
+    pub push_rng: Option<SplitMix64>,
+    /// [`TerrainObservation::Touchdown`]: the z of the point where each leg's foot last landed
+    /// (at reset: of its foot, or of the ground under its rest foot).
+    pub landed_z: [f64; NUM_LEGS],
+    /// The time each tripod last landed (its first foot down while none was; at reset: the
+    /// reset's time).
+    pub landed_at: [f64; 2],
+    /// The legs in stance at the end of the last step (bit i: leg i).
+    pub stance: u8,
+    /// What ended the last step: 0 its time (or a reset or a fall), 1 an apex, 2 a tripod's
+    /// touchdown.
+    pub end: u8,
 }
 
 /// Ground is generated this far ahead of the body (÷ h0), in chunks of this length.
@@ -54,6 +96,10 @@ const GROUND_AHEAD: f64 = 25.0;
 const GROUND_CHUNK: f64 = 25.0;
 /// Default scan offsets: 0.2, 0.4, …, 2.0.
 const DEFAULT_SCAN: [f64; 10] = [0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6, 1.8, 2.0];
+/// Bounds of a leg's compression l0 − l in the observation (h0).
+const COMPRESSION_BOUND: f64 = 1.0;
+/// Bound of the time since a tripod landed in the observation.
+const SINCE_LANDING_BOUND: f64 = 10.0;
 
 impl TerrainTask {
     fn extend_ground(
@@ -93,6 +139,48 @@ impl TerrainTask {
         sim.add_impulse(imp)?;
         g.impulse = Some(imp);
         Ok(())
+    }
+}
+
+impl TerrainTask {
+    /// [`TerrainTask::extend_ground`] from the ground's own stream if it has one.
+    fn extend_ground_from(
+        &self,
+        g: &mut TerrainState,
+        rng: &mut SplitMix64,
+        sim: &mut Simulator,
+        to: f64,
+    ) -> Result<(), EnvError> {
+        let mut own = g.ground_rng.take();
+        let r = self.extend_ground(g, own.as_mut().unwrap_or(rng), sim, to);
+        g.ground_rng = own;
+        r
+    }
+
+    /// [`TerrainTask::schedule_impulse`] from the pushes' own stream if they have one.
+    fn schedule_impulse_from(
+        &self,
+        g: &mut TerrainState,
+        rng: &mut SplitMix64,
+        sim: &mut Simulator,
+        after: f64,
+    ) -> Result<(), EnvError> {
+        let mut own = g.push_rng.take();
+        let r = self.schedule_impulse(g, own.as_mut().unwrap_or(rng), sim, after);
+        g.push_rng = own;
+        r
+    }
+
+    /// The names of the reaction components ([`TerrainObservation::Touchdown`]).
+    fn reaction_names() -> Vec<String> {
+        let legs = Leg::ALL.iter().map(|l| l.name());
+        let mut n: Vec<String> = legs.clone().map(|l| format!("landed_{l}")).collect();
+        n.extend(legs.map(|l| format!("compression_{l}")));
+        n.extend(
+            ["since_landing_left", "since_landing_right", "ended_at_touchdown", "ended_at_apex"]
+                .map(String::from),
+        );
+        n
     }
 }
 
@@ -203,6 +291,43 @@ impl TaskLogic for TerrainTask {
                 true
             },
         },
+        Setting {
+            name: "streams",
+            default: Init::Str("shared"),
+            range: Range::Choice(&["shared", "split"]),
+            doc: "\"split\": ground and pushes each from its own stream seeded at reset, the same in every \
+                  decision mode; \"shared\": both from the env's stream as the steps ask",
+            get: |t| Some(Value::Str(if t.streams == Streams::Split { "split" } else { "shared" }.into())),
+            set: |t, v| {
+                if let Value::Str(s) = v {
+                    t.streams = if s == "split" { Streams::Split } else { Streams::Shared };
+                }
+                true
+            },
+        },
+        Setting {
+            name: "observation",
+            default: Init::Str("scan"),
+            range: Range::Choice(&["scan", "touchdown"]),
+            doc:
+                "\"touchdown\": the scan, then per leg where it last landed and its compression, per tripod \
+                  the time since it landed, and which event ended the step; \"scan\": the scan",
+            get: |t| {
+                Some(Value::Str(
+                    if t.observation == TerrainObservation::Touchdown { "touchdown" } else { "scan" }.into(),
+                ))
+            },
+            set: |t, v| {
+                if let Value::Str(s) = v {
+                    t.observation = if s == "touchdown" {
+                        TerrainObservation::Touchdown
+                    } else {
+                        TerrainObservation::Scan
+                    };
+                }
+                true
+            },
+        },
     ];
 
     fn blank() -> Self {
@@ -215,6 +340,8 @@ impl TaskLogic for TerrainTask {
             impulse_duration: 0.0,
             impulse_interval: (0.0, 0.0),
             terrain_scan: Vec::new(),
+            streams: Streams::Shared,
+            observation: TerrainObservation::Scan,
         }
     }
     fn validate(&self) -> Result<(), EnvError> {
@@ -254,17 +381,86 @@ impl TaskLogic for TerrainTask {
     fn observations(&self) -> Vec<(String, f64, f64)> {
         // Flat ground (max_level = 0) scans only zeros; a Box needs high > low all the same.
         let m = if self.max_level > 0.0 { 2.0 * self.max_level } else { 1.0 };
-        self.terrain_scan.iter().map(|d| (format!("terrain_{d:.2}"), -m, m)).collect()
+        let mut obs: Vec<_> = self.terrain_scan.iter().map(|d| (format!("terrain_{d:.2}"), -m, m)).collect();
+        if self.observation == TerrainObservation::Touchdown {
+            let bounds = [(-m, m); NUM_LEGS]
+                .into_iter()
+                .chain([(-COMPRESSION_BOUND, COMPRESSION_BOUND); NUM_LEGS])
+                .chain([(0.0, SINCE_LANDING_BOUND); 2])
+                .chain([(0.0, 1.0); 2]);
+            obs.extend(Self::reaction_names().into_iter().zip(bounds).map(|(n, (lo, hi))| (n, lo, hi)));
+        }
+        obs
     }
-    fn write_obs(&self, _state: &TerrainState, sim: &Simulator, out: &mut [f64]) {
+    fn write_obs(&self, state: &TerrainState, sim: &Simulator, out: &mut [f64]) {
         let terrain = sim.terrain();
         let x = sim.body().x;
         // One search, then short walks from where the last look-up landed.
         let hint = TerrainHint::default();
         let zg = terrain.height_near(x, &hint);
-        for (o, d) in out.iter_mut().zip(&self.terrain_scan) {
+        let n = self.terrain_scan.len();
+        for (o, d) in out[..n].iter_mut().zip(&self.terrain_scan) {
             *o = terrain.height_near(x + d, &hint) - zg;
         }
+        if self.observation == TerrainObservation::Touchdown {
+            let out = &mut out[n..];
+            for (o, z) in out[..NUM_LEGS].iter_mut().zip(&state.landed_z) {
+                *o = z - zg;
+            }
+            for (o, f) in out[NUM_LEGS..2 * NUM_LEGS].iter_mut().zip(sim.leg_forces()) {
+                // Zero in swing (leg_forces is zero there).
+                *o = -f.dl;
+            }
+            let t = sim.time();
+            out[2 * NUM_LEGS] = t - state.landed_at[0];
+            out[2 * NUM_LEGS + 1] = t - state.landed_at[1];
+            out[2 * NUM_LEGS + 2] = f64::from(u8::from(state.end == 2));
+            out[2 * NUM_LEGS + 3] = f64::from(u8::from(state.end == 1));
+        }
+    }
+    fn after_step(&self, g: &mut TerrainState, sim: &Simulator, events: &[Event], end: Option<StepEnd>) {
+        if self.observation != TerrainObservation::Touchdown {
+            return;
+        }
+        let in_stance = |c: &[Contact; NUM_LEGS]| {
+            c.iter().enumerate().fold(0u8, |m, (i, c)| if c.in_stance() { m | 1 << i } else { m })
+        };
+        let Some(end) = end else {
+            // A reset: every foot where it is (a swing foot: the ground under it).
+            let feet = sim.foot_positions();
+            for (i, c) in sim.contacts().iter().enumerate() {
+                g.landed_z[i] =
+                    if c.in_stance() { sim.state().foot_z[i] } else { sim.terrain().height(feet[i].x) };
+            }
+            g.landed_at = [sim.time(); 2];
+            g.stance = in_stance(&sim.contacts());
+            g.end = 0;
+            return;
+        };
+        for e in events {
+            let Some(leg) = e.leg else { continue };
+            let bit = 1u8 << leg.index();
+            match e.kind {
+                EventKind::Touchdown => {
+                    let tripod = if leg.tripod() == 0 { 0b000_111 } else { 0b111_000 };
+                    if g.stance & tripod == 0 {
+                        g.landed_at[leg.tripod()] = e.t;
+                    }
+                    if let Some((_, z)) = e.foot {
+                        g.landed_z[leg.index()] = z;
+                    }
+                    g.stance |= bit;
+                }
+                EventKind::Liftoff => g.stance &= !bit,
+                _ => {}
+            }
+        }
+        g.stance = in_stance(&sim.contacts());
+        g.end = match end {
+            StepEnd::Apex => 1,
+            StepEnd::Touchdown(_) => 2,
+            StepEnd::Time | StepEnd::Fall => 0,
+        };
     }
     fn reset(
         &self,
@@ -274,11 +470,15 @@ impl TaskLogic for TerrainTask {
         x0: f64,
     ) -> Result<(), EnvError> {
         *g = TerrainState { next_edge: x0 + self.flat_start, ..TerrainState::default() };
+        if self.streams == Streams::Split {
+            g.ground_rng = Some(SplitMix64::new(rng.next_u64()));
+            g.push_rng = Some(SplitMix64::new(rng.next_u64()));
+        }
         sim.clear_impulses();
         // Always replaces the terrain (also when the flat start reaches beyond the first chunk).
-        self.extend_ground(g, rng, sim, x0 + GROUND_AHEAD)?;
+        self.extend_ground_from(g, rng, sim, x0 + GROUND_AHEAD)?;
         if self.impulse_force > 0.0 {
-            self.schedule_impulse(g, rng, sim, 0.0)?;
+            self.schedule_impulse_from(g, rng, sim, 0.0)?;
         }
         Ok(())
     }
@@ -290,11 +490,11 @@ impl TaskLogic for TerrainTask {
     ) -> Result<(), EnvError> {
         let x = sim.body().x;
         if x + GROUND_AHEAD > g.next_edge {
-            self.extend_ground(g, rng, sim, x + GROUND_AHEAD + GROUND_CHUNK)?;
+            self.extend_ground_from(g, rng, sim, x + GROUND_AHEAD + GROUND_CHUNK)?;
         }
         if let Some(imp) = g.impulse {
             if sim.time() >= imp.start + imp.duration {
-                self.schedule_impulse(g, rng, sim, imp.start + imp.duration)?;
+                self.schedule_impulse_from(g, rng, sim, imp.start + imp.duration)?;
             }
         }
         Ok(())
@@ -323,6 +523,15 @@ impl TaskLogic for TerrainTask {
         } else if self.impulse_force > 0.0 {
             return bad("no pending impulse although impulse_force > 0");
         }
+        if (self.streams == Streams::Split) != (g.ground_rng.is_some() && g.push_rng.is_some()) {
+            return bad("its streams and the streams setting disagree");
+        }
+        if !g.landed_z.iter().chain(&g.landed_at).all(|v| v.is_finite())
+            || g.stance >= 1 << NUM_LEGS
+            || g.end > 2
+        {
+            return bad("landing record out of range");
+        }
         Ok(())
     }
     fn restore(&self, g: &TerrainState, sim: &mut Simulator) -> Result<(), EnvError> {
@@ -333,7 +542,7 @@ impl TaskLogic for TerrainTask {
         }
         Ok(())
     }
-    fn fields(g: &mut TerrainState, f: &mut dyn Fields) {
+    fn fields(&self, g: &mut TerrainState, f: &mut dyn Fields) {
         f.f64s(&mut g.edges);
         f.f64s(&mut g.heights);
         f.f64(&mut g.next_edge);
@@ -351,12 +560,49 @@ impl TaskLogic for TerrainTask {
         } else {
             g.impulse = None;
         }
+        if self.streams == Streams::Split {
+            for r in [&mut g.ground_rng, &mut g.push_rng] {
+                let mut v = r.map_or(0, |r| r.state());
+                f.u64(&mut v);
+                *r = Some(SplitMix64::new(v));
+            }
+        }
+        if self.observation == TerrainObservation::Touchdown {
+            for v in g.landed_z.iter_mut().chain(g.landed_at.iter_mut()) {
+                f.f64(v);
+            }
+            f.u8(&mut g.stance);
+            f.u8(&mut g.end);
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::EnvConfig;
+    use crate::env::HexEnv;
+    use crate::orbit::paper_params;
+    use crate::task::Task;
+
+    #[test]
+    fn the_ladder_levels_build_and_every_reset_succeeds() {
+        // Steps up to ±h with max_level = max(0.75, 3 h), at the default flat start: within the
+        // settings' ranges, and no start can begin fallen.
+        for h in [0.25, 0.35, 0.45, 0.55] {
+            let t =
+                TerrainTask { max_step_height: h, max_level: (3.0 * h).max(0.75), ..TerrainTask::default() };
+            let cfg = EnvConfig::new(paper_params(), Task::Terrain(t.clone()));
+            for s in crate::settings::all(cfg.task.kind()).filter(|s| s.task_only) {
+                s.range.check(s.name, &s.get(&cfg).unwrap()).unwrap();
+            }
+            cfg.validate().unwrap();
+            let mut e = HexEnv::new(EnvConfig::new(paper_params(), Task::Terrain(t))).unwrap();
+            for seed in 0..300 {
+                e.reset(Some(seed), None).unwrap();
+            }
+        }
+    }
 
     #[test]
     fn the_scan_bounds_are_a_valid_box_on_flat_ground_too() {
