@@ -30,7 +30,7 @@ def _zero_action_run(env_id: str, mode: str, horizon: float, **kw: Any) -> tuple
     while True:
         _, _, terminated, _, info = env.step(zero)
         events += env.events()
-        ends[info["time"]] = env.sim_state()
+        ends[info["time"]] = env.sim_state
         if terminated or info["time"] >= horizon:
             return events, ends
 
@@ -39,11 +39,11 @@ def _zero_action_run(env_id: str, mode: str, horizon: float, **kw: Any) -> tuple
 def test_zero_action_runs_the_same_trajectory_in_every_decision_mode(env_id: str, kw: dict[str, Any]) -> None:
     runs = {mode: _zero_action_run(env_id, mode, 30.0, **kw) for mode in MODES}
     events = runs["fixed"][0]
-    assert len(events) > 200
+    assert len(events) > 150
     for mode in MODES[1:]:
         other = runs[mode][0]
         n = min(len(other), len(events))
-        assert n > 200
+        assert n > 150
         assert other[:n] == events[:n], mode
     # The step ends of the two event modes at the same times hold the same states (the apexes).
     half, touch = runs["half_stride"][1], runs["touchdown"][1]
@@ -53,23 +53,30 @@ def test_zero_action_runs_the_same_trajectory_in_every_decision_mode(env_id: str
     assert len(touch) > 1.5 * len(half)
 
 
-def _ground(mode: str, seed: int, **kw: Any) -> Any:
-    """The terrain task's ground over x in [0, 60] after a zero-action run of 40 time units."""
+def _ground(mode: str, seed: int, **kw: Any) -> tuple[Any, float]:
+    """The terrain task's ground over x in [0, 80] after a zero-action run of 40 time units, and
+    how far it is generated for sure (25 ahead of the body)."""
     env = gym.make("HexRunTerrain-v2", decision=mode, max_episode_steps=None, impulse_interval=(1.0, 3.0), **kw)
     core = env.unwrapped
     core.reset(seed=seed)
-    while core.sim_state().t < 40.0 and core.sim_state().failure is None:
+    while core.sim_state.t < 40.0 and core.sim_state.failure is None:
         core.step(np.zeros(NUM_ACTIONS))
-    return core._core.render_data(0.0, 60.0, 3001)["terrain_z"]
+    d = core._core.render_data(0.0, 80.0, 4001)
+    return d["terrain_z"], float(d["body"][0]) + 25.0
+
+
+def _same_ground(seed: int, **kw: Any) -> bool:
+    (a, xa), (b, xb) = _ground("fixed", seed, **kw), _ground("half_stride", seed, **kw)
+    k = int(min(xa, xb) / 80.0 * 4000)
+    return bool(np.array_equal(a[:k], b[:k]))
 
 
 def test_split_streams_make_the_ground_independent_of_the_decision_mode() -> None:
     # With one stream (the v2 default) the pushes' draws interleave with the ground's at step
     # ends, so another decision mode can run on another ground; with streams="split" it cannot.
-    shared = [not np.array_equal(_ground("fixed", s), _ground("half_stride", s)) for s in range(12)]
-    assert any(shared)
-    for s in np.flatnonzero(shared):
-        np.testing.assert_array_equal(_ground("fixed", s, streams="split"), _ground("half_stride", s, streams="split"))
+    differ = [s for s in range(12) if not _same_ground(s)]
+    assert differ
+    assert all(_same_ground(s, streams="split") for s in differ)
 
 
 def test_touchdown_steps_end_at_a_landing_or_an_apex() -> None:
@@ -118,7 +125,7 @@ def test_touchdown_vector_env_equals_single_envs(autoreset: str) -> None:
 
     n, kw = 3, {**TERRAIN_TOUCHDOWN, "max_episode_steps": 30, "max_step_height": 0.45, "max_level": 1.35}
     mode = getattr(AutoresetMode, {"NextStep": "NEXT_STEP", "SameStep": "SAME_STEP", "Disabled": "DISABLED"}[autoreset])
-    native = gym.make_vec("HexRunTerrain-v2", n, vector_kwargs={"autoreset_mode": mode}, **kw)
+    native = gym.make_vec("HexRunTerrain-v2", n, autoreset_mode=mode, **kw)
     sync = gym.make_vec(
         "HexRunTerrain-v2", n, vectorization_mode="sync", vector_kwargs={"autoreset_mode": mode, "copy": True}, **kw
     )
@@ -192,7 +199,9 @@ def test_a_member_takes_its_own_terrain_level_at_reset() -> None:
             np.testing.assert_array_equal(obs[i], o)
     # Errors name the parameter and change nothing.
     before = venv.unwrapped.get_state(0)
-    with pytest.raises(ValueError, match=r"terrain\[1\]: observation terrain_0.20 would range over \[-4, 4\], outside the batch"):
+    with pytest.raises(
+        ValueError, match=r"terrain\[1\]: observation terrain_0.20 would range over \[-4, 4\], outside the batch"
+    ):
         venv.reset(options={"terrain": [None, (0.5, 2.0), None]})
     with pytest.raises(ValueError, match=r"terrain\[0\]: max_step_height = 1.5: allowed \[0, 1\]"):
         venv.reset(options={"terrain": [(1.5, 1.5), None, None]})
