@@ -95,7 +95,7 @@ def test_touchdown_steps_end_at_a_landing_or_an_apex() -> None:
     obs, _ = env.reset(seed=1)
     kinds = []
     for _ in range(60):
-        obs, _, terminated, truncated, info = env.step(np.zeros(NUM_ACTIONS, np.float32))
+        obs, _, terminated, _, info = env.step(np.zeros(NUM_ACTIONS, np.float32))
         if terminated:
             break
         t, kind, leg = env.unwrapped.events()[-1]
@@ -188,7 +188,7 @@ def test_a_member_takes_its_own_terrain_level_at_reset() -> None:
     rng = np.random.default_rng(0)
     for _ in range(150):  # autoresets keep the members' levels
         a = rng.uniform(-1, 1, (3, NUM_ACTIONS)).astype(np.float32)
-        obs, _, te, tr, _ = venv.step(a)
+        obs, *_ = venv.step(a)
         for i, e in enumerate(singles):
             if getattr(e, "_pending_reset", False):
                 o, _ = e.reset()

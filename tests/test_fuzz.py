@@ -69,7 +69,9 @@ def value_for(entry: dict[str, Any]) -> st.SearchStrategy[Any]:
     if t.startswith("Sequence[float]"):
         return st.one_of(st.lists(numbers, max_size=70), junk)
     if t == "str":
-        return st.one_of(st.sampled_from(["fixed", "half_stride", "touchdown", "control_dt", "split", "often", ""]), junk)
+        return st.one_of(
+            st.sampled_from(["fixed", "half_stride", "touchdown", "control_dt", "split", "often", ""]), junk
+        )
     if t.startswith("Sequence[str]"):
         names = st.sampled_from([*_hexrun.FEEDFORWARD_NAMES, "speed"])
         return st.one_of(st.lists(names, max_size=9), junk)
