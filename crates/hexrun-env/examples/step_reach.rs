@@ -4,46 +4,38 @@
 //!
 //!     cargo run --release -p hexrun-env --example step_reach
 //!
-//! Flat ground, the zero action (the paper gait), no reset noise: every touchdown's leg (the
-//! touchdown mode ends each step at a tripod's first landing, the state exactly there), and the
-//! swing feet sampled every 0.005 (fixed mode). Then the terrain task at max_step_height = h,
-//! max_level = max(0.75, 3 h), 200 seeds, 100 touchdown-mode decisions each.
+//! Flat ground, the zero action (the paper gait), no reset noise, sampled every 0.001: every
+//! touchdown's leg and the swing feet (also with the rest-length actions at their extremes). Then
+//! the terrain task at max_step_height = h, max_level = max(0.75, 3 h), 200 seeds, 100
+//! touchdown-mode decisions each.
 
 use hexrun_core::{EventKind, Leg, NUM_LEGS};
 use hexrun_env::orbit::paper_params;
 use hexrun_env::{Decision, EnvConfig, FlatTask, HexEnv, Task, TerrainTask};
 
-fn main() {
-    let zero = [0.0f64; 8];
-    // The touchdowns: angle from the vertical (positive: the foot ahead of the hip) and length.
+/// The zero action (or `action`) on flat ground, sampled every 0.001 after 20 time units: per leg
+/// its touchdowns' angle from the vertical (positive: the foot ahead of the hip), leg length and
+/// hip height, and its swing foot's highest point.
+fn flat_geometry(action: &[f64; 8]) -> ([Vec<(f64, f64, f64)>; NUM_LEGS], [f64; NUM_LEGS]) {
     let mut cfg = EnvConfig::new(paper_params(), Task::Flat(FlatTask));
     cfg.reset_noise_scale = 0.0;
-    cfg.decision = Decision::Touchdown;
-    let mut e = HexEnv::new(cfg.clone()).unwrap();
-    e.reset(Some(0), None).unwrap();
-    let mut at_touchdown: Vec<Vec<(f64, f64, f64)>> = vec![Vec::new(); NUM_LEGS];
-    for k in 0..200 {
-        e.step(&zero).unwrap();
-        let last = *e.events().last().unwrap();
-        if k < 100 || last.kind != EventKind::Touchdown {
-            continue; // past the start's transient
-        }
-        let i = last.leg.unwrap().index();
-        let (fx, fz) = last.foot.unwrap();
-        let hip = e.sim().hip_positions()[i];
-        let (dx, dz) = (fx - hip.x, hip.y - fz);
-        at_touchdown[i].push((dx.atan2(dz).to_degrees(), dx.hypot(dz), hip.y));
-    }
-    // The swing feet's highest point above the (flat) ground.
-    cfg.decision = Decision::Fixed;
-    cfg.control_dt = 0.005;
+    cfg.control_dt = 0.001;
     let mut e = HexEnv::new(cfg).unwrap();
     e.reset(Some(0), None).unwrap();
+    let mut at_touchdown: [Vec<(f64, f64, f64)>; NUM_LEGS] = Default::default();
     let mut peak = [f64::NEG_INFINITY; NUM_LEGS];
-    for k in 0..8000 {
-        e.step(&zero).unwrap();
-        if k < 4000 {
+    for k in 0..40_000 {
+        assert!(!e.step(action).unwrap().terminated, "fell");
+        if k < 20_000 {
             continue;
+        }
+        // A touchdown in this 0.001: the hip now is within 0.001 of the hip then.
+        let hips = e.sim().hip_positions();
+        for ev in e.events().iter().filter(|ev| ev.kind == EventKind::Touchdown) {
+            let i = ev.leg.unwrap().index();
+            let (fx, fz) = ev.foot.unwrap();
+            let (dx, dz) = (fx - hips[i].x, hips[i].y - fz);
+            at_touchdown[i].push((dx.atan2(dz).to_degrees(), dx.hypot(dz), hips[i].y));
         }
         let feet = e.sim().foot_positions();
         for (i, c) in e.sim().contacts().iter().enumerate() {
@@ -52,19 +44,19 @@ fn main() {
             }
         }
     }
-    println!("paper gait, flat ground: the tripod's first touchdowns (mean over the last 100 decisions) and the swing feet");
+    (at_touchdown, peak)
+}
+
+fn main() {
+    let zero = [0.0f64; 8];
+    let (at_touchdown, peak) = flat_geometry(&zero);
+    println!("paper gait, flat ground, 20 time units after 20 of settling, sampled every 0.001");
     println!(
         "leg | touchdowns | angle from vertical (deg) | leg length | hip height | swing foot's highest point"
     );
     for leg in Leg::ALL {
         let v = &at_touchdown[leg.index()];
-        let mean = |f: fn(&(f64, f64, f64)) -> f64| {
-            if v.is_empty() {
-                f64::NAN
-            } else {
-                v.iter().map(f).sum::<f64>() / v.len() as f64
-            }
-        };
+        let mean = |f: fn(&(f64, f64, f64)) -> f64| v.iter().map(f).sum::<f64>() / v.len() as f64;
         println!(
             "{} | {} | {:.1} | {:.3} | {:.3} | {:.3}",
             leg.name(),
@@ -74,6 +66,14 @@ fn main() {
             mean(|t| t.2),
             peak[leg.index()]
         );
+    }
+    // The swing feet's highest point at the corners of the rest-length actions.
+    for (name, a) in [("delta_l0_* = -1", -1.0), ("delta_l0_* = +1", 1.0)] {
+        let mut act = zero;
+        act[2..5].fill(a);
+        let (_, peak) = flat_geometry(&act);
+        let p: Vec<String> = peak.iter().map(|p| format!("{p:.3}")).collect();
+        println!("{name}: swing feet's highest points (LF RM LH RF LM RH) {}", p.join(" "));
     }
     println!();
     println!("terrain ladder, zero action, touchdown decisions: 200 seeds x 100 decisions");
@@ -103,7 +103,7 @@ fn main() {
             }
         }
         println!(
-            "{h} | {} | {tds} | {face} ({:.1} %) | {falls} of 200",
+            "{h} | {:.2} | {tds} | {face} ({:.1} %) | {falls} of 200",
             t.max_level,
             100.0 * face as f64 / tds as f64
         );
