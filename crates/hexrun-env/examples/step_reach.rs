@@ -13,16 +13,19 @@ use hexrun_core::{EventKind, Leg, NUM_LEGS};
 use hexrun_env::orbit::paper_params;
 use hexrun_env::{Decision, EnvConfig, FlatTask, HexEnv, Task, TerrainTask};
 
+/// A touchdown's leg angle from the vertical (degrees), leg length and hip height.
+type Touchdown = (f64, f64, f64);
+
 /// The zero action (or `action`) on flat ground, sampled every 0.001 after 20 time units: per leg
 /// its touchdowns' angle from the vertical (positive: the foot ahead of the hip), leg length and
 /// hip height, and its swing foot's highest point.
-fn flat_geometry(action: &[f64; 8]) -> ([Vec<(f64, f64, f64)>; NUM_LEGS], [f64; NUM_LEGS]) {
+fn flat_geometry(action: &[f64; 8]) -> ([Vec<Touchdown>; NUM_LEGS], [f64; NUM_LEGS]) {
     let mut cfg = EnvConfig::new(paper_params(), Task::Flat(FlatTask));
     cfg.reset_noise_scale = 0.0;
     cfg.control_dt = 0.001;
     let mut e = HexEnv::new(cfg).unwrap();
     e.reset(Some(0), None).unwrap();
-    let mut at_touchdown: [Vec<(f64, f64, f64)>; NUM_LEGS] = Default::default();
+    let mut at_touchdown: [Vec<Touchdown>; NUM_LEGS] = Default::default();
     let mut peak = [f64::NEG_INFINITY; NUM_LEGS];
     for k in 0..40_000 {
         assert!(!e.step(action).unwrap().terminated, "fell");
@@ -56,7 +59,7 @@ fn main() {
     );
     for leg in Leg::ALL {
         let v = &at_touchdown[leg.index()];
-        let mean = |f: fn(&(f64, f64, f64)) -> f64| v.iter().map(f).sum::<f64>() / v.len() as f64;
+        let mean = |f: fn(&Touchdown) -> f64| v.iter().map(f).sum::<f64>() / v.len() as f64;
         println!(
             "{} | {} | {:.1} | {:.3} | {:.3} | {:.3}",
             leg.name(),
