@@ -280,7 +280,8 @@ impl HexEnv {
         }
         self.events.clear();
         self.steps = 0;
-        self.tick = self.sim.time();
+        // Kept (and saved) on the control_dt grid only: elsewhere 0, so saved states compare equal.
+        self.tick = if cfg.time_grid == TimeGrid::ControlDt { self.sim.time() } else { 0.0 };
         cfg.task.after_step(&mut self.task, &self.sim, &[], None);
         let b = self.sim.body();
         self.x_start = b.x;
@@ -365,7 +366,9 @@ impl HexEnv {
                 cfg.task.before_step(&mut self.task, &mut self.rng, &mut self.sim)?;
                 self.sim.step(cfg.control_dt);
                 self.events.extend_from_slice(self.sim.events());
-                self.tick = self.sim.time();
+                if cfg.time_grid == TimeGrid::ControlDt {
+                    self.tick = self.sim.time();
+                }
                 StepEnd::Time
             }
             (Decision::HalfStride, TimeGrid::PerStep) => {
