@@ -231,6 +231,7 @@ class VecEnv:
         scalars: NDArray[np.float64],
         seeds: list[int | None] | None = None,
         mask: list[bool] | None = None,
+        terrain: list[tuple[float, float] | None] | None = None,
     ) -> None: ...
     def step(
         self,
