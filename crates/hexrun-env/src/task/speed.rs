@@ -22,6 +22,8 @@ pub enum Tracking {
     Speed,
     /// The distance lag behind v*·t, i.e. the episode's mean speed so far (HexRunSpeed-v2).
     Distance,
+    /// The step's speed error, linearly: v* − |ẋ̄ − v*| (HexRunSpeed-v4).
+    Error,
 }
 
 impl Tracking {
@@ -30,12 +32,17 @@ impl Tracking {
         match self {
             Tracking::Speed => "speed",
             Tracking::Distance => "distance",
+            Tracking::Error => "error",
         }
     }
 }
 
 /// Bound of the `distance_lag` observation (h0): a lag this large is a lost episode anyway.
 pub const LAG_MAX: f64 = 10.0;
+/// Bound of the `command_age` observation (time units; longer ages are clipped).
+pub const AGE_MAX: f64 = 1000.0;
+/// Bound of `command_interval` (decisions).
+pub const INTERVAL_MAX: f64 = 1.0e6;
 
 /// The speed task's settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -50,22 +57,61 @@ pub struct SpeedTask {
     pub tracking: Tracking,
     /// Scale of the distance-tracking term exp(−|lag|/lag_scale) (÷ h0).
     pub lag_scale: f64,
+    /// Decisions a target holds, drawn uniformly from lo..=hi (whole numbers); (0, 0): one
+    /// target for the whole episode.
+    pub command_interval: (f64, f64),
 }
 
 /// The speed task's evolving state.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct SpeedState {
-    /// The episode's target speed.
+    /// The target speed in force: that of the last decision (at the reset, of the first).
     pub target_speed: f64,
-    /// The body's x at the reset (the distance lag's origin).
+    /// The body's x when the target in force came in force (at the reset, the start x: the
+    /// distance lag's origin).
     pub x_start: f64,
+    /// The time the target in force came in force (0 at the reset).
+    pub t_start: f64,
+    /// Changing targets: the next target.
+    pub next_target: f64,
+    /// Changing targets: decisions before `next_target` comes in force (0: at the next one).
+    pub decisions_left: u64,
 }
 
 impl SpeedState {
-    /// The distance lag `v*·t − (x − x_start)` behind a point moving at v* since the reset (every
-    /// episode starts at t = 0).
+    /// The distance lag `v*·(t − t_start) − (x − x_start)` behind a point moving at v* since the
+    /// target came in force (with one target per episode: since the reset, at t = 0).
     pub fn distance_lag(&self, sim: &Simulator) -> f64 {
-        self.target_speed * sim.time() - (sim.body().x - self.x_start)
+        self.target_speed * (sim.time() - self.t_start) - (sim.body().x - self.x_start)
+    }
+
+    /// The state as the next decision sees it: a change that is due is shown in force (at the
+    /// current time and place, so its age and lag are 0).
+    fn upcoming(&self, changing: bool, sim: &Simulator) -> SpeedState {
+        if changing && self.decisions_left == 0 {
+            SpeedState { target_speed: self.next_target, x_start: sim.body().x, t_start: sim.time(), ..*self }
+        } else {
+            *self
+        }
+    }
+}
+
+impl SpeedTask {
+    /// Whether the target changes within the episode.
+    pub fn changing(&self) -> bool {
+        self.command_interval.1 > 0.0
+    }
+
+    /// Draws how many decisions a target holds.
+    fn draw_interval(&self, rng: &mut SplitMix64) -> u64 {
+        let (lo, hi) = (self.command_interval.0 as u64, self.command_interval.1 as u64);
+        (lo + (rng.uniform() * (hi - lo + 1) as f64) as u64).min(hi)
+    }
+
+    /// Draws the next target and how long the one coming in force holds.
+    fn draw_next(&self, state: &mut SpeedState, rng: &mut SplitMix64) {
+        state.decisions_left = self.draw_interval(rng);
+        state.next_target = rng.range(self.target_speed_range.0, self.target_speed_range.1);
     }
 }
 
@@ -125,12 +171,16 @@ impl TaskLogic for SpeedTask {
         Setting {
             name: "tracking",
             default: Init::Str("speed"),
-            range: Range::Choice(&["speed", "distance"]),
-            doc: "what the tracking term follows: \"speed\", the step's mean speed; \"distance\", the lag behind v*·t (then also observed)",
+            range: Range::Choice(&["speed", "distance", "error"]),
+            doc: "what the tracking term follows: \"speed\", the step's mean speed; \"distance\", the lag behind v*·t (then also observed); \"error\", the step's speed error, linearly",
             get: |t| Some(Value::Str(t.tracking.name().into())),
             set: |t, v| {
                 if let Value::Str(s) = v {
-                    t.tracking = if s == "distance" { Tracking::Distance } else { Tracking::Speed };
+                    t.tracking = match s.as_str() {
+                        "distance" => Tracking::Distance,
+                        "error" => Tracking::Error,
+                        _ => Tracking::Speed,
+                    };
                 }
                 true
             },
@@ -142,6 +192,17 @@ impl TaskLogic for SpeedTask {
             "scale of the distance tracking term exp(−|lag|/lag_scale) (h0); tracking = \"distance\"",
             lag_scale
         ),
+        Setting {
+            name: "command_interval",
+            default: Init::Pair(0.0, 0.0),
+            range: Range::Pair(Interval::closed(0.0, INTERVAL_MAX), false),
+            doc: "decisions a target holds before the next is drawn, uniformly from low..=high (whole numbers, low >= 1); (0, 0): one target per episode",
+            get: |t| Some(Value::Pair(t.command_interval.0, t.command_interval.1)),
+            set: |t, v| {
+                t.command_interval = pair(v);
+                true
+            },
+        },
     ];
     // Tracking, not speed, is the objective: the forward term is off by default.
     const DEFAULT_OVERRIDES: &'static [(&'static str, Init)] = &[("forward_reward_weight", Init::Float(0.0))];
@@ -154,21 +215,39 @@ impl TaskLogic for SpeedTask {
             tracking_sigma: 0.0,
             tracking: Tracking::Speed,
             lag_scale: 0.0,
+            command_interval: (0.0, 0.0),
         }
+    }
+    fn validate(&self) -> Result<(), EnvError> {
+        let (lo, hi) = self.command_interval;
+        let whole = |v: f64| v.fract() == 0.0;
+        if !(whole(lo) && whole(hi) && (hi == 0.0 || lo >= 1.0)) {
+            return Err(EnvError::Config(format!(
+                "command_interval = ({lo}, {hi}): allowed whole numbers, low >= 1, or (0, 0) for one target per episode"
+            )));
+        }
+        Ok(())
     }
     fn observations(&self) -> Vec<(String, f64, f64)> {
         // The bounds are those of any speed, not of this config's draw: a fixed target
         // (low = high) is a valid task, but not a valid Box.
         let mut obs = vec![("target_speed".into(), 0.0, V_MAX)];
-        if self.tracking == Tracking::Distance {
+        if self.tracking == Tracking::Distance || self.changing() {
             obs.push(("distance_lag".into(), -LAG_MAX, LAG_MAX));
+        }
+        if self.changing() {
+            obs.push(("command_age".into(), 0.0, AGE_MAX));
         }
         obs
     }
     fn write_obs(&self, state: &SpeedState, sim: &Simulator, out: &mut [f64]) {
-        out[0] = state.target_speed;
-        if self.tracking == Tracking::Distance {
-            out[1] = state.distance_lag(sim);
+        let s = state.upcoming(self.changing(), sim);
+        out[0] = s.target_speed;
+        if self.tracking == Tracking::Distance || self.changing() {
+            out[1] = s.distance_lag(sim);
+        }
+        if self.changing() {
+            out[2] = sim.time() - s.t_start;
         }
     }
     fn reset(
@@ -180,10 +259,32 @@ impl TaskLogic for SpeedTask {
     ) -> Result<(), EnvError> {
         state.target_speed = rng.range(self.target_speed_range.0, self.target_speed_range.1);
         state.x_start = x0;
+        if self.changing() {
+            self.draw_next(state, rng);
+        }
+        Ok(())
+    }
+    fn before_step(
+        &self,
+        state: &mut SpeedState,
+        rng: &mut SplitMix64,
+        sim: &mut Simulator,
+    ) -> Result<(), EnvError> {
+        if self.changing() {
+            if state.decisions_left == 0 {
+                *state = state.upcoming(true, sim);
+                self.draw_next(state, rng);
+            }
+            state.decisions_left -= 1;
+        }
         Ok(())
     }
     fn reward(&self, state: &SpeedState, sim: &Simulator, v: f64) -> f64 {
         match self.tracking {
+            Tracking::Error => {
+                let v_star = state.target_speed;
+                self.tracking_reward_weight * (v_star - (v - v_star).abs())
+            }
             Tracking::Speed => {
                 let e = (v - state.target_speed) / self.tracking_sigma;
                 self.tracking_reward_weight * (-e * e).exp()
@@ -207,11 +308,31 @@ impl TaskLogic for SpeedTask {
         if !state.x_start.is_finite() {
             return Err(EnvError::State(format!("saved x_start {} is not finite", state.x_start)));
         }
+        if !state.t_start.is_finite() {
+            return Err(EnvError::State(format!("saved t_start {} is not finite", state.t_start)));
+        }
+        if self.changing() {
+            if !(lo..=hi).contains(&state.next_target) {
+                return Err(EnvError::State(format!(
+                    "saved next target speed {} outside target_speed_range ({lo}, {hi})",
+                    state.next_target
+                )));
+            }
+            if state.decisions_left as f64 > self.command_interval.1 {
+                return Err(EnvError::State(format!(
+                    "saved decisions_left {} above command_interval's high {}",
+                    state.decisions_left, self.command_interval.1
+                )));
+            }
+        }
         Ok(())
     }
     fn fields(state: &mut SpeedState, f: &mut dyn Fields) {
         f.f64(&mut state.target_speed);
         f.f64(&mut state.x_start);
+        f.f64(&mut state.t_start);
+        f.f64(&mut state.next_target);
+        f.u64(&mut state.decisions_left);
     }
 }
 
@@ -288,11 +409,91 @@ mod tests {
         assert_ne!(oa[oa.len() - 1], 0.0);
     }
 
+    fn changing_env(interval: (f64, f64)) -> HexEnv {
+        let values = [
+            ("decision".to_string(), Value::Str("half_stride".into())),
+            ("tracking".to_string(), Value::Str("error".into())),
+            ("command_interval".to_string(), Value::Pair(interval.0, interval.1)),
+        ];
+        HexEnv::new(EnvConfig::from_settings("speed", &values).unwrap()).unwrap()
+    }
+
+    #[test]
+    fn changing_targets_hold_for_drawn_decisions_and_are_observed_before_they_act() {
+        let mut e = changing_env((3.0, 5.0));
+        let names = e.config().observation_names();
+        let k = names.iter().position(|n| n == "target_speed").unwrap();
+        assert_eq!(names[k + 1..], ["distance_lag".to_string(), "command_age".to_string()]);
+        e.reset(Some(5), None).unwrap();
+        let mut obs = vec![0.0; e.obs_dim()];
+        let (mut targets, mut runs, mut run) = (vec![e.last_info().target_speed], Vec::new(), 0);
+        let mut t_change = 0.0;
+        for _ in 0..40 {
+            e.write_obs(&mut obs);
+            let shown = obs[k];
+            let info = *e.step(&[0.0f64; 8]).unwrap();
+            // The target the observation showed is the one the step was scored against.
+            assert_eq!(info.target_speed, shown);
+            let v = info.x_velocity;
+            assert!((info.reward_tracking - (shown - (v - shown).abs())).abs() < 1e-12);
+            if shown != *targets.last().unwrap() {
+                targets.push(shown);
+                runs.push(run);
+                run = 0;
+                t_change = info.time - info.duration;
+            }
+            run += 1;
+            e.write_obs(&mut obs);
+            let age = obs[k + 2];
+            if obs[k] == shown {
+                assert!((age - (info.time - t_change)).abs() < 1e-12);
+            } else {
+                assert_eq!((obs[k + 1], age), (0.0, 0.0), "a change is shown with no age or lag");
+            }
+        }
+        assert!(targets.len() >= 7, "{targets:?}");
+        assert!(targets.iter().all(|v| (0.6..1.2).contains(v)));
+        assert!(runs.iter().all(|r| (3..=5).contains(r)), "{runs:?}");
+        assert!(runs.iter().any(|&r| r != runs[0]), "{runs:?}");
+    }
+
+    #[test]
+    fn changing_targets_survive_a_state_round_trip_and_follow_the_seed() {
+        let mut a = changing_env((2.0, 4.0));
+        let mut b = changing_env((2.0, 4.0));
+        a.reset(Some(21), None).unwrap();
+        b.reset(Some(99), None).unwrap();
+        for _ in 0..5 {
+            a.step(&[0.1f64; 8]).unwrap();
+        }
+        b.set_state_bytes(&a.get_state_bytes()).unwrap();
+        for _ in 0..12 {
+            let (ia, ib) = (*a.step(&[0.1f64; 8]).unwrap(), *b.step(&[0.1f64; 8]).unwrap());
+            assert_eq!(ia, ib);
+        }
+        let mut c = changing_env((2.0, 4.0));
+        c.reset(Some(21), None).unwrap();
+        let mut d = changing_env((2.0, 4.0));
+        d.reset(Some(21), None).unwrap();
+        for _ in 0..17 {
+            assert_eq!(*c.step(&[0.1f64; 8]).unwrap(), *d.step(&[0.1f64; 8]).unwrap());
+        }
+        assert_eq!(c.last_info().target_speed, a.last_info().target_speed);
+    }
+
+    #[test]
+    fn command_interval_must_be_whole_and_at_least_one() {
+        for bad in [(0.0, 3.0), (1.5, 3.0), (2.0, 3.5), (4.0, 3.0)] {
+            let values = [("command_interval".to_string(), Value::Pair(bad.0, bad.1))];
+            assert!(EnvConfig::from_settings("speed", &values).and_then(HexEnv::new).is_err(), "{bad:?}");
+        }
+    }
+
     #[test]
     fn a_saved_state_with_a_non_finite_start_is_rejected() {
         let t = SpeedTask::default();
-        let bad = SpeedState { target_speed: 0.9, x_start: f64::NAN };
+        let bad = SpeedState { target_speed: 0.9, x_start: f64::NAN, ..Default::default() };
         assert!(t.check_state(&bad).is_err());
-        assert!(t.check_state(&SpeedState { target_speed: 0.9, x_start: 0.0 }).is_ok());
+        assert!(t.check_state(&SpeedState { target_speed: 0.9, x_start: 0.0, ..Default::default() }).is_ok());
     }
 }
