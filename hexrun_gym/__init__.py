@@ -1,8 +1,8 @@
 """hexrun_gym: Gymnasium environments and a research API for the sagittal-plane hexapod runner.
 
 Importing the package registers ``HexRun-v2`` (flat ground), ``HexRunTerrain-v2`` (random
-step-ups/downs and pushes) and ``HexRunSpeed-v3`` (a target speed per episode), each with a native
-vector entry point (``gymnasium.make_vec(id, num_envs=N)`` steps all N in Rust), and the older
+step-ups/downs and pushes) and ``HexRunSpeed-v4`` (a target speed that changes within the
+episode), each with a native vector entry point (``gymnasium.make_vec(id, num_envs=N)`` steps all N in Rust), and the older
 versions of these ids, out of date but with the settings they named (``hexrun_gym.envs.ENV_IDS``
 is the table)::
 

@@ -9,13 +9,13 @@ from __future__ import annotations
 
 from typing import Any
 
-from hexrun_gym.envs import CONTROL_DT, LATEST_IDS
+from hexrun_gym.envs import CONTROL_DT, LATEST_IDS, SPEED_CONSTANT
 
 #: The fixed-step mode of each latest id (the settings of the out-of-date v0 ids).
 FLAT: dict[str, Any] = {**CONTROL_DT}
 TERRAIN: dict[str, Any] = {**CONTROL_DT, "healthy_reward": 1.0}
-SPEED: dict[str, Any] = {**CONTROL_DT, "tracking": "speed"}
-FIXED_STEP: dict[str, dict[str, Any]] = {"HexRun-v2": FLAT, "HexRunTerrain-v2": TERRAIN, "HexRunSpeed-v3": SPEED}
+SPEED: dict[str, Any] = {**SPEED_CONSTANT, **CONTROL_DT, "tracking": "speed"}
+FIXED_STEP: dict[str, dict[str, Any]] = {"HexRun-v2": FLAT, "HexRunTerrain-v2": TERRAIN, "HexRunSpeed-v4": SPEED}
 assert tuple(FIXED_STEP) == LATEST_IDS
 
 

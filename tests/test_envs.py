@@ -44,11 +44,11 @@ def test_gymnasium_check_env(env_id: str) -> None:
 
 def test_fixed_target_speed_is_a_valid_box() -> None:
     # A constant target (low = high) is a task, not a degenerate observation bound.
-    env = gym.make("HexRunSpeed-v3", **fixed_step("HexRunSpeed-v3", target_speed_range=(0.902, 0.902)))
+    env = gym.make("HexRunSpeed-v4", **fixed_step("HexRunSpeed-v4", target_speed_range=(0.902, 0.902)))
     check_env(env.unwrapped, skip_render_check=True)  # render modes: tests/test_render.py
     assert env.observation_space.low[-1] < env.observation_space.high[-1]
     with pytest.raises(ValueError, match="target_speed_range"):
-        gym.make("HexRunSpeed-v3", **fixed_step("HexRunSpeed-v3", target_speed_range=(-1.0, 2.0)))
+        gym.make("HexRunSpeed-v4", **fixed_step("HexRunSpeed-v4", target_speed_range=(-1.0, 2.0)))
 
 
 def test_sb3_check_env(env_id: str) -> None:
@@ -234,11 +234,11 @@ def test_info_has_every_term(env_id: str) -> None:
     assert {"touchdown", "liftoff", "apex"} <= kinds
 
 
-@pytest.mark.parametrize("env_id", ["HexRun-v2", "HexRunSpeed-v3"])
+@pytest.mark.parametrize("env_id", ["HexRun-v2", "HexRunSpeed-v4"])
 def test_info_keys_in_order_with_their_types(env_id: str) -> None:
     # The binding builds info from a template of the task's keys: the keys, their order and the
     # type of every value are pinned here.
-    speed = env_id == "HexRunSpeed-v3"
+    speed = env_id == "HexRunSpeed-v4"
     floats = ["reward_forward", *(["reward_tracking"] if speed else []), "reward_ctrl", "reward_healthy"]
     floats += ["x_position", "x_velocity", "actuator_power", "cost_of_transport", "duration", "time"]
     floats += ["target_speed"] if speed else []

@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 import hexrun_gym
+from hexrun_gym.envs import SPEED_CONSTANT
 from hexrun_gym.eval import pretrained
 from hexrun_gym.eval.tasks import TASKS
 
@@ -29,15 +30,20 @@ CASES: dict[str, tuple[str, dict[str, Any]]] = {
         "HexRunTerrain-v2",
         {"decision": "fixed", "healthy_reward": 1.0, "max_episode_steps": 1000},
     ),
-    "speed_control_dt": ("HexRunSpeed-v3", {"decision": "fixed", "tracking": "speed", "max_episode_steps": 1000}),
+    "speed_control_dt": (
+        "HexRunSpeed-v4",
+        {**SPEED_CONSTANT, "decision": "fixed", "tracking": "speed", "max_episode_steps": 1000},
+    ),
     "flat_half_stride": ("HexRun-v2", {}),
     "terrain_half_stride": ("HexRunTerrain-v2", {}),
-    "speed_half_stride": ("HexRunSpeed-v3", {"tracking": "speed"}),
-    "speed_distance": ("HexRunSpeed-v3", {}),
+    "speed_half_stride": ("HexRunSpeed-v4", {**SPEED_CONSTANT, "tracking": "speed"}),
+    "speed_distance": ("HexRunSpeed-v4", {**SPEED_CONSTANT}),
+    "speed_commands": ("HexRunSpeed-v4", {}),
 }
 
 #: The digests (first 16 hex digits of SHA-256), recorded on the code before the restructuring with
-#: the then ids (HexRun-v0/-v1, HexRunTerrain-v0/-v1, HexRunSpeed-v0/-v1/-v2) of these settings.
+#: the then ids (HexRun-v0/-v1, HexRunTerrain-v0/-v1, HexRunSpeed-v0/-v1/-v2) of these settings;
+#: speed_commands (HexRunSpeed-v4's changing targets) recorded when v4 was introduced.
 EXPECTED: dict[str, str] = {
     "fixed_point": "42ca1d4a449417dc",
     "shipped/efficient": "ebd8adb7c9c6045a",
@@ -46,6 +52,7 @@ EXPECTED: dict[str, str] = {
     "single/flat_control_dt": "65aae8e00b49f0de",
     "single/flat_half_stride": "39c373b4a8223d0c",
     "single/speed_control_dt": "7ad20523bef75ba6",
+    "single/speed_commands": "9ab35283e34b6200",
     "single/speed_distance": "9dc97dadc6bf57ed",
     "single/speed_half_stride": "3a9f4e142f695703",
     "single/terrain_control_dt": "b80a8a55180afc5e",
@@ -53,6 +60,7 @@ EXPECTED: dict[str, str] = {
     "vector/flat_control_dt": "be4cf171b11e5e65",
     "vector/flat_half_stride": "0ab8758c4754186d",
     "vector/speed_control_dt": "f382bd2cc2e9635c",
+    "vector/speed_commands": "e22fbbfbe17b41b5",
     "vector/speed_distance": "b5d87475a2cc38a6",
     "vector/speed_half_stride": "12bfef5c162e9939",
     "vector/terrain_control_dt": "d73b63afa23f46f0",

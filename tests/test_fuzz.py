@@ -80,7 +80,7 @@ def value_for(entry: dict[str, Any]) -> st.SearchStrategy[Any]:
     return st.one_of(st.dictionaries(keys, st.one_of(numbers, st.booleans()), max_size=3), junk)
 
 
-ENV_IDS = {"flat": "HexRun-v2", "terrain": "HexRunTerrain-v2", "speed": "HexRunSpeed-v3"}
+ENV_IDS = {"flat": "HexRun-v2", "terrain": "HexRunTerrain-v2", "speed": "HexRunSpeed-v4"}
 
 
 @st.composite

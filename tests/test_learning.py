@@ -11,7 +11,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from hexrun_gym.envs import LATEST_IDS
+from hexrun_gym.envs import LATEST_IDS, SPEED_CONSTANT
 from hexrun_gym.envs.base import NUM_ACTIONS
 from hexrun_gym.eval import open_loop, pretrained
 from hexrun_gym.eval.evaluate import batch_rollout, evaluate
@@ -97,7 +97,7 @@ def test_optimize_writes_and_resumes(tmp_path) -> None:
     doc = open_loop.optimize(
         "efficient", budget=4, seeds=2, validation_seeds=2, subset=["frequency", "phi0"], out=out, progress=False
     )
-    assert out.exists() and doc["env_id"] == "HexRunSpeed-v3" and len(doc["action"]) == NUM_ACTIONS
+    assert out.exists() and doc["env_id"] == "HexRunSpeed-v4" and len(doc["action"]) == NUM_ACTIONS
     assert doc["action"][2:] == [0.0] * 6  # only the chosen components move
     n = len(doc["log"])
     assert n >= 1 and json.loads(out.read_text())["action"] == doc["action"]
@@ -140,7 +140,8 @@ def test_an_interrupted_search_resumes(tmp_path, monkeypatch) -> None:
 
 
 def test_distance_tracking_observes_and_tracks_the_distance_lag() -> None:
-    v1, v2 = gym.make("HexRunSpeed-v3", tracking="speed"), gym.make("HexRunSpeed-v3")
+    v1 = gym.make("HexRunSpeed-v4", **{**SPEED_CONSTANT, "tracking": "speed"})
+    v2 = gym.make("HexRunSpeed-v4", **SPEED_CONSTANT)
     assert v2.observation_space.shape == (v1.observation_space.shape[0] + 1,)
     assert list(v2.unwrapped.observation_names[-2:]) == ["target_speed", "distance_lag"]  # type: ignore[attr-defined]
     o2, info = v2.reset(seed=5)
@@ -160,7 +161,7 @@ def test_distance_tracking_observes_and_tracks_the_distance_lag() -> None:
         assert r2 - i2["reward_tracking"] == pytest.approx(r1 - i1["reward_tracking"], abs=1e-12)
     # The lag over the time at the end is the evaluator's speed error.
     assert abs(o2[-1]) / i2["time"] == pytest.approx(abs((i2["x_position"] - x0) / i2["time"] - v_star), abs=1e-12)
-    venv = gym.make_vec("HexRunSpeed-v3", num_envs=3)
+    venv = gym.make_vec("HexRunSpeed-v4", num_envs=3, **SPEED_CONSTANT)
     vo, _ = venv.reset(seed=4)
     for i in range(3):
         so, _ = v2.reset(seed=4 + i)
@@ -322,3 +323,69 @@ def test_plot_reads_both_trainers_runs(tmp_path) -> None:
     (bad / "progress.csv").write_text("steps,score\n1,2\n")
     with pytest.raises(ValueError, match=r"progress\.csv with columns"):
         plot.plot_run(bad, tmp_path / "bad.png")
+
+
+def test_speed_targets_change_within_the_episode_alike_in_the_single_and_the_batch_env() -> None:
+    env = gym.make("HexRunSpeed-v4")
+    names = list(env.unwrapped.observation_names)  # type: ignore[attr-defined]
+    assert names[-3:] == ["target_speed", "distance_lag", "command_age"]
+    k = names.index("target_speed")
+    rng = np.random.default_rng(2)
+    actions = rng.uniform(-0.2, 0.2, (50, NUM_ACTIONS)).astype(np.float32)
+    obs, info = env.reset(seed=8)
+    rows, targets = [obs], [info["target_speed"]]
+    ret, errors = 0.0, 0.0
+    for a in actions:
+        shown = obs[k]
+        obs, r, term, trunc, info = env.step(a)
+        rows.append(obs)
+        # The target the observation showed is the one the step is scored against, and the reward
+        # is that target less the step's speed error.
+        assert info["target_speed"] == shown
+        err = abs(info["x_velocity"] - shown)
+        assert r == pytest.approx(shown - err, abs=1e-12)
+        ret, errors = ret + r, errors + err
+        targets.append(info["target_speed"])
+        if term or trunc:
+            break
+    changes = int(np.count_nonzero(np.diff(targets)))
+    assert 2 <= changes <= 6, targets
+    assert all(0.6 <= v < 1.2 for v in targets)
+    # The evaluator's tracking error is the mean of the decisions' errors over the 50 of the
+    # horizon (a fall counts the lost ones as the error v*), so the return is the sum of the
+    # targets less 50 times it.
+    replay = iter(actions)
+    m = evaluate(lambda o: next(replay), "HexRunSpeed-v4", episodes=1, seed=8)["episodes_data"]
+    n = len(rows) - 1
+    lost = (50 - n) if term else 0
+    assert m["tracking_error"][0] == pytest.approx((errors + lost * targets[-1]) / 50, abs=1e-12)
+    assert m["return"][0] == pytest.approx(ret, abs=1e-9)
+    assert ret == pytest.approx(sum(targets[1:]) - errors, abs=1e-9)
+    venv = gym.make_vec("HexRunSpeed-v4", num_envs=2)
+    vo, _ = venv.reset(seed=[8, 9])  # type: ignore[arg-type]
+    assert np.array_equal(vo[0], rows[0])
+    for t, a in enumerate(actions[: len(rows) - 1]):
+        vo, *_ = venv.step(np.stack([a, a]))
+        assert np.array_equal(vo[0], rows[t + 1])
+    venv.close()
+    env.close()
+
+
+def test_tracking_error_is_the_return_turned_around() -> None:
+    # Per episode: return = sum of the decisions' targets − H · tracking error, falls included (a
+    # fallen decision earns v* − v* = 0 and counts the error v*).
+    seeds = list(range(40, 52))
+    rng = np.random.default_rng(0)
+    noisy = lambda o: np.clip(rng.normal(0.0, 0.6, (len(o), NUM_ACTIONS)), -1, 1)  # noqa: E731
+    r = batch_rollout(noisy, "HexRunSpeed-v4", seeds)
+    assert r["survived"].min() < 1.0  # some fall
+    single = evaluate(None, "HexRunSpeed-v4", episodes=3, seed=40)
+    b0 = batch_rollout(lambda o: np.zeros((len(o), NUM_ACTIONS)), "HexRunSpeed-v4", seeds[:3])
+    assert np.allclose(single["episodes_data"]["tracking_error"], b0["tracking_error"], rtol=0, atol=1e-12)
+    assert np.allclose(single["episodes_data"]["return"], b0["return"], rtol=0, atol=1e-12)
+    assert np.all(r["tracking_error"] >= 0) and np.all(np.isfinite(r["tracking_error"]))
+    # An efficient-task env keeps one target: no tracking error reported.
+    assert (
+        "tracking_error"
+        not in evaluate(None, TASKS["efficient"].env_id, 1, 0, TASKS["efficient"].env_kwargs)["metrics"]
+    )

@@ -190,7 +190,7 @@ def test_hexrun_baseline_cli_writes_json(tmp_path: pytest.TempPathFactory, capsy
 
 
 def test_speed_task_reports_the_tracking_error() -> None:
-    r = evaluate(None, "HexRunSpeed-v3", episodes=3, seed=0, env_kwargs=SPEED)
+    r = evaluate(None, "HexRunSpeed-v4", episodes=3, seed=0, env_kwargs=SPEED)
     assert r["metrics"]["speed_error"]["n"] == 3
     # The open-loop gait runs at 0.902 whatever the target, so its error is |0.902 − v*| for
     # targets drawn per episode: positive, different per seed, and below the range's width.

@@ -105,7 +105,7 @@ def test_a_fast_trainer_trial_writes_its_run_directory_and_held_out_comparison(t
         assert (run / f).is_file(), f
     assert json.loads((run / "config.json").read_text())["config"]["seed"] == 3
     comp = json.loads((run / "comparison.json").read_text())
-    assert comp["seeds"] == "1000000 + k, k < 3" and comp["env_id"] == "HexRunSpeed-v3"
+    assert comp["seeds"] == "1000000 + k, k < 3" and comp["env_id"] == "HexRunSpeed-v4"
     assert set(out["results"]) == {"open-loop gait (zero action)", "trained fast PPO"}
     assert out["results"]["trained fast PPO"]["return"]["n"] == 3
     assert "| trial |" in tune.summary_table([{**spec, "results": out["results"], "error": None}])

@@ -205,7 +205,7 @@ def test_states_from_other_settings_are_rejected() -> None:
         with pytest.raises(ValueError, match="other settings"):
             _unwrapped(**kw).set_state(s)
     with pytest.raises(ValueError):
-        _unwrapped("HexRunSpeed-v3").set_state(s)
+        _unwrapped("HexRunSpeed-v4").set_state(s)
 
 
 def test_unknown_codes_in_states_are_rejected() -> None:
@@ -336,7 +336,7 @@ def test_messages_blame_the_offending_end() -> None:
     with pytest.raises(ValueError, match="high = 1e300"):
         gym.make("HexRunTerrain-v2", **fixed_step("HexRunTerrain-v2", impulse_interval=(0.1, 1e300)))
     with pytest.raises(ValueError, match="high = NaN"):
-        gym.make("HexRunSpeed-v3", **fixed_step("HexRunSpeed-v3", target_speed_range=(0.5, math.nan)))
+        gym.make("HexRunSpeed-v4", **fixed_step("HexRunSpeed-v4", target_speed_range=(0.5, math.nan)))
 
 
 def test_the_docs_say_unpickling_runs_code() -> None:

@@ -22,7 +22,7 @@ from ids import fixed_step
 from hexrun_gym import _hexrun
 from hexrun_gym.envs import LATEST_IDS
 from hexrun_gym.envs import rendering as R
-from hexrun_gym.envs.base import NUM_ACTIONS
+from hexrun_gym.envs.base import NUM_ACTIONS, OBS_SLICES
 from hexrun_gym.eval import videos as V
 
 FPS = 25.0
@@ -273,13 +273,15 @@ def test_side_by_side_on_the_same_terrain(tmp_path: Path) -> None:
     # A speed schedule is interpolated at the episode's target speed.
     sched = V.open_loop_runner(
         {
-            "env_id": "HexRunSpeed-v3",
+            "env_id": "HexRunSpeed-v4",
             "actions": ["frequency"],
             "schedule": {"target_speed": [0.6, 1.2], "action": [[-1.0], [1.0]]},
         }
     )
     assert sched.act is not None
-    assert sched.act(np.zeros(3), {"target_speed": 0.9})[0] == pytest.approx(0.0)
+    obs = np.zeros(OBS_SLICES["task"].start + 3)
+    obs[OBS_SLICES["task"].start] = 0.9
+    assert sched.act(obs, {"target_speed": 0.6})[0] == pytest.approx(0.0)
 
 
 def test_render_command_writes_a_gif(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -104,9 +104,9 @@ def test_wire_tables_come_from_rust() -> None:
     # The row layout declared in hexrun_gym.envs.vector ends where the Rust batch's row does.
     assert _hexrun.SCALAR_FIELDS == COL_FIRST_STEP + 1
     # The single env's info and the vector env's info carry the same table fields.
-    env = gym.make("HexRunSpeed-v3", **fixed_step("HexRunSpeed-v3", info_events=True)).unwrapped
+    env = gym.make("HexRunSpeed-v4", **fixed_step("HexRunSpeed-v4", info_events=True)).unwrapped
     _, info = env.reset(seed=0)
-    v = gym.make_vec("HexRunSpeed-v3", **fixed_step("HexRunSpeed-v3", num_envs=2))
+    v = gym.make_vec("HexRunSpeed-v4", **fixed_step("HexRunSpeed-v4", num_envs=2))
     _, vinfo = v.reset(seed=0)
     for name, (_kind, _optional) in _hexrun.INFO_FIELD_KINDS.items():
         if name in ("duration", "failure_code"):

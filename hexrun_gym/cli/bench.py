@@ -28,7 +28,7 @@ import gymnasium as gym
 import numpy as np
 
 from hexrun_gym.cli import Runner, batch_size, command, positive_int
-from hexrun_gym.envs import CONTROL_DT
+from hexrun_gym.envs import CONTROL_DT, SPEED_CONSTANT
 
 #: The policy's time between vector steps in the paused case (a forward pass on a batch).
 PAUSE_US = 500.0
@@ -184,7 +184,9 @@ def run_bench(
     res["hexrun_steps_per_s"] = _single("HexRun-v2", steps, **CONTROL_DT)
     res["hexrun_zero_action_steps_per_s"] = _single("HexRun-v2", steps, zero=True, **CONTROL_DT)
     res["hexrun_terrain_steps_per_s"] = _single("HexRunTerrain-v2", steps, **CONTROL_DT, healthy_reward=1.0)
-    res["hexrun_speed_steps_per_s"] = _single("HexRunSpeed-v3", steps, **CONTROL_DT, tracking="speed")
+    res["hexrun_speed_steps_per_s"] = _single(
+        "HexRunSpeed-v4", steps, **{**SPEED_CONSTANT, **CONTROL_DT, "tracking": "speed"}
+    )
     res["vector_env_steps_per_s"] = {str(n): _vector("HexRun-v2", n, vec_steps) for n in batches}
     # The open-loop gait: the feedforward pattern never changes, so no step re-evaluates it.
     n_max = str(max(batches))
@@ -220,7 +222,7 @@ def run_bench(
         ("hexrun_steps_per_s", "HexRun-v2, single env              "),
         ("hexrun_zero_action_steps_per_s", "HexRun-v2, single env, zero action "),
         ("hexrun_terrain_steps_per_s", "HexRunTerrain-v2, single env       "),
-        ("hexrun_speed_steps_per_s", "HexRunSpeed-v3, single env         "),
+        ("hexrun_speed_steps_per_s", "HexRunSpeed-v4, single env         "),
     ]:
         v = res[key]
         print(f"  {label}: {v:>12,.0f} steps/s{ratio(v)}")

@@ -17,6 +17,12 @@ confidence interval: Student's t for the means, Wilson's score interval for the 
 An episode whose distance is not positive has no finite COT; the COT mean is over the others
 (``n`` says how many).
 
+The speed task with changing targets (``command_interval`` on, ``HexRunSpeed-v4``) adds its main
+metric, ``tracking_error``: the mean over the episode's H decisions (H = ``max_episode_steps``) of
+abs(ẋ̄_k − v*_k), the step's mean speed against the target in force for it, the transients after
+each change included; a fall counts each of the H − n decisions it cut off as the error v* (of
+the target in force at the fall), that of standing still (:func:`tracking_error`).
+
 ``hexrun baseline`` (:mod:`hexrun_gym.cli.baseline`) scores the zero action on every condition of :data:`CONDITIONS` (flat
 ground, rough terrain with pushes, steps only, pushes only, speed tracking; in the fixed-step mode,
 a new action every 0.05 for 1000 steps, :data:`hexrun_gym.envs.CONTROL_DT`), prints a table and
@@ -46,11 +52,12 @@ CONDITIONS: dict[str, tuple[str, dict[str, Any]]] = {
     "terrain": ("HexRunTerrain-v2", {**_TERRAIN}),
     "steps": ("HexRunTerrain-v2", {**_TERRAIN, "impulse_force": 0.0}),
     "impulses": ("HexRunTerrain-v2", {**_TERRAIN, "max_step_height": 0.0}),
-    "speed": ("HexRunSpeed-v3", {**CONTROL_DT, "tracking": "speed"}),
+    "speed": ("HexRunSpeed-v4", {**CONTROL_DT, "tracking": "speed", "command_interval": (0, 0)}),
 }
 
 #: Metric names of :func:`evaluate`, in table order; the speed task adds ``speed_error``
-#: (|mean speed − target speed| of each episode).
+#: (|mean speed − target speed| of each episode) with one target per episode, ``tracking_error``
+#: with changing targets.
 METRICS = ("return", "mean_speed", "cost_of_transport", "survival", "length")
 
 #: The JSON schema version of :func:`evaluate`'s result.
@@ -63,15 +70,45 @@ def zero_policy(action_space: Any) -> Policy:
     return lambda obs: zero
 
 
+def changing_commands(env_id: str, env_kwargs: Mapping[str, Any] | None = None) -> bool:
+    """Whether ``env_id`` made with ``env_kwargs`` changes its target within the episode (the
+    speed task's ``command_interval`` on): then :func:`evaluate` reports ``tracking_error``."""
+    import gymnasium as gym
+
+    import hexrun_gym  # noqa: F401  (registers the ids)
+
+    kw = {**gym.spec(env_id).kwargs, **dict(env_kwargs or {})}
+    return float(tuple(kw.get("command_interval") or (0, 0))[1]) > 0
+
+
+def horizon(env_id: str, env_kwargs: Mapping[str, Any] | None = None) -> int:
+    """The episode's decisions without a fall: ``max_episode_steps`` (the kwargs' or the id's)."""
+    import gymnasium as gym
+
+    kw = dict(env_kwargs or {})
+    return int(kw.get("max_episode_steps") or gym.spec(env_id).max_episode_steps or 1000)
+
+
+def tracking_error(error_sum: Any, steps: Any, terminated: Any, last_target: Any, h: int) -> Any:
+    """The episode's mean tracking error over its ``h`` decisions: the sum of the decisions'
+    abs(ẋ̄ − v*) over the ``steps`` taken, plus, after a fall, ``last_target`` for each of the
+    h − steps decisions lost, over h (scalars or arrays)."""
+    lost = np.where(terminated, np.maximum(h - np.asarray(steps), 0), 0)
+    return (np.asarray(error_sum) + lost * np.asarray(last_target)) / h
+
+
 def run_episode(env: Any, policy: Policy, seed: int) -> dict[str, float]:
     """One episode from ``env.reset(seed=seed)`` to termination or truncation."""
     obs, info = env.reset(seed=seed)
     x0, t0 = float(info["x_position"]), float(info["time"])
     ret, steps, terminated, truncated = 0.0, 0, False, False
+    errors = 0.0
     while not (terminated or truncated):
         obs, reward, terminated, truncated, info = env.step(policy(obs))
         ret += float(reward)
         steps += 1
+        if "target_speed" in info:
+            errors += abs(float(info["x_velocity"]) - float(info["target_speed"]))
     dx, dt = float(info["x_position"]) - x0, float(info["time"]) - t0
     cot = float(info["cost_of_transport"])
     speed = dx / dt if dt > 0 else 0.0
@@ -84,8 +121,14 @@ def run_episode(env: Any, policy: Policy, seed: int) -> dict[str, float]:
         "distance": dx,
     }
     if "target_speed" in info:
-        # The speed task: how far the episode's mean speed is from its target.
-        row["speed_error"] = abs(speed - float(info["target_speed"]))
+        spec = env.spec
+        if spec is not None and changing_commands(spec.id, spec.kwargs):
+            # Changing targets: the decisions' errors against the target in force.
+            h = int(spec.max_episode_steps or steps)
+            row["tracking_error"] = float(tracking_error(errors, steps, terminated, float(info["target_speed"]), h))
+        else:
+            # One target: how far the episode's mean speed is from it.
+            row["speed_error"] = abs(speed - float(info["target_speed"]))
     return row
 
 
@@ -96,7 +139,8 @@ def batch_rollout(
     member i is bit for bit the single env seeded ``seeds[i]``, so the values equal those of
     :func:`run_episode`). ``policy`` maps the (n, obs) batch to (n, act) actions. Returns arrays of
     shape (n,): survived, length, mean_speed, cost_of_transport (NaN without forward progress),
-    speed_error (NaN outside the speed task), return."""
+    speed_error (NaN outside the speed task and with changing targets), return; with changing
+    targets also tracking_error."""
     import gymnasium as gym
 
     import hexrun_gym  # noqa: F401  (registers the ids)
@@ -109,14 +153,18 @@ def batch_rollout(
         x0, t0 = info["x_position"].copy(), info["time"].copy()
         done = np.zeros(n, bool)
         out = {k: np.full(n, np.nan) for k in ("survived", "x", "t", "cot", "target")}
-        steps, ret = np.zeros(n), np.zeros(n)
+        steps, ret, errors = np.zeros(n), np.zeros(n), np.zeros(n)
+        fell = np.zeros(n, bool)
         while not done.all():
             obs, reward, term, trunc, info = env.step(np.asarray(policy(obs), dtype=np.float32))
             steps += ~done
             ret += np.where(done, 0.0, reward)
+            if "target_speed" in info:
+                errors += np.where(done, 0.0, np.abs(info["x_velocity"] - info["target_speed"]))
             new = (term | trunc) & ~done
             if new.any():
                 out["survived"][new] = (~term[new]).astype(float)
+                fell[new] = term[new]
                 out["x"][new] = info["x_position"][new]
                 out["t"][new] = info["time"][new]
                 out["cot"][new] = info["cost_of_transport"][new]
@@ -127,7 +175,7 @@ def batch_rollout(
         env.close()
     dx, dt = out["x"] - x0, out["t"] - t0
     speed = np.where(dt > 0, dx / np.where(dt > 0, dt, 1.0), 0.0)
-    return {
+    res = {
         "survived": out["survived"],
         "length": steps,
         "mean_speed": speed,
@@ -135,6 +183,11 @@ def batch_rollout(
         "speed_error": np.abs(speed - out["target"]),
         "return": ret,
     }
+    if changing_commands(env_id, env_kwargs):
+        # The episode's mean speed against its last target means nothing with changing targets.
+        res["speed_error"] = np.full(n, np.nan)
+        res["tracking_error"] = tracking_error(errors, steps, fell, out["target"], horizon(env_id, env_kwargs))
+    return res
 
 
 def evaluate(
@@ -185,6 +238,8 @@ def evaluate(
     }
     if "speed_error" in col:
         metrics["speed_error"] = mean_ci(col["speed_error"])
+    if "tracking_error" in col:
+        metrics["tracking_error"] = mean_ci(col["tracking_error"])
     return {
         "schema": SCHEMA,
         "name": name or env_id,

@@ -34,15 +34,18 @@ TEST_SEED_BASE = 1_000_000
 
 class Policy:
     """A trained policy: ``act(obs)`` = clip(open-loop action + MLP(normalised obs), -1, 1).
-    ``env_id`` and ``env_kwargs`` are the env it was trained on."""
+    ``env_id`` and ``env_kwargs`` are the env it was trained on, at the latest id (a policy trained
+    on an out-of-date id runs on its latest id with the settings that reproduce it,
+    :func:`hexrun_gym.envs.latest`)."""
 
     def __init__(
         self, meta: Mapping[str, Any], arrays: Mapping[str, np.ndarray], obs_stats: tuple[np.ndarray, np.ndarray] | None
     ) -> None:
         self.meta = dict(meta)
         self.task = str(meta.get("task", ""))
-        self.env_id = str(meta["env_id"])
-        self.env_kwargs = dict(meta.get("env_kwargs") or {})
+        from hexrun_gym.envs import latest
+
+        self.env_id, self.env_kwargs = latest(str(meta["env_id"]), dict(meta.get("env_kwargs") or {}))
         n = sum(1 for k in arrays if k.startswith("W"))
         self._layers = [
             (np.asarray(arrays[f"W{k}"], np.float64), np.asarray(arrays[f"b{k}"], np.float64)) for k in range(n)
@@ -149,6 +152,7 @@ def table(report: Mapping[str, Any]) -> str:
     """A markdown table of a :func:`compare` report: one row per metric, mean [95 % CI]."""
     labels = {
         "survival": "survival",
+        "tracking_error": "tracking error, mean abs(ẋ̄ − v*) per decision",
         "speed_error": "speed error abs(v̄ − v*)",
         "cost_of_transport": "COT",
         "mean_speed": "mean speed",
@@ -170,7 +174,14 @@ def table(report: Mapping[str, Any]) -> str:
     for k in keys:
         if not all(k in res[c] for c in cols):
             continue
-        digits = {"return": 1, "length": 1, "survival": 3, "speed_error": 4, "cost_of_transport": 4}.get(k, 3)
+        digits = {
+            "return": 1,
+            "length": 1,
+            "survival": 3,
+            "speed_error": 4,
+            "tracking_error": 4,
+            "cost_of_transport": 4,
+        }.get(k, 3)
 
         cells = [_cell(res[c][k], digits) for c in cols]
         name = labels[k] + (" (main)" if k == main else "")

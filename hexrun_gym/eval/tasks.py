@@ -9,9 +9,10 @@ The open-loop optimizer (``hexrun baseline --optimize``), the shipped policies
     TASKS["terrain"].metric        # "survival" (higher is better)
 
 The env settings themselves (half-stride decisions, 50 decisions per episode, the healthy reward of
-the terrain task, the distance tracking of the speed task) are the registered settings of the latest
+the terrain task, the changing targets of the speed task) are the registered settings of the latest
 ids (``hexrun_gym.envs.ENV_IDS``); a task adds only what differs from its id (the efficient task:
-a fixed target speed, each step's speed tracked, a higher control cost).
+one fixed target speed, each step's speed tracked, a healthy reward and a higher control cost:
+bit for bit its episodes of 0.1.0 on ``HexRunSpeed-v3``).
 """
 
 from __future__ import annotations
@@ -45,16 +46,23 @@ TASKS: dict[str, Task] = {
     ),
     "speed": Task(
         "speed",
-        "HexRunSpeed-v3",
+        "HexRunSpeed-v4",
         {},
-        "speed_error",
+        "tracking_error",
         False,
-        "flat ground, a target speed v* in (0.6, 1.2) per episode: run at v*",
+        "flat ground, a target speed v* in (0.6, 1.2) that changes every 8 to 16 decisions: run at the v* in force",
     ),
     "efficient": Task(
         "efficient",
-        "HexRunSpeed-v3",
-        {"target_speed_range": [0.902, 0.902], "tracking_sigma": 0.12, "ctrl_cost_weight": 3.0, "tracking": "speed"},
+        "HexRunSpeed-v4",
+        {
+            "target_speed_range": [0.902, 0.902],
+            "tracking_sigma": 0.12,
+            "ctrl_cost_weight": 3.0,
+            "tracking": "speed",
+            "command_interval": [0, 0],
+            "healthy_reward": 1.0,
+        },
         "cost_of_transport",
         False,
         "flat ground at the paper gait's speed (0.902): the lowest cost of transport",

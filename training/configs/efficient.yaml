@@ -2,7 +2,7 @@
 # HexRun-v2's reward (forward·v − ctrl_cost·P⁺ + healthy) is linear in v and P⁺ and the low-power
 # frontier has an almost constant COT, so its optimum is bang-bang in speed (v ≈ 1.77 for
 # ctrl_cost ≤ 3, v ≈ 0.82 above): no weights pin the speed. The flat task with a fixed target
-# speed does: HexRunSpeed-v3 (flat ground) with v* = 0.902, no forward term, a narrow tracking
+# speed does: HexRunSpeed-v4 (flat ground) with v* = 0.902, no forward term, a narrow tracking
 # term and a raised actuator cost. Env configuration only; the reward code is the env's.
 # Decisions once per half stride (decision: half_stride): each step runs to the next apex, so an
 # episode of 50 steps lasts about as long as 1000 steps of 0.05 (decision: fixed) (25 strides). The
@@ -10,7 +10,7 @@
 # std 0.1 costs 4 % of the flat episodes instead of 37 %, and the credit for a fall is 10 decisions
 # away instead of 200.
 task: efficient
-# The env (id and settings) is the task's: hexrun_gym.eval.tasks.TASKS["efficient"] (HexRunSpeed-v3, tracking: speed).
+# The env (id and settings) is the task's: hexrun_gym.eval.tasks.TASKS["efficient"] (HexRunSpeed-v4, tracking: speed).
 algo: ppo
 total_timesteps: 1500000
 num_envs: 32

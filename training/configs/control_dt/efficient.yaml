@@ -5,14 +5,16 @@
 # HexRun-v2's reward (forward·v − ctrl_cost·P⁺ + healthy) is linear in v and P⁺ and the low-power
 # frontier has an almost constant COT, so its optimum is bang-bang in speed (v ≈ 1.77 for
 # ctrl_cost ≤ 3, v ≈ 0.82 above): no weights pin the speed. The flat task with a fixed target
-# speed does: HexRunSpeed-v3 (flat ground) with v* = 0.902, no forward term, a narrow tracking
+# speed does: HexRunSpeed-v4 (flat ground) with v* = 0.902, no forward term, a narrow tracking
 # term and a raised actuator cost. Env configuration only; the reward code is the env's.
 task: efficient
-env_id: HexRunSpeed-v3
+env_id: HexRunSpeed-v4
 env_kwargs:
   decision: fixed
   max_episode_steps: 1000
   tracking: speed
+  command_interval: [0, 0]
+  healthy_reward: 1.0
   target_speed_range: [0.902, 0.902]
   forward_reward_weight: 0.0
   tracking_reward_weight: 1.0

@@ -4,13 +4,17 @@
 # Speed tracking: a target speed v* in (0.6, 1.2) per episode, in the observation; the reward
 # adds exp(-((v - v*)/0.25)^2). Goal: run at v* (the open-loop gait runs at ~0.9 whatever v* is).
 task: speed
-env_id: HexRunSpeed-v3
+env_id: HexRunSpeed-v4
 # No forward term: with it (weight 1) the optimum sits above v*, since the forward reward's slope
 # competes with the tracking term's.
 env_kwargs:
   decision: fixed
   max_episode_steps: 1000
   tracking: speed
+  # One target per episode, the common reward terms at their defaults (HexRunSpeed-v3's).
+  command_interval: [0, 0]
+  healthy_reward: 1.0
+  ctrl_cost_weight: 0.5
   forward_reward_weight: 0.0
 algo: ppo
 total_timesteps: 3000000
