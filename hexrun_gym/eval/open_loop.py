@@ -77,8 +77,9 @@ def objective(task: Task, r: Mapping[str, np.ndarray], max_steps: int, target: f
       (survival 0.98 at speed 0.13, COT 24 on the validation seeds);
     - cost_of_transport (efficient): the mean COT, plus 5 per unit of mean speed outside
       ±:data:`SPEED_TOLERANCE` of the target and 10 per fall rate;
-    - speed_error (one target of the speed schedule): the mean speed error plus 10 per fall rate
-      and 0.001·COT (among equally accurate gaits the cheaper).
+    - speed_error, tracking_error (one target of the speed schedule, held for the episode): the
+      mean speed error (tracking: the mean of the decisions' speed errors, the start's transient
+      included) plus 10 per fall rate and 0.001·COT (among equally accurate gaits the cheaper).
     """
     surv = r["survived"].mean(axis=1)
     fall = 1.0 - surv
@@ -91,8 +92,8 @@ def objective(task: Task, r: Mapping[str, np.ndarray], max_steps: int, target: f
         assert target is not None
         off = np.maximum(np.abs(r["mean_speed"].mean(axis=1) - target) - SPEED_TOLERANCE, 0.0)
         return cot + 5.0 * off + 10.0 * fall
-    if task.metric == "speed_error":
-        return r["speed_error"].mean(axis=1) + 10.0 * fall + 0.001 * cot
+    if task.metric in ("speed_error", "tracking_error"):
+        return r[task.metric].mean(axis=1) + 10.0 * fall + 0.001 * cot
     raise ValueError(f"task {task.name}: no open-loop objective for metric {task.metric!r}")
 
 
@@ -215,7 +216,8 @@ def _final_choice(
         "validation_loss": float(vloss[k]),
         "validation": {
             m: float(np.nanmean(r[m][k])) if np.isfinite(r[m][k]).any() else None
-            for m in ("survived", "mean_speed", "cost_of_transport", "speed_error", "return")
+            for m in ("survived", "mean_speed", "cost_of_transport", "speed_error", "tracking_error", "return")
+            if m in r
         },
         "evaluations": int(es.countevals),
         "names": score.space.names,
@@ -392,7 +394,7 @@ def optimize(
             "objective": objective.__doc__ and _objective_text(task),
         }
     )
-    if task.metric == "speed_error":
+    if task.metric in ("speed_error", "tracking_error"):
         _optimize_schedule(task, doc, common, path, state, log)
     else:
         _optimize_constant(task, doc, common, state)
@@ -408,6 +410,7 @@ def _objective_text(task: Task) -> str:
         "survival": "-(mean return): the task's reward",
         "cost_of_transport": f"mean COT + 5 * max(|mean speed - v*| - {SPEED_TOLERANCE}, 0) + 10 * fall rate",
         "speed_error": "mean |v - v*| + 10 * fall rate + 0.001 * COT, per target speed",
+        "tracking_error": "mean tracking error + 10 * fall rate + 0.001 * COT, per target speed",
     }[task.metric]
 
 
@@ -443,8 +446,9 @@ class OpenLoopPolicy:
     def __init__(self, doc: Mapping[str, Any]) -> None:
         self.doc = dict(doc)
         self.task = str(doc.get("task", ""))
-        self.env_id = str(doc["env_id"])
-        self.env_kwargs = dict(doc.get("env_kwargs", {}))
+        from hexrun_gym.envs import latest
+
+        self.env_id, self.env_kwargs = latest(str(doc["env_id"]), dict(doc.get("env_kwargs", {})))
         self.action = np.asarray(doc["action"], np.float32)
         self.schedule = doc.get("schedule")
         self._target_index: int | None = None
@@ -465,6 +469,38 @@ class OpenLoopPolicy:
             return np.broadcast_to(self.action, o.shape[:-1] + self.action.shape).astype(np.float32)
         assert self.schedule is not None  # a target index exists only with a schedule
         return schedule_action(self.schedule, o[..., self._target_index]).astype(np.float32)
+
+    __call__ = act
+
+
+#: The gain of :class:`FrequencyFeedback`: the best of 0.5, 1, 1.5, 2, 3 on 64 training seeds
+#: (2,500,000 + k; tracking error 0.030, 0.028, 0.027, 0.028, 0.028).
+FEEDBACK_GAIN = 1.5
+
+
+class FrequencyFeedback:
+    """A hand-written feedback rule for the speed task: the schedule's action for the target in
+    force, its frequency raised by ``gain`` · (v* − ẋ) (ẋ the body's speed at the decision's apex,
+    from the observation), clipped to [-1, 1]. The gain was chosen on training seeds
+    (:data:`FEEDBACK_GAIN`)."""
+
+    def __init__(self, schedule: OpenLoopPolicy, gain: float = FEEDBACK_GAIN) -> None:
+        from hexrun_gym.envs.base import OBS_INDEX, OBS_SLICES
+
+        if schedule.schedule is None:
+            raise ValueError("the feedback rule needs a speed schedule")
+        self.schedule, self.gain = schedule, float(gain)
+        self._target = OBS_SLICES["task"].start
+        self._xd = OBS_INDEX["x_velocity"]
+        self._freq = list(schedule.doc["actions"]).index("frequency")
+        self.__name__ = f"frequency feedback (gain {gain:g})"
+
+    def act(self, obs: Any) -> np.ndarray:
+        o = np.asarray(obs, dtype=float)
+        a = np.array(self.schedule.act(o), dtype=np.float32)
+        err = o[..., self._target] - o[..., self._xd]
+        a[..., self._freq] = np.clip(a[..., self._freq] + self.gain * err, -1.0, 1.0)
+        return a
 
     __call__ = act
 

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from hexrun_gym.envs.base import OBS_SLICES
 from hexrun_gym.envs.rendering import Runner
 
 
@@ -34,7 +35,8 @@ def task_env(task: str) -> tuple[str, dict[str, Any]]:
 def open_loop_runner(doc: Mapping[str, Any] | str | os.PathLike[str], label: str = "best open loop") -> Runner:
     """A constant action from an open-loop result (a dict, or the path of its JSON file): ``action``
     (floats in [-1, 1] for the action components named in ``actions``), or for the speed task a
-    ``schedule`` {target_speed: [...], action: [[...], ...]} interpolated at the episode's target."""
+    ``schedule`` {target_speed: [...], action: [[...], ...]} interpolated at the target in force
+    (the observation's first task component, which shows a change before the decision it applies to)."""
     d: Mapping[str, Any]
     if isinstance(doc, Mapping):
         d = doc
@@ -53,7 +55,7 @@ def open_loop_runner(doc: Mapping[str, Any] | str | os.PathLike[str], label: str
         schedule = doc["schedule"]
 
         def act(obs: NDArray[np.float64], info: Mapping[str, Any]) -> NDArray[np.float32]:
-            return schedule_action(schedule, float(info["target_speed"])).astype(np.float32)
+            return schedule_action(schedule, float(obs[OBS_SLICES["task"].start])).astype(np.float32)
     elif "action" in doc:
         action = np.asarray(doc["action"], np.float32)
 
