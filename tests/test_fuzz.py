@@ -281,3 +281,187 @@ def test_fuzz_cli(tmp_path: Path, command: str, args: list[str]) -> None:
         code = e.code  # argparse: bad arguments (2), --help (0)
     event(f"exit {code}")
     assert code in (0, 2, None)
+
+
+# ---- rough-terrain settings near their bounds, and state geometry --------------------------------
+
+
+@st.composite
+def rough_terrain(draw: st.DrawFn) -> dict[str, Any]:
+    """Terrain settings at and near the ends of their ranges (the first edge at the start, the
+    largest steps), with tight and loose fall bounds and reset noise."""
+    gap = sorted(draw(st.tuples(st.floats(0.1, 3.0), st.floats(0.1, 3.0))))
+    return {
+        "flat_start": draw(st.one_of(st.sampled_from([0.0, 0.5, 0.84, 100.0]), st.floats(0.0, 2.0))),
+        "max_step_height": draw(st.one_of(st.sampled_from([0.0, 0.25, 1.0]), st.floats(0.0, 1.0))),
+        "max_level": draw(st.one_of(st.sampled_from([0.0, 1.0, 10.0]), st.floats(0.0, 10.0))),
+        "step_gap": (gap[0], gap[1]),
+        "reset_noise_scale": draw(st.sampled_from([0.0, 0.01, 0.1, 0.3])),
+        "healthy_z_range": draw(st.sampled_from([(0.2, 10.0), (0.5, 1.6), (0.05, 2.5)])),
+    }
+
+
+@_settings(150)
+@given(rough_terrain(), st.integers(min_value=0, max_value=2**32))
+def test_fuzz_rough_terrain_settings_never_start_fallen(kw: dict[str, Any], seed: int) -> None:
+    """Settings are refused at build, or every reset and autoreset succeeds."""
+    try:
+        env = gym.make("HexRunTerrain-v2", **kw)
+    except ValueError as e:
+        event(f"refused: {str(e).split()[0]}")
+        return
+    event("built")
+    for s in range(seed, seed + 20):
+        env.reset(seed=s)
+    v = gym.make_vec("HexRunTerrain-v2", num_envs=2, autoreset_mode=gym.vector.AutoresetMode.SAME_STEP, **kw)
+    v.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    for _ in range(10):
+        v.step(rng.uniform(-1, 1, (2, NUM_ACTIONS)).astype(np.float32))
+
+
+#: Offsets in an env state's bytes: a 16-byte header, time, the engine's state vector (46
+#: numbers: x, z, θ_b, …, foot x at 7..12), the six contact codes, the six stance foot heights.
+_Y, _CONTACT = 24, 24 + 46 * 8
+_GEOMETRY = {
+    "z": [_Y + 8],
+    "theta": [_Y + 16],
+    "foot_x": [_Y + 8 * (7 + i) for i in range(6)],
+    "foot_z": [_CONTACT + 6 + 8 * i for i in range(6)],
+}
+
+
+@_settings(600)
+@given(st.data())
+def test_fuzz_state_geometry(saved_state: tuple[Any, bytes, bytes], data: st.DataObject) -> None:
+    """A saved state whose body, feet or contact modes are changed is rejected (and changes
+    nothing) or is one the env can step: never accepted and then "terminated" without a fall."""
+    env, good, _ = saved_state
+    bad = good
+    for _ in range(data.draw(st.integers(1, 3))):
+        what = data.draw(st.sampled_from([*_GEOMETRY, "contact"]))
+        if what == "contact":
+            k = _CONTACT + data.draw(st.integers(0, 5))
+            bad = bad[:k] + bytes([data.draw(st.integers(0, 3))]) + bad[k + 1 :]
+        else:
+            k = data.draw(st.sampled_from(_GEOMETRY[what]))
+            (v,) = struct.unpack_from("<d", bad, k)
+            v = data.draw(st.one_of(numbers.map(float), st.floats(-2.0, 2.0).map(lambda d, v=v: v + d)))
+            bad = bad[:k] + struct.pack("<d", v) + bad[k + 8 :]
+    env.set_state(good)
+    try:
+        env.set_state(bad)
+    except ALLOWED:
+        event("rejected")
+        assert env.get_state() == good
+        return
+    event("accepted")
+    obs, r, *_ = env.step(np.zeros(NUM_ACTIONS, np.float32))
+    _finite_obs(obs)
+    assert math.isfinite(float(r))
+
+# ---- issue 25: the vector env takes the actions the single env takes, CLI numbers ---------------
+
+EXAMPLES.update({"vector_actions": 600, "cli_numbers": 600})
+
+
+@pytest.fixture(scope="module")
+def fuzz_pair() -> tuple[Any, Any]:
+    env = gym.make("HexRun-v2").unwrapped
+    venv = gym.make_vec("HexRun-v2", num_envs=2, vectorization_mode="vector_entry_point").unwrapped
+    return env, venv
+
+
+@_settings(EXAMPLES["vector_actions"])
+@given(actions)
+def test_fuzz_vector_actions_match_the_single_env(fuzz_pair: tuple[Any, Any], row: Any) -> None:
+    env, venv = fuzz_pair
+    env.reset(seed=0)
+    venv.reset(seed=0)
+    try:
+        env.step(row)
+        single = None
+    except ALLOWED as e:
+        single = type(e)
+    batch = np.stack([row, row]) if isinstance(row, np.ndarray) else [row, row]
+    before = venv.get_state(0)
+    try:
+        venv.step(batch)
+        vector = None
+    except ALLOWED as e:
+        vector = type(e)
+        assert venv.get_state(0) == before  # a rejected batch changes nothing
+    try:
+        one_row = np.asarray(row, dtype=object).shape == (NUM_ACTIONS,)
+    except ValueError:
+        one_row = False
+    if one_row:
+        # A row the single env takes, two of them the batch takes; one it refuses, the batch too.
+        event(f"row: single {single and single.__name__}, vector {vector and vector.__name__}")
+        assert (single is None) == (vector is None), (row, single, vector)
+
+
+#: Numeric flags of the commands and what an accepted value must satisfy (parse only: no work).
+_POS_INT = ("int", 1, None)
+_NONNEG_INT = ("int", 0, None)
+_SEED = ("int", 0, 2**64 - 1)
+_POS_FLOAT = ("float", 0.0, None)
+CLI_NUMBERS: dict[tuple[str, str], tuple[str, float, float | None]] = {
+    ("baseline", "--episodes"): _POS_INT,
+    ("baseline", "--seed"): _SEED,
+    ("baseline", "--budget"): _POS_INT,
+    ("baseline", "--seeds-per-candidate"): _POS_INT,
+    ("baseline", "--validation-seeds"): _POS_INT,
+    ("baseline", "--sigma0"): _POS_FLOAT,
+    ("render", "--time"): _POS_FLOAT,
+    ("render", "--fps"): _POS_FLOAT,
+    ("render", "--frames"): _POS_INT,
+    ("render", "--seed"): _SEED,
+    ("evaluate", "--episodes"): _POS_INT,
+    ("evaluate", "--seed-base"): _SEED,
+    ("train", "--total-timesteps"): _POS_INT,
+    ("train", "--num-envs"): ("int", 1, 65536),
+    ("train", "--seed"): _NONNEG_INT,
+    ("train", "--threads"): _POS_INT,
+    ("train", "--eval-freq"): _NONNEG_INT,
+    ("train", "--eval-episodes"): _POS_INT,
+    ("train", "--checkpoint-freq"): _NONNEG_INT,
+    ("tune", "--cpus-per-trial"): _POS_FLOAT,
+    ("tune", "--num-cpus"): _POS_INT,
+    ("tune", "--episodes"): _POS_INT,
+    ("tune", "--seeds"): _SEED,
+    ("tune", "--seed-base"): _SEED,
+}
+number_texts = st.one_of(
+    st.sampled_from(["0", "-0", "-1", "1", "2", "0.5", "1e-300", "1e309", "nan", "inf", "-inf", "x", "", "0x10"]),
+    st.integers(min_value=-(2**70), max_value=2**70).map(str),
+    st.floats(allow_nan=True, allow_infinity=True).map(repr),
+)
+
+
+@_settings(EXAMPLES["cli_numbers"])
+@given(st.sampled_from(sorted(CLI_NUMBERS)), number_texts)
+def test_fuzz_cli_numbers(capsys: pytest.CaptureFixture[str], flag: tuple[str, str], text: str) -> None:
+    from hexrun_gym.cli import COMMANDS, build_parser
+
+    parser = build_parser()
+    command, name = flag
+    if command not in COMMANDS:
+        return  # the training commands are not installed here
+    extra = ["--pretrained", "terrain"] if command == "evaluate" and name == "--episodes" else []
+    capsys.readouterr()
+    try:
+        args = parser.parse_args([command, *extra, f"{name}={text}"])
+    except SystemExit as e:
+        err = capsys.readouterr().err.strip()
+        event("refused")
+        assert e.code == 2 and len(err.splitlines()) == 1, err  # one line, no traceback
+        return
+    event("accepted")
+    kind, lo, hi = CLI_NUMBERS[flag]
+    v = getattr(args, name.lstrip("-").replace("-", "_"))
+    v = v[0] if isinstance(v, list) else v
+    if kind == "int":
+        assert isinstance(v, int) and v >= lo and (hi is None or v <= hi), (text, v)
+    else:
+        assert isinstance(v, float) and math.isfinite(v) and v > lo, (text, v)

@@ -3,8 +3,8 @@ envs). Episodes reset in the same step they end (SB3's convention): the returned
 finished member is the new episode's first, the last one is in
 ``infos[i]["terminal_observation"]`` and ``infos[i]["TimeLimit.truncated"]`` marks time-outs.
 Every step's ``infos[i]`` carries the single env's info terms (of the episode's last step where
-one ended), ``episode_step`` and ``termination_reason`` ("" unless the member fell in the step),
-so ``VecMonitor(info_keywords=...)`` and callbacks can read them.
+one ended) and ``episode_step``; where an episode ended, ``termination_reason`` (the fall's reason,
+or "" at the time limit), so ``VecMonitor(info_keywords=...)`` and callbacks can read them.
 
 >>> from stable_baselines3 import PPO
 >>> from stable_baselines3.common.vec_env import VecMonitor
@@ -14,6 +14,7 @@ so ``VecMonitor(info_keywords=...)`` and callbacks can read them.
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Iterable, Sequence
 from typing import Any
 
@@ -31,7 +32,7 @@ except ModuleNotFoundError as e:  # pragma: no cover - exercised by the light ve
     raise missing("stable_baselines3", "hexrun_gym.envs.sb3") from e
 
 from hexrun_gym import _hexrun
-from hexrun_gym.envs.base import HexRunBaseEnv
+from hexrun_gym.envs.base import HexRunBaseEnv, batch_actions, pixels_arg, serialized
 from hexrun_gym.envs.vector import _CONTACTS, COL_EPISODE_STEP, COL_INFO, COL_REWARD, COL_TERMINATED, COL_TRUNCATED
 
 _FAILURES: dict[int, str] = dict(_hexrun.FAILURE_REASONS)
@@ -77,9 +78,16 @@ class HexRunSB3VecEnv(VecEnv):
             max_episode_steps = spec.max_episode_steps
         kwargs = {**spec.kwargs, **kwargs}  # the id's settings (as gymnasium.make), then the caller's
         config, render = cls.split_kwargs(**kwargs)
+        if render.get("info_events"):
+            # The batch resets a finished member in the step it ends, which clears the events of
+            # that episode's last step: they would be missing exactly where an episode ends.
+            raise ValueError(
+                "info_events = True: not available in the SB3 adapter (a finished member's last events are "
+                "gone at its same-step reset); use gymnasium.make_vec(..., info_events=True) or the single env"
+            )
         self.env_id = env_id
         self.render_mode: str | None = render.get("render_mode")
-        self._size = (int(render.get("width", 480)), int(render.get("height", 480)))
+        self._size = (pixels_arg("width", render.get("width", 480)), pixels_arg("height", render.get("height", 480)))
         self._template = cls(**kwargs)
         self._core = _hexrun.VecEnv(config, int(num_envs), "same_step", max_episode_steps)
         od = self._template.observation_space.shape[0]  # type: ignore[index]
@@ -88,8 +96,9 @@ class HexRunSB3VecEnv(VecEnv):
         self._scalars = np.zeros((num_envs, _hexrun.SCALAR_FIELDS), np.float64)
         self._actions: NDArray[np.float32] | None = None
         self._renderers: list[Any] = []
+        self._lock = threading.Lock()
         # The scalar rows' info columns (hexrun-env's wire table) by kind: floats as they are,
-        # bools and counts converted; then episode_step and termination_reason.
+        # bools and counts converted; then episode_step.
         shown = set(_hexrun.TASK_INFO_FIELDS[config["task"]])
         cols = [
             (name, kind, COL_INFO[name])
@@ -98,27 +107,34 @@ class HexRunSB3VecEnv(VecEnv):
         ] + [("episode_step", "int", COL_EPISODE_STEP)]
         by_kind = [[c for c in cols if c[1] == kind] for kind in ("float", "bool", "int")]
         self._info_cols = tuple([c[2] for c in group] for group in by_kind)
-        self._info_names = [c[0] for group in by_kind for c in group] + ["termination_reason"]
+        self._info_names = [c[0] for group in by_kind for c in group]
         super().__init__(int(num_envs), self._template.observation_space, self._template.action_space)
         self.metadata = self._template.metadata
         if seed is not None:
             self.seed(seed)
 
+    @serialized
     def reset(self) -> NDArray[np.float64]:
+        given = sorted({k for o in self._options for k in (o or {})})
+        if given:
+            # Refused, not ignored: the members reset from seeds (set_state puts one in a state).
+            self._reset_options()
+            raise ValueError(f"reset options {given}: HexRunSB3VecEnv takes none (env_method('set_state', ...) does)")
         seeds = [None if s is None else int(s) for s in self._seeds]
         if all(s is None for s in seeds) and not getattr(self, "_seeded", False):
             seeds = [int(s) for s in np.random.SeedSequence().generate_state(self.num_envs, np.uint64) >> 1]
-        self._seeded = True
         self._core.reset(self._obs, self._scalars, seeds, None)
+        self._seeded = True
         self._reset_seeds()
         self._reset_options()
         self.reset_infos = [{} for _ in range(self.num_envs)]
         return self._obs.copy()
 
     def step_async(self, actions: NDArray[Any]) -> None:
-        a = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
-        self._actions = np.ascontiguousarray(a)
+        a = batch_actions(actions, (self.num_envs, self.action_space.shape[0]))  # type: ignore[index]
+        self._actions = np.ascontiguousarray(a, dtype=np.float32).reshape(self.num_envs, -1)
 
+    @serialized
     def step_wait(self) -> VecEnvStepReturn:
         assert self._actions is not None, "step_async() first"
         s = self._scalars
@@ -126,7 +142,7 @@ class HexRunSB3VecEnv(VecEnv):
         terminated = s[:, COL_TERMINATED] != 0.0
         truncated = s[:, COL_TRUNCATED] != 0.0
         dones = terminated | truncated
-        infos = self._step_infos(s)
+        infos = self._step_infos(s, dones)
         contacts = np.where(dones[:, None], self._final[:, _CONTACTS], self._obs[:, _CONTACTS]) > 0.5
         for info, c in zip(infos, contacts):
             info["contacts"] = c
@@ -135,25 +151,28 @@ class HexRunSB3VecEnv(VecEnv):
             infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
         return self._obs.copy(), s[:, COL_REWARD].astype(np.float32), dones, infos
 
-    def _step_infos(self, s: NDArray[np.float64]) -> list[dict[str, Any]]:
+    def _step_infos(self, s: NDArray[np.float64], dones: NDArray[np.bool_]) -> list[dict[str, Any]]:
         """Each member's info of the step (of the episode's last step where one ended): the
         single env's info terms as Python scalars (``contacts`` is added by the caller),
-        ``episode_step`` and ``termination_reason`` (the fall's reason, or "" when the member
-        did not fall in this step: the key is always there, as ``VecMonitor(info_keywords=...)``
-        needs)."""
+        ``episode_step`` and, where the episode ended, ``termination_reason`` (the fall's reason,
+        or "" at the time limit), as the single env's info has them."""
         f, b, i = self._info_cols
         cols: list[list[Any]] = [
             *s[:, f].T.tolist(),
             *(s[:, b].T != 0.0).tolist(),
             *s[:, i].T.astype(np.int64).tolist(),
         ]
-        cols.append([_FAILURES.get(c, "") for c in s[:, _COL_FAILURE].astype(np.int64).tolist()])
         names = self._info_names
-        return [dict(zip(names, row)) for row in zip(*cols)]
+        infos = [dict(zip(names, row)) for row in zip(*cols)]
+        codes = s[:, _COL_FAILURE].astype(np.int64)
+        for k in np.flatnonzero(dones):
+            infos[k]["termination_reason"] = _FAILURES.get(int(codes[k]), "")
+        return infos
 
     def close(self) -> None:
         self._renderers = []
 
+    @serialized
     def get_images(self) -> Sequence[NDArray[np.uint8] | None]:
         if not self._renderers:
             self._renderers.append(_hexrun.Renderer(*self._size))
@@ -169,6 +188,7 @@ class HexRunSB3VecEnv(VecEnv):
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
         raise AttributeError("the members are Rust envs sharing one configuration; their attributes are fixed")
 
+    @serialized
     def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **kw: Any) -> list[Any]:
         """``get_state`` and ``set_state`` act on each member; other methods run on the template."""
         idx: Iterable[int] = self._get_indices(indices)

@@ -18,6 +18,7 @@ gives, in each of Gymnasium's autoreset modes (``autoreset_mode=``, as a keyword
 
 from __future__ import annotations
 
+import threading
 from typing import Any, ClassVar
 
 import numpy as np
@@ -28,7 +29,19 @@ from numpy.typing import NDArray
 
 from hexrun_gym import _hexrun
 from hexrun_gym.envs import HexRunEnv, HexRunSpeedEnv, HexRunTerrainEnv
-from hexrun_gym.envs.base import OBS_SLICES, SEED_LIMIT, HexRunBaseEnv, check_seed, info_events_flag, render_fps
+from hexrun_gym.envs.base import (
+    OBS_SLICES,
+    SEED_LIMIT,
+    HexRunBaseEnv,
+    RandomSnapshot,
+    batch_actions,
+    check_options,
+    check_seed,
+    info_events_flag,
+    pixels_arg,
+    render_fps,
+    serialized,
+)
 
 #: The scalar row the Rust batch writes per member and step (hexrun-env's ``SCALAR_FIELDS``
 #: columns): reward, terminated, truncated, the INFO_FIELDS, the episode step, first-of-episode.
@@ -41,8 +54,8 @@ COL_EPISODE_STEP = COL_TRUNCATED + 1 + len(_hexrun.INFO_FIELDS)
 COL_FIRST_STEP = COL_EPISODE_STEP + 1
 _FAILURES: dict[int, str] = dict(_hexrun.FAILURE_REASONS)
 _CONTACTS = OBS_SLICES["contacts"]
-#: Columns that are not per-step info of the vector env (the duration is the single env's).
-_SKIPPED_INFO = ("duration", "failure_code")
+#: Columns that are not info keys themselves (the failure code becomes termination_reason).
+_SKIPPED_INFO = ("failure_code",)
 
 
 #: The Rust batch's name of each autoreset mode.
@@ -77,8 +90,9 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
 
     ``info`` holds arrays of shape (num_envs,) with Gymnasium's ``_key`` masks: reward_forward,
     reward_ctrl, reward_healthy (and reward_tracking, target_speed for the speed task),
-    x_position, x_velocity, actuator_power, cost_of_transport, time, slip, num_events,
-    episode_step, contacts (num_envs, 6), and termination_reason (str, masked by terminated).
+    x_position, x_velocity, actuator_power, cost_of_transport, duration, time, slip, num_events,
+    episode_step, contacts (num_envs, 6) (the keys of the single env's info, every step) and
+    termination_reason (str, masked to the members that fell in the step, as the single env's).
     In SAME_STEP mode ``final_obs`` and ``final_info`` carry the last observation and info of
     the episodes that ended. Per-member engine events are available from :meth:`events`
     (and as ``info["events"]``, an object array of tuples, with ``info_events=True``).
@@ -123,7 +137,7 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
         self.render_mode = render.get("render_mode")
         if self.render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode {self.render_mode!r}: the vector env renders 'rgb_array' only")
-        self._size = (int(render.get("width", 480)), int(render.get("height", 480)))
+        self._size = (pixels_arg("width", render.get("width", 480)), pixels_arg("height", render.get("height", 480)))
         self._renderers: list[Any] = []
         self._obs = np.zeros((self.num_envs, template.obs_dim), np.float64)
         self._scalars = np.zeros((self.num_envs, _hexrun.SCALAR_FIELDS), np.float64)
@@ -137,16 +151,30 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
             if name not in _SKIPPED_INFO and not (optional and name not in shown)
         ]
         self._seeded = False
+        self._lock = threading.Lock()
 
     # ---- Gymnasium VectorEnv API ------------------------------------------------------------------
 
+    @serialized
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float64], dict[str, Any]]:
         """Resets all members (or those of ``options["reset_mask"]``, a bool array of shape
         (num_envs,); info then masks the others out). An int seed s seeds member i with s + i;
         a list gives one seed (or None) per member."""
+        options = check_options(
+            options,
+            ("reset_mask",),
+            {
+                "initial_state": "is a single env's option: the vector env resets members from seeds "
+                "(set_state(i, state) puts member i in an exact state, e.g. a single env's get_state())"
+            },
+        )
         seeds: list[int | None] | None
+        # Everything is checked before anything changes: a rejected reset changes nothing (not the
+        # generator, not whether the batch was seeded, no member).
+        saved = RandomSnapshot(self)
+        new_rng = None
         if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
             first = check_seed(seed)
             assert first is not None
@@ -154,36 +182,38 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
                 raise ValueError(
                     f"seed = {seed}: member seeds seed + i must stay below 2**64 (num_envs = {self.num_envs})"
                 )
-            self._np_random, self._np_random_seed = _seeding(first)
+            new_rng = _seeding(first)
             seeds = [first + i for i in range(self.num_envs)]
         elif seed is None:
-            if not self._seeded:
-                seeds = [int(s) for s in self.np_random.integers(2**63, size=self.num_envs)]
-            else:
-                seeds = None
+            seeds = None
         elif isinstance(seed, (list, tuple)):
             seeds = [check_seed(s, "seed[i]") for s in seed]
             if len(seeds) != self.num_envs:
                 raise ValueError(f"seed list has {len(seeds)} entries, expected {self.num_envs}")
         else:
             raise TypeError(f"seed must be an int, a list of ints or None, not {type(seed).__name__}")
-        self._seeded = True
         mask = self._all
         if options and options.get("reset_mask") is not None:
             mask = np.asarray(options["reset_mask"], dtype=bool)
             if mask.shape != (self.num_envs,):
                 raise ValueError(f"reset_mask must have shape ({self.num_envs},)")
-        self._core.reset(self._obs, self._scalars, seeds, None if mask is self._all else mask.tolist())
+        try:
+            if new_rng is not None:
+                self._np_random, self._np_random_seed = new_rng
+            elif seed is None and not self._seeded:
+                seeds = [int(s) for s in self.np_random.integers(2**63, size=self.num_envs)]
+            self._core.reset(self._obs, self._scalars, seeds, None if mask is self._all else mask.tolist())
+        except BaseException:
+            saved.restore(self)
+            raise
+        self._seeded = True
         obs = self._obs.copy() if self.copy else self._obs
         return obs, self._info(obs, self._scalars, mask.copy())
 
+    @serialized
     def step(self, actions: NDArray[np.float32]) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
         """Steps every member (one call into Rust, the GIL released)."""
-        a = np.asarray(actions)
-        if a.dtype != np.float32 and a.dtype != np.float64:
-            a = a.astype(np.float32)
-        if not a.flags.c_contiguous:
-            a = np.ascontiguousarray(a)
+        a = batch_actions(actions, (self.num_envs, self.single_action_space.shape[0]))  # type: ignore[index]
         s = self._scalars
         self._core.step(a, self._obs, s)
         rewards = s[:, COL_REWARD].copy()
@@ -221,6 +251,7 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
         info["_episode_step"] = m
         info["contacts"] = obs[:, _CONTACTS] > 0.5
         info["_contacts"] = m
+        # A fall's reason, as the single env's info has it (masked to the members that fell).
         codes = cols[COL_INFO["failure_code"]]
         failed = (codes != 0.0) & m
         if failed.any():
@@ -238,6 +269,7 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
         return info
 
     # The ignore: gymnasium 1.2 types VectorEnv.render with an unbound TypeVar (1.4: a union).
+    @serialized
     def render(self) -> tuple[NDArray[np.uint8], ...] | None:  # type: ignore[override]
         """One rgb_array frame per member (render_mode="rgb_array")."""
         if self.render_mode is None:
@@ -251,14 +283,17 @@ class HexRunVectorEnv(VectorEnv[NDArray[np.float64], NDArray[np.float32], NDArra
 
     # ---- Extras ------------------------------------------------------------------------------------
 
+    @serialized
     def events(self, i: int) -> tuple[tuple[float, str, str | None], ...]:
         """The engine events of member i's last step: (t, kind, leg)."""
         return self._core.events(i)
 
+    @serialized
     def get_state(self, i: int) -> bytes:
         """Member i's state (as :meth:`hexrun_gym.envs.HexRunEnv.get_state`)."""
         return bytes(self._core.get_state(i))
 
+    @serialized
     def set_state(self, i: int, state: bytes) -> None:
         """Restores member i from a single env's or a member's :meth:`get_state`."""
         self._core.set_state(i, state)
@@ -270,13 +305,15 @@ def _seeding(seed: int) -> tuple[np.random.Generator, int]:
     return seeding.np_random(seed)
 
 
-class HexRunTerrainVectorEnv(HexRunVectorEnv):
+# Each class names Gymnasium's VectorEnv among its direct bases: clients that tell the kind of an
+# env from its class's direct bases (skrl's ``wrap_env(env)``, wrapper "auto") recognise every one.
+class HexRunTerrainVectorEnv(HexRunVectorEnv, VectorEnv):
     """A native batch of :class:`hexrun_gym.envs.HexRunTerrainEnv`."""
 
     env_class = HexRunTerrainEnv
 
 
-class HexRunSpeedVectorEnv(HexRunVectorEnv):
+class HexRunSpeedVectorEnv(HexRunVectorEnv, VectorEnv):
     """A native batch of :class:`hexrun_gym.envs.HexRunSpeedEnv`."""
 
     env_class = HexRunSpeedEnv

@@ -16,10 +16,13 @@
 pub mod analysis;
 pub mod continuation;
 pub mod events;
+pub mod interval;
 pub mod isa;
 pub mod lanes;
+pub mod limits;
 pub mod model;
 pub mod params;
+pub mod pool;
 pub mod record;
 pub mod sim;
 pub mod study;

@@ -3,7 +3,7 @@
 use crate::convert::guarded;
 use crate::model_params::params_arg;
 use crate::sim_state::PySimState;
-use crate::simulator::{check_h, event_location_arg};
+use crate::simulator::event_location_arg;
 use hexrun_core::analysis::FixedPointOptions;
 use hexrun_core::continuation::orbit_with_energetics;
 use hexrun_core::{Apex, SimConfig};
@@ -30,13 +30,18 @@ fn find_fixed_point<'py>(
     event_location: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = params_arg(params)?;
-    check_h(h)?;
+    hexrun_core::limits::check_h(h).map_err(crate::convert::value_error)?;
     let opts = FixedPointOptions {
         config: SimConfig { h, events: event_location_arg(event_location)?, ..SimConfig::default() },
         guess: guess_apex(guess),
         ..FixedPointOptions::default()
     };
-    let (orbit, en) = py.detach(|| guarded(|| orbit_with_energetics(&p, &opts).map_err(EnvError::State)))?;
+    let sig = crate::convert::Signals::new();
+    let found = py.detach(|| {
+        guarded(|| orbit_with_energetics(&p, &opts, &|| sig.cancelled()).map_err(EnvError::State))
+    });
+    sig.finish(py)?;
+    let (orbit, en) = found?;
     let d = PyDict::new(py);
     let a = orbit.apex;
     for (k, v) in [("xd", a.xd), ("zd", 0.0), ("thd", a.thd), ("z", a.z), ("th", a.th), ("phase", a.phase)] {

@@ -1,19 +1,46 @@
 //! Conversions shared by the classes: errors, events, body tuples, drawing data.
 
 use hexrun_core::model::{idx, StateVec};
+use hexrun_core::sweep::Column;
 use hexrun_core::{Event, Leg, Simulator, NUM_LEGS};
 use hexrun_env::wire::{contact_code, event_kind_name};
 use hexrun_env::EnvError;
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyTuple};
+use pyo3::types::{PyDict, PyList, PyTuple};
 use std::fmt::Display;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// A `ValueError` with the error's message.
 pub fn value_error(e: impl Display) -> PyErr {
     PyValueError::new_err(e.to_string())
+}
+
+/// A table of columns (`hexrun_core::sweep::Columns`) as a dict, in order: numpy arrays, and
+/// lists for `Pairs` (a list of (re, im) tuples per entry) and `Text` (str or None).
+pub fn columns_dict<'py>(py: Python<'py>, columns: Vec<(&str, Column)>) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (name, column) in columns {
+        match column {
+            Column::Bool(v) => d.set_item(name, PyArray1::from_vec(py, v))?,
+            Column::Int(v) => d.set_item(name, PyArray1::from_vec(py, v))?,
+            Column::Float(v) => d.set_item(name, PyArray1::from_vec(py, v))?,
+            Column::Rows(v, width) => {
+                let n = v.len() / width;
+                d.set_item(name, PyArray1::from_vec(py, v).reshape([n, width])?)?
+            }
+            Column::Pairs(v) => {
+                let list = PyList::empty(py);
+                for pairs in v {
+                    list.append(PyList::new(py, pairs)?)?;
+                }
+                d.set_item(name, list)?
+            }
+            Column::Text(v) => d.set_item(name, PyList::new(py, v)?)?,
+        }
+    }
+    Ok(d)
 }
 
 /// Runs `f`, turning a panic into `RuntimeError` (a panic is a bug; it must not abort Python).
@@ -108,6 +135,63 @@ impl Interrupt {
             self.error = Some(e);
         }
         self.error.is_some()
+    }
+}
+
+/// The cancellation hook (`hexrun_core::pool::Cancel`) of a long call made with the GIL released:
+/// on the thread that made the call, it asks Python for pending signals (Ctrl-C) at most every
+/// [`Signals::EVERY_MS`] ms; on every thread it is true once a signal handler raised. The call's
+/// threads stop at their next check, and [`Signals::finish`] raises the handler's exception
+/// (KeyboardInterrupt) after the call, before any result is converted.
+pub struct Signals {
+    caller: std::thread::ThreadId,
+    start: std::time::Instant,
+    last_ms: std::sync::atomic::AtomicU64,
+    stop: std::sync::atomic::AtomicBool,
+    error: std::sync::Mutex<Option<PyErr>>,
+}
+
+impl Signals {
+    /// Milliseconds between two checks on the calling thread.
+    pub const EVERY_MS: u64 = 10;
+
+    /// A hook for a call made on this thread.
+    #[allow(clippy::new_without_default)]
+    pub fn new() -> Self {
+        Signals {
+            caller: std::thread::current().id(),
+            start: std::time::Instant::now(),
+            last_ms: Default::default(),
+            stop: Default::default(),
+            error: Default::default(),
+        }
+    }
+
+    /// True if the call should stop.
+    pub fn cancelled(&self) -> bool {
+        use std::sync::atomic::Ordering::Relaxed;
+        if self.stop.load(Relaxed) {
+            return true;
+        }
+        if std::thread::current().id() == self.caller {
+            let now = self.start.elapsed().as_millis() as u64;
+            if now >= self.last_ms.load(Relaxed) + Self::EVERY_MS {
+                self.last_ms.store(now, Relaxed);
+                if let Err(e) = Python::attach(|py| py.check_signals()) {
+                    *self.error.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Some(e);
+                    self.stop.store(true, Relaxed);
+                }
+            }
+        }
+        self.stop.load(Relaxed)
+    }
+
+    /// The exception a signal handler raised during the call, else any signal pending now.
+    pub fn finish(self, py: Python<'_>) -> PyResult<()> {
+        match self.error.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner) {
+            Some(e) => Err(e),
+            None => py.check_signals(),
+        }
     }
 }
 

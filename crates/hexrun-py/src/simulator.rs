@@ -3,21 +3,16 @@
 use crate::convert::{body_tuple, events_tuple, guarded, value_error, Interrupt};
 use crate::model_params::params_arg;
 use crate::sim_state::PySimState;
+use hexrun_core::limits::{check_dt, check_h, check_initial_state, check_sim_state, check_span, check_t_max};
 use hexrun_core::record::{record, RecordSpec};
 use hexrun_core::sim::FailureBounds;
 use hexrun_core::{BodyState, EventLocation, Feedforward, Impulse, SimConfig, Simulator, Terrain, NUM_LEGS};
-use hexrun_env::limits::check_sim_state;
-use hexrun_env::settings::H_RANGE;
 use hexrun_env::wire::contact_code;
 use hexrun_env::EnvError;
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
-
-/// The most RK4 steps one `step` or `run_to_apex` call may take (about a second of work; a
-/// single engine call cannot be interrupted, so longer ones must be split by the caller).
-pub const MAX_STEPS_PER_CALL: f64 = 1e7;
 
 fn terrain_arg(kind: &str, xs: Option<Vec<f64>>, zs: Option<Vec<f64>>) -> PyResult<Terrain> {
     match kind {
@@ -35,15 +30,6 @@ pub fn event_location_arg(name: &str) -> PyResult<EventLocation> {
     )
 }
 
-/// Checks the RK4 step against the env's range (the same bound as the env setting `h`).
-pub fn check_h(h: f64) -> PyResult<()> {
-    if H_RANGE.contains(h) {
-        Ok(())
-    } else {
-        Err(PyValueError::new_err(format!("h = {}: allowed {H_RANGE}", hexrun_env::settings::fmt_num(h))))
-    }
-}
-
 /// The engine: one hexapod, stepped in fixed RK4 steps with located events.
 #[pyclass(module = "hexrun_gym._hexrun", name = "Simulator")]
 pub struct PySimulator {
@@ -52,14 +38,7 @@ pub struct PySimulator {
 
 impl PySimulator {
     fn check_span(&self, what: &str, span: f64) -> PyResult<()> {
-        let steps = span / self.inner.config().h;
-        if steps > MAX_STEPS_PER_CALL {
-            return Err(PyValueError::new_err(format!(
-                "{what} = {span} is {steps:.3e} RK4 steps; at most {MAX_STEPS_PER_CALL:e} per call (split it, or \
-                 use run(), which can be interrupted)"
-            )));
-        }
-        Ok(())
+        check_span(what, span, self.inner.config().h).map_err(value_error)
     }
 }
 
@@ -80,7 +59,7 @@ impl PySimulator {
         event_location: &str,
     ) -> PyResult<Self> {
         let p = params_arg(params)?;
-        check_h(h)?;
+        check_h(h).map_err(value_error)?;
         let cfg = SimConfig {
             h,
             bounds: FailureBounds { min_height, max_height, max_pitch },
@@ -95,7 +74,7 @@ impl PySimulator {
     fn reset(&mut self, body: (f64, f64, f64, f64, f64, f64), phase: f64) -> PyResult<()> {
         let (x, z, th, xd, zd, thd) = body;
         let b = BodyState { x, z, th, xd, zd, thd };
-        hexrun_env::limits::check_initial_state(&b, phase).map_err(value_error)?;
+        check_initial_state(&b, phase).map_err(value_error)?;
         self.inner.reset(b, phase);
         Ok(())
     }
@@ -152,18 +131,14 @@ impl PySimulator {
     }
     /// Advances by dt >= 0; returns the failure reason if the body fell, else None.
     fn step(&mut self, py: Python<'_>, dt: f64) -> PyResult<Option<&'static str>> {
-        if !(dt.is_finite() && dt >= 0.0) {
-            return Err(PyValueError::new_err(format!("dt = {dt}: allowed [0, inf)")));
-        }
+        check_dt(dt).map_err(value_error)?;
         self.check_span("dt", dt)?;
         let sim = &mut self.inner;
         py.detach(|| guarded(|| Ok(sim.step(dt).map(|f| f.reason()))))
     }
     /// Runs to the next apex or t_max; returns whether an apex was reached.
     fn run_to_apex(&mut self, py: Python<'_>, t_max: f64) -> PyResult<bool> {
-        if !t_max.is_finite() {
-            return Err(PyValueError::new_err("t_max must be finite"));
-        }
+        check_t_max(t_max).map_err(value_error)?;
         self.check_span("t_max - time", t_max - self.inner.time())?;
         let sim = &mut self.inner;
         py.detach(|| guarded(|| Ok(sim.run_to_apex(t_max))))
@@ -227,7 +202,6 @@ impl PySimulator {
     ) -> PyResult<Bound<'py, PyDict>> {
         let spec = RecordSpec { dt, t_end, half_strides };
         spec.check(self.inner.time(), self.inner.params().frequency).map_err(value_error)?;
-        self.check_span("dt", dt.min(t_end.map_or(dt, |t| t - self.inner.time())))?;
         let sim = &mut self.inner;
         let mut stop = Interrupt::new(64);
         let rec = py.detach(|| {
