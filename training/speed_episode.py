@@ -12,7 +12,8 @@ gives each controller's tracking error on this episode (hexrun_gym.eval.evaluate
 (:class:`hexrun_gym.eval.open_loop.FrequencyFeedback`) and the shipped policy on the held-out seeds
 and checks that the reward and the metric agree: per seed, return + 50 · tracking error is the sum
 of the seed's targets, the same for every controller that does not fall, so on every seed the
-controllers rank by return exactly in reverse of their tracking error.
+controllers rank by return exactly in reverse of their tracking error; then each controller's
+speed error by the decisions since the change.
 """
 
 from __future__ import annotations
@@ -88,8 +89,59 @@ def table(episodes: int = 500) -> None:
     first = next(iter(sums.values()))
     spread = max(float(np.max(np.abs(v[alive] - first[alive]))) for v in sums.values())
     print(
-        f"\nreturn + 50 · tracking error per seed, across the controllers: max difference {spread:.2e} ({alive.sum()} seeds without a fall)"
+        f"\nreturn + 50 · tracking error per seed, across the controllers: max difference {spread:.2e}"
+        f" ({alive.sum()} seeds without a fall)"
     )
+    te = {k: np.asarray(r["episodes_data"]["tracking_error"]) for k, r in res.items()}
+    ret = {k: np.asarray(r["episodes_data"]["return"]) for k, r in res.items()}
+    a, b = "trained policy", "open-loop schedule"
+    agree = np.mean((te[a] < te[b]) == (ret[a] > ret[b]))
+    print(
+        f"seeds where the policy's error is below the schedule's: {np.mean(te[a] < te[b]):.3f};"
+        f" where its return is above: {np.mean(ret[a] > ret[b]):.3f}; the two agree on {agree:.3f} of the seeds"
+    )
+    ages = by_age({k: f for k, f in runs.items() if f is not None}, pol.env_id, pol.env_kwargs, episodes)
+    print("\n| mean abs(ẋ̄ − v*) by decisions since the change | " + " | ".join(ages) + " |")
+    print("|---" * (len(ages) + 1) + "|")
+    labels = [f"{k}" if k < AGES - 1 else f"{k}+" for k in range(AGES)]
+    for j, lab in enumerate(labels):
+        print(f"| {lab} | " + " | ".join(f"{v[j]:.4f}" for v in ages.values()) + " |")
+
+
+#: Decisions since the change shown by :func:`by_age`: 0, 1, ..., AGES - 2 and the rest.
+AGES = 5
+
+
+def by_age(runs: dict[str, Any], env_id: str, env_kwargs: dict[str, Any], episodes: int) -> dict[str, np.ndarray]:
+    """Each controller's mean speed error abs(ẋ̄ − v*) by the decisions since the target in force came
+    in force (0: the decision of the change, or the first), on the held-out seeds (one native batch;
+    decisions after a fall are left out)."""
+    import gymnasium as gym
+
+    from hexrun_gym.eval import pretrained
+
+    out: dict[str, np.ndarray] = {}
+    seeds = [pretrained.TEST_SEED_BASE + i for i in range(episodes)]
+    for name, act in runs.items():
+        env = gym.make_vec(env_id, num_envs=episodes, **env_kwargs)
+        obs, _ = env.reset(seed=seeds)
+        sums, counts = np.zeros(AGES), np.zeros(AGES)
+        age = np.zeros(episodes, int)
+        last = np.full(episodes, np.nan)
+        done = np.zeros(episodes, bool)
+        while not done.all():
+            obs, _, term, trunc, info = env.step(np.asarray(act(obs), np.float32))
+            target = np.asarray(info["target_speed"])
+            age = np.where(target == last, age + 1, 0)
+            last = target
+            k = np.minimum(age, AGES - 1)
+            err = np.abs(np.asarray(info["x_velocity"]) - target)
+            np.add.at(sums, k[~done], err[~done])
+            np.add.at(counts, k[~done], 1)
+            done |= term | trunc
+        env.close()
+        out[name] = sums / np.maximum(counts, 1)
+    return out
 
 
 def main(argv: list[str] | None = None) -> None:
