@@ -481,7 +481,7 @@ class OpenLoopPolicy:
 
 
 #: The gain of :class:`FrequencyFeedback`: the best of 0.5, 1, 1.5, 2, 3 on 64 training seeds
-#: (2,500,000 + k; tracking error 0.030, 0.028, 0.027, 0.028, 0.028).
+#: (2,500,000 + k; tracking error 0.0302, 0.0277, 0.0265, 0.0276, 0.0282; the schedule 0.0329).
 FEEDBACK_GAIN = 1.5
 
 
