@@ -43,11 +43,12 @@ CASES: dict[str, tuple[str, dict[str, Any]]] = {
 
 #: The digests (first 16 hex digits of SHA-256), recorded on the code before the restructuring with
 #: the then ids (HexRun-v0/-v1, HexRunTerrain-v0/-v1, HexRunSpeed-v0/-v1/-v2) of these settings;
-#: speed_commands (HexRunSpeed-v4's changing targets) recorded when v4 was introduced.
+#: speed_commands (HexRunSpeed-v4's changing targets) and shipped/speed (its task and policy) recorded
+#: when v4 was introduced.
 EXPECTED: dict[str, str] = {
     "fixed_point": "42ca1d4a449417dc",
     "shipped/efficient": "ebd8adb7c9c6045a",
-    "shipped/speed": "39133aa01f1af82d",
+    "shipped/speed": "5e565ee7f8115d85",
     "shipped/terrain": "fabf140bb77d1b0c",
     "single/flat_control_dt": "65aae8e00b49f0de",
     "single/flat_half_stride": "39c373b4a8223d0c",
