@@ -144,7 +144,7 @@ def test_the_reward_is_the_target_less_the_speed_error() -> None:
 def _falling(seed: int) -> Any:
     """Extreme random actions: most episodes fall within the horizon."""
     rng = np.random.default_rng(seed)
-    return lambda obs: rng.choice([-1.0, 1.0], size=np.shape(obs)[:-1] + (NUM_ACTIONS,)).astype(np.float32)
+    return lambda obs: rng.choice([-1.0, 1.0], size=(*np.shape(obs)[:-1], NUM_ACTIONS)).astype(np.float32)
 
 
 def test_a_fall_counts_each_lost_decision_as_the_error_v_star() -> None:
