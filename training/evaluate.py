@@ -31,6 +31,7 @@ METRICS = {
     "survival": "survival",
     "length": "episode length (steps)",
     "speed_error": "speed error, abs(v̄ − v*)",
+    "tracking_error": "tracking error, mean abs(ẋ̄ − v*) per decision",
 }
 
 

@@ -34,6 +34,7 @@ EVAL_KEYS = {
     "mean_speed": ("mean speed", "tab:red"),
     "cost_of_transport": ("COT", "tab:purple"),
     "speed_error": ("speed error", "tab:brown"),
+    "tracking_error": ("tracking error", "tab:olive"),
 }
 
 
