@@ -193,7 +193,8 @@ def test_info_keys_are_the_same_in_single_vector_and_sb3_envs_every_step(env_id:
     # too); termination_reason comes with a fall (in the SB3 adapter with every episode end, ""
     # at a time-out, as VecMonitor(info_keywords=...) needs).
     n, steps = 3, 40
-    kw = {"max_episode_steps": 8, "max_pitch": 0.4, "info_events": info_events}  # falls and time-outs
+    # Falls and time-outs (HexRunSpeed-v4's target draws move the reset noise: 0.4 makes no fall).
+    kw = {"max_episode_steps": 8, "max_pitch": 0.35 if env_id == "HexRunSpeed-v4" else 0.4, "info_events": info_events}
     single = gym.make(env_id, **kw)
     _, info = single.reset(seed=0)
     keys = _keys(info)

@@ -202,7 +202,7 @@ def test_reward_weights_that_can_overflow_are_refused(kw: dict[str, float], name
 
 def test_the_tracking_weight_is_bounded_too_and_large_weights_still_add_up() -> None:
     with pytest.raises(ValueError, match="tracking_reward_weight"):
-        gym.make("HexRunSpeed-v3", tracking_reward_weight=1e308)
+        gym.make("HexRunSpeed-v4", tracking_reward_weight=1e308)
     env = gym.make("HexRun-v2", forward_reward_weight=1e6, healthy_reward=1e6, ctrl_cost_weight=-1e6)
     env.reset(seed=0)
     _, r, *_ = env.step(np.zeros(NUM_ACTIONS, np.float32))

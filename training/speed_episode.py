@@ -124,7 +124,7 @@ def by_age(runs: dict[str, Any], env_id: str, env_kwargs: dict[str, Any], episod
     seeds = [pretrained.TEST_SEED_BASE + i for i in range(episodes)]
     for name, act in runs.items():
         env = gym.make_vec(env_id, num_envs=episodes, **env_kwargs)
-        obs, _ = env.reset(seed=seeds)
+        obs, _ = env.reset(seed=seeds)  # type: ignore[arg-type]
         sums, counts = np.zeros(AGES), np.zeros(AGES)
         age = np.zeros(episodes, int)
         last = np.full(episodes, np.nan)
