@@ -206,6 +206,7 @@ def test_fast_trainer_saves_a_policy_the_loader_runs(tmp_path) -> None:
     cfg.update(
         total_timesteps=2048, num_envs=16, n_steps=64, epochs=2, minibatches=2, progress_bar=False, hidden=[16, 16]
     )
+    cfg.update(residual=True, curriculum=None)  # the terrain config trains on the ladder from the paper gait
     cfg["eval"] = {"freq": 1024, "episodes": 4}
     run = fast.train(cfg, tmp_path / "run")
     for name in ("policy.npz", "best_policy.npz", "config.json", "progress.csv", "evaluations.csv"):
@@ -256,9 +257,10 @@ def test_make_run_main_end_to_end(tmp_path, capsys) -> None:
 
     make_run.main(["--timesteps", "4096", "--episodes", "2", "--out", str(tmp_path / "run"), "--no-progress-bar"])
     out = capsys.readouterr().out
-    assert "| survival (main) |" in out and "trained" in out
-    rep = json.loads((tmp_path / "run" / "comparison.json").read_text())
-    assert set(rep["results"]) == {"paper_gait", "open_loop_best", "trained"}
+    assert "success (main)" in out and "| 0.55 | trained policy |" in out and "±0.45: trained success" in out
+    rep = json.loads((tmp_path / "run" / "ladder.json").read_text())
+    assert [lv["max_step_height"] for lv in rep["levels"]] == list(TASKS["terrain"].ladder)
+    assert set(rep["levels"][0]["results"]) == {"paper_gait", "open_loop_best", "trained"}
     lo, hi = {"ci95": [0.5, 0.6]}, {"ci95": [0.7, 0.8]}
     assert make_run.separated(hi, lo, True) and not make_run.separated(lo, hi, True)
     assert make_run.separated(lo, hi, False) and not make_run.separated(hi, hi, False)

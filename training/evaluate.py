@@ -227,6 +227,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--json", action="store_true", help="with --pretrained: print one JSON object")
     p.add_argument(
+        "--ladder", action="store_true", help="with --pretrained terrain: at every level of the terrain ladder"
+    )
+    p.add_argument(
         "--episodes", type=positive_int, default=None, help="held-out seeds (default 100; 500 with --pretrained)"
     )
     p.add_argument("--seed-base", type=seed_int, default=TEST_SEED_BASE)
@@ -250,12 +253,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
-def run_pretrained(task: str, episodes: int, seed_base: int, as_json: bool) -> dict[str, Any]:
+def run_pretrained(task: str, episodes: int, seed_base: int, as_json: bool, ladder: bool = False) -> dict[str, Any]:
     """``--pretrained``: the paper gait, the best open-loop gait and the shipped policy on seeds
-    ``seed_base + i`` (``hexrun_gym.eval.pretrained.report``)."""
+    ``seed_base + i`` (``hexrun_gym.eval.pretrained.report``), with ``ladder`` at every level."""
     from hexrun_gym.eval import pretrained
 
-    return pretrained.report(task, episodes, seed_base, as_json)
+    return pretrained.report(task, episodes, seed_base, as_json, ladder)
 
 
 #: The flags that act on a run directory (none of them applies to ``--pretrained``), by attribute.
@@ -275,6 +278,9 @@ def check_args(args: argparse.Namespace) -> None:
     """Refuses flags that the chosen mode would ignore (ValueError): run-directory flags with
     ``--pretrained``, ``--json`` without it, ``--which`` other than the default with it."""
     if args.pretrained:
+        from hexrun_gym.cli.evaluate import check_ladder
+
+        check_ladder(args.pretrained, args.ladder)
         given = [flag for attr, flag in _RUN_DIR_FLAGS.items() if getattr(args, attr, None)]
         if args.which != "model":
             given.append("--which")
@@ -287,12 +293,14 @@ def check_args(args: argparse.Namespace) -> None:
         raise ValueError("give a run directory or --pretrained TASK")
     if args.json:
         raise ValueError("--json goes with --pretrained (a run directory's comparison is written to --out)")
+    if args.ladder:
+        raise ValueError("--ladder goes with --pretrained terrain")
 
 
 def run(args: argparse.Namespace) -> None:
     check_args(args)
     if args.pretrained:
-        run_pretrained(args.pretrained, args.episodes or 500, args.seed_base, args.json)
+        run_pretrained(args.pretrained, args.episodes or 500, args.seed_base, args.json, args.ladder)
         return
     args.episodes = args.episodes or 100
     overrides: dict[str, Any] = {}

@@ -52,6 +52,7 @@ if TYPE_CHECKING:
 
     from hexrun_gym.eval.tasks import Task
     from training.actor_critic import ActorCritic
+    from training.curriculum import LevelCurriculum
 
 #: The fast trainer's defaults (``configs/fast.yaml`` per task overrides).
 CONFIG_PATH = Path(__file__).resolve().parent / "configs" / "fast.yaml"
@@ -85,7 +86,8 @@ DEFAULTS: dict[str, Any] = {
     "overlap_update": False,  # the update runs while the next rollout is collected (one-rollout policy lag)
     "fused_adam": False,  # torch's fused Adam step
     "switch_interval": None,  # sys.setswitchinterval while training, in s (None: Python's, 0.005)
-    "eval": {"freq": 250_000, "episodes": 128},
+    "eval": {"freq": 250_000, "episodes": 128},  # episodes per ladder level with a curriculum
+    "curriculum": None,  # the terrain ladder's curriculum (training.curriculum.DEFAULTS); None: none
     "runs_dir": "runs",
     "progress_bar": True,
 }
@@ -167,33 +169,67 @@ class NativeBatch:
     autoreset: a finished member's row is already the next episode's first observation, its last
     one is in ``final``). Member i is seeded ``seed + i`` at the first reset, as in
     :class:`hexrun_gym.envs.sb3.HexRunSB3VecEnv`, whatever ``parts`` is. Each part's step releases the
-    GIL, so one part can step in a thread while the policy runs on another."""
+    GIL, so one part can step in a thread while the policy runs on another.
 
-    def __init__(self, env_id: str, n: int, seed: int, parts: int = 1, **kwargs: Any) -> None:
+    With ``groups`` (a list of (members, settings), e.g. one per ladder level) the batch is one part
+    per group with members, each built with its own settings on top of ``kwargs``; ``part_group``
+    says which group each part is. :meth:`regroup` rebuilds it with new member counts and seeds."""
+
+    def __init__(
+        self,
+        env_id: str,
+        n: int,
+        seed: int,
+        parts: int = 1,
+        groups: Sequence[tuple[int, Mapping[str, Any]]] | None = None,
+        **kwargs: Any,
+    ) -> None:
         import importlib
 
         import gymnasium as gym
 
         import hexrun_gym  # noqa: F401  (registers the ids)
-        from hexrun_gym import _hexrun
 
-        if not 1 <= parts <= n:
+        if groups is None and not 1 <= parts <= n:
             raise ValueError(f"parts = {parts}: allowed 1 ..= num_envs = {n}")
         spec = gym.spec(env_id)
         module, _, name = str(spec.entry_point).partition(":")
-        cls = getattr(importlib.import_module(module), name)
-        kwargs = {**spec.kwargs, **kwargs}  # the id's settings (as gymnasium.make), then the caller's
-        max_steps = kwargs.pop("max_episode_steps", spec.max_episode_steps)
-        config, _ = cls.split_kwargs(**kwargs)
-        edges = np.linspace(0, n, parts + 1).astype(int)
-        self.slices = [slice(int(lo), int(hi)) for lo, hi in itertools.pairwise(edges)]
-        self.cores = [_hexrun.VecEnv(config, sl.stop - sl.start, "same_step", max_steps) for sl in self.slices]
+        self._cls = getattr(importlib.import_module(module), name)
+        self._kwargs = {**spec.kwargs, **kwargs}  # the id's settings (as gymnasium.make), then the caller's
+        self._max_steps = self._kwargs.pop("max_episode_steps", spec.max_episode_steps)
+        self.n = n
+        if groups is None:
+            edges = np.linspace(0, n, parts + 1).astype(int)
+            self._build([(int(hi - lo), {}) for lo, hi in itertools.pairwise(edges)], seed)
+        else:
+            self._build(groups, seed)
+
+    def _build(self, groups: Sequence[tuple[int, Mapping[str, Any]]], seed: int) -> None:
+        from hexrun_gym import _hexrun
+
+        if sum(int(c) for c, _ in groups) != self.n or any(int(c) < 0 for c, _ in groups):
+            raise ValueError(f"groups of {[int(c) for c, _ in groups]} members: allowed counts >= 0 summing to {self.n}")
+        self.slices, self.cores, self.part_group = [], [], []
+        lo = 0
+        for g, (count, extra) in enumerate(groups):
+            if int(count) == 0:
+                continue
+            config, _ = self._cls.split_kwargs(**{**self._kwargs, **dict(extra)})
+            self.slices.append(slice(lo, lo + int(count)))
+            self.cores.append(_hexrun.VecEnv(config, int(count), "same_step", self._max_steps))
+            self.part_group.append(g)
+            lo += int(count)
         od, self.act_dim = self.cores[0].obs_dim, self.cores[0].act_dim
         self.obs_dim = od
         self.obs = [np.zeros((sl.stop - sl.start, od)) for sl in self.slices]
         self.final = [np.zeros((sl.stop - sl.start, od)) for sl in self.slices]
         self.scalars = [np.zeros((sl.stop - sl.start, _hexrun.SCALAR_FIELDS)) for sl in self.slices]
         self.seed = int(seed)
+
+    def regroup(self, groups: Sequence[tuple[int, Mapping[str, Any]]], seed: int) -> None:
+        """Rebuilds the batch as ``groups`` (counts summing to the same n), member i seeded
+        ``seed + i`` at the next :meth:`reset`; every running episode is dropped."""
+        self._build(groups, seed)
 
     def reset(self) -> None:
         for core, sl, o, s in zip(self.cores, self.slices, self.obs, self.scalars):
@@ -228,7 +264,14 @@ def _train(cfg: dict[str, Any], out: str | Path | None) -> Path:
     torch.manual_seed(s.seed)
     rng = np.random.default_rng(s.seed)
     s.run_dir.mkdir(parents=True, exist_ok=True)
-    env = NativeBatch(s.env_id, s.n, s.seed * 10_000, s.parts, **s.train_kwargs)
+    cur = None
+    if s.curriculum is not None:
+        from training.curriculum import LevelCurriculum
+
+        cur = LevelCurriculum.start(s.n, s.curriculum["levels"], s.curriculum["start"])
+        env = NativeBatch(s.env_id, s.n, s.seed * 10_000, groups=_level_groups(s, cur), **s.train_kwargs)
+    else:
+        env = NativeBatch(s.env_id, s.n, s.seed * 10_000, s.parts, **s.train_kwargs)
     base_doc = open_loop.load(s.task.name).doc if s.cfg["residual"] else None
     base = open_loop.OpenLoopPolicy(base_doc) if base_doc is not None else None
     learner = _Learner.create(s, env.obs_dim, env.act_dim)
@@ -248,7 +291,7 @@ def _train(cfg: dict[str, Any], out: str | Path | None) -> Path:
     if learner.obs_rms is not None:
         learner.obs_rms.update(np.concatenate(env.obs))
     t0 = time.time()
-    rollouts = _Rollouts(s, env, layout, base, learner)
+    rollouts = _Rollouts(s, env, layout, base, learner, cur)
     evaluator = _Evaluator(s, learner, base_doc, t0)
     step = _update_loop(s, learner, layout, rollouts, evaluator, bufs, rng, bar, t0)
     wall = time.time() - t0
@@ -293,13 +336,18 @@ class _Settings:
     vf_coef: float
     ent_coef: float
     max_grad_norm: float
+    curriculum: dict[str, Any] | None
 
     @staticmethod
     def from_config(cfg: dict[str, Any], out: str | Path | None) -> _Settings:
         from hexrun_gym.eval.tasks import get
+        from training.curriculum import settings as curriculum_settings
 
         cfg = copy.deepcopy(cfg)
         task = get(cfg["task"])
+        curriculum = curriculum_settings(cfg.get("curriculum"), task.ladder)
+        if curriculum is not None and not task.ladder:
+            raise ValueError(f"curriculum: task {task.name!r} has no ladder (allowed for terrain)")
         env_kwargs = {**task.env_kwargs, **dict(cfg.get("env_kwargs") or {})}
         rollout_threads = max(1, int(cfg["threads"]))
         stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
@@ -332,6 +380,7 @@ class _Settings:
             vf_coef=float(cfg["vf_coef"]),
             ent_coef=float(cfg["ent_coef"]),
             max_grad_norm=float(cfg["max_grad_norm"]),
+            curriculum=curriculum,
         )
 
     @property
@@ -436,10 +485,13 @@ class _Episodes:
     returns: list[float] = field(default_factory=list)
     falls: list[float] = field(default_factory=list)
     lengths: list[float] = field(default_factory=list)
+    successes: list[float] = field(default_factory=list)
 
-    def book(self, sl: slice, rew: np.ndarray, ended: np.ndarray, fell: np.ndarray) -> None:
+    def book(
+        self, sl: slice, rew: np.ndarray, ended: np.ndarray, fell: np.ndarray, success: np.ndarray | None = None
+    ) -> None:
         """Adds a step's rewards of the members ``sl``; closes the episodes of ``ended`` (indices
-        in ``sl``; ``fell`` says which of them terminated)."""
+        in ``sl``; ``fell`` says which of them terminated, ``success`` which succeeded)."""
         self.running_return[sl] += rew
         self.running_length[sl] += 1
         if ended.size:
@@ -447,35 +499,83 @@ class _Episodes:
             self.returns.extend(self.running_return[g].tolist())
             self.lengths.extend(self.running_length[g].tolist())
             self.falls.extend(fell.astype(float).tolist())
+            if success is not None:
+                self.successes.extend(np.asarray(success, float).tolist())
             self.running_return[g] = 0.0
             self.running_length[g] = 0
+
+    def drop_running(self) -> None:
+        """Forgets the running episodes (the batch was rebuilt: they will not finish)."""
+        self.running_return[:] = 0.0
+        self.running_length[:] = 0
+
+
+def _level_groups(s: _Settings, cur: LevelCurriculum) -> list[tuple[int, dict[str, Any]]]:
+    """(members, settings) per ladder level: the curriculum's counts, each level's env settings."""
+    return [(int(c), s.task.level_kwargs(h)) for c, h in zip(cur.counts(), cur.levels)]
 
 
 class _Rollouts:
     """Collects rollouts on the native batch, its parts pipelined: a part's env step (in a worker
     thread, the GIL released) overlaps the policy's work on the other parts."""
 
-    def __init__(self, s: _Settings, env: NativeBatch, layout: SampleLayout, base: Any, learner: _Learner) -> None:
+    def __init__(
+        self,
+        s: _Settings,
+        env: NativeBatch,
+        layout: SampleLayout,
+        base: Any,
+        learner: _Learner,
+        cur: LevelCurriculum | None = None,
+    ) -> None:
         from concurrent.futures import Future, ThreadPoolExecutor
 
-        from hexrun_gym.envs.vector import COL_REWARD, COL_TERMINATED, COL_TRUNCATED
+        from hexrun_gym.envs.vector import COL_INFO, COL_REWARD, COL_TERMINATED, COL_TRUNCATED
 
         self.s, self.env, self.layout, self.base, self.learner = s, env, layout, base, learner
+        self.cur = cur
+        self.rollouts_done = 0
+        self.regroups = 0
         self.disc_ret = np.zeros(s.n)
         self.episodes = _Episodes(np.zeros(s.n), np.zeros(s.n))
         self.timers = _Timers()
         self._cols = (COL_REWARD, COL_TERMINATED, COL_TRUNCATED)
+        self._x_col, self._t_col = COL_INFO["x_position"], COL_INFO["time"]
         # One worker: the parts' env steps run one after another, each overlapping the policy's work
         # on the other parts (the step releases the GIL; the batch inside it runs on rayon's threads).
         # With one part the rollout's thread steps the batch itself: there is nothing to overlap it with.
-        self.pool = ThreadPoolExecutor(max_workers=1) if s.parts > 1 else None
+        self.pool = ThreadPoolExecutor(max_workers=1) if s.parts > 1 or cur is not None else None
         # With overlap_update, a second worker runs the next rollout while the update runs.
         self.rollout_pool = ThreadPoolExecutor(max_workers=1) if s.overlap else None
-        self.pending: list[Future[None] | None] = [None] * s.parts
-        # Each part's actions, read by its env step until collect() has waited for it.
-        self.actions = [np.zeros((sl.stop - sl.start, env.act_dim), np.float32) for sl in env.slices]
         self._stepped: Future[None] = Future()
         self._stepped.set_result(None)
+        self._init_parts()
+
+    def _init_parts(self) -> None:
+        """The per-part state of the batch as it is (again after a regrouping): pending steps,
+        action rows, and where and when its episodes start (every episode of a member starts at
+        the same x and time, the gait's start, so the mean speed of an episode is its distance
+        from there over its time)."""
+        env = self.env
+        self.pending: list[Future[None] | None] = [None] * len(env.slices)
+        # Each part's actions, read by its env step until collect() has waited for it.
+        self.actions = [np.zeros((sl.stop - sl.start, env.act_dim), np.float32) for sl in env.slices]
+        self.start_xt = [(sc[:, self._x_col].copy(), sc[:, self._t_col].copy()) for sc in env.scalars]
+
+    def _regroup(self) -> None:
+        """Moves the members to the levels their last episodes asked for (a new batch per level);
+        the running episodes end here, bootstrapped by the last rollout's final values."""
+        from training.curriculum import REGROUP_SEED_BASE
+
+        assert self.cur is not None
+        self.cur.regroup()
+        self.regroups += 1
+        seed = REGROUP_SEED_BASE + self.s.seed * 10**7 + self.regroups * self.s.n
+        self.env.regroup(_level_groups(self.s, self.cur), seed)
+        self.env.reset()
+        self._init_parts()
+        self.disc_ret[:] = 0.0
+        self.episodes.drop_running()
 
     def behaviour(self) -> ActorCritic:
         """The policy the next rollout samples with: the agent itself, or (overlapping the update)
@@ -489,7 +589,10 @@ class _Rollouts:
 
         from training.actor_critic import LOG_SQRT_2PI
 
-        t_steps, parts = self.s.t_steps, self.s.parts
+        if self.cur is not None and self.rollouts_done and self.rollouts_done % self.s.curriculum["regroup_every"] == 0:
+            self._regroup()
+        self.rollouts_done += 1
+        t_steps, parts = self.s.t_steps, len(self.env.slices)
         std = net.log_std.exp()
         logp0 = net.log_std.sum() + self.env.act_dim * LOG_SQRT_2PI
         for t in range(t_steps):
@@ -553,7 +656,15 @@ class _Rollouts:
         term, dones = sc[:, c_term] != 0.0, sc[:, c_term : c_trunc + 1].any(axis=1)
         ended = np.flatnonzero(dones)
         fell = term[ended]
-        self.episodes.book(sl, rew, ended, fell)
+        success = None
+        if ended.size and self.s.task.min_speed is not None:
+            x0, t0 = self.start_xt[p]
+            dt = sc[ended, self._t_col] - t0[ended]
+            speed = (sc[ended, self._x_col] - x0[ended]) / np.where(dt > 0, dt, 1.0)
+            success = self.s.task.success(~fell, np.where(dt > 0, speed, 0.0)).astype(bool)
+            if self.cur is not None:
+                self.cur.record(ended + sl.start, success)
+        self.episodes.book(sl, rew, ended, fell, success)
         r = self._bootstrap_timeouts(net, p, rew, ended[~fell]) if ended.size else rew
         ret_rms = self.learner.ret_rms
         if ret_rms is not None:
@@ -618,11 +729,20 @@ class _Evaluator:
             agent.actor_arrays(),
             None if obs_rms is None else (obs_rms.mean.copy(), obs_rms.var.copy()),
         )
-        r = batch_rollout(pol.act, s.env_id, self.eval_seeds, s.env_kwargs)
+        success = s.task.success if s.task.min_speed is not None else None
         row = {"timesteps": float(step), "wall_time": time.time() - self.t0}
-        for k, v in r.items():
-            # The survived flags' mean is the survival, the name of evaluate()'s metric.
-            row["survival" if k == "survived" else k] = float(np.nanmean(v)) if np.isfinite(v).any() else float("nan")
+        if s.curriculum is None:
+            row.update(_means(batch_rollout(pol.act, s.env_id, self.eval_seeds, s.env_kwargs, success)))
+        else:
+            # Every level of the ladder on the same seeds; the row's metrics are the levels' means.
+            per = []
+            for h in s.curriculum["levels"]:
+                kw = {**s.env_kwargs, **s.task.level_kwargs(h)}
+                per.append(_means(batch_rollout(pol.act, s.env_id, self.eval_seeds, kw, success)))
+            for k in per[0]:
+                row[k] = float(np.mean([m[k] for m in per]))
+            for h, m in zip(s.curriculum["levels"], per):
+                row[f"{s.task.metric}_{h:g}"] = m[s.task.metric]
         self.evals.append(row)
         _write_csv(s.run_dir / "evaluations.csv", self.evals)
         metric = row[s.task.metric]
@@ -631,8 +751,21 @@ class _Evaluator:
             self.best_score = score
             save_policy(s.run_dir / "best_policy.npz", agent, obs_rms, s.cfg, self.base_doc, s.env_id, s.env_kwargs)
 
-    def log_progress(self, step: int, timers: _Timers, episodes: _Episodes, clipfrac: float, vloss: Any) -> None:
+    def log_progress(
+        self,
+        step: int,
+        timers: _Timers,
+        episodes: _Episodes,
+        clipfrac: float,
+        vloss: Any,
+        cur: LevelCurriculum | None = None,
+    ) -> None:
         recent = episodes.returns[-200:]
+        extra = {}
+        if self.s.task.min_speed is not None:
+            extra["success_rate"] = float(np.mean(episodes.successes[-200:])) if episodes.successes else float("nan")
+        if cur is not None:
+            extra["mean_step_height"] = cur.mean_height()
         self.progress.append(
             {
                 "timesteps": float(step),
@@ -646,8 +779,18 @@ class _Evaluator:
                 "std": float(self.learner.agent.log_std.exp().mean()),
                 "clipfrac": clipfrac,
                 "value_loss": float(vloss) if self.s.epochs else float("nan"),
+                **extra,
             }
         )
+
+
+def _means(r: Mapping[str, np.ndarray]) -> dict[str, float]:
+    """The means of a batch rollout's arrays; the survived flags' mean is the survival (the name
+    of evaluate()'s metric)."""
+    return {
+        ("survival" if k == "survived" else k): float(np.nanmean(v)) if np.isfinite(v).any() else float("nan")
+        for k, v in r.items()
+    }
 
 
 def _update_loop(
@@ -680,11 +823,14 @@ def _update_loop(
             tw = time.perf_counter()
             next_rollout.result()
             rollouts.timers.rollout_wait += time.perf_counter() - tw
-        evaluator.log_progress(step, rollouts.timers, rollouts.episodes, clipfrac, vloss)
+        evaluator.log_progress(step, rollouts.timers, rollouts.episodes, clipfrac, vloss, rollouts.cur)
         if bar is not None:
             last = evaluator.progress[-1]
             bar.update(s.batch)
-            bar.set_postfix(ret=f"{last['episode_return']:.1f}", fall=f"{last['fall_rate']:.3f}")
+            post = {"ret": f"{last['episode_return']:.1f}", "fall": f"{last['fall_rate']:.3f}"}
+            if "mean_step_height" in last:
+                post.update(succ=f"{last['success_rate']:.3f}", h=f"{last['mean_step_height']:.3f}")
+            bar.set_postfix(post)
         if evaluator.due(step):
             evaluator.evaluate(step)
         if not s.overlap and upd + 1 < s.updates:
@@ -755,7 +901,13 @@ def _run_meta(s: _Settings) -> dict[str, Any]:
             "train_members": f"{s.seed * 10_000} + i, i < {s.n}",
             "eval": f"{EVAL_SEED_BASE} + k, k < {s.eval_eps}",
             "test_base": TEST_SEED_BASE,
+            **(
+                {"regroup_g": f"{10**9} + seed * 10**7 + g * {s.n} + i (the curriculum's regrouping g >= 1)"}
+                if s.curriculum
+                else {}
+            ),
         },
+        "curriculum": s.curriculum,
         "command": " ".join([Path(sys.executable).name, "-m", "training.fast", *sys.argv[1:]]),
         "started": s.stamp,
     }

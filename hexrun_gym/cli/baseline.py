@@ -49,26 +49,47 @@ def _baseline(p: argparse.ArgumentParser) -> Callable[[argparse.Namespace], int]
     g.add_argument("--actions", default=None, help="comma-separated components to tune (default all; others stay 0)")
     g.add_argument("--sigma0", type=positive_float, default=0.3, help="CMA-ES initial step size, > 0 (default 0.3)")
     g.add_argument(
-        "--result", default=None, help="result file, resumed if it exists (default <out>/open_loop/<task>.json)"
+        "--result",
+        default=None,
+        help="result file, resumed if it exists (default <out>/open_loop/<task>.json; with --ladder a directory, "
+        "default <out>/open_loop/ladder)",
+    )
+    g.add_argument(
+        "--ladder",
+        action="store_true",
+        help="one search per level of the task's ladder (terrain), each at that level's step height",
     )
 
     def run(args: argparse.Namespace) -> int:
+        if args.ladder and not args.optimize:
+            raise ValueError("--ladder goes with --optimize TASK")
         if args.optimize:
-            from hexrun_gym.eval.open_loop import optimize
+            from hexrun_gym.eval.open_loop import optimize, optimize_ladder
 
-            result = Path(args.result) if args.result else Path(args.out) / "open_loop" / f"{args.optimize}.json"
             subset = [a.strip() for a in args.actions.split(",")] if args.actions else None
-            doc = optimize(
-                args.optimize,
+            kwargs = dict(
                 budget=args.budget,
                 seeds=args.seeds_per_candidate,
                 validation_seeds=args.validation_seeds,
                 subset=subset,
                 sigma0=args.sigma0,
-                out=result,
                 progress=not args.json,
                 seed=args.seed or 1,
             )
+            if args.ladder:
+                directory = Path(args.result) if args.result else Path(args.out) / "open_loop" / "ladder"
+                docs = optimize_ladder(args.optimize, directory, **kwargs)
+                if args.json:
+                    print(json.dumps({"task": args.optimize, "levels": docs}))
+                else:
+                    for d in docs:
+                        print(
+                            f"±{d['settings']['max_step_height']:g}: {d['action']} (validation {d.get('validation')})"
+                        )
+                    print(f"wrote {directory}")
+                return 0
+            result = Path(args.result) if args.result else Path(args.out) / "open_loop" / f"{args.optimize}.json"
+            doc = optimize(args.optimize, out=result, **kwargs)  # type: ignore[arg-type]
             if args.json:
                 print(json.dumps(doc))
             else:

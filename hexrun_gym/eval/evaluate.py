@@ -15,7 +15,12 @@ the time limit) and the length in steps. Each metric is reported as its mean wit
 confidence interval: Student's t for the means, Wilson's score interval for the survival rate
 (:mod:`hexrun_gym.eval.stats`).
 An episode whose distance is not positive has no finite COT; the COT mean is over the others
-(``n`` says how many).
+(``n`` says how many). With ``success`` (a task's :meth:`hexrun_gym.eval.tasks.Task.success`: the
+terrain task's is "survived at a mean speed >= 0.6") the metrics add ``success``, a rate with
+Wilson's interval, the task's main metric::
+
+    from hexrun_gym.eval.tasks import TASKS
+    evaluate(None, "HexRunTerrain-v2", 100, 10_000, success=TASKS["terrain"].success)["metrics"]["success"]
 
 ``hexrun baseline`` (:mod:`hexrun_gym.cli.baseline`) scores the zero action on every condition of :data:`CONDITIONS` (flat
 ground, rough terrain with pushes, steps only, pushes only, speed tracking; in the fixed-step mode,
@@ -37,6 +42,8 @@ from hexrun_gym.envs import CONTROL_DT
 from hexrun_gym.eval.stats import mean_ci, wilson_ci
 
 Policy = Callable[[Any], Any]
+#: A task's success rule: (survived flags, mean speeds) of episodes -> 1.0 / 0.0 per episode.
+Success = Callable[[Any, Any], np.ndarray]
 
 _TERRAIN: dict[str, Any] = {**CONTROL_DT, "healthy_reward": 1.0}
 
@@ -90,13 +97,18 @@ def run_episode(env: Any, policy: Policy, seed: int) -> dict[str, float]:
 
 
 def batch_rollout(
-    policy: Policy, env_id: str, seeds: Sequence[int], env_kwargs: Mapping[str, Any] | None = None
+    policy: Policy,
+    env_id: str,
+    seeds: Sequence[int],
+    env_kwargs: Mapping[str, Any] | None = None,
+    success: Success | None = None,
 ) -> dict[str, np.ndarray]:
     """The first episode from each seed, all at once in one native batch (``gymnasium.make_vec``;
     member i is bit for bit the single env seeded ``seeds[i]``, so the values equal those of
     :func:`run_episode`). ``policy`` maps the (n, obs) batch to (n, act) actions. Returns arrays of
     shape (n,): survived, length, mean_speed, cost_of_transport (NaN without forward progress),
-    speed_error (NaN outside the speed task), return."""
+    speed_error (NaN outside the speed task), return; with ``success`` (a task's rule) also
+    success."""
     import gymnasium as gym
 
     import hexrun_gym  # noqa: F401  (registers the ids)
@@ -127,7 +139,7 @@ def batch_rollout(
         env.close()
     dx, dt = out["x"] - x0, out["t"] - t0
     speed = np.where(dt > 0, dx / np.where(dt > 0, dt, 1.0), 0.0)
-    return {
+    res = {
         "survived": out["survived"],
         "length": steps,
         "mean_speed": speed,
@@ -135,6 +147,9 @@ def batch_rollout(
         "speed_error": np.abs(speed - out["target"]),
         "return": ret,
     }
+    if success is not None:
+        res["success"] = np.asarray(success(res["survived"], speed), float)
+    return res
 
 
 def evaluate(
@@ -147,11 +162,13 @@ def evaluate(
     name: str | None = None,
     max_episode_steps: int | None = None,
     progress: bool = False,
+    success: Success | None = None,
 ) -> dict[str, Any]:
     """Scores ``policy`` (obs → action; None: the zero action) on ``episodes`` episodes of
     ``env_id`` made with ``env_kwargs``, episode i seeded ``seed + i``. Returns a JSON-ready dict:
     the settings, ``metrics`` (each metric of :data:`METRICS` with ``mean``, ``ci95`` = [lo, hi],
-    ``n``; ``std`` for the means) and ``episodes_data`` (the per-episode values)."""
+    ``n``; ``std`` for the means; ``success`` too with a task's ``success`` rule) and
+    ``episodes_data`` (the per-episode values)."""
     import gymnasium as gym
 
     import hexrun_gym  # noqa: F401  (registers the ids)
@@ -176,6 +193,8 @@ def evaluate(
     finally:
         env.close()
     col = {k: [r[k] for r in rows] for k in rows[0]}
+    if success is not None:
+        col["success"] = [float(v) for v in success(col["survived"], col["mean_speed"])]
     metrics = {
         "return": mean_ci(col["return"]),
         "mean_speed": mean_ci(col["mean_speed"]),
@@ -185,6 +204,8 @@ def evaluate(
     }
     if "speed_error" in col:
         metrics["speed_error"] = mean_ci(col["speed_error"])
+    if "success" in col:
+        metrics["success"] = wilson_ci(int(sum(col["success"])), len(rows))
     return {
         "schema": SCHEMA,
         "name": name or env_id,

@@ -45,6 +45,8 @@ SEED_BASE = 2_000_000
 VALIDATION_BASE = 3_000_000
 #: Where the shipped results are.
 DATA_DIR = Path(__file__).resolve().parents[1] / "data" / "open_loop"
+#: The shipped results of the ladder levels (:func:`level_path`).
+LADDER_DIR = DATA_DIR / "ladder"
 #: Target speeds of the speed task's schedule (the task's range 0.6–1.2, every 0.05).
 SPEED_GRID = tuple(round(0.6 + 0.05 * k, 4) for k in range(13))
 #: Efficient task: the speed window around the target within which only the COT counts.
@@ -71,10 +73,13 @@ def rollout_batch(
 def objective(task: Task, r: Mapping[str, np.ndarray], max_steps: int, target: float | None = None) -> np.ndarray:
     """The loss (lower is better) of each row of a :func:`rollout_batch` result for ``task``:
 
-    - survival (terrain): −(mean return), the task's own reward (3 per half stride survived plus
-      the speed, less the actuator cost), which is what the trained policy maximizes. Survival
-      alone is a degenerate target: CMA-ES then finds a gait that hops almost in place
-      (survival 0.98 at speed 0.13, COT 24 on the validation seeds);
+    - success (terrain): −(success rate), the task's main metric (survived at a mean speed >= the
+      task's ``min_speed``); ties are broken by the partial credit of survived episodes below
+      that speed, mean(survived · min(v / min_speed, 1)), weighted 0.5 / seeds so that it never
+      outweighs one more success (CMA-ES ranks candidates: only the order counts). Survival
+      alone is a degenerate target (a gait that hops in place: survival 0.98 at speed 0.13) and
+      the return one that falls more than the paper gait (it runs at 1.7);
+    - survival: −(mean return), the task's reward;
     - cost_of_transport (efficient): the mean COT, plus 5 per unit of mean speed outside
       ±:data:`SPEED_TOLERANCE` of the target and 10 per fall rate;
     - speed_error (one target of the speed schedule): the mean speed error plus 10 per fall rate
@@ -82,6 +87,12 @@ def objective(task: Task, r: Mapping[str, np.ndarray], max_steps: int, target: f
     """
     surv = r["survived"].mean(axis=1)
     fall = 1.0 - surv
+    if task.metric == "success":
+        assert task.min_speed is not None
+        n_seeds = r["survived"].shape[1]
+        rate = task.success(r["survived"], r["mean_speed"]).mean(axis=1)
+        credit = (r["survived"] * np.clip(np.nan_to_num(r["mean_speed"]) / task.min_speed, 0.0, 1.0)).mean(axis=1)
+        return -(rate + 0.5 / n_seeds * credit)
     if task.metric == "survival":
         return -r["return"].mean(axis=1)
     cot = np.nan_to_num(
@@ -155,6 +166,8 @@ class _Scorer:
     def __call__(self, xs: Sequence[Any], seeds: Sequence[int]) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
         acts = np.stack([self.space.expand(np.asarray(x)) for x in xs])
         r = rollout_batch(self.task.env_id, self.env_kwargs, acts, seeds)
+        if self.task.min_speed is not None:
+            r["success"] = self.task.success(r["survived"], r["mean_speed"])
         return acts, r, objective(self.task, r, self.max_steps, self.target)
 
 
@@ -206,16 +219,23 @@ def _generation_row(label: str, gen: int, es: Any, loss: np.ndarray) -> dict[str
 def _final_choice(
     es: Any, best: list[tuple[float, list[float]]], score: _Scorer, validation_seeds: int
 ) -> dict[str, Any]:
-    """The CMA mean and the best candidates, re-scored on fresh training seeds: the best of them."""
+    """The CMA mean, the best candidates, the start and the zero action (the paper gait, where the
+    components not searched are zero), re-scored on fresh training seeds: the best of them. With
+    the zero action among them the answer is never worse than the paper gait on these seeds."""
+    start = score.space.full0[score.space.idx]
     cands = [np.asarray(es.result.xfavorite)] + [np.asarray(x) for _, x in best]
+    cands += [np.zeros(len(score.space.idx)), np.asarray(start, float)]
     acts, r, vloss = score(cands, [VALIDATION_BASE + k for k in range(validation_seeds)])
     k = int(np.argmin(vloss))
+    zero = len(cands) - 2
     return {
         "action": [round(float(v), 6) for v in acts[k]],
         "validation_loss": float(vloss[k]),
+        "zero_action_validation_loss": float(vloss[zero]),
         "validation": {
             m: float(np.nanmean(r[m][k])) if np.isfinite(r[m][k]).any() else None
-            for m in ("survived", "mean_speed", "cost_of_transport", "speed_error", "return")
+            for m in ("survived", "success", "mean_speed", "cost_of_transport", "speed_error", "return")
+            if m in r
         },
         "evaluations": int(es.countevals),
         "names": score.space.names,
@@ -328,20 +348,23 @@ def _optimize_schedule(
     doc["action"] = _interp(sched, 0.5 * (SPEED_GRID[0] + SPEED_GRID[-1]))
 
 
-def _optimize_constant(task: Task, doc: dict[str, Any], common: Mapping[str, Any], state: Path) -> None:
+def _optimize_constant(
+    task: Task, env_kwargs: Mapping[str, Any], doc: dict[str, Any], common: Mapping[str, Any], state: Path, label: str
+) -> None:
     """The terrain and efficient tasks: one search (unless the file already holds its result)."""
     if "action" in doc:
         return
     target = None
     if task.metric == "cost_of_transport":
         target = float(task.env_kwargs["target_speed_range"][0])
-    res = cma_search(task, task.env_kwargs, x0=None, target=target, label=task.name, **common)
+    res = cma_search(task, env_kwargs, x0=None, target=target, label=label, **common)
     doc.update(
         {
             "actions": res["names"],
             "action": res["action"],
             "validation": res["validation"],
             "validation_loss": res["validation_loss"],
+            "zero_action_validation_loss": res["zero_action_validation_loss"],
         }
     )
     state.unlink(missing_ok=True)
@@ -358,11 +381,22 @@ def optimize(
     out: str | Path | None = None,
     progress: bool = True,
     seed: int = 1,
+    max_step_height: float | None = None,
 ) -> dict[str, Any]:
     """Tunes the constant action of ``task_name`` (see :data:`hexrun_gym.eval.tasks.TASKS`) with
-    CMA-ES, ``budget`` candidates (per target speed for the speed task), each scored on ``seeds``
-    training episodes. Writes (and resumes) the JSON result at ``out``; returns it."""
+    CMA-ES, starting from the zero action, ``budget`` candidates (per target speed for the speed
+    task), each scored on ``seeds`` training episodes. ``max_step_height``: at that level of the
+    task's ladder (its :meth:`~hexrun_gym.eval.tasks.Task.level_kwargs`). Writes (and resumes) the
+    JSON result at ``out``; returns it."""
     task = _check_optimize_args(task_name, budget, seeds, validation_seeds, sigma0)
+    env_kwargs = dict(task.env_kwargs)
+    if max_step_height is not None:
+        if not task.ladder:
+            raise ValueError(f"max_step_height: task {task_name!r} has no ladder (allowed for terrain)")
+        h = float(max_step_height)
+        if not (math.isfinite(h) and 0.0 <= h <= 1.0):
+            raise ValueError(f"max_step_height = {max_step_height!r}: allowed [0, 1]")
+        env_kwargs = task.level_kwargs(h)
     path = Path(out) if out is not None else Path(f"{task_name}.json")
     path.parent.mkdir(parents=True, exist_ok=True)
     state = path.with_name(path.name + ".cma.pkl")
@@ -374,6 +408,8 @@ def optimize(
         "sigma0": sigma0,
         "seed": seed,
     }
+    if max_step_height is not None:
+        settings["max_step_height"] = float(max_step_height)
     doc = _resumable_doc(path, task_name, settings)
     log: list[dict[str, Any]] = doc.get("log", [])
     t0 = time.perf_counter()
@@ -394,7 +430,7 @@ def optimize(
             "schema": SCHEMA,
             "task": task_name,
             "env_id": task.env_id,
-            "env_kwargs": dict(task.env_kwargs),
+            "env_kwargs": env_kwargs,
             "settings": settings,
             "objective": objective.__doc__ and _objective_text(task),
         }
@@ -402,7 +438,8 @@ def optimize(
     if task.metric == "speed_error":
         _optimize_schedule(task, doc, common, path, state, log)
     else:
-        _optimize_constant(task, doc, common, state)
+        label = task.name if max_step_height is None else f"{task.name} ±{float(max_step_height):g}"
+        _optimize_constant(task, env_kwargs, doc, common, state, label)
     doc["log"] = log
     doc["status"] = "done"
     doc["seconds"] = round(doc.get("seconds", 0.0) + time.perf_counter() - t0, 1)
@@ -412,6 +449,8 @@ def optimize(
 
 def _objective_text(task: Task) -> str:
     return {
+        "success": f"-(success rate + 0.5 / seeds * mean(survived * min(v / {task.min_speed}, 1))): the task's "
+        f"success (survived at mean speed >= {task.min_speed}), ties broken by the survivors' speed",
         "survival": "-(mean return): the task's reward",
         "cost_of_transport": f"mean COT + 5 * max(|mean speed - v*| - {SPEED_TOLERANCE}, 0) + 10 * fall rate",
         "speed_error": "mean |v - v*| + 10 * fall rate + 0.001 * COT, per target speed",
@@ -474,6 +513,33 @@ class OpenLoopPolicy:
         return schedule_action(self.schedule, o[..., self._target_index]).astype(np.float32)
 
     __call__ = act
+
+
+def level_path(task: str, max_step_height: float, directory: str | Path | None = None) -> Path:
+    """The result file of a ladder level: ``<directory>/<task>-<h>.json`` (default the shipped
+    :data:`LADDER_DIR`), h with two decimals."""
+    return Path(directory if directory is not None else LADDER_DIR) / f"{task}-{float(max_step_height):.2f}.json"
+
+
+def optimize_ladder(task_name: str, directory: str | Path, **kwargs: Any) -> list[dict[str, Any]]:
+    """:func:`optimize` at every level of the task's ladder, each level's result in
+    :func:`level_path` of ``directory`` (resumed as :func:`optimize` resumes); returns them."""
+    from hexrun_gym.eval.tasks import get
+
+    task = get(task_name)
+    if not task.ladder:
+        raise ValueError(f"task {task_name!r} has no ladder (allowed for terrain)")
+    return [
+        optimize(task_name, out=level_path(task_name, h, directory), max_step_height=h, **kwargs) for h in task.ladder
+    ]
+
+
+def load_level(task: str, max_step_height: float) -> OpenLoopPolicy:
+    """The shipped best constant gait of a ladder level (tuned at that level)."""
+    p = level_path(task, max_step_height)
+    if not p.exists():
+        raise ValueError(f"no open-loop result for task {task!r} at max_step_height = {max_step_height} ({p.name})")
+    return OpenLoopPolicy(json.loads(p.read_text()))
 
 
 def load(task: str, path: str | Path | None = None) -> OpenLoopPolicy:

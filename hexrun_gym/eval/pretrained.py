@@ -14,7 +14,9 @@ action it is a residual on (the task's best open-loop gait) and the training con
 Acting is plain numpy: torch is needed to train, not to run a shipped policy.
 
 ``hexrun evaluate --pretrained TASK`` scores the paper gait, the best open-loop gait and the shipped
-policy with :func:`hexrun_gym.eval.evaluate.evaluate` on the same seeds (:func:`compare`).
+policy with :func:`hexrun_gym.eval.evaluate.evaluate` on the same seeds (:func:`compare`);
+``--ladder`` does so at every level of the task's terrain ladder, the open-loop column then the
+constant gait tuned at that level (:func:`ladder`).
 """
 
 from __future__ import annotations
@@ -119,13 +121,18 @@ def compare(
     "open_loop_best": M, "trained": M}}`` with M the evaluations' ``metrics``."""
     from hexrun_gym.eval import open_loop
     from hexrun_gym.eval.evaluate import evaluate
+    from hexrun_gym.eval.tasks import get
 
+    t = get(task)
     pol = policy if policy is not None else load(task)
     ol = open_loop.load(task)
     kw = pol.env_kwargs
     runs = {"paper_gait": None, "open_loop_best": ol.act, "trained": pol.act}
+    success = t.success if t.min_speed is not None else None
     results = {
-        name: evaluate(p, pol.env_id, episodes, seed_base, kw, name=name, progress=progress)["metrics"]
+        name: evaluate(p, pol.env_id, episodes, seed_base, kw, name=name, progress=progress, success=success)[
+            "metrics"
+        ]
         for name, p in runs.items()
     }
     return {
@@ -139,6 +146,116 @@ def compare(
     }
 
 
+#: The columns of every comparison, in order, with their labels.
+COLUMNS = {
+    "paper_gait": "paper gait (zero action)",
+    "open_loop_best": "best open-loop gait",
+    "trained": "trained policy",
+}
+
+
+def ladder(
+    task: str = "terrain",
+    episodes: int = 500,
+    seed_base: int = TEST_SEED_BASE,
+    *,
+    policy: Policy | None = None,
+    progress: bool = False,
+) -> dict[str, Any]:
+    """At every level h of the task's ladder (:attr:`hexrun_gym.eval.tasks.Task.ladder`): the paper
+    gait, the constant gait tuned at that level (:func:`hexrun_gym.eval.open_loop.load_level`) and
+    the trained policy (the shipped one, or ``policy``), each scored by
+    :func:`hexrun_gym.eval.evaluate.evaluate` on episodes seeded ``seed_base + i`` in the env made
+    with the level's settings. Returns ``{"task", "episodes", "seed_base", "main_metric",
+    "levels": [{"max_step_height": h, "env_id", "env_kwargs", "results": {"paper_gait": M,
+    "open_loop_best": M, "trained": M}}, ...]}``, M an evaluation's ``metrics``."""
+    from hexrun_gym.eval import open_loop
+    from hexrun_gym.eval.evaluate import evaluate
+    from hexrun_gym.eval.tasks import get
+
+    t = get(task)
+    if not t.ladder:
+        raise ValueError(f"task {task!r} has no ladder (allowed: terrain)")
+    pol = policy if policy is not None else load(task)
+    success = t.success if t.min_speed is not None else None
+    levels = []
+    for h in t.ladder:
+        kw = {**pol.env_kwargs, **t.level_kwargs(h)}
+        runs = {"paper_gait": None, "open_loop_best": open_loop.load_level(task, h).act, "trained": pol.act}
+        results = {
+            name: evaluate(
+                p, pol.env_id, episodes, seed_base, kw, name=f"{name} ±{h:g}", progress=progress, success=success
+            )["metrics"]
+            for name, p in runs.items()
+        }
+        levels.append({"max_step_height": h, "env_id": pol.env_id, "env_kwargs": kw, "results": results})
+    return {"task": task, "episodes": episodes, "seed_base": seed_base, "main_metric": t.metric, "levels": levels}
+
+
+def ladder_table(report: Mapping[str, Any]) -> str:
+    """A markdown table of a :func:`ladder` report: per level and column the main metric, survival,
+    mean speed and COT (mean [95 % CI])."""
+    main = str(report.get("main_metric") or "success")
+    keys = [(main, 3), ("survival", 3), ("mean_speed", 3), ("cost_of_transport", 4)]
+    head = f"| steps up to ±h (h0) | {report['episodes']} held-out seeds | {main} (main) | survival | mean speed | COT |"
+    lines = [head, "|---|---|---|---|---|---|"]
+    for lv in report["levels"]:
+        for c, label in COLUMNS.items():
+            m = lv["results"][c]
+            cells = [_cell(m[k], d) if k in m else "—" for k, d in keys]
+            lines.append(f"| {lv['max_step_height']:g} | {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def separated(a: Mapping[str, Any], b: Mapping[str, Any], higher_is_better: bool = True) -> bool:
+    """Whether metric ``a``'s 95 % interval lies entirely on the better side of ``b``'s."""
+    (alo, ahi), (blo, bhi) = a["ci95"], b["ci95"]
+    return bool(alo > bhi) if higher_is_better else bool(ahi < blo)
+
+
+def ladder_verdicts(report: Mapping[str, Any]) -> list[str]:
+    """One line per level: whether the trained policy's interval of the main metric lies above
+    both baselines' (the ladder's target from ±0.35 up)."""
+    main = str(report.get("main_metric") or "success")
+    out = []
+    for lv in report["levels"]:
+        r = lv["results"]
+        above = [c for c in ("paper_gait", "open_loop_best") if separated(r["trained"][main], r[c][main])]
+        word = "above both baselines" if len(above) == 2 else f"above {', '.join(above) or 'neither baseline'}"
+        out.append(f"±{lv['max_step_height']:g}: trained {main} {r['trained'][main]['mean']:.3f}, {word}")
+    return out
+
+
+def plot_ladder(report: Mapping[str, Any], path: str | Path) -> Path:
+    """Success and survival against the step height, one line per column with its 95 % interval
+    (the matplotlib extra)."""
+    from hexrun_gym.optional import require
+
+    matplotlib = require("matplotlib", "the ladder plot")
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    main = str(report.get("main_metric") or "success")
+    hs = [lv["max_step_height"] for lv in report["levels"]]
+    fig, axes = plt.subplots(1, 2, figsize=(8.0, 3.2), constrained_layout=True, sharey=True)
+    for ax, key in zip(axes, (main, "survival")):
+        for c, label in COLUMNS.items():
+            ms = [lv["results"][c][key] for lv in report["levels"]]
+            mu = np.array([m["mean"] for m in ms], float)
+            lo = np.array([m["ci95"][0] for m in ms], float)
+            hi = np.array([m["ci95"][1] for m in ms], float)
+            (line,) = ax.plot(hs, mu, marker="o", label=label)
+            ax.fill_between(hs, lo, hi, color=line.get_color(), alpha=0.2)
+        ax.set_xlabel("steps up to ±h (h0)")
+        ax.set_title(f"{key} ({report['episodes']} held-out seeds, 95 % CI)", fontsize=9)
+        ax.set_ylim(0.0, 1.02)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8, loc="lower left")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
 def _main_metric(task: str) -> str:
     from hexrun_gym.eval.tasks import get
 
@@ -148,6 +265,7 @@ def _main_metric(task: str) -> str:
 def table(report: Mapping[str, Any]) -> str:
     """A markdown table of a :func:`compare` report: one row per metric, mean [95 % CI]."""
     labels = {
+        "success": "success (survived at mean speed >= 0.6)",
         "survival": "survival",
         "speed_error": "speed error abs(v̄ − v*)",
         "cost_of_transport": "COT",
@@ -170,7 +288,7 @@ def table(report: Mapping[str, Any]) -> str:
     for k in keys:
         if not all(k in res[c] for c in cols):
             continue
-        digits = {"return": 1, "length": 1, "survival": 3, "speed_error": 4, "cost_of_transport": 4}.get(k, 3)
+        digits = {"return": 1, "length": 1, "speed_error": 4, "cost_of_transport": 4}.get(k, 3)
 
         cells = [_cell(res[c][k], digits) for c in cols]
         name = labels[k] + (" (main)" if k == main else "")
@@ -185,9 +303,21 @@ def _cell(m: Mapping[str, Any], digits: int) -> str:
     return f"{m['mean']:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
 
 
-def report(task: str, episodes: int = 500, seed_base: int = TEST_SEED_BASE, as_json: bool = False) -> dict[str, Any]:
+def report(
+    task: str, episodes: int = 500, seed_base: int = TEST_SEED_BASE, as_json: bool = False, ladder_mode: bool = False
+) -> dict[str, Any]:
     """Runs :func:`compare` and prints its table (or, with ``as_json``, one JSON object
-    ``{"task", ..., "results": {"paper_gait": M, "open_loop_best": M, "trained": M}}``)."""
+    ``{"task", ..., "results": {"paper_gait": M, "open_loop_best": M, "trained": M}}``); with
+    ``ladder_mode`` :func:`ladder` and its table (or its JSON object ``{"task", "levels": [...]}``)."""
+    if ladder_mode:
+        lad = ladder(task, episodes, seed_base, progress=not as_json)
+        if as_json:
+            print(json.dumps(lad))
+        else:
+            print(f"{task} ladder: seeds {seed_base} + i, i < {episodes} at every level\n")
+            print(ladder_table(lad))
+            print("\n" + "\n".join(ladder_verdicts(lad)))
+        return lad
     rep = compare(task, episodes, seed_base, progress=not as_json)
     if as_json:
         print(json.dumps(rep))

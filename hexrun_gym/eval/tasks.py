@@ -6,7 +6,9 @@ The open-loop optimizer (``hexrun baseline --optimize``), the shipped policies
 
     from hexrun_gym.eval.tasks import TASKS
     TASKS["terrain"].env_id        # "HexRunTerrain-v2"
-    TASKS["terrain"].metric        # "survival" (higher is better)
+    TASKS["terrain"].metric        # "success" (higher is better): survived at mean speed >= 0.6
+    TASKS["terrain"].ladder        # (0.25, 0.35, ...): the step heights of the terrain ladder
+    TASKS["terrain"].level_kwargs(0.45)   # {"max_step_height": 0.45, "max_level": 1.35}
 
 The env settings themselves (half-stride decisions, 50 decisions per episode, the healthy reward of
 the terrain task, the distance tracking of the speed task) are the registered settings of the latest
@@ -18,6 +20,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from typing import Any
+
+import numpy as np
 
 
 @dataclass(frozen=True)
@@ -31,6 +35,25 @@ class Task:
     metric: str = "return"
     higher_is_better: bool = True
     description: str = ""
+    #: The success of an episode (the ``success`` metric): it survived the horizon (no fall) at a
+    #: mean speed (distance / time) of at least ``min_speed``. Neither hopping in place nor
+    #: running fast and falling succeeds. None: the task has no success metric.
+    min_speed: float | None = None
+    #: The step heights (h0) of the task's terrain ladder, easiest first (empty: no ladder).
+    ladder: tuple[float, ...] = ()
+
+    def success(self, survived: Any, mean_speed: Any) -> np.ndarray:
+        """Per episode, 1.0 where it survived at a mean speed >= :attr:`min_speed`, else 0.0."""
+        if self.min_speed is None:
+            raise ValueError(f"task {self.name!r} has no success metric")
+        ok = (np.asarray(survived, float) > 0.5) & (np.nan_to_num(np.asarray(mean_speed, float)) >= self.min_speed)
+        return ok.astype(float)
+
+    def level_kwargs(self, max_step_height: float) -> dict[str, Any]:
+        """The env settings of a ladder level: steps up to ±``max_step_height`` and ground levels
+        within ±max(0.75, 3·``max_step_height``) (0.75 is the id's default), on top of the task's."""
+        h = float(max_step_height)
+        return {**self.env_kwargs, "max_step_height": h, "max_level": round(max(0.75, 3.0 * h), 6)}
 
 
 #: The tasks by name.
@@ -39,9 +62,12 @@ TASKS: dict[str, Task] = {
         "terrain",
         "HexRunTerrain-v2",
         {},
-        "survival",
+        "success",
         True,
-        "rough terrain (steps up to ±25 % h0, pushes up to 1 m g): survive the 50 half strides",
+        "rough terrain (steps up to ±25 % h0, pushes up to 1 m g): survive the 50 half strides at a mean "
+        "speed >= 0.6; the ladder raises the steps to ±0.65 h0",
+        min_speed=0.6,
+        ladder=(0.25, 0.35, 0.45, 0.55, 0.65),
     ),
     "speed": Task(
         "speed",
