@@ -72,7 +72,13 @@ def test_open_loop_search_is_never_worse_than_the_zero_action(tmp_path) -> None:
     # One CMA-ES generation on 4 seeds: its candidates are noise, the answer still never loses to
     # the paper gait on the validation seeds (training seeds too).
     doc = open_loop.optimize(
-        "terrain", budget=10, seeds=4, validation_seeds=16, out=tmp_path / "t.json", progress=False, max_step_height=0.55
+        "terrain",
+        budget=10,
+        seeds=4,
+        validation_seeds=16,
+        out=tmp_path / "t.json",
+        progress=False,
+        max_step_height=0.55,
     )
     assert doc["env_kwargs"] == TERRAIN.level_kwargs(0.55)
     assert doc["validation_loss"] <= doc["zero_action_validation_loss"]
@@ -172,16 +178,18 @@ def test_fast_trainer_evaluates_every_level(tmp_path) -> None:
     cfg.update(hidden=[8, 8], curriculum={"levels": [0.25, 0.45], "regroup_every": 1})
     cfg["eval"] = {"freq": 512, "episodes": 2}
     run = fast.train(cfg, tmp_path / "run")
-    rows = list(csv.DictReader(open(run / "evaluations.csv")))
+    rows = list(csv.DictReader((run / "evaluations.csv").read_text().splitlines()))
     assert {"success", "success_0.25", "success_0.45", "survival"} <= set(rows[-1])
-    prog = list(csv.DictReader(open(run / "progress.csv")))
+    prog = list(csv.DictReader((run / "progress.csv").read_text().splitlines()))
     assert "mean_step_height" in prog[-1] and (run / "best_policy.npz").exists()
 
 
 def test_evaluate_ladder_json(capsys) -> None:
     from hexrun_gym.cli import main
 
-    assert main(["evaluate", "--pretrained", "terrain", "--ladder", "--episodes", "2", "--seed-base", "5", "--json"]) == 0
+    assert (
+        main(["evaluate", "--pretrained", "terrain", "--ladder", "--episodes", "2", "--seed-base", "5", "--json"]) == 0
+    )
     doc = json.loads(capsys.readouterr().out)
     assert doc["task"] == "terrain" and [lv["max_step_height"] for lv in doc["levels"]] == list(TERRAIN.ladder)
     for lv in doc["levels"]:

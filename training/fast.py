@@ -208,7 +208,9 @@ class NativeBatch:
         from hexrun_gym import _hexrun
 
         if sum(int(c) for c, _ in groups) != self.n or any(int(c) < 0 for c, _ in groups):
-            raise ValueError(f"groups of {[int(c) for c, _ in groups]} members: allowed counts >= 0 summing to {self.n}")
+            raise ValueError(
+                f"groups of {[int(c) for c, _ in groups]} members: allowed counts >= 0 summing to {self.n}"
+            )
         self.slices, self.cores, self.part_group = [], [], []
         lo = 0
         for g, (count, extra) in enumerate(groups):

@@ -102,8 +102,10 @@ def _ladder(args: argparse.Namespace, run_dir: Any, pol: Any, steps: int, t0: fl
     (run_dir / "ladder.json").write_text(json.dumps(report, indent=1) + "\n")
     tab = pretrained.ladder_table(report)
     (run_dir / "ladder.md").write_text(tab + "\n")
-    print(f"\n{pol.env_id} ladder, trained {steps:,} steps; seeds {report['seed_base']} + i, i < {args.episodes}; "
-          "mean [95 % CI]\n")
+    print(
+        f"\n{pol.env_id} ladder, trained {steps:,} steps; seeds {report['seed_base']} + i, i < {args.episodes}; "
+        "mean [95 % CI]\n"
+    )
     print(tab)
     print()
     print("\n".join(pretrained.ladder_verdicts(report)))

@@ -6,6 +6,7 @@ the best open-loop gait) as dashed lines.
 
     python -m training.plot runs/terrain-... docs/training/terrain.png
     python -m training.plot runs/fast-terrain-... docs/training/fast-terrain.png
+    python -m training.plot runs/makerun/ladder.json docs/figures/ladder.png   # a ladder report
 """
 
 from __future__ import annotations
@@ -150,7 +151,7 @@ def plot_run(
 
 def main(argv: Sequence[str] | None = None) -> None:
     p = argparse.ArgumentParser(prog="python -m training.plot", description=__doc__.split("\n\n")[0])
-    p.add_argument("run_dir")
+    p.add_argument("run_dir", help="a run directory, or a ladder report (ladder.json)")
     p.add_argument("out", help="the PNG to write")
     p.add_argument("--title")
     p.add_argument(
@@ -159,6 +160,14 @@ def main(argv: Sequence[str] | None = None) -> None:
         help=f"metrics of the third panel, comma-separated ({', '.join(EVAL_KEYS)})",
     )
     args = p.parse_args(argv)
+    src = Path(args.run_dir)
+    if src.suffix == ".json":
+        # A ladder report (training.main's ladder.json, evaluate --ladder --json): success and
+        # survival against the step height, per column.
+        from hexrun_gym.eval.pretrained import plot_ladder
+
+        print("wrote", plot_ladder(json.loads(src.read_text()), args.out))
+        return
     print("wrote", plot_run(args.run_dir, args.out, args.title, args.eval_keys.split(",")))
 
 

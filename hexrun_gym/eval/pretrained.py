@@ -130,9 +130,7 @@ def compare(
     runs = {"paper_gait": None, "open_loop_best": ol.act, "trained": pol.act}
     success = t.success if t.min_speed is not None else None
     results = {
-        name: evaluate(p, pol.env_id, episodes, seed_base, kw, name=name, progress=progress, success=success)[
-            "metrics"
-        ]
+        name: evaluate(p, pol.env_id, episodes, seed_base, kw, name=name, progress=progress, success=success)["metrics"]
         for name, p in runs.items()
     }
     return {
@@ -197,7 +195,9 @@ def ladder_table(report: Mapping[str, Any]) -> str:
     mean speed and COT (mean [95 % CI])."""
     main = str(report.get("main_metric") or "success")
     keys = [(main, 3), ("survival", 3), ("mean_speed", 3), ("cost_of_transport", 4)]
-    head = f"| steps up to ±h (h0) | {report['episodes']} held-out seeds | {main} (main) | survival | mean speed | COT |"
+    head = (
+        f"| steps up to ±h (h0) | {report['episodes']} held-out seeds | {main} (main) | survival | mean speed | COT |"
+    )
     lines = [head, "|---|---|---|---|---|---|"]
     for lv in report["levels"]:
         for c, label in COLUMNS.items():

@@ -65,9 +65,9 @@ TASKS: dict[str, Task] = {
         "success",
         True,
         "rough terrain (steps up to ±25 % h0, pushes up to 1 m g): survive the 50 half strides at a mean "
-        "speed >= 0.6; the ladder raises the steps to ±0.65 h0",
+        "speed >= 0.6; the ladder raises the steps to ±0.75 h0",
         min_speed=0.6,
-        ladder=(0.25, 0.35, 0.45, 0.55, 0.65),
+        ladder=(0.25, 0.35, 0.45, 0.55, 0.65, 0.75),
     ),
     "speed": Task(
         "speed",
