@@ -10,6 +10,11 @@ ships the three tasks' results)::
     {"task": "terrain", "env_id": "HexRunTerrain-v2", "env_kwargs": {},
      "actions": ["frequency", ...], "action": [0.12, ...], ...}
 
+The terrain task's ladder has one result per level, each tuned at that level's step height
+(``hexrun baseline --optimize terrain --ladder``; shipped in ``hexrun_gym/data/open_loop/ladder/``,
+read by :func:`load_level`). Every search starts from the zero action and re-scores it among its
+finalists: the answer is never worse than the paper gait on the validation seeds.
+
 For the speed task the open-loop answer is a schedule: the best constant action for each target
 speed of a grid, ``{"schedule": {"target_speed": [...], "action": [[...], ...]}}``, interpolated
 linearly in the target speed (read from the observation: still blind to the state).
