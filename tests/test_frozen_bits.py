@@ -42,7 +42,9 @@ EXPECTED: dict[str, str] = {
     "fixed_point": "42ca1d4a449417dc",
     "shipped/efficient": "ebd8adb7c9c6045a",
     "shipped/speed": "39133aa01f1af82d",
-    "shipped/terrain": "fabf140bb77d1b0c",
+    # Recorded again with the terrain ladder: a new shipped policy, trained across the ladder, a
+    # re-searched open-loop gait (the success metric) and the success metric in the results.
+    "shipped/terrain": "4b4191e9e6eb4fe5",
     "single/flat_control_dt": "65aae8e00b49f0de",
     "single/flat_half_stride": "39c373b4a8223d0c",
     "single/speed_control_dt": "7ad20523bef75ba6",

@@ -204,8 +204,12 @@ def test_evaluate_ladder_json(capsys) -> None:
     assert main(["evaluate", "--pretrained", "terrain", "--ladder", "--episodes", "1"]) == 0
     out = capsys.readouterr().out
     assert "| 0.45 | trained policy |" in out and "success (main)" in out
-    assert main(["evaluate", "--pretrained", "speed", "--ladder", "--episodes", "1"]) == 2
-    assert "no ladder" in capsys.readouterr().err
+    # A one-line error, exit status 2 (the training package's parser exits, the wheel's returns 2).
+    try:
+        status = main(["evaluate", "--pretrained", "speed", "--ladder", "--episodes", "1"])
+    except SystemExit as e:
+        status = e.code  # type: ignore[assignment]
+    assert status == 2 and "no ladder" in capsys.readouterr().err
 
 
 def test_ladder_verdicts_and_plot(tmp_path) -> None:
