@@ -21,7 +21,7 @@ common:
   switch_interval: 0.0002
 terrain:
   total_timesteps: 3000000
-  # Across the terrain ladder (hexrun_gym.eval.tasks: steps up to ±0.25 … ±0.65 h0): a member
+  # Across the terrain ladder (hexrun_gym.eval.tasks: steps up to ±0.25 … ±0.75 h0): a member
   # moves up a level when its episode succeeds, down when it fails (training/curriculum.py); the
   # batch is regrouped by level every 6 rollouts. A residual on the paper gait (the zero action):
   # the constant gaits tuned per level differ from level to level.
