@@ -591,7 +591,8 @@ class _Rollouts:
 
         from training.actor_critic import LOG_SQRT_2PI
 
-        if self.cur is not None and self.rollouts_done and self.rollouts_done % self.s.curriculum["regroup_every"] == 0:
+        every = self.s.curriculum["regroup_every"] if self.s.curriculum is not None else 0
+        if self.cur is not None and self.rollouts_done and self.rollouts_done % every == 0:
             self._regroup()
         self.rollouts_done += 1
         t_steps, parts = self.s.t_steps, len(self.env.slices)
