@@ -15,7 +15,12 @@ the time limit) and the length in steps. Each metric is reported as its mean wit
 confidence interval: Student's t for the means, Wilson's score interval for the survival rate
 (:mod:`hexrun_gym.eval.stats`).
 An episode whose distance is not positive has no finite COT; the COT mean is over the others
-(``n`` says how many).
+(``n`` says how many). With ``success`` (a task's :meth:`hexrun_gym.eval.tasks.Task.success`: the
+terrain task's is "survived at a mean speed >= 0.6") the metrics add ``success``, a rate with
+Wilson's interval, the task's main metric::
+
+    from hexrun_gym.eval.tasks import TASKS
+    evaluate(None, "HexRunTerrain-v2", 100, 10_000, success=TASKS["terrain"].success)["metrics"]["success"]
 
 The speed task with changing targets (``command_interval`` on, ``HexRunSpeed-v4``) adds its main
 metric, ``tracking_error``: the mean over the episode's H decisions (H = ``max_episode_steps``) of
@@ -43,6 +48,8 @@ from hexrun_gym.envs import CONTROL_DT
 from hexrun_gym.eval.stats import mean_ci, wilson_ci
 
 Policy = Callable[[Any], Any]
+#: A task's success rule: (survived flags, mean speeds) of episodes -> 1.0 / 0.0 per episode.
+Success = Callable[[Any, Any], np.ndarray]
 
 _TERRAIN: dict[str, Any] = {**CONTROL_DT, "healthy_reward": 1.0}
 
@@ -133,14 +140,18 @@ def run_episode(env: Any, policy: Policy, seed: int) -> dict[str, float]:
 
 
 def batch_rollout(
-    policy: Policy, env_id: str, seeds: Sequence[int], env_kwargs: Mapping[str, Any] | None = None
+    policy: Policy,
+    env_id: str,
+    seeds: Sequence[int],
+    env_kwargs: Mapping[str, Any] | None = None,
+    success: Success | None = None,
 ) -> dict[str, np.ndarray]:
     """The first episode from each seed, all at once in one native batch (``gymnasium.make_vec``;
     member i is bit for bit the single env seeded ``seeds[i]``, so the values equal those of
     :func:`run_episode`). ``policy`` maps the (n, obs) batch to (n, act) actions. Returns arrays of
     shape (n,): survived, length, mean_speed, cost_of_transport (NaN without forward progress),
     speed_error (NaN outside the speed task and with changing targets), return; with changing
-    targets also tracking_error."""
+    targets also tracking_error; with ``success`` (a task's rule) also success."""
     import gymnasium as gym
 
     import hexrun_gym  # noqa: F401  (registers the ids)
@@ -187,6 +198,8 @@ def batch_rollout(
         # The episode's mean speed against its last target means nothing with changing targets.
         res["speed_error"] = np.full(n, np.nan)
         res["tracking_error"] = tracking_error(errors, steps, fell, out["target"], horizon(env_id, env_kwargs))
+    if success is not None:
+        res["success"] = np.asarray(success(res["survived"], speed), float)
     return res
 
 
@@ -200,11 +213,13 @@ def evaluate(
     name: str | None = None,
     max_episode_steps: int | None = None,
     progress: bool = False,
+    success: Success | None = None,
 ) -> dict[str, Any]:
     """Scores ``policy`` (obs → action; None: the zero action) on ``episodes`` episodes of
     ``env_id`` made with ``env_kwargs``, episode i seeded ``seed + i``. Returns a JSON-ready dict:
     the settings, ``metrics`` (each metric of :data:`METRICS` with ``mean``, ``ci95`` = [lo, hi],
-    ``n``; ``std`` for the means) and ``episodes_data`` (the per-episode values)."""
+    ``n``; ``std`` for the means; ``success`` too with a task's ``success`` rule) and
+    ``episodes_data`` (the per-episode values)."""
     import gymnasium as gym
 
     import hexrun_gym  # noqa: F401  (registers the ids)
@@ -229,6 +244,8 @@ def evaluate(
     finally:
         env.close()
     col = {k: [r[k] for r in rows] for k in rows[0]}
+    if success is not None:
+        col["success"] = [float(v) for v in success(col["survived"], col["mean_speed"])]
     metrics = {
         "return": mean_ci(col["return"]),
         "mean_speed": mean_ci(col["mean_speed"]),
@@ -240,6 +257,8 @@ def evaluate(
         metrics["speed_error"] = mean_ci(col["speed_error"])
     if "tracking_error" in col:
         metrics["tracking_error"] = mean_ci(col["tracking_error"])
+    if "success" in col:
+        metrics["success"] = wilson_ci(int(sum(col["success"])), len(rows))
     return {
         "schema": SCHEMA,
         "name": name or env_id,
