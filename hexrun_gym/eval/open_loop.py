@@ -240,7 +240,15 @@ def _final_choice(
         "zero_action_validation_loss": float(vloss[zero]),
         "validation": {
             m: float(np.nanmean(r[m][k])) if np.isfinite(r[m][k]).any() else None
-            for m in ("survived", "success", "mean_speed", "cost_of_transport", "speed_error", "tracking_error", "return")
+            for m in (
+                "survived",
+                "success",
+                "mean_speed",
+                "cost_of_transport",
+                "speed_error",
+                "tracking_error",
+                "return",
+            )
             if m in r
         },
         "evaluations": int(es.countevals),
