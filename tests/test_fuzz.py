@@ -363,7 +363,7 @@ def test_fuzz_state_geometry(saved_state: tuple[Any, bytes, bytes], data: st.Dat
     assert math.isfinite(float(r))
 
 
-# ---- issue 25: the vector env takes the actions the single env takes, CLI numbers ---------------
+# ---- the vector env takes the actions the single env takes, CLI numbers -------------------------
 
 EXAMPLES.update({"vector_actions": 600, "cli_numbers": 600})
 
@@ -470,7 +470,7 @@ def test_fuzz_cli_numbers(capsys: pytest.CaptureFixture[str], flag: tuple[str, s
         assert isinstance(v, float) and math.isfinite(v) and v > lo, (text, v)
 
 
-# ---- issue 25: render sizes -----------------------------------------------------------------------
+# ---- render sizes ---------------------------------------------------------------------------------
 
 
 #: The largest render_fps the envs take.

@@ -1,4 +1,4 @@
-"""Long and large calls (issue 25, items 1-5): sizes are checked before anything is allocated,
+"""Long and large calls: sizes are checked before anything is allocated,
 every call that can run for seconds stops on Ctrl-C with a KeyboardInterrupt, no wait for an
 apex is unbounded, and a forked child can use the thread pools.
 

@@ -1,4 +1,4 @@
-"""Issue 25, hostile input (items 9, 13, 14, 15): sampling does not change the dynamics; the
+"""Hostile input: sampling does not change the dynamics; the
 vector env, the SB3 adapter and the research API refuse what the single env refuses; the CLI
 refuses bad arguments in one line (exit 2) before any work and ignores nothing silently; the
 documented ranges are the code's."""
