@@ -1,5 +1,5 @@
 """The terrain ladder: the task's success metric, the levels' settings, the open-loop search that
-includes the zero action, the trainer's level curriculum and its per-level batches, and
+includes the zero action, the trainer's level curriculum and its per-member levels, and
 ``hexrun evaluate --pretrained terrain --ladder``. Smoke sizes only (docs/training.md has the runs)."""
 
 from __future__ import annotations
@@ -116,49 +116,80 @@ def test_level_curriculum_moves_members_up_and_down() -> None:
 
     cur = LevelCurriculum.start(8, (0.25, 0.35, 0.45, 0.55))
     assert cur.level.tolist() == [0, 0, 1, 1, 2, 2, 3, 3] and cur.counts().tolist() == [2, 2, 2, 2]
-    cur.record(np.array([0, 1, 3, 6, 7]), np.array([True, False, True, True, False]))
-    assert cur.wanted.tolist() == [1, 0, 1, 2, 2, 2, 3, 2]  # up, down (floor), up, up (ceiling), down
-    assert cur.level.tolist() == [0, 0, 1, 1, 2, 2, 3, 3]  # nothing moves before the regrouping
-    cur.record(np.array([0]), np.array([False]))  # the last finished episode counts
-    assert cur.regroup().tolist() == [2, 1, 4, 1]
-    assert cur.level.tolist() == sorted(cur.level.tolist()) and np.array_equal(cur.wanted, cur.level)
+    moved = cur.record(np.array([0, 1, 3, 6, 7]), np.array([True, False, True, True, False]))
+    assert cur.level.tolist() == [1, 0, 1, 2, 2, 2, 3, 2]  # up, down (floor), up, up (ceiling), down
+    assert moved.tolist() == [0, 3, 7]  # the floor's and the ceiling's members stay
+    assert cur.heights(moved).tolist() == [0.35, 0.45, 0.45]
+    assert cur.record(np.array([0]), np.array([False])).tolist() == [0] and cur.level[0] == 0
     assert LevelCurriculum.start(4, (0.25, 0.35), "bottom").counts().tolist() == [4, 0]
     assert settings(None, TERRAIN.ladder) is None
     assert settings({}, TERRAIN.ladder)["levels"] == list(TERRAIN.ladder)
-    for bad in ({"levels": [0.5, 0.3]}, {"regroup_every": 0}, {"start": "top"}, {"speed": 1}, "yes"):
+    for bad in ({"levels": [0.5, 0.3]}, {"regroup_every": 6}, {"start": "top"}, {"speed": 1}, "yes"):
         with pytest.raises(ValueError, match="curriculum"):
             settings(bad, TERRAIN.ladder)  # type: ignore[arg-type]
 
 
-def test_native_batch_groups_run_each_levels_single_env() -> None:
+def _level(h: float) -> tuple[float, float]:
+    kw = TERRAIN.level_kwargs(h)
+    return kw["max_step_height"], kw["max_level"]
+
+
+def test_native_batch_levels_run_each_levels_single_env() -> None:
+    """Each member of a batch built at the top level and reset at its own level runs as the single
+    env made with that level's settings; a member re-levelled later runs as that env too, and its
+    neighbours are untouched."""
     from training.fast import NativeBatch
 
-    groups = [(2, TERRAIN.level_kwargs(0.25)), (0, TERRAIN.level_kwargs(0.35)), (3, TERRAIN.level_kwargs(0.55))]
-    nb = NativeBatch("HexRunTerrain-v2", 5, 70, groups=groups)
-    assert [(sl.start, sl.stop) for sl in nb.slices] == [(0, 2), (2, 5)] and nb.part_group == [0, 2]
-    nb.reset()
+    heights = [0.25, 0.25, 0.35, 0.55, 0.55]
+    nb = NativeBatch("HexRunTerrain-v2", 5, 70, 2, **TERRAIN.level_kwargs(0.55))
+    nb.reset([_level(h) for h in heights])
     act = np.full((5, NUM_ACTIONS), -0.1, np.float32)
-    for _ in range(6):
-        for p, sl in enumerate(nb.slices):
-            nb.step(p, np.ascontiguousarray(act[sl]))
-    obs = np.concatenate(nb.obs)
-    for i, kw in enumerate([groups[0][1]] * 2 + [groups[2][1]] * 3):
-        env = gym.make("HexRunTerrain-v2", **kw)
+
+    def run(steps: int) -> np.ndarray:
+        for _ in range(steps):
+            for p, sl in enumerate(nb.slices):
+                nb.step(p, np.ascontiguousarray(act[sl]))
+        return np.concatenate(nb.obs)
+
+    obs = run(6)
+    envs = []
+    for i, h in enumerate(heights):
+        env = gym.make("HexRunTerrain-v2", **TERRAIN.level_kwargs(h))
         o, _ = env.reset(seed=70 + i)
         for _ in range(6):
             o, *_ = env.step(act[i])
         assert np.array_equal(o, obs[i]), i
+        envs.append(env)
+    # Member 3 (part 1 = members 2..5, row 1) to ±0.35, as the vector env's masked reset with that level does.
+    venv = gym.make_vec("HexRunTerrain-v2", 5, **TERRAIN.level_kwargs(0.55))
+    venv.reset(seed=70, options={"terrain": [_level(h) for h in heights]})
+    for _ in range(6):
+        _, _, te, tr, _ = venv.step(act)
+        assert not (te.any() or tr.any())  # no autoreset in the comparison
+    before = np.concatenate(nb.obs)
+    nb.relevel(1, np.array([1]), [_level(0.35)])
+    after = np.concatenate(nb.obs)
+    assert np.array_equal(np.delete(before, 3, 0), np.delete(after, 3, 0)) and not np.array_equal(before[3], after[3])
+    mask = np.arange(5) == 3
+    o, _ = venv.reset(options={"terrain": [None, None, None, _level(0.35), None], "reset_mask": mask})
+    assert np.array_equal(o[3], after[3])
+    obs = run(4)
+    for _ in range(4):
+        o, *_ = venv.step(act)
+    assert np.array_equal(o, obs)
+    for i in (0, 1, 2, 4):
+        o, *_ = [envs[i].step(act[i]) for _ in range(4)][-1]
+        assert np.array_equal(o, obs[i]), i
+    venv.close()
+    for env in envs:
         env.close()
-    nb.regroup([(5, groups[0][1]), (0, {}), (0, {})], 90)
-    nb.reset()
-    assert len(nb.cores) == 1 and nb.obs[0].shape == (5, nb.obs_dim)
-    with pytest.raises(ValueError, match="groups"):
-        nb.regroup([(4, {})], 0)
+    with pytest.raises(ValueError, match="parts"):
+        NativeBatch("HexRunTerrain-v2", 4, 0, 5)
 
 
 def test_fast_trainer_on_the_ladder_is_deterministic(tiny_fast_run) -> None:
     pytest.importorskip("torch")
-    cur = {"levels": [0.25, 0.55], "regroup_every": 1}
+    cur = {"levels": [0.25, 0.55]}
     meta_a, a = tiny_fast_run("a", curriculum=cur)
     _, b = tiny_fast_run("b", curriculum=cur)
     assert all(np.array_equal(a[k], b[k]) for k in a)
@@ -175,7 +206,7 @@ def test_fast_trainer_evaluates_every_level(tmp_path) -> None:
 
     cfg = fast.load_config("terrain")
     cfg.update(total_timesteps=512, num_envs=16, n_steps=16, epochs=1, minibatches=2, progress_bar=False)
-    cfg.update(hidden=[8, 8], curriculum={"levels": [0.25, 0.45], "regroup_every": 1})
+    cfg.update(hidden=[8, 8], curriculum={"levels": [0.25, 0.45]})
     cfg["eval"] = {"freq": 512, "episodes": 2}
     run = fast.train(cfg, tmp_path / "run")
     rows = list(csv.DictReader((run / "evaluations.csv").read_text().splitlines()))

@@ -171,56 +171,30 @@ class NativeBatch:
     :class:`hexrun_gym.envs.sb3.HexRunSB3VecEnv`, whatever ``parts`` is. Each part's step releases the
     GIL, so one part can step in a thread while the policy runs on another.
 
-    With ``groups`` (a list of (members, settings), e.g. one per ladder level) the batch is one part
-    per group with members, each built with its own settings on top of ``kwargs``; ``part_group``
-    says which group each part is. :meth:`regroup` rebuilds it with new member counts and seeds."""
+    Terrain task: a member's level (its ``max_step_height`` and ``max_level``) is set at a reset
+    (:meth:`reset`'s ``terrain``, :meth:`relevel`), as the vector env's
+    ``reset(options={"terrain": ...})``; the batch's own settings bound the levels' ``max_level``."""
 
-    def __init__(
-        self,
-        env_id: str,
-        n: int,
-        seed: int,
-        parts: int = 1,
-        groups: Sequence[tuple[int, Mapping[str, Any]]] | None = None,
-        **kwargs: Any,
-    ) -> None:
+    def __init__(self, env_id: str, n: int, seed: int, parts: int = 1, **kwargs: Any) -> None:
         import importlib
 
         import gymnasium as gym
 
         import hexrun_gym  # noqa: F401  (registers the ids)
+        from hexrun_gym import _hexrun
 
-        if groups is None and not 1 <= parts <= n:
+        if not 1 <= parts <= n:
             raise ValueError(f"parts = {parts}: allowed 1 ..= num_envs = {n}")
         spec = gym.spec(env_id)
         module, _, name = str(spec.entry_point).partition(":")
-        self._cls = getattr(importlib.import_module(module), name)
-        self._kwargs = {**spec.kwargs, **kwargs}  # the id's settings (as gymnasium.make), then the caller's
-        self._max_steps = self._kwargs.pop("max_episode_steps", spec.max_episode_steps)
+        cls = getattr(importlib.import_module(module), name)
+        kw = {**spec.kwargs, **kwargs}  # the id's settings (as gymnasium.make), then the caller's
+        max_steps = kw.pop("max_episode_steps", spec.max_episode_steps)
+        config, _ = cls.split_kwargs(**kw)
         self.n = n
-        if groups is None:
-            edges = np.linspace(0, n, parts + 1).astype(int)
-            self._build([(int(hi - lo), {}) for lo, hi in itertools.pairwise(edges)], seed)
-        else:
-            self._build(groups, seed)
-
-    def _build(self, groups: Sequence[tuple[int, Mapping[str, Any]]], seed: int) -> None:
-        from hexrun_gym import _hexrun
-
-        if sum(int(c) for c, _ in groups) != self.n or any(int(c) < 0 for c, _ in groups):
-            raise ValueError(
-                f"groups of {[int(c) for c, _ in groups]} members: allowed counts >= 0 summing to {self.n}"
-            )
-        self.slices, self.cores, self.part_group = [], [], []
-        lo = 0
-        for g, (count, extra) in enumerate(groups):
-            if int(count) == 0:
-                continue
-            config, _ = self._cls.split_kwargs(**{**self._kwargs, **dict(extra)})
-            self.slices.append(slice(lo, lo + int(count)))
-            self.cores.append(_hexrun.VecEnv(config, int(count), "same_step", self._max_steps))
-            self.part_group.append(g)
-            lo += int(count)
+        edges = np.linspace(0, n, parts + 1).astype(int)
+        self.slices = [slice(int(lo), int(hi)) for lo, hi in itertools.pairwise(edges)]
+        self.cores = [_hexrun.VecEnv(config, sl.stop - sl.start, "same_step", max_steps) for sl in self.slices]
         od, self.act_dim = self.cores[0].obs_dim, self.cores[0].act_dim
         self.obs_dim = od
         self.obs = [np.zeros((sl.stop - sl.start, od)) for sl in self.slices]
@@ -228,14 +202,23 @@ class NativeBatch:
         self.scalars = [np.zeros((sl.stop - sl.start, _hexrun.SCALAR_FIELDS)) for sl in self.slices]
         self.seed = int(seed)
 
-    def regroup(self, groups: Sequence[tuple[int, Mapping[str, Any]]], seed: int) -> None:
-        """Rebuilds the batch as ``groups`` (counts summing to the same n), member i seeded
-        ``seed + i`` at the next :meth:`reset`; every running episode is dropped."""
-        self._build(groups, seed)
-
-    def reset(self) -> None:
+    def reset(self, terrain: Sequence[tuple[float, float]] | None = None) -> None:
+        """Resets every member, member i seeded ``seed + i``; with ``terrain``, member i at the
+        level ``terrain[i]`` = (max_step_height, max_level)."""
         for core, sl, o, s in zip(self.cores, self.slices, self.obs, self.scalars):
-            core.reset(o, s, [self.seed + i for i in range(sl.start, sl.stop)], None)
+            seeds = [self.seed + i for i in range(sl.start, sl.stop)]
+            core.reset(o, s, seeds, None, None if terrain is None else list(terrain[sl]))
+
+    def relevel(self, part: int, rows: np.ndarray, terrain: Sequence[tuple[float, float]]) -> None:
+        """Resets the members ``rows`` (indices within part ``part``) at the levels ``terrain``
+        (one pair each); their generators go on (no reseeding), the other members are untouched."""
+        sl = self.slices[part]
+        mask = np.zeros(sl.stop - sl.start, bool)
+        mask[rows] = True
+        per: list[tuple[float, float] | None] = [None] * (sl.stop - sl.start)
+        for r, t in zip(rows.tolist(), terrain):
+            per[r] = t
+        self.cores[part].reset(self.obs[part], self.scalars[part], None, mask.tolist(), per)
 
     def step(self, part: int, actions: np.ndarray) -> None:
         """Steps part ``part`` (its ``obs``, ``scalars`` and ``final`` are written in place)."""
@@ -271,7 +254,9 @@ def _train(cfg: dict[str, Any], out: str | Path | None) -> Path:
         from training.curriculum import LevelCurriculum
 
         cur = LevelCurriculum.start(s.n, s.curriculum["levels"], s.curriculum["start"])
-        env = NativeBatch(s.env_id, s.n, s.seed * 10_000, groups=_level_groups(s, cur), **s.train_kwargs)
+        # The batch is built at the top level, whose ground levels bound every level's.
+        top = s.task.level_kwargs(cur.levels[-1])
+        env = NativeBatch(s.env_id, s.n, s.seed * 10_000, s.parts, **{**s.train_kwargs, **top})
     else:
         env = NativeBatch(s.env_id, s.n, s.seed * 10_000, s.parts, **s.train_kwargs)
     base_doc = open_loop.load(s.task.name).doc if s.cfg["residual"] else None
@@ -289,7 +274,7 @@ def _train(cfg: dict[str, Any], out: str | Path | None) -> Path:
         flush=True,
     )
     bar = _progress_bar(s)
-    env.reset()
+    env.reset(None if cur is None else _level_pairs(s, cur.heights()))
     if learner.obs_rms is not None:
         learner.obs_rms.update(np.concatenate(env.obs))
     t0 = time.time()
@@ -506,15 +491,15 @@ class _Episodes:
             self.running_return[g] = 0.0
             self.running_length[g] = 0
 
-    def drop_running(self) -> None:
-        """Forgets the running episodes (the batch was rebuilt: they will not finish)."""
-        self.running_return[:] = 0.0
-        self.running_length[:] = 0
 
-
-def _level_groups(s: _Settings, cur: LevelCurriculum) -> list[tuple[int, dict[str, Any]]]:
-    """(members, settings) per ladder level: the curriculum's counts, each level's env settings."""
-    return [(int(c), s.task.level_kwargs(h)) for c, h in zip(cur.counts(), cur.levels)]
+def _level_pairs(s: _Settings, heights: np.ndarray) -> list[tuple[float, float]]:
+    """The (max_step_height, max_level) of the ladder levels ``heights``, as the native batch's
+    reset takes them (the task's :meth:`~hexrun_gym.eval.tasks.Task.level_kwargs`)."""
+    out = []
+    for h in heights.tolist():
+        kw = s.task.level_kwargs(h)
+        out.append((float(kw["max_step_height"]), float(kw["max_level"])))
+    return out
 
 
 class _Rollouts:
@@ -536,8 +521,6 @@ class _Rollouts:
 
         self.s, self.env, self.layout, self.base, self.learner = s, env, layout, base, learner
         self.cur = cur
-        self.rollouts_done = 0
-        self.regroups = 0
         self.disc_ret = np.zeros(s.n)
         self.episodes = _Episodes(np.zeros(s.n), np.zeros(s.n))
         self.timers = _Timers()
@@ -546,7 +529,7 @@ class _Rollouts:
         # One worker: the parts' env steps run one after another, each overlapping the policy's work
         # on the other parts (the step releases the GIL; the batch inside it runs on rayon's threads).
         # With one part the rollout's thread steps the batch itself: there is nothing to overlap it with.
-        self.pool = ThreadPoolExecutor(max_workers=1) if s.parts > 1 or cur is not None else None
+        self.pool = ThreadPoolExecutor(max_workers=1) if s.parts > 1 else None
         # With overlap_update, a second worker runs the next rollout while the update runs.
         self.rollout_pool = ThreadPoolExecutor(max_workers=1) if s.overlap else None
         self._stepped: Future[None] = Future()
@@ -554,7 +537,7 @@ class _Rollouts:
         self._init_parts()
 
     def _init_parts(self) -> None:
-        """The per-part state of the batch as it is (again after a regrouping): pending steps,
+        """The per-part state of the batch: pending steps,
         action rows, and where and when its episodes start (every episode of a member starts at
         the same x and time, the gait's start, so the mean speed of an episode is its distance
         from there over its time)."""
@@ -563,21 +546,6 @@ class _Rollouts:
         # Each part's actions, read by its env step until collect() has waited for it.
         self.actions = [np.zeros((sl.stop - sl.start, env.act_dim), np.float32) for sl in env.slices]
         self.start_xt = [(sc[:, self._x_col].copy(), sc[:, self._t_col].copy()) for sc in env.scalars]
-
-    def _regroup(self) -> None:
-        """Moves the members to the levels their last episodes asked for (a new batch per level);
-        the running episodes end here, bootstrapped by the last rollout's final values."""
-        from training.curriculum import REGROUP_SEED_BASE
-
-        assert self.cur is not None
-        self.cur.regroup()
-        self.regroups += 1
-        seed = REGROUP_SEED_BASE + self.s.seed * 10**7 + self.regroups * self.s.n
-        self.env.regroup(_level_groups(self.s, self.cur), seed)
-        self.env.reset()
-        self._init_parts()
-        self.disc_ret[:] = 0.0
-        self.episodes.drop_running()
 
     def behaviour(self) -> ActorCritic:
         """The policy the next rollout samples with: the agent itself, or (overlapping the update)
@@ -591,10 +559,6 @@ class _Rollouts:
 
         from training.actor_critic import LOG_SQRT_2PI
 
-        every = self.s.curriculum["regroup_every"] if self.s.curriculum is not None else 0
-        if self.cur is not None and self.rollouts_done and self.rollouts_done % every == 0:
-            self._regroup()
-        self.rollouts_done += 1
         t_steps, parts = self.s.t_steps, len(self.env.slices)
         std = net.log_std.exp()
         logp0 = net.log_std.sum() + self.env.act_dim * LOG_SQRT_2PI
@@ -666,7 +630,11 @@ class _Rollouts:
             speed = (sc[ended, self._x_col] - x0[ended]) / np.where(dt > 0, dt, 1.0)
             success = self.s.task.success(~fell, np.where(dt > 0, speed, 0.0)).astype(bool)
             if self.cur is not None:
-                self.cur.record(ended + sl.start, success)
+                # A member whose level changed starts its next episode there (the autoreset
+                # began it at the old level; it is replaced before its first decision).
+                moved = self.cur.record(ended + sl.start, success)
+                if moved.size:
+                    self.env.relevel(p, moved - sl.start, _level_pairs(self.s, self.cur.heights(moved)))
         self.episodes.book(sl, rew, ended, fell, success)
         r = self._bootstrap_timeouts(net, p, rew, ended[~fell]) if ended.size else rew
         ret_rms = self.learner.ret_rms
@@ -904,11 +872,6 @@ def _run_meta(s: _Settings) -> dict[str, Any]:
             "train_members": f"{s.seed * 10_000} + i, i < {s.n}",
             "eval": f"{EVAL_SEED_BASE} + k, k < {s.eval_eps}",
             "test_base": TEST_SEED_BASE,
-            **(
-                {"regroup_g": f"{10**9} + seed * 10**7 + g * {s.n} + i (the curriculum's regrouping g >= 1)"}
-                if s.curriculum
-                else {}
-            ),
         },
         "curriculum": s.curriculum,
         "command": " ".join([Path(sys.executable).name, "-m", "training.fast", *sys.argv[1:]]),

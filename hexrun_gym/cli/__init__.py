@@ -271,7 +271,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = Parser(prog="hexrun", description="The hexapod runner: analysis, simulation, RL envs.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=Parser)
     for cmd in COMMANDS.values():
-        sp = sub.add_parser(cmd.name, help=cmd.help, description=cmd.help)
+        # A command's help is %-formatted in the command list, its description is not.
+        sp = sub.add_parser(cmd.name, help=cmd.help, description=cmd.help.replace("%%", "%"))
         try:
             run = cmd.setup(sp)
         except ModuleNotFoundError as e:

@@ -22,12 +22,11 @@ common:
 terrain:
   total_timesteps: 3000000
   # Across the terrain ladder (hexrun_gym.eval.tasks: steps up to ±0.25 … ±0.75 h0): a member
-  # moves up a level when its episode succeeds, down when it fails (training/curriculum.py); the
-  # batch is regrouped by level every 6 rollouts. A residual on the paper gait (the zero action):
-  # the constant gaits tuned per level differ from level to level.
+  # moves up a level when its episode succeeds, down when it fails, its next episode at the new
+  # level (training/curriculum.py). A residual on the paper gait (the zero action): the constant
+  # gaits tuned per level differ from level to level.
   residual: false
   curriculum:
-    regroup_every: 6
     start: spread
 speed:
   total_timesteps: 2000000
