@@ -206,7 +206,7 @@ class NativeBatch:
         """Resets every member, member i seeded ``seed + i``; with ``terrain``, member i at the
         level ``terrain[i]`` = (max_step_height, max_level)."""
         for core, sl, o, s in zip(self.cores, self.slices, self.obs, self.scalars):
-            seeds = [self.seed + i for i in range(sl.start, sl.stop)]
+            seeds: list[int | None] = [self.seed + i for i in range(sl.start, sl.stop)]
             core.reset(o, s, seeds, None, None if terrain is None else list(terrain[sl]))
 
     def relevel(self, part: int, rows: np.ndarray, terrain: Sequence[tuple[float, float]]) -> None:
