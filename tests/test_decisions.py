@@ -152,6 +152,47 @@ def test_touchdown_vector_env_equals_single_envs(autoreset: str) -> None:
     sync.close()
 
 
+@pytest.mark.parametrize("mode", MODES)
+def test_an_episode_lasts_its_time_however_often_the_policy_decides(mode: str) -> None:
+    """With ``max_episode_time`` an episode is truncated when its simulated time is up, in every
+    decision mode, the single env and the native batch alike; the fastest pattern (frequency +1:
+    more decisions per time unit) runs exactly as long as the zero action, and with
+    ``reward_per="time"`` the healthy terms add up to the same total for both."""
+    kw = {"decision": mode, "time_grid": "control_dt", "max_episode_time": 6.0, "reward_per": "time"}
+    kw["max_episode_steps"] = 10_000
+    fast = np.zeros(NUM_ACTIONS, np.float32)
+    fast[0] = 1.0
+    runs = []
+    for action in (np.zeros(NUM_ACTIONS, np.float32), fast):
+        env = gym.make("HexRun-v2", **kw)
+        env.reset(seed=2)
+        steps, healthy, truncated = 0, 0.0, False
+        while not truncated:
+            _, _, terminated, truncated, info = env.step(action)
+            assert not terminated
+            steps, healthy = steps + 1, healthy + info["reward_healthy"]
+        assert info["time"] == pytest.approx(6.0, abs=1e-9)
+        runs.append((steps, healthy))
+        # The batch truncates its member at the same step, with the same observation.
+        venv = gym.make_vec("HexRun-v2", 2, **kw)
+        venv.reset(seed=2)
+        for k in range(steps):
+            _, _, te, tr, _ = venv.step(np.stack([action, action]))
+            assert not te.any() and tr.tolist() == [k == steps - 1] * 2, k
+        venv.close()
+    (n0, h0), (n1, h1) = runs
+    assert h1 == pytest.approx(h0, rel=1e-9) and h0 == pytest.approx(6.0 / 0.05, rel=1e-9)
+    if mode != "fixed":
+        assert n1 > n0  # more decisions, the same time
+    # Without the setting nothing is truncated by the env (Gymnasium's step limit does it).
+    env = gym.make("HexRun-v2", decision=mode, max_episode_steps=10_000)
+    env.reset(seed=2)
+    for _ in range({"fixed": 200, "half_stride": 8, "touchdown": 16}[mode]):
+        _, _, _, truncated, info = env.step(np.zeros(NUM_ACTIONS, np.float32))
+        assert not truncated
+    assert info["time"] > 6.0
+
+
 def test_touchdown_sb3_adapter_equals_single_envs() -> None:
     pytest.importorskip("stable_baselines3")
     from hexrun_gym.envs.sb3 import HexRunSB3VecEnv

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 import hexrun_gym
-from hexrun_gym.envs import SPEED_CONSTANT
+from hexrun_gym.envs import SPEED_CONSTANT, TERRAIN_TOUCHDOWN, TOUCHDOWN
 from hexrun_gym.eval import pretrained
 from hexrun_gym.eval.tasks import TASKS
 
@@ -39,12 +39,15 @@ CASES: dict[str, tuple[str, dict[str, Any]]] = {
     "speed_half_stride": ("HexRunSpeed-v4", {**SPEED_CONSTANT, "tracking": "speed"}),
     "speed_distance": ("HexRunSpeed-v4", {**SPEED_CONSTANT}),
     "speed_commands": ("HexRunSpeed-v4", {}),
+    "flat_touchdown": ("HexRun-v2", {**TOUCHDOWN}),
+    "terrain_touchdown": ("HexRunTerrain-v2", {**TERRAIN_TOUCHDOWN}),
 }
 
 #: The digests (first 16 hex digits of SHA-256), recorded on the code before the restructuring with
 #: the then ids (HexRun-v0/-v1, HexRunTerrain-v0/-v1, HexRunSpeed-v0/-v1/-v2) of these settings;
 #: speed_commands (HexRunSpeed-v4's changing targets) and shipped/speed (its task and policy) recorded
-#: when v4 was introduced.
+#: when v4 was introduced; the touchdown cases (the terrain task's setting) when the terrain task
+#: moved to decisions at touchdowns with 50 time units per episode rewarded per time.
 EXPECTED: dict[str, str] = {
     "fixed_point": "42ca1d4a449417dc",
     "shipped/efficient": "ebd8adb7c9c6045a",
@@ -54,20 +57,24 @@ EXPECTED: dict[str, str] = {
     "shipped/terrain": "4b4191e9e6eb4fe5",
     "single/flat_control_dt": "65aae8e00b49f0de",
     "single/flat_half_stride": "39c373b4a8223d0c",
+    "single/flat_touchdown": "b07e2f5a860dc4d5",
     "single/speed_control_dt": "7ad20523bef75ba6",
     "single/speed_commands": "9ab35283e34b6200",
     "single/speed_distance": "9dc97dadc6bf57ed",
     "single/speed_half_stride": "3a9f4e142f695703",
     "single/terrain_control_dt": "b80a8a55180afc5e",
     "single/terrain_half_stride": "2a5fa95434ba2d49",
+    "single/terrain_touchdown": "d746e5223fd7497c",
     "vector/flat_control_dt": "be4cf171b11e5e65",
     "vector/flat_half_stride": "0ab8758c4754186d",
+    "vector/flat_touchdown": "dc01a9a3317ed07e",
     "vector/speed_control_dt": "f382bd2cc2e9635c",
     "vector/speed_commands": "e22fbbfbe17b41b5",
     "vector/speed_distance": "b5d87475a2cc38a6",
     "vector/speed_half_stride": "12bfef5c162e9939",
     "vector/terrain_control_dt": "d73b63afa23f46f0",
     "vector/terrain_half_stride": "9deb2fa037c6834d",
+    "vector/terrain_touchdown": "12e5ca7d5439c236",
 }
 
 

@@ -37,9 +37,17 @@ CONTROL_DT: dict[str, Any] = {"decision": "fixed", "max_episode_steps": 1000}
 
 #: Decisions at events (every id): a step runs to the next touchdown of either tripod or the next
 #: apex, on the ``control_dt`` time grid (a constant action then runs the same trajectory in every
-#: decision mode), 100 decisions per episode (about 50 time units of the paper gait, as the half
-#: stride's 50). ``gymnasium.make("HexRun-v2", **TOUCHDOWN)``.
-TOUCHDOWN: dict[str, Any] = {"decision": "touchdown", "time_grid": "control_dt", "max_episode_steps": 100}
+#: decision mode). An episode lasts 50 time units of simulated time (``max_episode_time``: how
+#: often the policy decides cannot shorten it) and each reward term counts per unit of time
+#: (``reward_per="time"``: a return does not depend on how many decisions it took); 1000 decisions
+#: are only a bound (the paper gait takes about 100). ``gymnasium.make("HexRun-v2", **TOUCHDOWN)``.
+TOUCHDOWN: dict[str, Any] = {
+    "decision": "touchdown",
+    "time_grid": "control_dt",
+    "max_episode_time": 50.0,
+    "reward_per": "time",
+    "max_episode_steps": 1000,
+}
 
 #: The terrain task with decisions at touchdowns and what a policy needs to react to them: the
 #: ground and the pushes each from its own stream (the same episodes in every decision mode), and

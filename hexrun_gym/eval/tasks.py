@@ -8,13 +8,15 @@ The open-loop optimizer (``hexrun baseline --optimize``), the shipped policies
     TASKS["terrain"].env_id        # "HexRunTerrain-v2"
     TASKS["terrain"].metric        # "success" (higher is better): survived at mean speed >= 0.6
     TASKS["terrain"].ladder        # (0.25, 0.35, ...): the step heights of the terrain ladder
-    TASKS["terrain"].level_kwargs(0.45)   # {"max_step_height": 0.45, "max_level": 1.35}
+    TASKS["terrain"].level_kwargs(0.45)   # {**TERRAIN_TOUCHDOWN, "max_step_height": 0.45, "max_level": 1.35}
 
 The env settings themselves (half-stride decisions, 50 decisions per episode, the healthy reward of
 the terrain task, the changing targets of the speed task) are the registered settings of the latest
-ids (``hexrun_gym.envs.ENV_IDS``); a task adds only what differs from its id (the efficient task:
-one fixed target speed, each step's speed tracked, a healthy reward and a higher control cost:
-bit for bit its episodes of 0.1.0 on ``HexRunSpeed-v3``).
+ids (``hexrun_gym.envs.ENV_IDS``); a task adds only what differs from its id. The terrain task
+decides at touchdowns (``hexrun_gym.envs.TERRAIN_TOUCHDOWN``: a step ends at the touchdown of either
+tripod or the next apex, the landings observed), where a policy can react to the ground its feet
+met; its episodes last 50 time units however often the policy decides, rewarded per unit of time. The efficient task runs one fixed target speed, each step's speed tracked, a
+healthy reward and a higher control cost: bit for bit its episodes of 0.1.0 on ``HexRunSpeed-v3``.
 """
 
 from __future__ import annotations
@@ -23,6 +25,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+
+from hexrun_gym.envs import TERRAIN_TOUCHDOWN
 
 
 @dataclass(frozen=True)
@@ -62,13 +66,13 @@ TASKS: dict[str, Task] = {
     "terrain": Task(
         "terrain",
         "HexRunTerrain-v2",
-        {},
+        {**TERRAIN_TOUCHDOWN},
         "success",
         True,
-        "rough terrain (steps up to ±25 % h0, pushes up to 1 m g): survive the 50 half strides at a mean "
-        "speed >= 0.6; the ladder raises the steps to ±0.75 h0",
+        "rough terrain (steps up to ±25 % h0, pushes up to 1 m g), decisions at touchdowns: survive the 50 "
+        "time units at a mean speed >= 0.6; the ladder raises the steps to ±0.95 h0",
         min_speed=0.6,
-        ladder=(0.25, 0.35, 0.45, 0.55, 0.65, 0.75),
+        ladder=(0.25, 0.35, 0.45, 0.55, 0.65, 0.75, 0.85, 0.95),
     ),
     "speed": Task(
         "speed",

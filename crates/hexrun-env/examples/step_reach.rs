@@ -6,12 +6,12 @@
 //!
 //! Flat ground, the zero action (the paper gait), no reset noise, sampled every 0.001: every
 //! touchdown's leg and the swing feet (also with the rest-length actions at their extremes). Then
-//! the terrain task at max_step_height = h, max_level = max(0.75, 3 h), 200 seeds, 100
-//! touchdown-mode decisions each.
+//! the terrain task at max_step_height = h, max_level = max(0.75, 3 h), 200 seeds, 50 time units
+//! each in touchdown mode (the terrain task's setting).
 
 use hexrun_core::{EventKind, Leg, NUM_LEGS};
 use hexrun_env::orbit::paper_params;
-use hexrun_env::{Decision, EnvConfig, FlatTask, HexEnv, Task, TerrainTask};
+use hexrun_env::{Decision, EnvConfig, FlatTask, HexEnv, Task, TerrainTask, TimeGrid};
 
 /// A touchdown's leg angle from the vertical (degrees), leg length and hip height.
 type Touchdown = (f64, f64, f64);
@@ -79,17 +79,18 @@ fn main() {
         println!("{name}: swing feet's highest points (LF RM LH RF LM RH) {}", p.join(" "));
     }
     println!();
-    println!("terrain ladder, zero action, touchdown decisions: 200 seeds x 100 decisions");
+    println!("terrain ladder, zero action, touchdown decisions: 200 seeds x 50 time units");
     println!("h | max_level | touchdowns | on a riser's face | falls");
-    for h in [0.25f64, 0.35, 0.45, 0.55] {
+    for h in [0.25f64, 0.35, 0.45, 0.55, 0.65, 0.75, 0.85, 0.95] {
         let t = TerrainTask { max_step_height: h, max_level: (3.0 * h).max(0.75), ..TerrainTask::default() };
         let mut cfg = EnvConfig::new(paper_params(), Task::Terrain(t.clone()));
-        cfg.decision = Decision::Touchdown;
+        (cfg.decision, cfg.time_grid, cfg.max_episode_time) =
+            (Decision::Touchdown, TimeGrid::ControlDt, 50.0);
         let mut e = HexEnv::new(cfg).unwrap();
         let (mut tds, mut face, mut falls) = (0usize, 0usize, 0usize);
         for seed in 0..200 {
             e.reset(Some(1_000_000 + seed), None).unwrap();
-            for _ in 0..100 {
+            while !e.time_limit_reached() {
                 let info = *e.step(&zero).unwrap();
                 for ev in e.events().iter().filter(|ev| ev.kind == EventKind::Touchdown) {
                     let (x, z) = ev.foot.unwrap();

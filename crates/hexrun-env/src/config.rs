@@ -65,6 +65,27 @@ impl TimeGrid {
     }
 }
 
+/// How a step's reward terms scale with the step's duration (the `reward_per` setting).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RewardPer {
+    /// Each term once per decision, whatever the decision lasts (the ids' rewards).
+    Decision,
+    /// Each term times the step's duration over `control_dt`: a step is rewarded as the fixed
+    /// mode's steps over the same time, so that a return does not depend on how often the agent
+    /// decides (the forward terms of an episode add up to `forward` · distance / `control_dt`).
+    Time,
+}
+
+impl RewardPer {
+    /// The setting's value.
+    pub fn name(self) -> &'static str {
+        match self {
+            RewardPer::Decision => "decision",
+            RewardPer::Time => "time",
+        }
+    }
+}
+
 /// The longest half-stride decision, in nominal stride periods 1/f of the params' gait: with
 /// the default action ranges (f ≥ f/2) a period 1/f never exceeds it.
 pub const MAX_DECISION_PERIODS: f64 = 2.0;
@@ -99,6 +120,11 @@ pub struct EnvConfig {
     pub decision: Decision,
     /// Where a step's integration may cut RK4 steps.
     pub time_grid: TimeGrid,
+    /// Simulated time after which an episode is truncated, its last step ending there (with the
+    /// control_dt time grid: at the first tick at or after it); 0: no limit.
+    pub max_episode_time: f64,
+    /// How the reward terms scale with a step's duration.
+    pub reward_per: RewardPer,
     /// Which feedforward parameters the action sets, and their ranges.
     pub actions: ActionSpec,
     /// Reward weights.
@@ -118,6 +144,8 @@ impl EnvConfig {
             control_dt: 0.0,
             decision: Decision::Fixed,
             time_grid: TimeGrid::PerStep,
+            max_episode_time: 0.0,
+            reward_per: RewardPer::Decision,
             actions: ActionSpec::all(&params),
             reward: RewardWeights { forward: 0.0, ctrl_cost: 0.0, healthy: 0.0 },
             reset_noise_scale: 0.0,

@@ -5,7 +5,7 @@
 //! code, so equal seeds give bit-identical rollouts.
 
 use crate::action::{self, FeedforwardVec};
-use crate::config::{Decision, EnvConfig, TimeGrid, BASE_OBS, MAX_DECISION_PERIODS};
+use crate::config::{Decision, EnvConfig, RewardPer, TimeGrid, BASE_OBS, MAX_DECISION_PERIODS};
 use crate::error::EnvError;
 use crate::info::{StepEnd, StepInfo};
 use crate::limits::{check_geometry, check_initial_state, check_sim_state};
@@ -31,6 +31,8 @@ pub struct EnvState {
     steps: u64,
     /// The last control_dt tick passed (the control_dt time grid's; saved only with that grid).
     tick: f64,
+    /// The episode's start time (kept and saved only with a `max_episode_time`).
+    t_start: f64,
     task: TaskState,
     last: StepInfo,
 }
@@ -61,6 +63,9 @@ impl EnvState {
         if cfg.time_grid == TimeGrid::ControlDt {
             f.f64(&mut self.tick);
         }
+        if cfg.max_episode_time > 0.0 {
+            f.f64(&mut self.t_start);
+        }
         task.fields(&mut self.task, f);
         crate::info::info_fields(&mut self.last, f);
     }
@@ -83,6 +88,8 @@ pub struct HexEnv {
     steps: u64,
     /// The last control_dt tick passed ([`TimeGrid::ControlDt`]).
     tick: f64,
+    /// The episode's start time (with a `max_episode_time`; else 0).
+    t_start: f64,
     task: TaskState,
     last: StepInfo,
     events: Vec<Event>,
@@ -118,6 +125,7 @@ impl HexEnv {
             work_start: 0.0,
             steps: 0,
             tick: 0.0,
+            t_start: 0.0,
             task: cfg.task.new_state(),
             last: StepInfo::default(),
             events: Vec::with_capacity(64),
@@ -282,6 +290,7 @@ impl HexEnv {
         self.steps = 0;
         // Kept (and saved) on the control_dt grid only: elsewhere 0, so saved states compare equal.
         self.tick = if cfg.time_grid == TimeGrid::ControlDt { self.sim.time() } else { 0.0 };
+        self.t_start = if cfg.max_episode_time > 0.0 { self.sim.time() } else { 0.0 };
         cfg.task.after_step(&mut self.task, &self.sim, &[], None);
         let b = self.sim.body();
         self.x_start = b.x;
@@ -357,6 +366,8 @@ impl HexEnv {
         // eighth of a stride period (a reset with noise on ż can put an apex just ahead), within
         // one stride period, and within MAX_DECISION_PERIODS nominal periods.
         let period = (1.0 / ff[0]).min(MAX_DECISION_PERIODS / cfg.params.frequency);
+        // The episode's time limit bounds the step too (its last step ends there).
+        let bound = (t0 + period).min(self.time_limit());
         let stop = match cfg.decision {
             Decision::Touchdown => StopAt::APEX_OR_TOUCHDOWN,
             _ => StopAt { wrap: false, ..StopAt::APEX },
@@ -374,7 +385,7 @@ impl HexEnv {
             (Decision::HalfStride, TimeGrid::PerStep) => {
                 cfg.task.before_step(&mut self.task, &mut self.rng, &mut self.sim)?;
                 loop {
-                    let reached = self.sim.run_to_apex(t0 + period);
+                    let reached = self.sim.run_to_apex(bound);
                     self.events.extend_from_slice(self.sim.events());
                     if !reached || self.sim.failure().is_some() {
                         break StepEnd::Time;
@@ -387,7 +398,7 @@ impl HexEnv {
             (_, TimeGrid::PerStep) => {
                 cfg.task.before_step(&mut self.task, &mut self.rng, &mut self.sim)?;
                 loop {
-                    let stopped = self.sim.run_to_event(t0 + period, stop);
+                    let stopped = self.sim.run_to_event(bound, stop);
                     self.events.extend_from_slice(self.sim.events());
                     if !stopped || self.sim.failure().is_some() {
                         break StepEnd::Time;
@@ -415,7 +426,7 @@ impl HexEnv {
                     continue;
                 }
                 self.tick = next;
-                if self.sim.time() - t0 >= period {
+                if self.sim.time() - t0 >= period || self.time_limit_reached() {
                     break StepEnd::Time;
                 }
             },
@@ -431,10 +442,12 @@ impl HexEnv {
             if duration > 0.0 { ((b1.x - b0.x) / duration, (w1 - w0) / duration) } else { (0.0, 0.0) };
         let failure = self.sim.failure();
         let w = &cfg.reward;
-        let reward_forward = w.forward * v;
-        let reward_tracking = cfg.task.reward(&self.task, &self.sim, v);
-        let reward_ctrl = -w.ctrl_cost * power;
-        let reward_healthy = if failure.is_none() { w.healthy } else { 0.0 };
+        // Per time: the step counts as the fixed mode's steps over its duration.
+        let k = if cfg.reward_per == RewardPer::Time { duration / cfg.control_dt } else { 1.0 };
+        let reward_forward = k * w.forward * v;
+        let reward_tracking = k * cfg.task.reward(&self.task, &self.sim, v);
+        let reward_ctrl = -k * w.ctrl_cost * power;
+        let reward_healthy = if failure.is_none() { k * w.healthy } else { 0.0 };
         let distance = b1.x - self.x_start;
         let events = &self.events;
         let slip = events.iter().any(|e| e.kind == hexrun_core::EventKind::SlipStart)
@@ -516,9 +529,29 @@ impl HexEnv {
             work_start: self.work_start,
             steps: self.steps,
             tick: self.tick,
+            t_start: self.t_start,
             task: self.task.clone(),
             last: self.last,
         }
+    }
+
+    /// The end of the episode's time (`max_episode_time` after its reset; infinite without one).
+    fn time_limit(&self) -> f64 {
+        let t = self.cfg.max_episode_time;
+        if t > 0.0 {
+            self.t_start + t
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// Whether the episode has run its `max_episode_time` (never without one): the episode is
+    /// truncated there, as Gymnasium's `TimeLimit` truncates after `max_episode_steps`. A fall
+    /// is a termination, not a truncation.
+    pub fn time_limit_reached(&self) -> bool {
+        let t = self.cfg.max_episode_time;
+        // The control_dt ticks are sums of control_dt: within rounding of the limit counts.
+        t > 0.0 && self.sim.failure().is_none() && self.sim.time() - self.t_start >= t - 1e-9 * t.max(1.0)
     }
 
     /// Restores a state saved by [`HexEnv::get_state`] of an env with the same configuration.
@@ -545,6 +578,9 @@ impl HexEnv {
         {
             return Err(EnvError::State("invalid state: its time and control_dt tick disagree".into()));
         }
+        if self.cfg.max_episode_time > 0.0 && !(s.t_start.is_finite() && s.t_start <= s.sim.t) {
+            return Err(EnvError::State("invalid state: its episode starts after its time".into()));
+        }
         self.cfg.task.check_state(&s.task)?;
         // Apply to a copy of the engine, then commit: nothing changes if a step fails.
         let mut sim = self.sim.clone();
@@ -560,6 +596,7 @@ impl HexEnv {
         self.work_start = s.work_start;
         self.steps = s.steps;
         self.tick = s.tick;
+        self.t_start = s.t_start;
         self.task = s.task.clone();
         self.last = s.last;
         self.events.clear();
@@ -760,6 +797,65 @@ mod tests {
             let (hs, td) = (runs[1].2.len(), runs[2].2.len());
             assert!(td > hs * 3 / 2, "{hs} half-stride steps, {td} touchdown steps");
         }
+    }
+
+    /// Every decision mode and time grid with a time limit and rewards per time: the episode is
+    /// truncated when its time is up (its last step ending there), the fall-free returns' terms
+    /// add up to the same totals whatever the decisions' lengths: forward · distance / control_dt
+    /// and healthy · time / control_dt.
+    #[test]
+    fn a_time_limit_truncates_every_decision_mode_and_rewards_per_time_add_up() {
+        let limit = 12.0;
+        let mut totals = Vec::new();
+        for d in Decision::ALL {
+            for grid in [TimeGrid::PerStep, TimeGrid::ControlDt] {
+                let mut cfg = EnvConfig::new(paper_params(), Task::Flat(FlatTask));
+                (cfg.decision, cfg.time_grid) = (d, grid);
+                (cfg.max_episode_time, cfg.reward_per) = (limit, RewardPer::Time);
+                let mut e = HexEnv::new(cfg.clone()).unwrap();
+                e.reset(Some(3), None).unwrap();
+                let (t0, x0) = (e.sim().time(), e.sim().body().x);
+                let (mut forward, mut healthy, mut steps) = (0.0, 0.0, 0);
+                while !e.time_limit_reached() {
+                    assert!(e.sim().time() - t0 < limit, "{d:?} {grid:?}: ran past the limit");
+                    let info = *e.step(&[0.0f64; 8]).unwrap();
+                    assert!(!info.terminated);
+                    (forward, healthy, steps) =
+                        (forward + info.reward_forward, healthy + info.reward_healthy, steps + 1);
+                }
+                let elapsed = e.sim().time() - t0;
+                // The last step ends at the limit (the control_dt grid: at its tick there).
+                assert!((elapsed - limit).abs() < 1e-9, "{d:?} {grid:?}: {elapsed}");
+                let dt = cfg.control_dt;
+                let distance = e.sim().body().x - x0;
+                assert!(
+                    (forward - cfg.reward.forward * distance / dt).abs() < 1e-9 * forward.abs(),
+                    "{d:?} {grid:?}"
+                );
+                assert!(
+                    (healthy - cfg.reward.healthy * elapsed / dt).abs() < 1e-9 * healthy,
+                    "{d:?} {grid:?}"
+                );
+                totals.push((d, grid, steps, forward));
+                // The state saves the episode's start: a restored env is as far into its time.
+                let mut f = HexEnv::new(cfg.clone()).unwrap();
+                f.set_state_bytes(&e.get_state_bytes()).unwrap();
+                assert!(f.time_limit_reached());
+                // Reset starts the time again; without a limit nothing is ever truncated.
+                e.reset(None, None).unwrap();
+                assert!(!e.time_limit_reached());
+                cfg.max_episode_time = 0.0;
+                let mut g = HexEnv::new(cfg).unwrap();
+                for _ in 0..30 {
+                    g.step(&[0.0f64; 8]).unwrap();
+                }
+                assert!(!g.time_limit_reached());
+            }
+        }
+        // The same distance in every mode within the integration error; the decision counts differ.
+        let f0 = totals[0].3;
+        assert!(totals.iter().all(|t| (t.3 - f0).abs() < 1e-3 * f0), "{totals:?}");
+        assert!(totals.iter().map(|t| t.2).max() > totals.iter().map(|t| t.2).min());
     }
 
     #[test]

@@ -32,7 +32,7 @@ pub mod vec_env;
 pub mod wire;
 
 pub use action::{ActionError, ActionSpec, FEEDFORWARD_NAMES, NUM_FEEDFORWARD};
-pub use config::{Decision, EnvConfig, RewardWeights, TimeGrid};
+pub use config::{Decision, EnvConfig, RewardPer, RewardWeights, TimeGrid};
 pub use env::{EnvState, HexEnv};
 pub use error::EnvError;
 pub use info::{StepEnd, StepInfo, INFO_FIELDS};

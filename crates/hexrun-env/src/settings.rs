@@ -8,7 +8,7 @@
 //! the struct cannot drift apart silently: `tests` round-trip every entry.
 
 use crate::action::{self, ActionSpec};
-use crate::config::{Decision, EnvConfig, TimeGrid};
+use crate::config::{Decision, EnvConfig, RewardPer, TimeGrid};
 use crate::error::EnvError;
 use crate::orbit::paper_params;
 use crate::task::{KindVisitor, Registered, Task, TaskKind};
@@ -95,6 +95,28 @@ pub const COMMON: &[Setting<EnvConfig>] = &[
         set: |c, v| {
             if let Value::Str(s) = v {
                 c.time_grid = if s == "control_dt" { TimeGrid::ControlDt } else { TimeGrid::PerStep };
+            }
+            true
+        },
+    },
+    number!(
+        "max_episode_time",
+        0.0,
+        Interval::closed(0.0, 1e6),
+        "simulated time after which an episode is truncated, its last step ending there (with \
+         time_grid=\"control_dt\" at the first tick at or after it); 0: no limit",
+        max_episode_time
+    ),
+    Setting {
+        name: "reward_per",
+        default: Init::Str("decision"),
+        range: Range::Choice(&["decision", "time"]),
+        doc: "\"time\": each reward term times the step's duration over control_dt, so a return does not \
+              depend on how often the agent decides; \"decision\": each term once per step",
+        get: |c| Some(Value::Str(c.reward_per.name().into())),
+        set: |c, v| {
+            if let Value::Str(s) = v {
+                c.reward_per = if s == "time" { RewardPer::Time } else { RewardPer::Decision };
             }
             true
         },

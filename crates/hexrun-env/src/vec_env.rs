@@ -518,13 +518,14 @@ fn step_member<A: Copy + Into<f64>>(
         write_scalars(m, scalars, false, false, true);
         return Ok(());
     }
-    if mode == Autoreset::Disabled && (m.env.terminated() || max_steps.is_some_and(|k| m.steps >= k)) {
+    let timed_out = |m: &Member| max_steps.is_some_and(|k| m.steps >= k) || m.env.time_limit_reached();
+    if mode == Autoreset::Disabled && (m.env.terminated() || timed_out(m)) {
         return Err(EnvError::State("step() on a finished member with autoreset disabled; reset it".into()));
     }
     let info = *m.env.step(action)?;
     m.steps += 1;
     let terminated = info.terminated;
-    let truncated = max_steps.is_some_and(|k| m.steps >= k);
+    let truncated = timed_out(m);
     m.env.write_obs(obs);
     write_scalars(m, scalars, terminated, truncated, false);
     if terminated || truncated {

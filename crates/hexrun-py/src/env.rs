@@ -200,7 +200,8 @@ impl PyEnv {
         Ok((self.obs_array(py), d))
     }
 
-    /// Applies an action: returns (obs, reward, terminated, truncated=False, info).
+    /// Applies an action: returns (obs, reward, terminated, truncated, info); truncated is the
+    /// env's own time limit (`max_episode_time`), the step count's is Gymnasium's `TimeLimit`.
     #[allow(clippy::type_complexity)]
     fn step<'py>(
         &mut self,
@@ -216,7 +217,8 @@ impl PyEnv {
             })
         })?;
         let d = self.info.build(py, &self.inner, &info, self.info_events)?;
-        Ok((self.obs_array(py), info.reward, info.terminated, false, d))
+        let truncated = self.inner.time_limit_reached();
+        Ok((self.obs_array(py), info.reward, info.terminated, truncated, d))
     }
 
     /// The events of the last step (or reset): tuples (t, kind, leg).
