@@ -52,9 +52,9 @@ EXPECTED: dict[str, str] = {
     "fixed_point": "42ca1d4a449417dc",
     "shipped/efficient": "ebd8adb7c9c6045a",
     "shipped/speed": "5e565ee7f8115d85",
-    # Recorded again with the terrain ladder: a new shipped policy, trained across the ladder, a
-    # re-searched open-loop gait (the success metric) and the success metric in the results.
-    "shipped/terrain": "4b4191e9e6eb4fe5",
+    # Recorded again with the terrain ladder: a new shipped policy, trained across the ladder in
+    # the task's touchdown setting (50 time units per episode), and its re-searched open-loop gait.
+    "shipped/terrain": "e5e3e2cb61d1557f",
     "single/flat_control_dt": "65aae8e00b49f0de",
     "single/flat_half_stride": "39c373b4a8223d0c",
     "single/flat_touchdown": "b07e2f5a860dc4d5",

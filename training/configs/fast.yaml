@@ -20,12 +20,17 @@ common:
   # the GIL to each other sooner than with the default 5 ms (~10 % more steps/s, measured).
   switch_interval: 0.0002
 terrain:
-  total_timesteps: 3000000
-  # Across the terrain ladder (hexrun_gym.eval.tasks: steps up to ±0.25 … ±0.75 h0): a member
-  # moves up a level when its episode succeeds, down when it fails, its next episode at the new
-  # level (training/curriculum.py). A residual on the paper gait (the zero action): the constant
-  # gaits tuned per level differ from level to level.
+  total_timesteps: 6000000
+  # Across the terrain ladder (hexrun_gym.eval.tasks: steps up to ±0.25 … ±0.95 h0, decisions at
+  # touchdowns): a member moves up a level when its episode succeeds, down when it fails, its next
+  # episode at the new level (training/curriculum.py). A residual on the paper gait (the zero
+  # action): the constant gaits tuned per level differ from level to level.
   residual: false
+  # The training members' healthy reward per control_dt (the evaluations keep the id's 3): with 3
+  # the policy bought survival with speed and ran at the success bound (mean speed 0.58-0.62, its
+  # success swinging between 0.33 and 0.61 over the last 6 M of 14 M steps); with 1 it runs at 0.78.
+  train_env_kwargs:
+    healthy_reward: 1.0
   curriculum:
     start: spread
 speed:

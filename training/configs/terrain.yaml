@@ -1,11 +1,10 @@
 # Rough terrain: random ±25 % step-ups/downs every 1–3 h0 and random pushes (up to 1 m g for 0.1).
-# Goal: survive and keep speed where the open-loop gait falls. A larger healthy reward (3 per step)
-# makes a fall cost more than the speed a riskier gait gains (with 1, PPO runs at 1.25 and falls more).
-# Decisions once per half stride (decision: half_stride): each step runs to the next apex, so an
-# episode of 50 steps lasts about as long as 1000 steps of 0.05 (decision: fixed) (25 strides). The
-# feedforward pattern then changes once per half stride instead of 20 times: i.i.d. action noise of
-# std 0.1 costs 4 % of the flat episodes instead of 37 %, and the credit for a fall is 10 decisions
-# away instead of 200.
+# Goal: survive the 50 time units at a mean speed >= 0.6 where the open-loop gait falls.
+# Decisions at events (the task's TERRAIN_TOUCHDOWN): each step runs to the next touchdown of either
+# tripod or the next apex, about 4 decisions per time unit, rewarded per unit of time. The
+# feedforward pattern then changes a few times per stride instead of 20 times (decision: fixed):
+# i.i.d. action noise costs far fewer falls, and the credit for a fall is tens of decisions away
+# instead of hundreds.
 task: terrain
 # The env (id and settings) is the task's: hexrun_gym.eval.tasks.TASKS["terrain"] (HexRunTerrain-v2).
 algo: ppo
