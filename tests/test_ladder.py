@@ -51,10 +51,10 @@ def test_ladder_levels_are_settings_of_one_env() -> None:
     assert TERRAIN.ladder[:4] == (0.25, 0.35, 0.45, 0.55)
     for h in TERRAIN.ladder:
         kw = TERRAIN.level_kwargs(h)
-        assert kw == {"max_step_height": h, "max_level": round(max(0.75, 3 * h), 6)}
+        assert kw == {**TERRAIN.env_kwargs, "max_step_height": h, "max_level": round(max(0.75, 3 * h), 6)}
         gym.make("HexRunTerrain-v2", **kw).close()
-    # The first level is the task's own env (the id's defaults), bit for bit.
-    a = gym.make("HexRunTerrain-v2")
+    # The first level is the task's own env (the id's step defaults), bit for bit.
+    a = gym.make("HexRunTerrain-v2", **TERRAIN.env_kwargs)
     b = gym.make("HexRunTerrain-v2", **TERRAIN.level_kwargs(0.25))
     oa, _ = a.reset(seed=5)
     ob, _ = b.reset(seed=5)

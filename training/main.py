@@ -1,7 +1,8 @@
 """The main job of ``make run``: train the fast trainer's terrain policy across the terrain ladder
-(steps up to ±0.25 … ±0.65 h0, the curriculum of ``configs/fast.yaml``), then score the paper's
-gait, the constant gait tuned at each level (the shipped CMA-ES results) and the trained policy
-at every level on the same held-out seeds with the evaluator of ``hexrun baseline``; the table
+(steps up to ±0.25 … ±0.95 h0, decisions at touchdowns, the curriculum of ``configs/fast.yaml``),
+then score the paper's gait, the constant gait tuned at each level (the shipped CMA-ES results)
+and the trained policy at every level on the same held-out seeds with the evaluator of
+``hexrun baseline``; the table
 ends with whether, per level, the trained policy's interval of the main metric (success: survived
 at a mean speed >= 0.6) lies above both baselines'. A task without a ladder (``--task speed``)
 gets the three-column table of ``hexrun evaluate --pretrained``. Nothing else needs to be started.

@@ -120,8 +120,9 @@ pub struct EnvConfig {
     pub decision: Decision,
     /// Where a step's integration may cut RK4 steps.
     pub time_grid: TimeGrid,
-    /// Simulated time after which an episode is truncated, its last step ending there (with the
-    /// control_dt time grid: at the first tick at or after it); 0: no limit.
+    /// Simulated time after which an episode is truncated, its last step ending there (in
+    /// [`Decision::Fixed`] or on the control_dt time grid: at the first tick at or after it); 0:
+    /// no limit.
     pub max_episode_time: f64,
     /// How the reward terms scale with a step's duration.
     pub reward_per: RewardPer,

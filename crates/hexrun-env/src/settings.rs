@@ -103,8 +103,8 @@ pub const COMMON: &[Setting<EnvConfig>] = &[
         "max_episode_time",
         0.0,
         Interval::closed(0.0, 1e6),
-        "simulated time after which an episode is truncated, its last step ending there (with \
-         time_grid=\"control_dt\" at the first tick at or after it); 0: no limit",
+        "simulated time after which an episode is truncated, its last step ending there (in fixed \
+         decisions or with time_grid=\"control_dt\": at the first control_dt tick at or after it); 0: no limit",
         max_episode_time
     ),
     Setting {
