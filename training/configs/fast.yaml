@@ -31,6 +31,11 @@ terrain:
   # success swinging between 0.33 and 0.61 over the last 6 M of 14 M steps); with 1 it runs at 0.78.
   train_env_kwargs:
     healthy_reward: 1.0
+  # Every level scored every 1 M steps on 64 evaluation seeds (each evaluation runs 8 × 64
+  # episodes; every 250 k steps on 128 they took 40 % of make run's time).
+  eval:
+    freq: 1000000
+    episodes: 64
   curriculum:
     start: spread
 speed:
