@@ -537,10 +537,10 @@ class _Rollouts:
         self._init_parts()
 
     def _init_parts(self) -> None:
-        """The per-part state of the batch: pending steps,
-        action rows, and where and when its episodes start (every episode of a member starts at
-        the same x and time, the gait's start, so the mean speed of an episode is its distance
-        from there over its time)."""
+        """The per-part state of the batch: pending steps, action rows, and where and when its
+        episodes start (every episode of a member starts at the same x and time, the gait's start,
+        whatever its level, so the mean speed of an episode is its distance from there over its
+        time)."""
         env = self.env
         self.pending: list[Future[None] | None] = [None] * len(env.slices)
         # Each part's actions, read by its env step until collect() has waited for it.

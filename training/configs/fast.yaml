@@ -32,7 +32,7 @@ terrain:
   train_env_kwargs:
     healthy_reward: 1.0
   # Every level scored every 1 M steps on 64 evaluation seeds (each evaluation runs 8 × 64
-  # episodes; every 250 k steps on 128 they took 40 % of make run's time).
+  # episodes; every 250 k steps on 128 they took 40 % of make run's training time).
   eval:
     freq: 1000000
     episodes: 64
